@@ -1,0 +1,249 @@
+//! The bake's filter core: `S(d, s)` from the pyramid, over the truncated
+//! lobe, with vectorised weights (DESIGN §1.3–1.4, §2).
+//!
+//! For a lat-long level, a texel of row r, column c has direction
+//! `ω = (sin θr sin φc, cos θr, −sin θr cos φc)`, so
+//!
+//! ```text
+//! d·ω = cos θd cos θr + sin θd sin θr cos(φc − φd)
+//!     = A_r + B_r cos φd · cos φc + B_r sin φd · sin φc
+//! ```
+//!
+//! Per row the cap `d·ω ≥ x_min` is one azimuth interval (two at the seam),
+//! found in closed form; per texel the weight costs two multiply-adds plus
+//! `x^s` (see `lobe::fast_pow`), and the row's solid angle multiplies the
+//! row's sum once. The kept weights are renormalised (`Σ w ΔΩ`), so a constant
+//! environment gives exactly that constant (white furnace) at every level.
+
+use crate::image::Image;
+use crate::lobe;
+use crate::pyramid::{Level, Pyramid};
+use glam::DVec3;
+use std::f64::consts::PI;
+
+/// How hard the filter works; the defaults come from measurement
+/// (docs/PERFORMANCE.md).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilterParams {
+    /// Source texels per lobe standard deviation `σ = 1/√s`: the pyramid
+    /// level read for shininess s is the coarsest with `π/H ≤ σ/k`.
+    pub texels_per_sigma: f64,
+    /// Relative error budget for truncation; ε = tolerance·L_median/L_max.
+    pub truncation_tolerance: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quality {
+    Draft,
+    Default,
+    High,
+}
+
+impl Quality {
+    pub fn params(self) -> FilterParams {
+        match self {
+            Quality::Draft => FilterParams { texels_per_sigma: 1.5, truncation_tolerance: 1e-2 },
+            Quality::Default => FilterParams { texels_per_sigma: 2.5, truncation_tolerance: 1e-3 },
+            Quality::High => FilterParams { texels_per_sigma: 4.0, truncation_tolerance: 1e-4 },
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Quality::Draft => "draft",
+            Quality::Default => "default",
+            Quality::High => "high",
+        }
+    }
+}
+
+/// Evaluates `S(d, s)` for any direction and shininess.
+pub struct Filter {
+    pub pyramid: Pyramid,
+    pub params: FilterParams,
+    /// Energy fraction ε dropped by truncation (chosen from the environment).
+    pub energy_dropped: f64,
+}
+
+impl Filter {
+    pub fn new(im: &Image, params: FilterParams) -> Self {
+        let mut lum: Vec<f32> = im.data.iter().map(|&c| crate::image::luminance(c)).collect();
+        let l_max = lum.iter().cloned().fold(0.0f32, f32::max) as f64;
+        let mid = lum.len() / 2;
+        let l_median = if lum.is_empty() { 0.0 } else { *lum.select_nth_unstable_by(mid, f32::total_cmp).1 as f64 };
+        let energy_dropped = lobe::energy_bound_for(params.truncation_tolerance, l_median, l_max);
+        Self { pyramid: Pyramid::new(im), params, energy_dropped }
+    }
+
+    /// The pyramid level read for shininess s.
+    pub fn level_for(&self, s: f64) -> usize {
+        let h_max = lobe::sigma(s) / self.params.texels_per_sigma;
+        let mut best = 0;
+        for (i, l) in self.pyramid.levels.iter().enumerate() {
+            if PI / l.height as f64 <= h_max {
+                best = i;
+            }
+        }
+        best
+    }
+
+    /// `S(d, s)`; `d` need not be unit.
+    pub fn eval(&self, d: DVec3, s: f64) -> [f32; 3] {
+        let level = &self.pyramid.levels[self.level_for(s)];
+        let x_min = lobe::truncation_cos(s, self.energy_dropped);
+        eval_level(level, d.normalize(), s, x_min)
+    }
+
+    /// Source texels the lobe at shininess s touches (for cost estimates).
+    pub fn work(&self, s: f64) -> f64 {
+        let level = &self.pyramid.levels[self.level_for(s)];
+        let x_min = lobe::truncation_cos(s, self.energy_dropped);
+        // The cap's solid angle 2π(1 − x_min) over a texel's ~(π/H)(2π/W).
+        let texel = PI / level.height as f64 * 2.0 * PI / level.width as f64;
+        (2.0 * PI * (1.0 - x_min) / texel).min((level.width * level.height) as f64)
+    }
+}
+
+const LANES: usize = 8;
+
+/// Sums `w·L` and `w` over one contiguous run of columns, `w = x^s` where
+/// `x = d·ω ≥ x_min`, else 0. At level 0 (`CENTROID = false`) `ω` is the
+/// texel centre and `x = a + bc·cos φ + bs·sin φ`; at coarser levels `ω` is
+/// the texel's power centroid and `x = d·ω`. Written as fixed-width lanes so
+/// the compiler vectorises it.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn row_span<const CENTROID: bool>(
+    level: &Level,
+    start: usize,
+    (c0, c1): (usize, usize),
+    (a, bc, bs): (f32, f32, f32),
+    d: [f32; 3],
+    s: f32,
+    x_min: f32,
+) -> [f32; 4] {
+    let (cp, sp) = if CENTROID {
+        (&level.wx[start + c0..start + c1], &level.wy[start + c0..start + c1])
+    } else {
+        (&level.cos_phi[c0..c1], &level.sin_phi[c0..c1])
+    };
+    let wz = if CENTROID { &level.wz[start + c0..start + c1] } else { cp };
+    let r = &level.r[start + c0..start + c1];
+    let g = &level.g[start + c0..start + c1];
+    let b = &level.b[start + c0..start + c1];
+    let mut acc = [[0.0f32; LANES]; 4];
+    let n = cp.len() / LANES * LANES;
+    let lane = |x: f32| if x > x_min { lobe::fast_pow(x, s) } else { 0.0 };
+    let cosine = |p: f32, q: f32, z: f32| if CENTROID { d[0] * p + d[1] * q + d[2] * z } else { a + bc * p + bs * q };
+    for k in (0..n).step_by(LANES) {
+        let (cp, sp, wz) = (&cp[k..k + LANES], &sp[k..k + LANES], &wz[k..k + LANES]);
+        let (r, g, b) = (&r[k..k + LANES], &g[k..k + LANES], &b[k..k + LANES]);
+        for l in 0..LANES {
+            let w = lane(cosine(cp[l], sp[l], wz[l]));
+            acc[0][l] += w * r[l];
+            acc[1][l] += w * g[l];
+            acc[2][l] += w * b[l];
+            acc[3][l] += w;
+        }
+    }
+    let mut out = [0.0f32; 4];
+    for k in n..cp.len() {
+        let w = lane(cosine(cp[k], sp[k], wz[k]));
+        out[0] += w * r[k];
+        out[1] += w * g[k];
+        out[2] += w * b[k];
+        out[3] += w;
+    }
+    for (o, lanes) in out.iter_mut().zip(acc) {
+        *o += lanes.iter().sum::<f32>();
+    }
+    out
+}
+
+/// `S(d, s)` from one level over the cap `d·ω ≥ x_min`, normalised by the
+/// kept weights. `d` must be unit.
+pub fn eval_level(level: &Level, d: DVec3, s: f64, x_min: f64) -> [f32; 3] {
+    let (w, h) = (level.width, level.height);
+    let ct = d.y.clamp(-1.0, 1.0);
+    let st = (1.0 - ct * ct).max(0.0).sqrt();
+    let (cpd, spd) = if st > 1e-12 { (-d.z / st, d.x / st) } else { (1.0, 0.0) };
+    let phi_d = spd.atan2(cpd);
+    let theta_d = ct.acos();
+    let theta_c = x_min.clamp(-1.0, 1.0).acos();
+    // Rows whose centre lies within θc of θd (one extra row each side: the
+    // per-texel test below is the exact one).
+    let row_of = |t: f64| t * h as f64 / PI - 0.5;
+    let r0 = (row_of(theta_d - theta_c).ceil() as i64 - 1).max(0) as usize;
+    let r1 = ((row_of(theta_d + theta_c).floor() as i64 + 1).max(0) as usize).min(h - 1);
+    let centroid = !level.wx.is_empty();
+    let df = [d.x as f32, d.y as f32, d.z as f32];
+    let mut acc = [0.0f64; 4];
+    for row in r0..=r1 {
+        let a = ct * level.cos_theta[row];
+        let b = st * level.sin_theta[row];
+        // Columns with a + b cos Δφ ≥ x_min.
+        let full = if b <= 1e-12 {
+            if a < x_min {
+                continue;
+            }
+            true
+        } else {
+            let t = (x_min - a) / b;
+            if t > 1.0 {
+                continue;
+            }
+            t <= -1.0
+        };
+        let mut spans = [(0usize, 0usize); 2];
+        let nspans = if full {
+            spans[0] = (0, w);
+            1
+        } else {
+            let dphi = ((x_min - a) / b).acos();
+            let col_of = |p: f64| (p / (2.0 * PI) + 0.5) * w as f64 - 0.5;
+            let lo = col_of(phi_d - dphi).ceil() as i64 - 1;
+            let hi = col_of(phi_d + dphi).floor() as i64 + 1;
+            if hi - lo + 1 >= w as i64 {
+                spans[0] = (0, w);
+                1
+            } else {
+                let (lo_w, hi_w) = (lo.rem_euclid(w as i64) as usize, hi.rem_euclid(w as i64) as usize);
+                if lo_w <= hi_w {
+                    spans[0] = (lo_w, hi_w + 1);
+                    1
+                } else {
+                    spans[0] = (lo_w, w);
+                    spans[1] = (0, hi_w + 1);
+                    2
+                }
+            }
+        };
+        let (bc, bs) = ((b * cpd) as f32, (b * spd) as f32);
+        let mut row_acc = [0.0f32; 4];
+        for &span in &spans[..nspans] {
+            let abc = (a as f32, bc, bs);
+            let part = if centroid {
+                row_span::<true>(level, row * w, span, abc, df, s as f32, x_min as f32)
+            } else {
+                row_span::<false>(level, row * w, span, abc, df, s as f32, x_min as f32)
+            };
+            for k in 0..4 {
+                row_acc[k] += part[k];
+            }
+        }
+        let da = level.solid_angle[row];
+        for k in 0..4 {
+            acc[k] += row_acc[k] as f64 * da;
+        }
+    }
+    if acc[3] <= 0.0 {
+        // The cap holds no texel centre (a lobe far sharper than this level):
+        // the nearest texel is the limit value.
+        let (u, v) = crate::dir::latlong_uv(d);
+        let x = ((u * w as f64) as usize).min(w - 1);
+        let y = ((v * h as f64) as usize).min(h - 1);
+        let i = y * w + x;
+        return [level.r[i], level.g[i], level.b[i]];
+    }
+    let inv = 1.0 / acc[3];
+    [(acc[0] * inv) as f32, (acc[1] * inv) as f32, (acc[2] * inv) as f32]
+}

@@ -1,0 +1,100 @@
+//! Plain linear-light images: RGB f32, row-major, row 0 at the top.
+
+/// A W×H image of linear RGB radiance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    pub width: usize,
+    pub height: usize,
+    pub data: Vec<[f32; 3]>,
+}
+
+impl Image {
+    pub fn new(width: usize, height: usize) -> Self {
+        Self { width, height, data: vec![[0.0; 3]; width * height] }
+    }
+
+    pub fn filled(width: usize, height: usize, v: [f32; 3]) -> Self {
+        Self { width, height, data: vec![v; width * height] }
+    }
+
+    pub fn from_fn(width: usize, height: usize, mut f: impl FnMut(usize, usize) -> [f32; 3]) -> Self {
+        let mut data = Vec::with_capacity(width * height);
+        for y in 0..height {
+            for x in 0..width {
+                data.push(f(x, y));
+            }
+        }
+        Self { width, height, data }
+    }
+
+    #[inline]
+    pub fn get(&self, x: usize, y: usize) -> [f32; 3] {
+        self.data[y * self.width + x]
+    }
+
+    #[inline]
+    pub fn set(&mut self, x: usize, y: usize, v: [f32; 3]) {
+        self.data[y * self.width + x] = v;
+    }
+
+    /// Replaces NaN, ±Inf and negative components by 0; returns how many
+    /// pixels had at least one such component.
+    pub fn sanitize(&mut self) -> usize {
+        let mut bad = 0;
+        for p in &mut self.data {
+            let mut was_bad = false;
+            for c in p.iter_mut() {
+                if !c.is_finite() || *c < 0.0 {
+                    *c = 0.0;
+                    was_bad = true;
+                }
+            }
+            bad += was_bad as usize;
+        }
+        bad
+    }
+
+    /// (min, max) over all components.
+    pub fn value_range(&self) -> (f32, f32) {
+        self.data.iter().flatten().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)))
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.data.len() * 12
+    }
+}
+
+/// Six square faces in Vulkan/KTX2 order (+X, −X, +Y, −Y, +Z, −Z).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CubeFaces {
+    pub size: usize,
+    /// `6 · size²` texels: face-major, then row-major.
+    pub data: Vec<[f32; 3]>,
+}
+
+impl CubeFaces {
+    pub fn new(size: usize) -> Self {
+        Self { size, data: vec![[0.0; 3]; 6 * size * size] }
+    }
+
+    #[inline]
+    pub fn get(&self, f: usize, i: usize, j: usize) -> [f32; 3] {
+        self.data[(f * self.size + j) * self.size + i]
+    }
+
+    pub fn face(&self, f: usize) -> &[[f32; 3]] {
+        let n2 = self.size * self.size;
+        &self.data[f * n2..(f + 1) * n2]
+    }
+
+    pub fn face_mut(&mut self, f: usize) -> &mut [[f32; 3]] {
+        let n2 = self.size * self.size;
+        &mut self.data[f * n2..(f + 1) * n2]
+    }
+}
+
+/// Rec. 709 luminance of linear RGB.
+#[inline]
+pub fn luminance(c: [f32; 3]) -> f32 {
+    0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+}

@@ -1,0 +1,325 @@
+//! The two storage layouts of the multi-scale map, how they are filled by the
+//! filter, and how a GPU samples them — reproduced on the CPU so the CPU can
+//! predict the GPU image (DESIGN §3).
+//!
+//! - **Volume**: N³ voxels, texture coordinate `t = 0.5 + 0.5·ρ(s)·d`,
+//!   trilinear, clamp to edge. Voxel (i, j, k) (i fastest) has its centre at
+//!   `p = 2·((i,j,k) + ½)/N − 1` and holds `S(p/|p|, ρ⁻¹(|p|))`.
+//! - **Cube chain**: level k has faces of `max(1, F >> k)` texels and holds
+//!   `S(·, s_k)`; sampled with `textureSampleLevel(d, lod(s))`, seamless
+//!   bilinear within a level, linear between levels.
+
+use crate::dir::{self, cube_face_ab, face_frame};
+use crate::filter::Filter;
+use crate::progress::Progress;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Shininess ↔ mip level of the cube chain: a geometric schedule
+/// `s_k = s_max · q^{−k}`, so `lod(s) = ln(s_max/s) / ln q`, clamped to
+/// `[0, levels − 1]`. With `q = (s_max/s_min)^{1/(levels−1)}` the last level
+/// holds `s_min`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LevelMap {
+    pub s_max: f64,
+    /// Ratio of the shininess of consecutive levels (> 1).
+    pub ratio: f64,
+    pub levels: usize,
+}
+
+impl LevelMap {
+    pub fn new(s_max: f64, s_min: f64, levels: usize) -> Self {
+        assert!(levels >= 1 && s_max > 0.0 && s_min > 0.0 && s_min <= s_max);
+        let ratio = if levels > 1 { (s_max / s_min).powf(1.0 / (levels - 1) as f64) } else { 2.0 };
+        Self { s_max, ratio: ratio.max(1.0 + 1e-9), levels }
+    }
+
+    /// The default schedule for a chain of `levels` levels whose level 0 has
+    /// `size`² faces: `s = 1` sits at the deepest level whose faces are still
+    /// at least 4 texels wide (`σ(1) = 1 rad` is then ≥ 2.5 texels; on 2×2 or
+    /// 1×1 faces bilinear filtering cannot represent even the broadest lobe),
+    /// and the levels below it continue the same geometric schedule to
+    /// `s < 1`. For 256² and 8 levels: s = 1 at level 6 (4² faces).
+    pub fn resolution_matched(size: usize, levels: usize, s_max: f64) -> Self {
+        let deepest_4 = (size.max(1).ilog2() as usize).saturating_sub(2);
+        let unit_level = deepest_4.min(levels.saturating_sub(1)).max(1);
+        let ratio = s_max.max(1.0 + 1e-6).powf(1.0 / unit_level as f64);
+        Self { s_max, ratio, levels }
+    }
+
+    /// The level that holds s = 1 (fractional in general).
+    pub fn unit_level(&self) -> f64 {
+        self.s_max.ln() / self.ratio.ln()
+    }
+
+    pub fn shininess(&self, level: usize) -> f64 {
+        self.s_max / self.ratio.powi(level as i32)
+    }
+
+    /// Fractional mip level for shininess s.
+    pub fn lod(&self, s: f64) -> f64 {
+        ((self.s_max / s.max(1e-12)).ln() / self.ratio.ln()).clamp(0.0, (self.levels - 1) as f64)
+    }
+}
+
+/// Shininess ↔ radius of the volume. `ρ(s) = ρ_min + (1 − ρ_min)·g(s)` with
+/// `g(1) = 0`, `g(s_max) = 1`; shells inside `ρ_min` hold `s = 1`, so the
+/// singular centre is never read for `s ≥ 1`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RadiusMap {
+    pub kind: RadiusKind,
+    pub s_max: f64,
+    pub rho_min: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RadiusKind {
+    /// `g = (√s − 1)/(√s_max − 1)`: shell angular resolution ∝ lobe width,
+    /// the same number of voxels per lobe σ on every shell.
+    Sqrt,
+    /// `g = ln s / ln s_max`: equal relative steps in s between shells.
+    Log,
+}
+
+impl RadiusKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            RadiusKind::Sqrt => "sqrt",
+            RadiusKind::Log => "log",
+        }
+    }
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "sqrt" => Some(RadiusKind::Sqrt),
+            "log" => Some(RadiusKind::Log),
+            _ => None,
+        }
+    }
+}
+
+impl RadiusMap {
+    fn g(&self, s: f64) -> f64 {
+        let s = s.clamp(1.0, self.s_max);
+        if self.s_max <= 1.0 {
+            return 1.0;
+        }
+        match self.kind {
+            RadiusKind::Sqrt => (s.sqrt() - 1.0) / (self.s_max.sqrt() - 1.0),
+            RadiusKind::Log => s.ln() / self.s_max.ln(),
+        }
+    }
+
+    fn g_inv(&self, g: f64) -> f64 {
+        let g = g.clamp(0.0, 1.0);
+        match self.kind {
+            RadiusKind::Sqrt => (1.0 + g * (self.s_max.sqrt() - 1.0)).powi(2),
+            RadiusKind::Log => self.s_max.powf(g),
+        }
+    }
+
+    /// Radius in [ρ_min, 1] for shininess s (clamped to [1, s_max]).
+    pub fn rho(&self, s: f64) -> f64 {
+        self.rho_min + (1.0 - self.rho_min) * self.g(s)
+    }
+
+    /// Shininess stored at radius ρ (clamped).
+    pub fn shininess(&self, rho: f64) -> f64 {
+        self.g_inv((rho - self.rho_min) / (1.0 - self.rho_min))
+    }
+}
+
+/// A cube mip chain: level k holds `S(·, map.shininess(k))`.
+#[derive(Clone, Debug)]
+pub struct CubeChain {
+    pub size: usize,
+    pub map: LevelMap,
+    /// Per level, `6·n²` texels (face-major, row-major), `n = max(1, size >> k)`.
+    pub levels: Vec<Vec<[f32; 3]>>,
+}
+
+impl CubeChain {
+    pub fn level_size(&self, k: usize) -> usize {
+        (self.size >> k).max(1)
+    }
+
+    /// Bakes every level with the filter, all cores.
+    pub fn bake(filter: &Filter, size: usize, map: LevelMap, progress: &dyn Progress) -> Self {
+        let levels = (0..map.levels)
+            .map(|k| {
+                let n = (size >> k).max(1);
+                let s = map.shininess(k);
+                let mut data = vec![[0.0f32; 3]; 6 * n * n];
+                data.par_chunks_mut(n).enumerate().for_each(|(row, out)| {
+                    let (f, j) = (row / n, row % n);
+                    for (i, px) in out.iter_mut().enumerate() {
+                        *px = filter.eval(dir::cube_texel_dir(f, i, j, n), s);
+                    }
+                    progress.inc(n as u64);
+                });
+                data
+            })
+            .collect();
+        Self { size, map, levels }
+    }
+
+    /// Units of work `bake` reports (texels).
+    pub fn work_units(size: usize, levels: usize) -> u64 {
+        (0..levels).map(|k| 6 * ((size >> k).max(1) as u64).pow(2)).sum()
+    }
+
+    /// The GPU's `textureSampleLevel(cube, d, lod(s))`.
+    pub fn sample(&self, d: DVec3, s: f64) -> [f32; 3] {
+        self.sample_lod(d, self.map.lod(s))
+    }
+
+    pub fn sample_lod(&self, d: DVec3, lod: f64) -> [f32; 3] {
+        let lod = lod.clamp(0.0, (self.levels.len() - 1) as f64);
+        let l0 = lod.floor() as usize;
+        let t = (lod - l0 as f64) as f32;
+        let a = sample_cube_level(&self.levels[l0], self.level_size(l0), d);
+        if t == 0.0 || l0 + 1 >= self.levels.len() {
+            return a;
+        }
+        let b = sample_cube_level(&self.levels[l0 + 1], self.level_size(l0 + 1), d);
+        [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])]
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.levels.iter().map(|l| l.len() * 12).sum()
+    }
+}
+
+/// Texel (i, j) of face f of an n×n cube, where i or j may be one texel past
+/// an edge: the texel is then found on the neighbouring face by unfolding the
+/// cube about the shared edge, as seamless cube filtering does (Vulkan spec,
+/// "Cube Map Edge Handling"). `None` for a corner (both out of range).
+#[inline]
+fn cube_texel(data: &[[f32; 3]], n: usize, f: usize, i: i64, j: i64) -> Option<[f32; 3]> {
+    let inside = |k: i64| k >= 0 && k < n as i64;
+    match (inside(i), inside(j)) {
+        (true, true) => Some(data[(f * n + j as usize) * n + i as usize]),
+        (false, false) => None,
+        _ => {
+            let a = 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
+            let b = 2.0 * (j as f64 + 0.5) / n as f64 - 1.0;
+            let (ac, bc) = (a.clamp(-1.0, 1.0), b.clamp(-1.0, 1.0));
+            let beyond = (a - ac).abs() + (b - bc).abs();
+            let (nrm, t, bt) = face_frame(f);
+            // The point `beyond` past the edge, folded onto the neighbour face.
+            let q = nrm * (1.0 - beyond) + t * ac + bt * bc;
+            let (f2, a2, b2) = cube_face_ab(q);
+            let i2 = (((a2 + 1.0) * 0.5 * n as f64) as usize).min(n - 1);
+            let j2 = (((b2 + 1.0) * 0.5 * n as f64) as usize).min(n - 1);
+            Some(data[(f2 * n + j2) * n + i2])
+        }
+    }
+}
+
+/// Seamless bilinear sample of one cube level (6·n² texels) in direction d.
+/// At a face corner the missing fourth texel is the mean of the other three.
+pub fn sample_cube_level(data: &[[f32; 3]], n: usize, d: DVec3) -> [f32; 3] {
+    let (f, a, b) = cube_face_ab(d);
+    let u = (a + 1.0) * 0.5 * n as f64 - 0.5;
+    let v = (b + 1.0) * 0.5 * n as f64 - 0.5;
+    let (i0, j0) = (u.floor(), v.floor());
+    let (fu, fv) = ((u - i0) as f32, (v - j0) as f32);
+    let (i0, j0) = (i0 as i64, j0 as i64);
+    let mut t = [
+        cube_texel(data, n, f, i0, j0),
+        cube_texel(data, n, f, i0 + 1, j0),
+        cube_texel(data, n, f, i0, j0 + 1),
+        cube_texel(data, n, f, i0 + 1, j0 + 1),
+    ];
+    if let Some(missing) = t.iter().position(Option::is_none) {
+        let mut sum = [0.0f32; 3];
+        for x in t.iter().flatten() {
+            for c in 0..3 {
+                sum[c] += x[c] / 3.0;
+            }
+        }
+        t[missing] = Some(sum);
+    }
+    let [t00, t10, t01, t11] = t.map(Option::unwrap);
+    let mut out = [0.0f32; 3];
+    for c in 0..3 {
+        let top = t00[c] + fu * (t10[c] - t00[c]);
+        let bot = t01[c] + fu * (t11[c] - t01[c]);
+        out[c] = top + fv * (bot - top);
+    }
+    out
+}
+
+/// The paper's 3-D multi-scale map.
+#[derive(Clone, Debug)]
+pub struct Volume {
+    pub size: usize,
+    pub map: RadiusMap,
+    /// `size³` voxels, x fastest, then y, then z.
+    pub data: Vec<[f32; 3]>,
+}
+
+impl Volume {
+    /// Voxels farther than this from the centre (in [-1,1] units) are never
+    /// read by a trilinear fetch at radius ≤ 1; they are left at 0.
+    fn reach(size: usize) -> f64 {
+        1.0 + 2.0 * 3f64.sqrt() / size as f64
+    }
+
+    pub fn bake(filter: &Filter, size: usize, map: RadiusMap, progress: &dyn Progress) -> Self {
+        let n = size;
+        let reach = Self::reach(n);
+        let mut data = vec![[0.0f32; 3]; n * n * n];
+        let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
+        data.par_chunks_mut(n).enumerate().for_each(|(row, out)| {
+            let (j, k) = (row % n, row / n);
+            for (i, px) in out.iter_mut().enumerate() {
+                let p = DVec3::new(c(i), c(j), c(k));
+                let r = p.length();
+                if r <= reach {
+                    let d = if r > 1e-12 { p / r } else { DVec3::Y };
+                    *px = filter.eval(d, map.shininess(r));
+                }
+            }
+            progress.inc(n as u64);
+        });
+        Self { size, map, data }
+    }
+
+    pub fn work_units(size: usize) -> u64 {
+        (size as u64).pow(3)
+    }
+
+    /// The GPU's `textureSampleLevel(volume, 0.5 + 0.5·ρ(s)·d, 0)`.
+    pub fn sample(&self, d: DVec3, s: f64) -> [f32; 3] {
+        let rho = self.map.rho(s);
+        let t = DVec3::splat(0.5) + 0.5 * rho * d.normalize();
+        self.sample_texcoord(t)
+    }
+
+    /// Trilinear fetch at texture coordinate t ∈ [0,1]³, clamp to edge.
+    pub fn sample_texcoord(&self, t: DVec3) -> [f32; 3] {
+        let n = self.size;
+        let axis = |x: f64| {
+            let u = x * n as f64 - 0.5;
+            let i0 = u.floor();
+            let f = (u - i0) as f32;
+            let i0 = i0 as i64;
+            let cl = |i: i64| i.clamp(0, n as i64 - 1) as usize;
+            (cl(i0), cl(i0 + 1), f)
+        };
+        let (x0, x1, fx) = axis(t.x);
+        let (y0, y1, fy) = axis(t.y);
+        let (z0, z1, fz) = axis(t.z);
+        let at = |x: usize, y: usize, z: usize| self.data[(z * n + y) * n + x];
+        let lerp = |a: [f32; 3], b: [f32; 3], t: f32| [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])];
+        let c00 = lerp(at(x0, y0, z0), at(x1, y0, z0), fx);
+        let c10 = lerp(at(x0, y1, z0), at(x1, y1, z0), fx);
+        let c01 = lerp(at(x0, y0, z1), at(x1, y0, z1), fx);
+        let c11 = lerp(at(x0, y1, z1), at(x1, y1, z1), fx);
+        lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz)
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.data.len() * 12
+    }
+}

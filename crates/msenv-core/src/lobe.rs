@@ -1,0 +1,142 @@
+//! The normalised Phong lobe `(s+1)/(2π) · max(0, d·ω)^s`: its truncation
+//! bound, its width, and a fast, accurate evaluation of `x^s`.
+
+use std::f64::consts::PI;
+
+/// The lobe's normalisation: `∫_{d·ω>0} (s+1)/(2π) (d·ω)^s dω = 1`.
+#[inline]
+pub fn normalization(s: f64) -> f64 {
+    (s + 1.0) / (2.0 * PI)
+}
+
+/// Angular width of the lobe: `(cos θ)^s ≈ exp(−s θ²/2)` near its peak, a
+/// Gaussian of standard deviation `1/√s`; capped at 1 rad for broad lobes.
+#[inline]
+pub fn sigma(s: f64) -> f64 {
+    (1.0 / s.max(1e-9).sqrt()).min(1.0)
+}
+
+/// The cosine below which the truncated lobe drops texels.
+///
+/// The energy of the normalised lobe outside the cap `θ > θc` is
+///
+/// ```text
+/// ∫_{θc}^{π/2} (s+1) cos^s θ sin θ dθ = cos^{s+1} θc,
+/// ```
+///
+/// so keeping `d·ω ≥ x_min = ε^{1/(s+1)}` drops exactly the fraction `ε` of
+/// the lobe's energy. With the kept weights renormalised, a constant
+/// environment is reproduced exactly and the error of any other is at most
+/// `ε · (max L outside − mean L inside)`.
+#[inline]
+pub fn truncation_cos(s: f64, energy_dropped: f64) -> f64 {
+    energy_dropped.powf(1.0 / (s + 1.0))
+}
+
+/// Chooses the dropped energy fraction ε from an accuracy target: the error
+/// bound `ε · L_max` must stay below `tolerance · L_typical`, where
+/// `L_typical` is the environment's median luminance (a floor for the values
+/// of `S` over most directions) and `L_max` its peak. Clamped to
+/// [1e-12, 1e-3].
+pub fn energy_bound_for(tolerance: f64, l_typical: f64, l_max: f64) -> f64 {
+    if l_max <= 0.0 {
+        return 1e-3;
+    }
+    (tolerance * l_typical.max(l_max * 1e-12) / l_max).clamp(1e-12, 1e-3)
+}
+
+const LN2: f32 = std::f32::consts::LN_2;
+const LOG2E: f32 = std::f32::consts::LOG2_E;
+
+/// Natural log for `x > 0`, relative error ≲ 1e-7 everywhere, including near
+/// `x = 1` where the lobe weights live (`ln x ≈ x − 1` is kept to full
+/// relative precision: no cancellation).
+///
+/// `x = m·2^e` with `m ∈ [√½, √2)`; `ln m = 2 atanh z`, `z = (m−1)/(m+1)`,
+/// `|z| ≤ 0.172`, series to `z⁹` (next term < 3e-9).
+#[inline(always)]
+pub fn fast_ln(x: f32) -> f32 {
+    let bits = x.to_bits() as i32;
+    let mut e = (bits >> 23) - 127;
+    let mut m = f32::from_bits(((bits & 0x007f_ffff) | 0x3f80_0000) as u32);
+    let big = m > std::f32::consts::SQRT_2;
+    m = if big { m * 0.5 } else { m };
+    e += big as i32;
+    let z = (m - 1.0) / (m + 1.0);
+    let z2 = z * z;
+    let series = 2.0 * z * (1.0 + z2 * (1.0 / 3.0 + z2 * (1.0 / 5.0 + z2 * (1.0 / 7.0 + z2 * (1.0 / 9.0)))));
+    e as f32 * LN2 + series
+}
+
+/// `e^y` for `y ≤ 0` (clamped at −87), relative error ≲ 2e-7.
+/// `y·log₂e = n + f`, n integer (truncated towards zero), f ∈ (−1, 0];
+/// `2^f = e^{f ln 2}` by its Taylor series to degree 7 (|f ln 2| < 0.7).
+#[inline(always)]
+pub fn fast_exp_neg(y: f32) -> f32 {
+    let t = y.max(-87.0) * LOG2E;
+    let n = t as i32; // trunc towards 0: n ≥ t, f ≤ 0
+    let u = (t - n as f32) * LN2;
+    let p = 1.0
+        + u * (1.0
+            + u * (0.5
+                + u * (1.0 / 6.0 + u * (1.0 / 24.0 + u * (1.0 / 120.0 + u * (1.0 / 720.0 + u * (1.0 / 5040.0)))))));
+    f32::from_bits(((n + 127) << 23) as u32) * p
+}
+
+/// `x^s` for `0 < x ≤ 1`, `s ≥ 0`.
+#[inline(always)]
+pub fn fast_pow(x: f32, s: f32) -> f32 {
+    fast_exp_neg(s * fast_ln(x))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_pow_is_accurate_over_the_lobe() {
+        let mut worst = 0.0f64;
+        for s in [1.0f32, 2.5, 17.0, 100.0, 1000.0, 4096.0, 20000.0] {
+            let xmin = truncation_cos(s as f64, 1e-12) as f32;
+            for k in 0..=2000 {
+                let x = xmin + (1.0 - xmin) * k as f32 / 2000.0;
+                let want = (x as f64).powf(s as f64);
+                let got = fast_pow(x, s) as f64;
+                // x itself is only known to f32 precision; compare against the
+                // exact power of the f32 value.
+                worst = worst.max(((got - want) / want).abs());
+            }
+        }
+        assert!(worst < 2e-5, "worst relative error {worst}");
+    }
+
+    #[test]
+    fn truncation_drops_the_stated_energy() {
+        // Integrate the normalised lobe numerically over the kept cap.
+        for (s, eps) in [(1.0, 1e-3), (10.0, 1e-4), (300.0, 1e-6), (3000.0, 1e-9)] {
+            let xmin = truncation_cos(s, eps);
+            let n = 200_000;
+            let mut kept = 0.0;
+            // ∫ (s+1) x^s dx over [xmin, 1] (dω = 2π dx, times (s+1)/(2π)).
+            for i in 0..n {
+                let x = xmin + (1.0 - xmin) * (i as f64 + 0.5) / n as f64;
+                kept += (s + 1.0) * x.powf(s) * (1.0 - xmin) / n as f64;
+            }
+            assert!(((1.0 - kept) - eps).abs() < eps * 1e-3 + 1e-9, "s={s}: dropped {}", 1.0 - kept);
+        }
+    }
+
+    #[test]
+    fn lobe_is_normalised() {
+        // ∫ over the hemisphere of (s+1)/(2π) cos^s θ dω = 1 for any s.
+        for s in [0.0, 1.0, 7.3, 250.0] {
+            let n = 100_000;
+            let mut acc = 0.0;
+            for i in 0..n {
+                let x = (i as f64 + 0.5) / n as f64; // x = cos θ, dω = 2π dx
+                acc += normalization(s) * x.powf(s) * 2.0 * PI / n as f64;
+            }
+            assert!((acc - 1.0).abs() < 1e-6, "s={s}: {acc}");
+        }
+    }
+}

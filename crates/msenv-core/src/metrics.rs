@@ -1,0 +1,117 @@
+//! Error measures shared by tests, `msenv bench` and `msenv compare`.
+//!
+//! Display comparison (DESIGN §2): `round(255 · srgb_oetf(clamp(exposure·L, 0, 1)))`
+//! per channel; "mean difference" is the mean absolute difference of those.
+
+use crate::env::Environment;
+use crate::image::luminance;
+
+/// The sRGB transfer function (IEC 61966-2-1), linear [0,1] → encoded [0,1].
+#[inline]
+pub fn srgb_oetf(x: f64) -> f64 {
+    if x <= 0.003_130_8 { 12.92 * x } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 }
+}
+
+/// Its inverse, encoded → linear.
+#[inline]
+pub fn srgb_eotf(v: f64) -> f64 {
+    if v <= 0.040_45 { v / 12.92 } else { ((v + 0.055) / 1.055).powf(2.4) }
+}
+
+/// The 8-bit display value of linear radiance `l` at `exposure`.
+#[inline]
+pub fn to_8bit(l: f64, exposure: f64) -> u8 {
+    (255.0 * srgb_oetf((exposure * l).clamp(0.0, 1.0))).round() as u8
+}
+
+/// Exposure that maps the environment's log-average luminance to middle grey
+/// 0.18 (Reinhard et al. 2002, "key value"), weighted by solid angle so a
+/// lat-long image's stretched poles do not count extra.
+pub fn auto_exposure(env: &Environment) -> f64 {
+    let (mut acc, mut total) = (0.0f64, 0.0f64);
+    env.for_each_texel(|_, da, l| {
+        acc += da * (1e-4 + luminance(l) as f64).ln();
+        total += da;
+    });
+    0.18 / (acc / total).exp()
+}
+
+/// Relative error of an RGB value: `Σ|a − b| / Σ|b|` over channels.
+#[inline]
+pub fn relative_error(approx: [f64; 3], exact: [f64; 3]) -> f64 {
+    let num: f64 = (0..3).map(|c| (approx[c] - exact[c]).abs()).sum();
+    let den: f64 = exact.iter().map(|v| v.abs()).sum();
+    if den > 0.0 { num / den } else if num == 0.0 { 0.0 } else { f64::INFINITY }
+}
+
+/// Value at quantile q ∈ [0,1] (nearest rank) of unsorted data.
+pub fn quantile(values: &[f64], q: f64) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let idx = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
+    v[idx]
+}
+
+/// Summary of a set of query errors against the exact reference.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ErrorSummary {
+    pub count: usize,
+    pub median_rel: f64,
+    pub p99_rel: f64,
+    pub max_rel: f64,
+    /// Mean absolute 8-bit difference over queries and channels.
+    pub mean_8bit: f64,
+    pub max_8bit: u8,
+}
+
+impl ErrorSummary {
+    pub fn new(approx: &[[f64; 3]], exact: &[[f64; 3]], exposure: f64) -> Self {
+        assert_eq!(approx.len(), exact.len());
+        let rel: Vec<f64> = approx.iter().zip(exact).map(|(a, e)| relative_error(*a, *e)).collect();
+        let (mut sum8, mut max8) = (0u64, 0u8);
+        for (a, e) in approx.iter().zip(exact) {
+            for c in 0..3 {
+                let d = to_8bit(a[c], exposure).abs_diff(to_8bit(e[c], exposure));
+                sum8 += d as u64;
+                max8 = max8.max(d);
+            }
+        }
+        Self {
+            count: rel.len(),
+            median_rel: quantile(&rel, 0.5),
+            p99_rel: quantile(&rel, 0.99),
+            max_rel: rel.iter().cloned().fold(0.0, f64::max),
+            mean_8bit: sum8 as f64 / (3 * approx.len().max(1)) as f64,
+            max_8bit: max8,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_round_trip_and_known_points() {
+        for i in 0..=100 {
+            let x = i as f64 / 100.0;
+            assert!((srgb_eotf(srgb_oetf(x)) - x).abs() < 1e-12);
+        }
+        assert_eq!(to_8bit(1.0, 1.0), 255);
+        assert_eq!(to_8bit(0.0, 1.0), 0);
+        assert_eq!(to_8bit(0.18, 1.0), 118); // middle grey
+        assert_eq!(to_8bit(5.0, 1.0), 255); // clamped
+    }
+
+    #[test]
+    fn quantiles() {
+        let v: Vec<f64> = (1..=100).map(|i| i as f64).collect();
+        assert_eq!(quantile(&v, 0.5), 50.0);
+        assert_eq!(quantile(&v, 0.99), 99.0);
+        assert_eq!(quantile(&v, 1.0), 100.0);
+        assert_eq!(quantile(&v, 0.0), 1.0);
+    }
+}

@@ -1,0 +1,109 @@
+//! The exact reference (DESIGN §2): for every source texel j, at its centre
+//! direction ωⱼ with its exact solid angle ΔΩⱼ,
+//!
+//! ```text
+//! S(d, s) = (s+1)/(2π) Σⱼ Lⱼ ΔΩⱼ max(0, d·ωⱼ)^s
+//! ```
+//!
+//! accumulated in f64, nothing truncated, no pyramid. Rows whose every texel
+//! has `d·ω ≤ 0` contribute exactly zero and are skipped; nothing else is.
+
+use crate::dir;
+use crate::env::Environment;
+use crate::lobe;
+use crate::progress::Progress;
+use glam::DVec3;
+use rayon::prelude::*;
+
+pub struct ExactReference<'a> {
+    inner: Inner<'a>,
+}
+
+enum Inner<'a> {
+    LatLong { env: &'a crate::image::Image, rows: Vec<(f64, f64, f64)>, cols: Vec<(f64, f64)> },
+    Texels(Vec<(DVec3, [f64; 3])>),
+}
+
+impl<'a> ExactReference<'a> {
+    pub fn new(env: &'a Environment) -> Self {
+        let inner = match env {
+            Environment::LatLong(im) => {
+                let (w, h) = (im.width, im.height);
+                let rows = (0..h)
+                    .map(|y| {
+                        let (s, c) = dir::latlong_row_theta(y, h).sin_cos();
+                        (c, s, dir::latlong_texel_solid_angle(y, w, h))
+                    })
+                    .collect();
+                let cols = (0..w).map(|x| dir::latlong_col_phi(x, w).sin_cos()).map(|(s, c)| (c, s)).collect();
+                Inner::LatLong { env: im, rows, cols }
+            }
+            Environment::Cube(_) => {
+                let mut t = Vec::with_capacity(env.texel_count());
+                env.for_each_texel(|w, da, l| t.push((w, l.map(|v| v as f64 * da))));
+                Inner::Texels(t)
+            }
+        };
+        Self { inner }
+    }
+
+    /// `S(d, s)`, exactly; `d` need not be unit.
+    pub fn eval(&self, d: DVec3, s: f64) -> [f64; 3] {
+        let d = d.normalize();
+        let mut acc = [0.0f64; 3];
+        match &self.inner {
+            Inner::LatLong { env, rows, cols } => {
+                let ct = d.y.clamp(-1.0, 1.0);
+                let st = (1.0 - ct * ct).max(0.0).sqrt();
+                let (cpd, spd) = if st > 0.0 { (-d.z / st, d.x / st) } else { (1.0, 0.0) };
+                for (y, &(cr, sr, da)) in rows.iter().enumerate() {
+                    let a = ct * cr;
+                    let b = st * sr;
+                    if a + b <= 0.0 {
+                        continue; // every texel of the row has d·ω ≤ 0
+                    }
+                    let (bc, bs) = (b * cpd, b * spd);
+                    let row = &env.data[y * env.width..(y + 1) * env.width];
+                    let mut racc = [0.0f64; 3];
+                    for (l, &(cp, sp)) in row.iter().zip(cols) {
+                        let x = a + bc * cp + bs * sp;
+                        if x > 0.0 {
+                            let w = x.powf(s);
+                            racc[0] += w * l[0] as f64;
+                            racc[1] += w * l[1] as f64;
+                            racc[2] += w * l[2] as f64;
+                        }
+                    }
+                    for c in 0..3 {
+                        acc[c] += racc[c] * da;
+                    }
+                }
+            }
+            Inner::Texels(t) => {
+                for (w, l) in t {
+                    let x = d.dot(*w);
+                    if x > 0.0 {
+                        let p = x.powf(s);
+                        for c in 0..3 {
+                            acc[c] += p * l[c];
+                        }
+                    }
+                }
+            }
+        }
+        let k = lobe::normalization(s);
+        acc.map(|v| v * k)
+    }
+
+    /// Many queries `(d, s)`, all cores.
+    pub fn eval_many(&self, queries: &[(DVec3, f64)], progress: &dyn Progress) -> Vec<[f64; 3]> {
+        queries
+            .par_iter()
+            .map(|&(d, s)| {
+                let v = self.eval(d, s);
+                progress.inc(1);
+                v
+            })
+            .collect()
+    }
+}
