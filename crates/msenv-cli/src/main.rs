@@ -1,1 +1,49 @@
-fn main() { println!("msenv"); }
+//! `msenv`: multi-scale environment maps for glossy surfaces of varying roughness.
+
+mod bake;
+mod bench;
+mod common;
+mod info;
+mod probe;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "msenv", version, about = "Multi-scale environment maps: prefilter captured HDR light with the Phong lobe \
+at every roughness, store it as a 3-D volume or a cube mip chain, and check it against the exact reference.")]
+struct Cli {
+    /// Worker threads (default: all cores).
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Prefilter an environment into a multi-scale map (KTX2).
+    Bake(bake::Args),
+    /// Evaluate a map (or the exact reference) for given directions and shininess.
+    Probe(probe::Args),
+    /// Describe an environment image or a KTX2 map.
+    Info(info::Args),
+    /// Time the bake and measure its error against the exact reference.
+    Bench(bench::Args),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    if let Some(n) = cli.threads {
+        let _ = rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global();
+    }
+    let result = match cli.cmd {
+        Cmd::Bake(a) => bake::run(a),
+        Cmd::Probe(a) => probe::run(a),
+        Cmd::Info(a) => info::run(a),
+        Cmd::Bench(a) => bench::run(a),
+    };
+    if let Err(e) = result {
+        eprintln!("msenv: error: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -160,8 +160,27 @@ fn row_span<const CENTROID: bool>(
 }
 
 /// `S(d, s)` from one level over the cap `d·ω ≥ x_min`, normalised by the
-/// kept weights. `d` must be unit.
+/// kept weights. `d` must be unit. Runs the AVX2 build of the loop where the
+/// CPU has it (same arithmetic, no FMA contraction, so the same result).
 pub fn eval_level(level: &Level, d: DVec3, s: f64, x_min: f64) -> [f32; 3] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { eval_level_avx2(level, d, s, x_min) };
+        }
+    }
+    eval_level_impl(level, d, s, x_min)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn eval_level_avx2(level: &Level, d: DVec3, s: f64, x_min: f64) -> [f32; 3] {
+    eval_level_impl(level, d, s, x_min)
+}
+
+#[inline(always)]
+fn eval_level_impl(level: &Level, d: DVec3, s: f64, x_min: f64) -> [f32; 3] {
     let (w, h) = (level.width, level.height);
     let ct = d.y.clamp(-1.0, 1.0);
     let st = (1.0 - ct * ct).max(0.0).sqrt();

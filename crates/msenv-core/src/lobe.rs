@@ -69,18 +69,20 @@ pub fn fast_ln(x: f32) -> f32 {
 }
 
 /// `e^y` for `y ≤ 0` (clamped at −87), relative error ≲ 2e-7.
-/// `y·log₂e = n + f`, n integer (truncated towards zero), f ∈ (−1, 0];
-/// `2^f = e^{f ln 2}` by its Taylor series to degree 7 (|f ln 2| < 0.7).
+/// `y·log₂e = n + f` with n the nearest integer and `f ∈ [−½, ½]`; `2^f =
+/// e^{f ln 2}` by its Taylor series to degree 6 (`|f ln 2| ≤ 0.35`, next term
+/// < 5e-8); `2^n` is built from the bits of `n + 127 + 1.5·2²³`, whose low
+/// mantissa bits hold `n + 127` (float ops and one shift: no float→int
+/// conversion, so it vectorises on plain SSE2).
 #[inline(always)]
 pub fn fast_exp_neg(y: f32) -> f32 {
+    const MAGIC: f32 = 12_582_912.0 + 127.0; // 1.5·2²³ + exponent bias
     let t = y.max(-87.0) * LOG2E;
-    let n = t as i32; // trunc towards 0: n ≥ t, f ≤ 0
-    let u = (t - n as f32) * LN2;
-    let p = 1.0
-        + u * (1.0
-            + u * (0.5
-                + u * (1.0 / 6.0 + u * (1.0 / 24.0 + u * (1.0 / 120.0 + u * (1.0 / 720.0 + u * (1.0 / 5040.0)))))));
-    f32::from_bits(((n + 127) << 23) as u32) * p
+    let biased = t + MAGIC; // rounds t to the nearest integer, plus 127
+    let n = biased - MAGIC;
+    let u = (t - n) * LN2;
+    let p = 1.0 + u * (1.0 + u * (0.5 + u * (1.0 / 6.0 + u * (1.0 / 24.0 + u * (1.0 / 120.0 + u * (1.0 / 720.0))))));
+    f32::from_bits(biased.to_bits() << 23) * p
 }
 
 /// `x^s` for `0 < x ≤ 1`, `s ≥ 0`.

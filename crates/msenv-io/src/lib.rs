@@ -1,14 +1,16 @@
-pub fn add(left: u64, right: u64) -> u64 {
-    left + right
-}
+//! msenv-io: files in and out, thin adapters over well-kept crates.
+//!
+//! - `load`: Radiance HDR, OpenEXR, PNG, JPEG → `Environment` (lat-long,
+//!   horizontal/vertical cross, six faces), with sizes bounded before any
+//!   allocation and bad pixels repaired with one warning.
+//! - `ktx2`: the multi-scale map files (written by hand: no crate writes
+//!   KTX2; read back with validation of every offset and size).
+//! - `save`: EXR and PNG output, always through a temporary file and a rename.
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+pub mod error;
+pub mod ktx2;
+pub mod load;
+pub mod meta;
+pub mod save;
 
-    #[test]
-    fn it_works() {
-        let result = add(2, 2);
-        assert_eq!(result, 4);
-    }
-}
+pub use error::{Error, Result};

@@ -1,0 +1,318 @@
+//! `msenv bake`: environment → multi-scale map(s) on disk.
+
+use crate::common::{self, Bar, FormatArg, InputArgs, LayoutArg, QualityArg, RadiusArg};
+use anyhow::{Result, bail};
+use msenv_core::dir;
+use msenv_core::env::Environment;
+use msenv_core::filter::{Filter, Quality};
+use msenv_core::image::Image;
+use msenv_core::layout::{CubeChain, LevelMap, RadiusMap, Volume};
+use msenv_core::pixel::Format;
+use msenv_io::meta::{DIRECTIONS, MapMeta, ShininessMeta};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Environment: a lat-long panorama or cube cross (.hdr, .exr, .png, .jpg), or six
+    /// face files +X -X +Y -Y +Z -Z. Omitted: the embedded default (a CC0 sunset).
+    pub inputs: Vec<PathBuf>,
+    /// Output file. With --layout both, `NAME.cube.ktx2` and `NAME.volume.ktx2`
+    /// (a trailing .ktx2 is dropped first). Default: the input's stem, here.
+    #[arg(short, long)]
+    pub out: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "both")]
+    pub layout: LayoutArg,
+    /// Cube face size (default 256) or volume side (default 128); with
+    /// --layout both, use --cube-size / --volume-size.
+    #[arg(long)]
+    pub size: Option<usize>,
+    #[arg(long)]
+    pub cube_size: Option<usize>,
+    #[arg(long)]
+    pub volume_size: Option<usize>,
+    /// Cube mip levels (default 8, at most log2(size)+1).
+    #[arg(long)]
+    pub levels: Option<usize>,
+    /// Sharpest shininess stored (cube level 0 / the volume's outer shell).
+    /// Default: 2048 for the cube, 1024 for the volume.
+    #[arg(long)]
+    pub shininess_max: Option<f64>,
+    #[arg(long, value_enum, default_value = "default")]
+    pub quality: QualityArg,
+    #[arg(long, value_enum, default_value = "rgba16f")]
+    pub format: FormatArg,
+    /// Volume shininess↔radius function.
+    #[arg(long, value_enum, default_value = "sqrt")]
+    pub radius: RadiusArg,
+    /// Volume radius of s = 1 (the centre is singular: keep the roughest shell out).
+    #[arg(long, default_value_t = common::VOLUME_RHO_MIN)]
+    pub rho_min: f64,
+    /// Also write every level as EXR and a contact sheet PNG here.
+    #[arg(long)]
+    pub dump: Option<PathBuf>,
+    #[command(flatten)]
+    pub input: InputArgs,
+}
+
+/// The settings of one bake, resolved from arguments and defaults.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    pub quality: Quality,
+    pub format: Format,
+    pub cube: Option<(usize, LevelMap)>,
+    pub volume: Option<(usize, RadiusMap)>,
+}
+
+impl Plan {
+    pub fn defaults(layout: LayoutArg) -> Result<Self> {
+        let cube = matches!(layout, LayoutArg::Cube | LayoutArg::Both).then(|| {
+            (common::CUBE_SIZE, LevelMap::resolution_matched(common::CUBE_SIZE, common::CUBE_LEVELS, common::CUBE_S_MAX))
+        });
+        let volume = matches!(layout, LayoutArg::Volume | LayoutArg::Both).then(|| {
+            (
+                common::VOLUME_SIZE,
+                RadiusMap { kind: common::VOLUME_RADIUS, s_max: common::VOLUME_S_MAX, rho_min: common::VOLUME_RHO_MIN },
+            )
+        });
+        Ok(Plan { quality: Quality::Default, format: Format::Rgba16f, cube, volume })
+    }
+
+    fn from_args(a: &Args) -> Result<Self> {
+        let want_cube = matches!(a.layout, LayoutArg::Cube | LayoutArg::Both);
+        let want_vol = matches!(a.layout, LayoutArg::Volume | LayoutArg::Both);
+        if a.layout == LayoutArg::Both && a.size.is_some() {
+            bail!("--size is ambiguous with --layout both: use --cube-size and --volume-size");
+        }
+        let cube = if want_cube {
+            let size = a.cube_size.or(a.size).unwrap_or(common::CUBE_SIZE);
+            if !(1..=16384).contains(&size) {
+                bail!("cube size {size}: must be 1 to 16384");
+            }
+            let levels = a.levels.unwrap_or(common::CUBE_LEVELS.min(size.ilog2() as usize + 1));
+            Some((size, common::level_map(size, levels, a.shininess_max.unwrap_or(common::CUBE_S_MAX))?))
+        } else {
+            None
+        };
+        let volume = if want_vol {
+            let size = a.volume_size.or(a.size).unwrap_or(common::VOLUME_SIZE);
+            if !(2..=512).contains(&size) {
+                bail!("volume size {size}: must be 2 to 512");
+            }
+            Some((size, common::radius_map(a.radius, a.shininess_max.unwrap_or(common::VOLUME_S_MAX), a.rho_min)?))
+        } else {
+            None
+        };
+        Ok(Plan { quality: a.quality.quality(), format: a.format.format(), cube, volume })
+    }
+}
+
+pub fn meta(layout: &str, shininess: ShininessMeta, source: &str, size: (usize, usize), plan: &Plan, filter: &Filter) -> MapMeta {
+    MapMeta {
+        msenv: env!("CARGO_PKG_VERSION").into(),
+        layout: layout.into(),
+        quantity: "S(d,s) = (s+1)/(2pi) * integral over d.w>0 of L(w) (d.w)^s dw: linear radiance, the normalised \
+                   Phong lobe map; S(N,1) is irradiance/pi"
+            .into(),
+        directions: DIRECTIONS.into(),
+        shininess,
+        source: source.into(),
+        source_size: [size.0, size.1],
+        format: plan.format.name().into(),
+        quality: plan.quality.name().into(),
+        energy_dropped: filter.energy_dropped,
+        texels_per_sigma: filter.params.texels_per_sigma,
+    }
+}
+
+fn outputs(a: &Args, source_stem: &str) -> (Option<PathBuf>, Option<PathBuf>) {
+    let base = a.out.clone().unwrap_or_else(|| PathBuf::from(source_stem));
+    let strip = |p: &Path| -> PathBuf {
+        if p.extension().is_some_and(|e| e == "ktx2") { p.with_extension("") } else { p.to_path_buf() }
+    };
+    let with = |p: &Path, suffix: &str| -> PathBuf {
+        let mut s = strip(p).into_os_string();
+        s.push(suffix);
+        PathBuf::from(s)
+    };
+    match a.layout {
+        LayoutArg::Cube => (Some(if a.out.is_some() { base.clone() } else { with(&base, ".cube.ktx2") }), None),
+        LayoutArg::Volume => (None, Some(if a.out.is_some() { base.clone() } else { with(&base, ".volume.ktx2") })),
+        LayoutArg::Both => (Some(with(&base, ".cube.ktx2")), Some(with(&base, ".volume.ktx2"))),
+    }
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let plan = Plan::from_args(&a)?;
+    let t0 = Instant::now();
+    let loaded = common::load(&a.inputs, &a.input)?;
+    let t_load = t0.elapsed().as_secs_f64();
+    let stem = a
+        .inputs
+        .first()
+        .and_then(|p| p.file_stem())
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "sunset".into());
+    let (cube_out, vol_out) = outputs(&a, &stem);
+    for o in cube_out.iter().chain(vol_out.iter()) {
+        common::check_not_input(o, &a.inputs)?;
+    }
+    let t1 = Instant::now();
+    let ll = loaded.env.to_latlong();
+    let filter = Filter::new(&ll, plan.quality.params());
+    let t_pyr = t1.elapsed().as_secs_f64();
+    eprintln!(
+        "msenv: {} {}×{} ({}) loaded in {t_load:.3} s; pyramid of {} levels in {t_pyr:.3} s; truncation drops ε = {:.1e} of each lobe",
+        loaded.source,
+        loaded.file_size.0,
+        loaded.file_size.1,
+        loaded.env.kind(),
+        filter.pyramid.levels.len(),
+        filter.energy_dropped
+    );
+    let mut cube = None;
+    if let (Some((size, map)), Some(path)) = (plan.cube, cube_out.as_ref()) {
+        let bar = Bar::new(CubeChain::work_units(size, map.levels), "cube");
+        let t = Instant::now();
+        let chain = CubeChain::bake(&filter, size, map, &bar);
+        let dt = t.elapsed().as_secs_f64();
+        bar.finish();
+        let m = meta("cube", ShininessMeta::cube(&map), &loaded.source, loaded.file_size, &plan, &filter);
+        let bytes = msenv_io::ktx2::cube_bytes(&chain, plan.format, &m);
+        msenv_io::save::atomic_write(path, &bytes)?;
+        eprintln!(
+            "msenv: cube {size}² × {} levels (s = {:.4} … {:.4}, s = 1 at level {:.2}) filtered in {dt:.3} s → {} ({:.1} MiB)",
+            map.levels,
+            map.shininess(0),
+            map.shininess(map.levels - 1),
+            map.unit_level(),
+            path.display(),
+            common::mib(bytes.len() as u64)
+        );
+        cube = Some(chain);
+    }
+    let mut volume = None;
+    if let (Some((size, map)), Some(path)) = (plan.volume, vol_out.as_ref()) {
+        let bar = Bar::new(Volume::work_units(size), "volume");
+        let t = Instant::now();
+        let vol = Volume::bake(&filter, size, map, &bar);
+        let dt = t.elapsed().as_secs_f64();
+        bar.finish();
+        let m = meta("volume", ShininessMeta::volume(&map), &loaded.source, loaded.file_size, &plan, &filter);
+        let bytes = msenv_io::ktx2::volume_bytes(&vol, plan.format, &m);
+        msenv_io::save::atomic_write(path, &bytes)?;
+        eprintln!(
+            "msenv: volume {size}³ (s = 1 … {}, ρ {}) filtered in {dt:.3} s → {} ({:.1} MiB)",
+            map.s_max,
+            map.kind.name(),
+            path.display(),
+            common::mib(bytes.len() as u64)
+        );
+        volume = Some(vol);
+    }
+    if let Some(dir) = &a.dump {
+        dump(dir, &loaded.env, &filter, cube.as_ref(), volume.as_ref())?;
+    }
+    if let Some(peak) = common::peak_rss() {
+        let input = loaded.env.bytes() as u64;
+        let output = cube.as_ref().map_or(0, |c| c.bytes()) + volume.as_ref().map_or(0, |v| v.bytes());
+        eprintln!(
+            "msenv: peak memory {:.1} MiB = {:.2} × (decoded input {:.1} MiB + output {:.1} MiB)",
+            common::mib(peak),
+            peak as f64 / (input + output as u64) as f64,
+            common::mib(input),
+            common::mib(output as u64)
+        );
+    }
+    Ok(())
+}
+
+/// A cube level as a horizontal cross image (4n × 3n, unused cells black).
+pub fn faces_to_hcross(data: &[[f32; 3]], n: usize) -> Image {
+    let cells = [(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)];
+    let mut im = Image::new(4 * n, 3 * n);
+    for (f, &(cx, cy)) in cells.iter().enumerate() {
+        for j in 0..n {
+            for i in 0..n {
+                im.set(cx * n + i, cy * n + j, data[(f * n + j) * n + i]);
+            }
+        }
+    }
+    im
+}
+
+fn unwrap(w: usize, h: usize, f: impl Fn(msenv_core::DVec3) -> [f32; 3] + Sync) -> Image {
+    use rayon::prelude::*;
+    let mut im = Image::new(w, h);
+    im.data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (x, p) in row.iter_mut().enumerate() {
+            *p = f(dir::latlong_texel_dir(x, y, w, h));
+        }
+    });
+    im
+}
+
+/// `--dump`: every level as EXR, and a contact sheet (PNG): row 1 the source
+/// and its pyramid, row 2 the cube levels, row 3 the volume at the same
+/// shininess values, all unwrapped to lat-long at one exposure.
+fn dump(dir: &Path, env: &Environment, filter: &Filter, cube: Option<&CubeChain>, vol: Option<&Volume>) -> Result<()> {
+    let exposure = msenv_core::metrics::auto_exposure(env);
+    let ll = env.to_latlong();
+    msenv_io::save::write_exr(&dir.join("source.exr"), &ll)?;
+    let (tw, th) = (256, 128);
+    let mut rows: Vec<Vec<Image>> = vec![vec![]];
+    for (k, level) in filter.pyramid.levels.iter().enumerate() {
+        let im = level.to_image();
+        msenv_io::save::write_exr(&dir.join(format!("pyramid_{k}_{}x{}.exr", im.width, im.height)), &im)?;
+        let lenv = Environment::LatLong(im);
+        rows[0].push(unwrap(tw, th, |d| lenv.radiance_nearest(d)));
+    }
+    let shininess: Vec<f64> = match (cube, vol) {
+        (Some(c), _) => (0..c.map.levels).map(|k| c.map.shininess(k)).collect(),
+        (None, Some(v)) => (0..8).map(|k| v.map.s_max.powf(1.0 - k as f64 / 7.0)).collect(),
+        _ => vec![],
+    };
+    if let Some(c) = cube {
+        let mut row = vec![];
+        for k in 0..c.levels.len() {
+            let n = c.level_size(k);
+            msenv_io::save::write_exr(&dir.join(format!("cube_level_{k}_s{:.3}.exr", c.map.shininess(k))), &faces_to_hcross(&c.levels[k], n))?;
+            row.push(unwrap(tw, th, |d| c.sample_lod(d, k as f64)));
+        }
+        rows.push(row);
+    }
+    if let Some(v) = vol {
+        let mut row = vec![];
+        for &s in &shininess {
+            let im = unwrap(2 * tw, 2 * th, |d| v.sample(d, s));
+            msenv_io::save::write_exr(&dir.join(format!("volume_shell_s{s:.3}.exr")), &im)?;
+            row.push(unwrap(tw, th, |d| v.sample(d, s)));
+        }
+        rows.push(row);
+    }
+    let cols = rows.iter().map(Vec::len).max().unwrap_or(1);
+    let pad = 4;
+    let (sw, sh) = (cols * (tw + pad) + pad, rows.len() * (th + pad) + pad);
+    let mut sheet = vec![40u8; sw * sh * 3];
+    for (r, row) in rows.iter().enumerate() {
+        for (c, im) in row.iter().enumerate() {
+            let (ox, oy) = (pad + c * (tw + pad), pad + r * (th + pad));
+            for y in 0..th {
+                for x in 0..tw {
+                    let p = im.get(x, y);
+                    let o = ((oy + y) * sw + ox + x) * 3;
+                    for k in 0..3 {
+                        sheet[o + k] = msenv_core::metrics::to_8bit(p[k] as f64, exposure);
+                    }
+                }
+            }
+        }
+    }
+    let path = dir.join("contact_sheet.png");
+    msenv_io::save::write_png_rgb8(&path, sw, sh, &sheet)?;
+    eprintln!(
+        "msenv: dumped levels and {} (rows: source + pyramid; cube levels; volume at the cube's shininess values; exposure {exposure:.3})",
+        path.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,217 @@
+//! What the subcommands share: loading inputs, defaults, progress bars.
+
+use anyhow::{Context, Result, bail};
+use clap::ValueEnum;
+use indicatif::{ProgressBar, ProgressStyle};
+use msenv_core::filter::Quality;
+use msenv_core::layout::{LevelMap, RadiusKind, RadiusMap};
+use msenv_core::pixel::Format;
+use msenv_io::load::{LoadOptions, Loaded, Projection};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+/// The embedded default environment (assets/sunset.hdr, CC0).
+pub const DEFAULT_ENV_NAME: &str = "sunset.hdr";
+pub const DEFAULT_ENV: &[u8] = include_bytes!("../../../assets/sunset.hdr");
+
+/// Defaults, chosen by measurement (docs/PERFORMANCE.md).
+pub const CUBE_SIZE: usize = 256;
+pub const CUBE_LEVELS: usize = 8;
+pub const CUBE_S_MAX: f64 = 2048.0;
+pub const VOLUME_SIZE: usize = 128;
+pub const VOLUME_S_MAX: f64 = 1024.0;
+pub const VOLUME_RHO_MIN: f64 = 0.1;
+pub const VOLUME_RADIUS: RadiusKind = RadiusKind::Sqrt;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum LayoutArg {
+    Volume,
+    Cube,
+    Both,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum QualityArg {
+    Draft,
+    Default,
+    High,
+}
+
+impl QualityArg {
+    pub fn quality(self) -> Quality {
+        match self {
+            QualityArg::Draft => Quality::Draft,
+            QualityArg::Default => Quality::Default,
+            QualityArg::High => Quality::High,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum FormatArg {
+    Rgba16f,
+    Rgba32f,
+    Rgb9e5,
+    B10g11r11,
+}
+
+impl FormatArg {
+    pub fn format(self) -> Format {
+        match self {
+            FormatArg::Rgba16f => Format::Rgba16f,
+            FormatArg::Rgba32f => Format::Rgba32f,
+            FormatArg::Rgb9e5 => Format::Rgb9e5,
+            FormatArg::B10g11r11 => Format::B10g11r11,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ProjectionArg {
+    Latlong,
+    Hcross,
+    Vcross,
+    Faces,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RadiusArg {
+    Sqrt,
+    Log,
+}
+
+/// How to read environment inputs.
+#[derive(clap::Args, Clone, Debug)]
+pub struct InputArgs {
+    /// Layout of the input; detected from its shape when omitted
+    /// (2:1 lat-long, 4:3 horizontal cross, 3:4 vertical cross, six files = faces).
+    #[arg(long, value_enum)]
+    pub projection: Option<ProjectionArg>,
+    /// Refuse inputs whose header claims more pixels than this (checked before decoding).
+    #[arg(long, default_value_t = msenv_io::load::DEFAULT_MAX_PIXELS)]
+    pub max_pixels: u64,
+}
+
+impl InputArgs {
+    pub fn options(&self) -> LoadOptions {
+        let projection = self.projection.map(|p| match p {
+            ProjectionArg::Latlong => Projection::LatLong,
+            ProjectionArg::Hcross => Projection::HCross,
+            ProjectionArg::Vcross => Projection::VCross,
+            ProjectionArg::Faces => Projection::Faces,
+        });
+        LoadOptions { projection, max_pixels: self.max_pixels }
+    }
+}
+
+/// Loads the given files, or the embedded default when there are none;
+/// prints the loader's warnings.
+pub fn load(paths: &[PathBuf], input: &InputArgs) -> Result<Loaded> {
+    let loaded = if paths.is_empty() {
+        msenv_io::load::load_embedded(DEFAULT_ENV_NAME, DEFAULT_ENV)?
+    } else {
+        msenv_io::load::load_environment(paths, &input.options())?
+    };
+    for w in &loaded.warnings {
+        eprintln!("msenv: warning: {w}");
+    }
+    Ok(loaded)
+}
+
+pub fn level_map(size: usize, levels: usize, s_max: f64) -> Result<LevelMap> {
+    if levels == 0 || levels > (size.max(1).ilog2() as usize + 1) {
+        bail!("--levels {levels}: a {size}² cube has 1 to {} mip levels", size.max(1).ilog2() + 1);
+    }
+    check_s_max(s_max)?;
+    Ok(LevelMap::resolution_matched(size, levels, s_max))
+}
+
+pub fn radius_map(kind: RadiusArg, s_max: f64, rho_min: f64) -> Result<RadiusMap> {
+    check_s_max(s_max)?;
+    if !(0.0..0.9).contains(&rho_min) {
+        bail!("--rho-min {rho_min}: must be in [0, 0.9)");
+    }
+    let kind = match kind {
+        RadiusArg::Sqrt => RadiusKind::Sqrt,
+        RadiusArg::Log => RadiusKind::Log,
+    };
+    Ok(RadiusMap { kind, s_max, rho_min })
+}
+
+fn check_s_max(s_max: f64) -> Result<()> {
+    if !(s_max.is_finite() && s_max > 1.0 && s_max <= 1e7) {
+        bail!("--shininess-max {s_max}: must be in (1, 1e7]");
+    }
+    Ok(())
+}
+
+/// A progress bar on a terminal, nothing otherwise.
+pub struct Bar(pub ProgressBar);
+
+impl Bar {
+    pub fn new(total: u64, what: &str) -> Self {
+        let pb = if std::io::stderr().is_terminal() && std::env::var_os("MSENV_NO_PROGRESS").is_none() {
+            let pb = ProgressBar::new(total);
+            pb.set_style(
+                ProgressStyle::with_template("{msg:>12} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}")
+                    .unwrap()
+                    .progress_chars("=> "),
+            );
+            pb.set_message(what.to_string());
+            pb
+        } else {
+            ProgressBar::hidden()
+        };
+        Bar(pb)
+    }
+    pub fn finish(&self) {
+        self.0.finish_and_clear();
+    }
+}
+
+impl msenv_core::progress::Progress for Bar {
+    fn inc(&self, n: u64) {
+        self.0.inc(n);
+    }
+}
+
+/// Refuses to write over any input file.
+pub fn check_not_input(out: &Path, inputs: &[PathBuf]) -> Result<()> {
+    let canon = |p: &Path| std::fs::canonicalize(p).ok();
+    if let Some(o) = canon(out) {
+        for i in inputs {
+            if canon(i).as_deref() == Some(o.as_path()) {
+                bail!("{}: output would overwrite an input file", out.display());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Peak resident memory of this process so far (Linux `VmHWM`), in bytes.
+pub fn peak_rss() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+pub fn parse_vec3(s: &str) -> Result<msenv_core::DVec3> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .with_context(|| format!("direction {s:?}: expected three numbers x,y,z"))?;
+    if v.len() != 3 {
+        bail!("direction {s:?}: expected three numbers x,y,z");
+    }
+    let d = msenv_core::DVec3::new(v[0], v[1], v[2]);
+    if !(d.length() > 0.0 && d.is_finite()) {
+        bail!("direction {s:?}: must be finite and non-zero");
+    }
+    Ok(d.normalize())
+}
+
+pub fn mib(b: u64) -> f64 {
+    b as f64 / (1 << 20) as f64
+}

@@ -1,0 +1,71 @@
+//! `msenv info`: what a file holds.
+
+use crate::common::{self, InputArgs};
+use anyhow::Result;
+use msenv_io::ktx2::{IDENTIFIER, Ktx2};
+use std::io::Read;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// An environment image or a KTX2 map.
+    pub file: PathBuf,
+    #[command(flatten)]
+    pub input: InputArgs,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let mut head = [0u8; 12];
+    let is_ktx2 = std::fs::File::open(&a.file).and_then(|mut f| f.read_exact(&mut head)).is_ok() && head == IDENTIFIER;
+    if is_ktx2 { ktx2(&a) } else { environment(&a) }
+}
+
+fn ktx2(a: &Args) -> Result<()> {
+    let k = Ktx2::read_file(&a.file)?;
+    let kind = if k.faces == 6 { "cube map" } else if k.depth > 0 { "3-D texture" } else { "2-D texture" };
+    let format = k.format().map(|f| f.name().to_string()).unwrap_or_else(|| format!("vkFormat {}", k.vk_format));
+    println!("{}: KTX2 {kind}, {}×{}×{}, {format}, {} level(s), {} face(s)", a.file.display(), k.width, k.height, k.depth.max(1), k.levels.len(), k.faces);
+    let meta = k.meta().transpose().ok().flatten();
+    for (i, bytes) in k.levels.iter().enumerate() {
+        let dim = |v: u32| (v >> i).max(1);
+        let range = k.decode_level(i).ok().map(|t| {
+            t.iter().flatten().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)))
+        });
+        let s = meta.as_ref().and_then(|m| m.shininess.level_map()).map(|m| format!(", s = {:.4}", m.shininess(i))).unwrap_or_default();
+        match range {
+            Some((lo, hi)) => println!("  level {i}: {}×{}, {} bytes, values {lo} … {hi}{s}", dim(k.width), dim(k.height), bytes.len()),
+            None => println!("  level {i}: {}×{}, {} bytes{s}", dim(k.width), dim(k.height), bytes.len()),
+        }
+    }
+    for (key, value) in &k.kv {
+        if key == msenv_io::meta::KEY {
+            match serde_json::from_slice::<serde_json::Value>(value) {
+                Ok(v) => println!("  {key}: {}", serde_json::to_string_pretty(&v)?.replace('\n', "\n  ")),
+                Err(_) => println!("  {key}: (not valid JSON)"),
+            }
+        } else {
+            match std::str::from_utf8(value) {
+                Ok(t) => println!("  {key}: {t}"),
+                Err(_) => println!("  {key}: {} bytes of binary data", value.len()),
+            }
+        }
+    }
+    Ok(())
+}
+
+fn environment(a: &Args) -> Result<()> {
+    let loaded = common::load(std::slice::from_ref(&a.file), &a.input)?;
+    let env = &loaded.env;
+    let (lo, hi) = env.value_range();
+    let mean = env.mean();
+    let (w, h) = loaded.file_size;
+    let layout = match env {
+        msenv_core::env::Environment::LatLong(_) => "lat-long".to_string(),
+        msenv_core::env::Environment::Cube(c) => format!("cube, {}² faces", c.size),
+    };
+    println!("{}: {w}×{h}, {layout}", a.file.display());
+    println!("  values {lo} … {hi}");
+    println!("  mean radiance (solid-angle weighted) {:.5} {:.5} {:.5}", mean[0], mean[1], mean[2]);
+    println!("  auto exposure (log-average luminance → 0.18) {:.4}", msenv_core::metrics::auto_exposure(env));
+    Ok(())
+}

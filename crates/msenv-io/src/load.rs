@@ -1,0 +1,304 @@
+//! Reading environments.
+//!
+//! Formats: Radiance `.hdr` (run-length and flat, via `image`), OpenEXR (what
+//! the `exr` crate decodes), PNG and JPEG (8/16-bit, sRGB decoded to linear).
+//! Layouts: lat-long (2:1), horizontal cross (4:3), vertical cross (3:4), six
+//! face files — detected from the shape, or given.
+
+use crate::error::{Error, Result};
+use msenv_core::env::Environment;
+use msenv_core::image::{CubeFaces, Image};
+use msenv_core::metrics::srgb_eotf;
+use std::path::{Path, PathBuf};
+
+/// The default bound on decoded pixels per input file: a 16K lat-long
+/// (16384×8192 = 2²⁷). Checked against the header before anything is allocated.
+pub const DEFAULT_MAX_PIXELS: u64 = 1 << 27;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Projection {
+    LatLong,
+    HCross,
+    VCross,
+    Faces,
+}
+
+impl Projection {
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "latlong" => Some(Self::LatLong),
+            "hcross" => Some(Self::HCross),
+            "vcross" => Some(Self::VCross),
+            "faces" => Some(Self::Faces),
+            _ => None,
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct LoadOptions {
+    pub projection: Option<Projection>,
+    pub max_pixels: u64,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        Self { projection: None, max_pixels: DEFAULT_MAX_PIXELS }
+    }
+}
+
+/// A decoded environment with what the user should hear about it.
+pub struct Loaded {
+    pub env: Environment,
+    pub warnings: Vec<String>,
+    /// Source file name(s), for metadata.
+    pub source: String,
+    pub file_size: (usize, usize),
+}
+
+/// Loads one panorama / cross, or six face files (+X, −X, +Y, −Y, +Z, −Z).
+pub fn load_environment(paths: &[PathBuf], opts: &LoadOptions) -> Result<Loaded> {
+    let faces = matches!(opts.projection, Some(Projection::Faces)) || paths.len() == 6;
+    if faces {
+        if paths.len() != 6 {
+            return Err(Error::Other(format!(
+                "--projection faces needs six files in the order +X -X +Y -Y +Z -Z, got {}",
+                paths.len()
+            )));
+        }
+        return load_faces(paths, opts);
+    }
+    if paths.len() != 1 {
+        return Err(Error::Other(format!(
+            "expected one environment file (or six face files), got {}",
+            paths.len()
+        )));
+    }
+    let path = &paths[0];
+    let mut warnings = vec![];
+    let im = load_image(path, opts.max_pixels, &mut warnings)?;
+    let (w, h) = (im.width, im.height);
+    let proj = match opts.projection {
+        Some(p) => p,
+        None if w == 2 * h => Projection::LatLong,
+        None if 3 * w == 4 * h => Projection::HCross,
+        None if 4 * w == 3 * h => Projection::VCross,
+        None => {
+            return Err(Error::file(
+                path,
+                format!(
+                    "is {w}×{h}, which fits no environment layout: accepted shapes are 2:1 (lat-long), \
+                     4:3 (horizontal cube cross), 3:4 (vertical cube cross), or six square face files; \
+                     pass --projection latlong|hcross|vcross to say how to read it"
+                ),
+            ))
+        }
+    };
+    let mut env = match proj {
+        Projection::LatLong => Environment::LatLong(im),
+        Projection::HCross | Projection::VCross => Environment::Cube(cross_to_faces(path, &im, proj)?),
+        Projection::Faces => unreachable!(),
+    };
+    sanitize(&mut env, path, &mut warnings);
+    Ok(Loaded { env, warnings, source: file_name(path), file_size: (w, h) })
+}
+
+fn file_name(p: &Path) -> String {
+    p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| p.display().to_string())
+}
+
+fn sanitize(env: &mut Environment, path: &Path, warnings: &mut Vec<String>) {
+    let bad = env.sanitize();
+    if bad > 0 {
+        warnings.push(format!("{}: {bad} pixels had NaN, ±Inf or negative values; set to 0", path.display()));
+    }
+}
+
+fn load_faces(paths: &[PathBuf], opts: &LoadOptions) -> Result<Loaded> {
+    let mut warnings = vec![];
+    let mut faces: Vec<Image> = vec![];
+    for p in paths {
+        let im = load_image(p, opts.max_pixels, &mut warnings)?;
+        if im.width != im.height {
+            return Err(Error::file(p, format!("is {}×{}: a cube face must be square", im.width, im.height)));
+        }
+        if let Some(first) = faces.first()
+            && first.width != im.width
+        {
+            return Err(Error::file(p, format!("is {}² but the first face is {}²", im.width, first.width)));
+        }
+        faces.push(im);
+    }
+    let n = faces[0].width;
+    let mut cube = CubeFaces::new(n);
+    for (f, im) in faces.iter().enumerate() {
+        cube.face_mut(f).copy_from_slice(&im.data);
+    }
+    let mut env = Environment::Cube(cube);
+    sanitize(&mut env, &paths[0], &mut warnings);
+    let source = paths.iter().map(|p| file_name(p)).collect::<Vec<_>>().join(",");
+    Ok(Loaded { env, warnings, source, file_size: (n, n) })
+}
+
+/// Cuts a cross into faces. Horizontal (4:3): `+Y` above `+Z`; the middle row
+/// is `−X +Z +X −Z`; `−Y` below `+Z`. Vertical (3:4): the same top three rows
+/// with `−Z` below `−Y`, turned 180°. With Vulkan face orientation the
+/// unfolded faces meet without flips.
+fn cross_to_faces(path: &Path, im: &Image, proj: Projection) -> Result<CubeFaces> {
+    let (n, cells): (usize, [(usize, usize, bool); 6]) = match proj {
+        Projection::HCross => {
+            if 3 * im.width != 4 * im.height {
+                return Err(Error::file(path, format!("is {}×{}: a horizontal cross is 4:3", im.width, im.height)));
+            }
+            (im.width / 4, [(2, 1, false), (0, 1, false), (1, 0, false), (1, 2, false), (1, 1, false), (3, 1, false)])
+        }
+        _ => {
+            if 4 * im.width != 3 * im.height {
+                return Err(Error::file(path, format!("is {}×{}: a vertical cross is 3:4", im.width, im.height)));
+            }
+            (im.width / 3, [(2, 1, false), (0, 1, false), (1, 0, false), (1, 2, false), (1, 1, false), (1, 3, true)])
+        }
+    };
+    if n == 0 {
+        return Err(Error::file(path, "is too small for a cube cross"));
+    }
+    let mut cube = CubeFaces::new(n);
+    for (f, &(cx, cy, rotated)) in cells.iter().enumerate() {
+        let face = cube.face_mut(f);
+        for j in 0..n {
+            for i in 0..n {
+                let (si, sj) = if rotated { (n - 1 - i, n - 1 - j) } else { (i, j) };
+                face[j * n + i] = im.get(cx * n + si, cy * n + sj);
+            }
+        }
+    }
+    Ok(cube)
+}
+
+fn check_size(path: &Path, w: u64, h: u64, max_pixels: u64) -> Result<()> {
+    if w == 0 || h == 0 {
+        return Err(Error::file(path, format!("header says {w}×{h} pixels: empty image")));
+    }
+    if w.saturating_mul(h) > max_pixels {
+        return Err(Error::file(
+            path,
+            format!(
+                "header says {w}×{h} pixels, more than the limit of {max_pixels} (about {} MiB decoded); \
+                 raise it with --max-pixels if the file is genuine",
+                max_pixels * 12 / (1 << 20)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn sniff(path: &Path) -> Result<[u8; 16]> {
+    use std::io::Read;
+    let mut f = std::fs::File::open(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
+    let mut head = [0u8; 16];
+    let mut n = 0;
+    while n < head.len() {
+        match f.read(&mut head[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) => return Err(Error::file(path, format!("cannot read: {e}"))),
+        }
+    }
+    if n == 0 {
+        return Err(Error::file(path, "is empty (0 bytes)"));
+    }
+    Ok(head)
+}
+
+/// Decodes any supported image to linear RGB f32.
+pub fn load_image(path: &Path, max_pixels: u64, warnings: &mut Vec<String>) -> Result<Image> {
+    let head = sniff(path)?;
+    if head[..4] == [0x76, 0x2f, 0x31, 0x01] {
+        return load_exr(path, max_pixels);
+    }
+    let _ = warnings;
+    let reader = || -> Result<image::ImageReader<std::io::BufReader<std::fs::File>>> {
+        image::ImageReader::open(path)
+            .map_err(|e| Error::file(path, format!("cannot open: {e}")))?
+            .with_guessed_format()
+            .map_err(|e| Error::file(path, format!("cannot read: {e}")))
+    };
+    let format = reader()?.format().ok_or_else(|| {
+        Error::file(path, "is not a Radiance HDR, OpenEXR, PNG or JPEG file (unrecognised contents)")
+    })?;
+    let (w, h) = reader()?
+        .into_dimensions()
+        .map_err(|e| Error::file(path, format!("bad {format:?} header: {e}")))?;
+    check_size(path, w as u64, h as u64, max_pixels)?;
+    let mut r = reader()?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(w);
+    limits.max_image_height = Some(h);
+    limits.max_alloc = Some((max_pixels * 32).max(1 << 20));
+    r.limits(limits);
+    let decoded = r.decode().map_err(|e| Error::file(path, format!("cannot decode {format:?}: {e}")))?;
+    let srgb = matches!(format, image::ImageFormat::Png | image::ImageFormat::Jpeg);
+    let rgb = decoded.into_rgb32f();
+    let (w, h) = (rgb.width() as usize, rgb.height() as usize);
+    let raw = rgb.into_raw();
+    let data = raw
+        .chunks_exact(3)
+        .map(|c| if srgb { [c[0], c[1], c[2]].map(|v| srgb_eotf(v as f64) as f32) } else { [c[0], c[1], c[2]] })
+        .collect();
+    Ok(Image { width: w, height: h, data })
+}
+
+fn load_exr(path: &Path, max_pixels: u64) -> Result<Image> {
+    use exr::prelude::{read, Compression, ReadChannels, ReadLayers};
+    let meta = exr::meta::MetaData::read_from_file(path, false)
+        .map_err(|e| Error::file(path, format!("not a readable OpenEXR file: {e}")))?;
+    let header = meta.headers.first().ok_or_else(|| Error::file(path, "OpenEXR file has no image part"))?;
+    let size = header.layer_size;
+    check_size(path, size.width() as u64, size.height() as u64, max_pixels)?;
+    let compression = header.compression;
+    if matches!(compression, Compression::DWAA(_) | Compression::DWAB(_)) {
+        return Err(Error::file(
+            path,
+            format!(
+                "uses {compression:?} compression, which this build's OpenEXR decoder does not support; \
+                 convert it first, e.g. `oiiotool {0} --compression zip -o out.exr` or \
+                 `exrmaketiled`/`exrenvmap` from OpenEXR, or save it from your HDR tool with ZIP or PIZ",
+                path.display()
+            )
+            .replace("DWAA(None)", "DWAA")
+            .replace("DWAB(None)", "DWAB"),
+        ));
+    }
+    let names: Vec<String> = header.channels.list.iter().map(|c| c.name.to_string()).collect();
+    if !["R", "G", "B"].iter().all(|c| names.iter().any(|n| n == c)) {
+        return Err(Error::file(path, format!("OpenEXR file has channels {names:?}; an environment needs R, G and B")));
+    }
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgb_channels(
+            |res, _| Image::new(res.width(), res.height()),
+            |im: &mut Image, pos, (r, g, b): (f32, f32, f32)| im.set(pos.x(), pos.y(), [r, g, b]),
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| Error::file(path, format!("cannot decode OpenEXR: {e}")))?;
+    Ok(image.layer_data.channel_data.pixels)
+}
+
+/// Decodes an in-memory HDR/PNG/JPEG lat-long panorama (the embedded default).
+pub fn load_embedded(name: &str, bytes: &[u8]) -> Result<Loaded> {
+    let path = Path::new(name);
+    let r = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| Error::file(path, format!("cannot read: {e}")))?;
+    let decoded = r.decode().map_err(|e| Error::file(path, format!("cannot decode: {e}")))?;
+    let rgb = decoded.into_rgb32f();
+    let (w, h) = (rgb.width() as usize, rgb.height() as usize);
+    let data = rgb.into_raw().chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    let mut env = Environment::LatLong(Image { width: w, height: h, data });
+    let mut warnings = vec![];
+    sanitize(&mut env, path, &mut warnings);
+    Ok(Loaded { env, warnings, source: name.to_string(), file_size: (w, h) })
+}

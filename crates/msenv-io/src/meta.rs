@@ -1,0 +1,83 @@
+//! The JSON metadata msenv writes into every map (KTX2 key `msenv`): enough
+//! to sample the map in any shader without msenv.
+
+use msenv_core::layout::{LevelMap, RadiusKind, RadiusMap};
+use serde::{Deserialize, Serialize};
+
+pub const KEY: &str = "msenv";
+
+pub const DIRECTIONS: &str = "World frame right-handed, +Y up. Lat-long: u=(x+0.5)/W, v=(y+0.5)/H, \
+theta=pi*v from +Y, phi=2*pi*(u-0.5), w=(sin(theta)sin(phi), cos(theta), -sin(theta)cos(phi)): \
+image centre looks at -Z, right half is +X. Cube faces in Vulkan/KTX2 order +X,-X,+Y,-Y,+Z,-Z \
+with Vulkan face orientation (sample with the direction itself). Volume: texcoord \
+t = 0.5 + 0.5*rho(s)*d, d the unit reflection direction; voxel (i,j,k), i fastest, has centre \
+p = 2*((i,j,k)+0.5)/N - 1 and holds S(p/|p|, rho^-1(|p|)); voxels farther than 1+2*sqrt(3)/N \
+from the centre are never fetched and hold 0.";
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct MapMeta {
+    /// msenv version that wrote the file.
+    pub msenv: String,
+    /// "cube" or "volume".
+    pub layout: String,
+    /// What each texel holds.
+    pub quantity: String,
+    pub directions: String,
+    /// The shininess mapping.
+    pub shininess: ShininessMeta,
+    /// Source file name(s) and their pixel size.
+    pub source: String,
+    pub source_size: [usize; 2],
+    pub format: String,
+    pub quality: String,
+    /// Fraction of lobe energy dropped by truncation.
+    pub energy_dropped: f64,
+    pub texels_per_sigma: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "function")]
+pub enum ShininessMeta {
+    /// `lod(s) = clamp(ln(s_max/s)/ln(ratio), 0, levels-1)`; level k holds `s_max/ratio^k`.
+    #[serde(rename = "lod = clamp(ln(s_max / s) / ln(ratio), 0, levels - 1)")]
+    CubeLevels { s_max: f64, ratio: f64, levels: usize, level_shininess: Vec<f64> },
+    /// `rho(s) = rho_min + (1 - rho_min) * g(s)`, s clamped to [1, s_max].
+    #[serde(rename = "rho = rho_min + (1 - rho_min) * g(clamp(s, 1, s_max))")]
+    VolumeRadius {
+        /// "sqrt": g = (sqrt(s)-1)/(sqrt(s_max)-1); "log": g = ln(s)/ln(s_max).
+        g: String,
+        s_max: f64,
+        rho_min: f64,
+    },
+}
+
+impl ShininessMeta {
+    pub fn cube(map: &LevelMap) -> Self {
+        ShininessMeta::CubeLevels {
+            s_max: map.s_max,
+            ratio: map.ratio,
+            levels: map.levels,
+            level_shininess: (0..map.levels).map(|k| map.shininess(k)).collect(),
+        }
+    }
+
+    pub fn volume(map: &RadiusMap) -> Self {
+        ShininessMeta::VolumeRadius { g: map.kind.name().into(), s_max: map.s_max, rho_min: map.rho_min }
+    }
+
+    pub fn level_map(&self) -> Option<LevelMap> {
+        match *self {
+            ShininessMeta::CubeLevels { s_max, ratio, levels, .. } => Some(LevelMap { s_max, ratio, levels }),
+            _ => None,
+        }
+    }
+
+    pub fn radius_map(&self) -> Option<RadiusMap> {
+        match self {
+            ShininessMeta::VolumeRadius { g, s_max, rho_min } => {
+                Some(RadiusMap { kind: RadiusKind::from_name(g)?, s_max: *s_max, rho_min: *rho_min })
+            }
+            _ => None,
+        }
+    }
+}
