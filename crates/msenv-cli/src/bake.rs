@@ -227,20 +227,6 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
-/// A cube level as a horizontal cross image (4n × 3n, unused cells black).
-pub fn faces_to_hcross(data: &[[f32; 3]], n: usize) -> Image {
-    let cells = [(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)];
-    let mut im = Image::new(4 * n, 3 * n);
-    for (f, &(cx, cy)) in cells.iter().enumerate() {
-        for j in 0..n {
-            for i in 0..n {
-                im.set(cx * n + i, cy * n + j, data[(f * n + j) * n + i]);
-            }
-        }
-    }
-    im
-}
-
 fn unwrap(w: usize, h: usize, f: impl Fn(msenv_core::DVec3) -> [f32; 3] + Sync) -> Image {
     use rayon::prelude::*;
     let mut im = Image::new(w, h);
@@ -276,7 +262,7 @@ fn dump(dir: &Path, env: &Environment, filter: &Filter, cube: Option<&CubeChain>
         let mut row = vec![];
         for k in 0..c.levels.len() {
             let n = c.level_size(k);
-            msenv_io::save::write_exr(&dir.join(format!("cube_level_{k}_s{:.3}.exr", c.map.shininess(k))), &faces_to_hcross(&c.levels[k], n))?;
+            msenv_io::save::write_exr(&dir.join(format!("cube_level_{k}_s{:.3}.exr", c.map.shininess(k))), &msenv_core::image::faces_to_hcross(&c.levels[k], n))?;
             row.push(unwrap(tw, th, |d| c.sample_lod(d, k as f64)));
         }
         rows.push(row);

@@ -105,21 +105,31 @@ impl Filter {
 
 const LANES: usize = 8;
 
+/// Grows `[c0, c1)` to a multiple of `LANES` texels inside `[0, w)` where it can.
+#[inline]
+fn widen_to_lanes((c0, c1): (usize, usize), w: usize) -> (usize, usize) {
+    let want = (c1 - c0).div_ceil(LANES) * LANES;
+    let c1n = (c0 + want).min(w);
+    let c0n = c1n.saturating_sub(want).min(c0);
+    (c0n, c1n)
+}
+
 /// Sums `w·L` and `w` over one contiguous run of columns, `w = x^s` where
 /// `x = d·ω ≥ x_min`, else 0. At level 0 (`CENTROID = false`) `ω` is the
-/// texel centre and `x = a + bc·cos φ + bs·sin φ`; at coarser levels `ω` is
-/// the texel's power centroid and `x = d·ω`. Written as fixed-width lanes so
+/// texel centre and `1 − x = a − bc·cos φ − bs·sin φ` (`a` = 1 − A); at
+/// coarser levels `ω` is the texel's power centroid and `1 − x = 1 − d·ω`.
+/// `NEAR` (the cap has `1 − x ≤ 0.1`) takes `ln x` from its series in
+/// `1 − x`; otherwise the general `fast_ln`. Written as fixed-width lanes so
 /// the compiler vectorises it.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn row_span<const CENTROID: bool>(
+fn row_span<const CENTROID: bool, const NEAR: bool>(
     level: &Level,
     start: usize,
     (c0, c1): (usize, usize),
     (a, bc, bs): (f32, f32, f32),
     d: [f32; 3],
     s: f32,
-    x_min: f32,
+    q_max: f32,
 ) -> [f32; 4] {
     let (cp, sp) = if CENTROID {
         (&level.wx[start + c0..start + c1], &level.wy[start + c0..start + c1])
@@ -130,15 +140,21 @@ fn row_span<const CENTROID: bool>(
     let r = &level.r[start + c0..start + c1];
     let g = &level.g[start + c0..start + c1];
     let b = &level.b[start + c0..start + c1];
+    let one_minus_x = |p: f32, q: f32, z: f32| {
+        if CENTROID { 1.0 - (d[0] * p + d[1] * q + d[2] * z) } else { a - bc * p - bs * q }
+    };
+    let weight = |q: f32| {
+        let ln = if NEAR { lobe::ln_one_minus(q) } else { lobe::fast_ln(1.0 - q) };
+        let w = lobe::fast_exp_neg(s * ln);
+        if q < q_max { w } else { 0.0 }
+    };
     let mut acc = [[0.0f32; LANES]; 4];
     let n = cp.len() / LANES * LANES;
-    let lane = |x: f32| if x > x_min { lobe::fast_pow(x, s) } else { 0.0 };
-    let cosine = |p: f32, q: f32, z: f32| if CENTROID { d[0] * p + d[1] * q + d[2] * z } else { a + bc * p + bs * q };
     for k in (0..n).step_by(LANES) {
         let (cp, sp, wz) = (&cp[k..k + LANES], &sp[k..k + LANES], &wz[k..k + LANES]);
         let (r, g, b) = (&r[k..k + LANES], &g[k..k + LANES], &b[k..k + LANES]);
         for l in 0..LANES {
-            let w = lane(cosine(cp[l], sp[l], wz[l]));
+            let w = weight(one_minus_x(cp[l], sp[l], wz[l]));
             acc[0][l] += w * r[l];
             acc[1][l] += w * g[l];
             acc[2][l] += w * b[l];
@@ -147,7 +163,7 @@ fn row_span<const CENTROID: bool>(
     }
     let mut out = [0.0f32; 4];
     for k in n..cp.len() {
-        let w = lane(cosine(cp[k], sp[k], wz[k]));
+        let w = weight(one_minus_x(cp[k], sp[k], wz[k]));
         out[0] += w * r[k];
         out[1] += w * g[k];
         out[2] += w * b[k];
@@ -194,6 +210,8 @@ fn eval_level_impl(level: &Level, d: DVec3, s: f64, x_min: f64) -> [f32; 3] {
     let r0 = (row_of(theta_d - theta_c).ceil() as i64 - 1).max(0) as usize;
     let r1 = ((row_of(theta_d + theta_c).floor() as i64 + 1).max(0) as usize).min(h - 1);
     let centroid = !level.wx.is_empty();
+    let q_max = 1.0 - x_min;
+    let near = q_max <= 0.1;
     let df = [d.x as f32, d.y as f32, d.z as f32];
     let mut acc = [0.0f64; 4];
     for row in r0..=r1 {
@@ -239,11 +257,17 @@ fn eval_level_impl(level: &Level, d: DVec3, s: f64, x_min: f64) -> [f32; 3] {
         let (bc, bs) = ((b * cpd) as f32, (b * spd) as f32);
         let mut row_acc = [0.0f32; 4];
         for &span in &spans[..nspans] {
-            let abc = (a as f32, bc, bs);
-            let part = if centroid {
-                row_span::<true>(level, row * w, span, abc, df, s as f32, x_min as f32)
-            } else {
-                row_span::<false>(level, row * w, span, abc, df, s as f32, x_min as f32)
+            // Widen to whole lanes (the cap test zeroes the extra texels):
+            // a cap is often 20–40 texels wide, and a scalar tail of up to 7
+            // texels would cost as much as the vector body.
+            let span = widen_to_lanes(span, w);
+            let abc = ((1.0 - a) as f32, bc, bs);
+            let (sf, qm) = (s as f32, q_max as f32);
+            let part = match (centroid, near) {
+                (true, true) => row_span::<true, true>(level, row * w, span, abc, df, sf, qm),
+                (true, false) => row_span::<true, false>(level, row * w, span, abc, df, sf, qm),
+                (false, true) => row_span::<false, true>(level, row * w, span, abc, df, sf, qm),
+                (false, false) => row_span::<false, false>(level, row * w, span, abc, df, sf, qm),
             };
             for k in 0..4 {
                 row_acc[k] += part[k];

@@ -98,3 +98,22 @@ impl CubeFaces {
 pub fn luminance(c: [f32; 3]) -> f32 {
     0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
 }
+
+/// Cells of a horizontal cross (4×3 cells of n²): `+Y` above `+Z`; the middle
+/// row is `−X +Z +X −Z`; `−Y` below `+Z`. With Vulkan face orientation the
+/// unfolded faces meet without flips. Indexed by face (Vulkan order).
+pub const HCROSS_CELLS: [(usize, usize); 6] = [(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)];
+
+/// Six faces (`6·n²` texels, Vulkan order) as a horizontal cross image
+/// (4n × 3n, unused cells black).
+pub fn faces_to_hcross(data: &[[f32; 3]], n: usize) -> Image {
+    let mut im = Image::new(4 * n, 3 * n);
+    for (f, &(cx, cy)) in HCROSS_CELLS.iter().enumerate() {
+        for j in 0..n {
+            for i in 0..n {
+                im.set(cx * n + i, cy * n + j, data[(f * n + j) * n + i]);
+            }
+        }
+    }
+    im
+}

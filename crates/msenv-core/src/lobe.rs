@@ -85,6 +85,16 @@ pub fn fast_exp_neg(y: f32) -> f32 {
     f32::from_bits(biased.to_bits() << 23) * p
 }
 
+/// `ln(1 − q)` for `0 ≤ q ≤ 0.1`: `−q(1 + q/2 + q²/3 + q³/4 + q⁴/5)`; the
+/// first omitted term is `q⁶/6`, a relative error ≤ 2e-6 (and `s·ln` is at
+/// most ln(1/ε) ≈ 30 inside a truncated lobe, so ≤ 6e-5 in the exponent).
+/// No division, no bit tricks: the cheap form for sharp lobes, whose cap has
+/// `1 − x ≤ 0.1`.
+#[inline(always)]
+pub fn ln_one_minus(q: f32) -> f32 {
+    -q * (1.0 + q * (0.5 + q * (1.0 / 3.0 + q * (0.25 + q * 0.2))))
+}
+
 /// `x^s` for `0 < x ≤ 1`, `s ≥ 0`.
 #[inline(always)]
 pub fn fast_pow(x: f32, s: f32) -> f32 {

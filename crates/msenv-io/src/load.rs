@@ -150,7 +150,7 @@ fn cross_to_faces(path: &Path, im: &Image, proj: Projection) -> Result<CubeFaces
             if 3 * im.width != 4 * im.height {
                 return Err(Error::file(path, format!("is {}×{}: a horizontal cross is 4:3", im.width, im.height)));
             }
-            (im.width / 4, [(2, 1, false), (0, 1, false), (1, 0, false), (1, 2, false), (1, 1, false), (3, 1, false)])
+            (im.width / 4, msenv_core::image::HCROSS_CELLS.map(|(x, y)| (x, y, false)))
         }
         _ => {
             if 4 * im.width != 3 * im.height {
@@ -217,6 +217,10 @@ pub fn load_image(path: &Path, max_pixels: u64, warnings: &mut Vec<String>) -> R
         return load_exr(path, max_pixels);
     }
     let _ = warnings;
+    let known = head.starts_with(b"#?") || head.starts_with(b"\x89PNG") || head.starts_with(&[0xFF, 0xD8, 0xFF]);
+    if !known {
+        return Err(Error::file(path, "is not a Radiance HDR, OpenEXR, PNG or JPEG file (unrecognised contents)"));
+    }
     let reader = || -> Result<image::ImageReader<std::io::BufReader<std::fs::File>>> {
         image::ImageReader::open(path)
             .map_err(|e| Error::file(path, format!("cannot open: {e}")))?
