@@ -43,8 +43,8 @@ impl Quality {
     pub fn params(self) -> FilterParams {
         match self {
             Quality::Draft => FilterParams { texels_per_sigma: 1.5, truncation_tolerance: 1e-2 },
-            Quality::Default => FilterParams { texels_per_sigma: 2.5, truncation_tolerance: 1e-3 },
-            Quality::High => FilterParams { texels_per_sigma: 4.0, truncation_tolerance: 1e-4 },
+            Quality::Default => FilterParams { texels_per_sigma: 2.5, truncation_tolerance: 1e-2 },
+            Quality::High => FilterParams { texels_per_sigma: 4.0, truncation_tolerance: 1e-3 },
         }
     }
     pub fn name(self) -> &'static str {
