@@ -43,7 +43,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "rgba16f")]
     pub format: FormatArg,
     /// Volume shininess↔radius function.
-    #[arg(long, value_enum, default_value = "sqrt")]
+    #[arg(long, value_enum, default_value = "log")]
     pub radius: RadiusArg,
     /// Volume radius of s = 1 (the centre is singular: keep the roughest shell out).
     #[arg(long, default_value_t = common::VOLUME_RHO_MIN)]

@@ -20,8 +20,8 @@ pub const CUBE_LEVELS: usize = 8;
 pub const CUBE_S_MAX: f64 = 2048.0;
 pub const VOLUME_SIZE: usize = 128;
 pub const VOLUME_S_MAX: f64 = 1024.0;
-pub const VOLUME_RHO_MIN: f64 = 0.1;
-pub const VOLUME_RADIUS: RadiusKind = RadiusKind::Sqrt;
+pub const VOLUME_RHO_MIN: f64 = 0.15;
+pub const VOLUME_RADIUS: RadiusKind = RadiusKind::Log;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum LayoutArg {

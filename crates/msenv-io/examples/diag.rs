@@ -23,10 +23,13 @@ fn main() {
     let f = Filter::new(&ll, FilterParams { texels_per_sigma: k, truncation_tolerance: tol });
     println!("{} k={k} tol={tol} eps={:.2e}", l.source, f.energy_dropped);
     let r = ExactReference::new(&l.env);
-    let cm = LevelMap::resolution_matched(256, 8, 2048.0);
-    let chain = CubeChain::bake(&f, 256, cm, &NoProgress);
+    let cm = if std::env::var("UNIT7").is_ok() { LevelMap::new(2048.0, 1.0, 8) } else { LevelMap::resolution_matched(256, 8, 2048.0) };
+    let chain = if std::env::var("NO_CUBE").is_ok() { CubeChain::bake(&f, 4, LevelMap::resolution_matched(4, 3, 2048.0), &NoProgress) } else { CubeChain::bake(&f, 256, cm, &NoProgress) };
+    let cm = chain.map;
     let tc = t.elapsed().as_secs_f64();
-    let vm = RadiusMap { kind: RadiusKind::Sqrt, s_max: 1024.0, rho_min: 0.1 };
+    let kind = if std::env::var("RHO_KIND").as_deref() == Ok("log") { RadiusKind::Log } else { RadiusKind::Sqrt };
+    let rho_min: f64 = std::env::var("RHO_MIN").ok().map(|v| v.parse().unwrap()).unwrap_or(0.1);
+    let vm = RadiusMap { kind, s_max: 1024.0, rho_min };
     let t = std::time::Instant::now();
     let vol = Volume::bake(&f, 128, vm, &NoProgress);
     println!("  cube {tc:.2}s volume {:.2}s", t.elapsed().as_secs_f64());
@@ -51,7 +54,7 @@ fn main() {
         let b = chain.sample_lod(d, (l0 + 1.0).min(7.0));
         let _ = tt;
         let (s0, s1) = (cm.shininess(l0 as usize), cm.shininess((l0 as usize + 1).min(7)));
-        let tv = if s1 < s0 { (1.0 / (s + 2.0) - 1.0 / (s0 + 2.0)) / (1.0 / (s1 + 2.0) - 1.0 / (s0 + 2.0)) } else { 0.0 };
+        let tv = if s1 < s0 { ((s0 / s).sqrt() - 1.0) / ((s0 / s1).sqrt() - 1.0) } else { 0.0 };
         let g: [f64; 3] = std::array::from_fn(|c| a[c] as f64 + tv * (b[c] as f64 - a[c] as f64));
         e[4].push(relative_error(g, ex));
     }
@@ -59,5 +62,5 @@ fn main() {
     stats("cube any s", &e[1]);
     stats("cube at level s", &e[2]);
     stats("volume any s<=1024", &e[3]);
-    stats("cube any s, 1/(s+2) lod", &e[4]);
+    stats("cube any s, sigma lod", &e[4]);
 }

@@ -38,8 +38,9 @@ pub struct MapMeta {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(tag = "function")]
 pub enum ShininessMeta {
-    /// `lod(s) = clamp(ln(s_max/s)/ln(ratio), 0, levels-1)`; level k holds `s_max/ratio^k`.
-    #[serde(rename = "lod = clamp(ln(s_max / s) / ln(ratio), 0, levels - 1)")]
+    /// Level k holds `s_max/ratio^k`; `x = ln(s_max/s)/ln(ratio)`, `k = floor(x)`,
+    /// `lod = k + (sqrt(s_k/s) - 1)/(sqrt(ratio) - 1)`, clamped to [0, levels-1].
+    #[serde(rename = "x = ln(s_max/s)/ln(ratio); k = floor(x); lod = clamp(k + (sqrt(s_max/ratio^k/s) - 1)/(sqrt(ratio) - 1), 0, levels - 1)")]
     CubeLevels { s_max: f64, ratio: f64, levels: usize, level_shininess: Vec<f64> },
     /// `rho(s) = rho_min + (1 - rho_min) * g(s)`, s clamped to [1, s_max].
     #[serde(rename = "rho = rho_min + (1 - rho_min) * g(clamp(s, 1, s_max))")]
