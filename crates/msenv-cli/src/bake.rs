@@ -1,10 +1,10 @@
 //! `msenv bake`: environment → multi-scale map(s) on disk.
 
-use crate::common::{self, Bar, FormatArg, InputArgs, LayoutArg, QualityArg, RadiusArg};
+use crate::common::{self, Bar, EvalArg, FormatArg, InputArgs, LayoutArg, QualityArg, RadiusArg};
 use anyhow::{Result, bail};
 use msenv_core::dir;
 use msenv_core::env::Environment;
-use msenv_core::filter::{Filter, Quality};
+use msenv_core::filter::{Evaluation, Filter, Quality};
 use msenv_core::image::Image;
 use msenv_core::layout::{CubeChain, LevelMap, RadiusMap, Volume};
 use msenv_core::pixel::Format;
@@ -42,6 +42,10 @@ pub struct Args {
     pub quality: QualityArg,
     #[arg(long, value_enum, default_value = "rgba16f")]
     pub format: FormatArg,
+    /// Where the filter evaluates: directly at texel centres, or by tabulated
+    /// row kernels on a lat-long grid resampled into the layout.
+    #[arg(long, value_enum, default_value = "texel")]
+    pub eval: EvalArg,
     /// Volume shininess↔radius function.
     #[arg(long, value_enum, default_value = "log")]
     pub radius: RadiusArg,
@@ -60,6 +64,7 @@ pub struct Args {
 pub struct Plan {
     pub quality: Quality,
     pub format: Format,
+    pub eval: Evaluation,
     pub cube: Option<(usize, LevelMap)>,
     pub volume: Option<(usize, RadiusMap)>,
 }
@@ -75,7 +80,7 @@ impl Plan {
                 RadiusMap { kind: common::VOLUME_RADIUS, s_max: common::VOLUME_S_MAX, rho_min: common::VOLUME_RHO_MIN },
             )
         });
-        Ok(Plan { quality: Quality::Default, format: Format::Rgba16f, cube, volume })
+        Ok(Plan { quality: Quality::Default, format: Format::Rgba16f, eval: Evaluation::TexelCentres, cube, volume })
     }
 
     fn from_args(a: &Args) -> Result<Self> {
@@ -103,7 +108,7 @@ impl Plan {
         } else {
             None
         };
-        Ok(Plan { quality: a.quality.quality(), format: a.format.format(), cube, volume })
+        Ok(Plan { quality: a.quality.quality(), format: a.format.format(), eval: a.eval.evaluation(), cube, volume })
     }
 }
 
@@ -122,6 +127,7 @@ pub fn meta(layout: &str, shininess: ShininessMeta, source: &str, size: (usize, 
         quality: plan.quality.name().into(),
         energy_dropped: filter.energy_dropped,
         texels_per_sigma: filter.params.texels_per_sigma,
+        evaluation: plan.eval.name().into(),
     }
 }
 
@@ -174,7 +180,7 @@ pub fn run(a: Args) -> Result<()> {
     if let (Some((size, map)), Some(path)) = (plan.cube, cube_out.as_ref()) {
         let bar = Bar::new(CubeChain::work_units(size, map.levels), "cube");
         let t = Instant::now();
-        let chain = CubeChain::bake(&filter, size, map, &bar);
+        let chain = CubeChain::bake(&filter, size, map, plan.eval, &bar);
         let dt = t.elapsed().as_secs_f64();
         bar.finish();
         let m = meta("cube", ShininessMeta::cube(&map), &loaded.source, loaded.file_size, &plan, &filter);
@@ -195,7 +201,7 @@ pub fn run(a: Args) -> Result<()> {
     if let (Some((size, map)), Some(path)) = (plan.volume, vol_out.as_ref()) {
         let bar = Bar::new(Volume::work_units(size), "volume");
         let t = Instant::now();
-        let vol = Volume::bake(&filter, size, map, &bar);
+        let vol = Volume::bake(&filter, size, map, plan.eval, &bar);
         let dt = t.elapsed().as_secs_f64();
         bar.finish();
         let m = meta("volume", ShininessMeta::volume(&map), &loaded.source, loaded.file_size, &plan, &filter);

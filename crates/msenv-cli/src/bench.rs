@@ -33,6 +33,9 @@ pub struct Args {
     pub layout: LayoutArg,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Where the filter evaluates (see `msenv bake --eval`).
+    #[arg(long, value_enum, default_value = "texel")]
+    pub eval: common::EvalArg,
     /// Skip the error measurement (timings only).
     #[arg(long)]
     pub no_error: bool,
@@ -90,7 +93,8 @@ pub fn run(a: Args) -> Result<()> {
         let l = common::load(std::slice::from_ref(p), &common::InputArgs { projection: None, max_pixels: msenv_io::load::DEFAULT_MAX_PIXELS })?;
         panos.push(Pano { name: l.source, env: l.env });
     }
-    let plan = Plan::defaults(a.layout)?;
+    let mut plan = Plan::defaults(a.layout)?;
+    plan.eval = a.eval.evaluation();
     println!("# msenv bench — {}", machine());
     println!();
     if let Some((n, m)) = plan.cube {
@@ -99,7 +103,7 @@ pub fn run(a: Args) -> Result<()> {
     if let Some((n, m)) = plan.volume {
         println!("volume: {n}³, s_max {}, ρ {} with ρ_min {}, {}", m.s_max, m.kind.name(), m.rho_min, plan.format.name());
     }
-    println!("quality {}: {:?}", plan.quality.name(), plan.quality.params());
+    println!("quality {}: {:?}; evaluation: {}", plan.quality.name(), plan.quality.params(), plan.eval.name());
     println!();
 
     // --- Timings: one 1024×512 and one 2048×1024 panorama.
@@ -136,7 +140,7 @@ pub fn run(a: Args) -> Result<()> {
                 let t = Instant::now();
                 let bytes = if row.0 == "cube" {
                     let (n, m) = plan.cube.unwrap();
-                    let c = CubeChain::bake(&f, n, m, &NoProgress);
+                    let c = CubeChain::bake(&f, n, m, plan.eval, &NoProgress);
                     let tb = t.elapsed().as_secs_f64();
                     row.2.push(tb);
                     let t = Instant::now();
@@ -146,7 +150,7 @@ pub fn run(a: Args) -> Result<()> {
                     b
                 } else {
                     let (n, m) = plan.volume.unwrap();
-                    let v = Volume::bake(&f, n, m, &NoProgress);
+                    let v = Volume::bake(&f, n, m, plan.eval, &NoProgress);
                     row.2.push(t.elapsed().as_secs_f64());
                     let t = Instant::now();
                     let md = meta("volume", ShininessMeta::volume(&m), name, (im.width, im.height), &plan, &f);
@@ -194,14 +198,14 @@ pub fn run(a: Args) -> Result<()> {
             let exact = reference.eval_many(&queries, &NoProgress);
             let approx: Vec<[f64; 3]> = if layout == "cube" {
                 let (n, m) = plan.cube.unwrap();
-                let c = CubeChain::bake(&f, n, m, &NoProgress);
+                let c = CubeChain::bake(&f, n, m, plan.eval, &NoProgress);
                 let md = meta("cube", ShininessMeta::cube(&m), &p.name, ll.width_height(), &plan, &f);
                 let back = read_back(&msenv_io::ktx2::cube_bytes(&c, plan.format, &md))?;
                 let c = CubeChain { levels: back, ..c };
                 queries.iter().map(|&(d, s)| c.sample(d, s).map(|v| v as f64)).collect()
             } else {
                 let (n, m) = plan.volume.unwrap();
-                let v = Volume::bake(&f, n, m, &NoProgress);
+                let v = Volume::bake(&f, n, m, plan.eval, &NoProgress);
                 let md = meta("volume", ShininessMeta::volume(&m), &p.name, ll.width_height(), &plan, &f);
                 let back = read_back(&msenv_io::ktx2::volume_bytes(&v, plan.format, &md))?;
                 let v = Volume { data: back.into_iter().next().unwrap(), ..v };

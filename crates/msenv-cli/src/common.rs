@@ -75,6 +75,23 @@ pub enum ProjectionArg {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum EvalArg {
+    /// Directly at every texel and voxel centre.
+    Texel,
+    /// Tabulated row kernels on the pyramid's lat-long grid, then resampled.
+    Rows,
+}
+
+impl EvalArg {
+    pub fn evaluation(self) -> msenv_core::filter::Evaluation {
+        match self {
+            EvalArg::Texel => msenv_core::filter::Evaluation::TexelCentres,
+            EvalArg::Rows => msenv_core::filter::Evaluation::RowKernels,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum RadiusArg {
     Sqrt,
     Log,

@@ -5,7 +5,7 @@
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use msenv_core::dir;
 use msenv_core::env::Environment;
-use msenv_core::filter::{Filter, Quality};
+use msenv_core::filter::{Evaluation, Filter, Quality};
 use msenv_core::image::Image;
 use msenv_core::layout::{CubeChain, LevelMap, RadiusKind, RadiusMap, Volume};
 use msenv_core::progress::NoProgress;
@@ -39,12 +39,14 @@ fn benches(c: &mut Criterion) {
     c.bench_function("pyramid_1024x512", |b| b.iter(|| Filter::new(black_box(&im), Quality::Default.params())));
     let mut g = c.benchmark_group("bake");
     g.sample_size(10);
-    g.bench_function("cube_64x6_smax256", |b| {
-        b.iter(|| CubeChain::bake(&f, 64, LevelMap::resolution_matched(64, 6, 256.0), &NoProgress))
-    });
-    g.bench_function("volume_32_smax256", |b| {
-        b.iter(|| Volume::bake(&f, 32, RadiusMap { kind: RadiusKind::Sqrt, s_max: 256.0, rho_min: 0.1 }, &NoProgress))
-    });
+    for ev in [Evaluation::TexelCentres, Evaluation::RowKernels] {
+        g.bench_function(format!("cube_64x6_smax256_{}", ev.name()), |b| {
+            b.iter(|| CubeChain::bake(&f, 64, LevelMap::resolution_matched(64, 6, 256.0), ev, &NoProgress))
+        });
+        g.bench_function(format!("volume_32_smax256_{}", ev.name()), |b| {
+            b.iter(|| Volume::bake(&f, 32, RadiusMap { kind: RadiusKind::Log, s_max: 256.0, rho_min: 0.15 }, ev, &NoProgress))
+        });
+    }
     g.finish();
     let env = Environment::LatLong(sky(256, 128));
     let r = ExactReference::new(&env);

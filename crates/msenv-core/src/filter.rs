@@ -62,6 +62,26 @@ pub struct Filter {
     pub params: FilterParams,
     /// Energy fraction ε dropped by truncation (chosen from the environment).
     pub energy_dropped: f64,
+    padded: Vec<std::sync::OnceLock<PaddedLevel>>,
+}
+
+/// Where the filter evaluates `S`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Evaluation {
+    /// Directly at every output texel / voxel centre (power-centroid pyramid).
+    TexelCentres,
+    /// On the lat-long grid of the chosen pyramid level by tabulated row
+    /// kernels, then resampled (Catmull-Rom) into the layout.
+    RowKernels,
+}
+
+impl Evaluation {
+    pub fn name(self) -> &'static str {
+        match self {
+            Evaluation::TexelCentres => "texel",
+            Evaluation::RowKernels => "rows",
+        }
+    }
 }
 
 impl Filter {
@@ -71,7 +91,9 @@ impl Filter {
         let mid = lum.len() / 2;
         let l_median = if lum.is_empty() { 0.0 } else { *lum.select_nth_unstable_by(mid, f32::total_cmp).1 as f64 };
         let energy_dropped = lobe::energy_bound_for(params.truncation_tolerance, l_median, l_max);
-        Self { pyramid: Pyramid::new(im), params, energy_dropped }
+        let pyramid = Pyramid::new(im);
+        let padded = (0..pyramid.levels.len()).map(|_| std::sync::OnceLock::new()).collect();
+        Self { pyramid, params, energy_dropped, padded }
     }
 
     /// The pyramid level read for shininess s.
@@ -289,4 +311,161 @@ fn eval_level_impl(level: &Level, d: DVec3, s: f64, x_min: f64) -> [f32; 3] {
     }
     let inv = 1.0 / acc[3];
     [(acc[0] * inv) as f32, (acc[1] * inv) as f32, (acc[2] * inv) as f32]
+}
+
+/// A pyramid level with every row extended by half a row on each side
+/// (wrapping in azimuth), so a row convolution reads contiguous memory.
+pub struct PaddedLevel {
+    pub pad: usize,
+    pub stride: usize,
+    pub planes: [Vec<f32>; 3],
+}
+
+impl PaddedLevel {
+    pub fn new(level: &Level) -> Self {
+        let (w, h) = (level.width, level.height);
+        let pad = w / 2 + 1;
+        let stride = w + 2 * pad;
+        let mk = |src: &[f32]| {
+            let mut p = vec![0.0f32; stride * h];
+            for y in 0..h {
+                let row = &src[y * w..(y + 1) * w];
+                let out = &mut p[y * stride..(y + 1) * stride];
+                for (k, o) in out.iter_mut().enumerate() {
+                    *o = row[(k as i64 - pad as i64).rem_euclid(w as i64) as usize];
+                }
+            }
+            p
+        };
+        Self { pad, stride, planes: [mk(&level.r), mk(&level.g), mk(&level.b)] }
+    }
+}
+
+impl Filter {
+    /// `S(·, s)` on the lat-long grid of the pyramid level `level_for(s)`,
+    /// by tabulated row kernels (the fast path).
+    ///
+    /// On a lat-long grid the lobe weight between output texel (i, j) and
+    /// source texel (r, c) depends on (i, r, c − j) only:
+    /// `w = ΔΩ_r (A + B cos(2π(c−j)/W))^s`, `A = cos θi cos θr`,
+    /// `B = sin θi sin θr`. So each output row is a sum over source rows of
+    /// circular 1-D convolutions with a kernel tabulated once per row pair —
+    /// `x^s` is evaluated per (i, r, c − j), not per texel pair — and the
+    /// rest is multiply-adds. The normaliser `Σ w` is the same along a row.
+    /// Texel centres are used (no power centroids: they break the shift
+    /// invariance).
+    pub fn latlong_map(&self, s: f64) -> Image {
+        use rayon::prelude::*;
+        let level_index = self.level_for(s);
+        let level = &self.pyramid.levels[level_index];
+        let padded = self.padded[level_index].get_or_init(|| PaddedLevel::new(level));
+        let (w, h) = (level.width, level.height);
+        let x_min = lobe::truncation_cos(s, self.energy_dropped);
+        let theta_c = x_min.clamp(-1.0, 1.0).acos();
+        let mut out = Image::new(w, h);
+        out.data.par_chunks_mut(w).enumerate().for_each(|(i, out_row)| {
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                    // SAFETY: the CPU supports AVX2 and FMA, checked just above.
+                    return unsafe { latlong_row_avx2(level, padded, i, s, x_min, theta_c, out_row) };
+                }
+            }
+            latlong_row::<false>(level, padded, i, s, x_min, theta_c, out_row)
+        });
+        out
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn latlong_row_avx2(level: &Level, padded: &PaddedLevel, i: usize, s: f64, x_min: f64, theta_c: f64, out_row: &mut [[f32; 3]]) {
+    latlong_row::<true>(level, padded, i, s, x_min, theta_c, out_row)
+}
+
+/// One output row of `Filter::latlong_map`. `FMA`: fused multiply-adds
+/// (only where the CPU has them; elsewhere `mul_add` would be a libm call).
+#[inline(always)]
+fn latlong_row<const FMA: bool>(level: &Level, padded: &PaddedLevel, i: usize, s: f64, x_min: f64, theta_c: f64, out_row: &mut [[f32; 3]]) {
+    let (w, h) = (level.width, level.height);
+    let (st, ct) = crate::dir::latlong_row_theta(i, h).sin_cos();
+    let theta_i = ct.acos();
+    let row_of = |t: f64| t * h as f64 / PI - 0.5;
+    let r0 = (row_of(theta_i - theta_c).ceil() as i64 - 1).max(0) as usize;
+    let r1 = ((row_of(theta_i + theta_c).floor() as i64 + 1).max(0) as usize).min(h - 1);
+    let mut acc = [vec![0.0f32; w], vec![0.0f32; w], vec![0.0f32; w]];
+    let mut wsum = 0.0f64;
+    let mut kernel: Vec<f32> = Vec::with_capacity(w);
+    let half = w / 2;
+    for r in r0..=r1 {
+        let a = ct * level.cos_theta[r];
+        let b = st * level.sin_theta[r];
+        if a + b < x_min {
+            continue;
+        }
+        // Offsets m with a + b cos(2πm/W) ≥ x_min: |m| ≤ m_max.
+        let m_max = if b <= 1e-12 || (x_min - a) / b <= -1.0 {
+            half
+        } else {
+            ((((x_min - a) / b).acos() * w as f64 / (2.0 * PI)).floor() as usize).min(half)
+        };
+        let da = level.solid_angle[r];
+        kernel.clear();
+        for m in 0..=m_max {
+            let x = a + b * (2.0 * PI * m as f64 / w as f64).cos();
+            kernel.push(if x >= x_min { (da * x.powf(s)) as f32 } else { 0.0 });
+        }
+        let row = r * padded.stride + padded.pad;
+        // Centre tap, then ±m pairs (the kernel is even): out += k·(L[j+m] + L[j−m]).
+        // An even W has one offset, W/2, reached from both sides: count it once.
+        if kernel[0] != 0.0 {
+            wsum += kernel[0] as f64;
+            for (c, plane) in acc.iter_mut().zip(&padded.planes) {
+                axpy::<FMA>(c, kernel[0], &plane[row..row + w]);
+            }
+        }
+        for m in 1..=m_max {
+            let k = kernel[m];
+            if k == 0.0 {
+                continue;
+            }
+            if 2 * m == w {
+                wsum += k as f64;
+                for (c, plane) in acc.iter_mut().zip(&padded.planes) {
+                    axpy::<FMA>(c, k, &plane[row + m..row + m + w]);
+                }
+                continue;
+            }
+            wsum += 2.0 * k as f64;
+            for (c, plane) in acc.iter_mut().zip(&padded.planes) {
+                axpy2::<FMA>(c, k, &plane[row + m..row + m + w], &plane[row - m..row - m + w]);
+            }
+        }
+    }
+    if wsum <= 0.0 {
+        // A lobe far sharper than this level: the texels themselves.
+        for (j, px) in out_row.iter_mut().enumerate() {
+            let k = i * w + j;
+            *px = [level.r[k], level.g[k], level.b[k]];
+        }
+        return;
+    }
+    let inv = (1.0 / wsum) as f32;
+    for (j, px) in out_row.iter_mut().enumerate() {
+        *px = [acc[0][j] * inv, acc[1][j] * inv, acc[2][j] * inv];
+    }
+}
+
+#[inline(always)]
+fn axpy<const FMA: bool>(acc: &mut [f32], k: f32, a: &[f32]) {
+    for (o, x) in acc.iter_mut().zip(a) {
+        *o = if FMA { x.mul_add(k, *o) } else { *o + k * x };
+    }
+}
+
+#[inline(always)]
+fn axpy2<const FMA: bool>(acc: &mut [f32], k: f32, a: &[f32], b: &[f32]) {
+    for ((o, x), y) in acc.iter_mut().zip(a).zip(b) {
+        *o = if FMA { (x + y).mul_add(k, *o) } else { *o + k * (x + y) };
+    }
 }

@@ -10,7 +10,7 @@
 //!   bilinear within a level, linear between levels.
 
 use crate::dir::{self, cube_face_ab, face_frame};
-use crate::filter::Filter;
+use crate::filter::{Evaluation, Filter};
 use crate::progress::Progress;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -159,16 +159,21 @@ impl CubeChain {
     }
 
     /// Bakes every level with the filter, all cores.
-    pub fn bake(filter: &Filter, size: usize, map: LevelMap, progress: &dyn Progress) -> Self {
+    pub fn bake(filter: &Filter, size: usize, map: LevelMap, eval: Evaluation, progress: &dyn Progress) -> Self {
         let levels = (0..map.levels)
             .map(|k| {
                 let n = (size >> k).max(1);
                 let s = map.shininess(k);
+                let ll = (eval == Evaluation::RowKernels).then(|| filter.latlong_map(s));
                 let mut data = vec![[0.0f32; 3]; 6 * n * n];
                 data.par_chunks_mut(n).enumerate().for_each(|(row, out)| {
                     let (f, j) = (row / n, row % n);
                     for (i, px) in out.iter_mut().enumerate() {
-                        *px = filter.eval(dir::cube_texel_dir(f, i, j, n), s);
+                        let d = dir::cube_texel_dir(f, i, j, n);
+                        *px = match &ll {
+                            Some(im) => sample_latlong(im, d),
+                            None => filter.eval(d, s),
+                        };
                     }
                     progress.inc(n as u64);
                 });
@@ -203,6 +208,59 @@ impl CubeChain {
     pub fn bytes(&self) -> usize {
         self.levels.iter().map(|l| l.len() * 12).sum()
     }
+}
+
+/// Bicubic (Catmull-Rom) sample of a lat-long image in direction d: wraps in
+/// azimuth; across a pole the row beyond is the same row half a turn away.
+/// Used to resample the fast path's lat-long maps into the layouts; cubic
+/// rather than bilinear because the resampled field is sampled once more by
+/// the GPU, and errors would add.
+pub fn sample_latlong(im: &crate::image::Image, d: DVec3) -> [f32; 3] {
+    let (w, h) = (im.width as i64, im.height as i64);
+    let (u, v) = dir::latlong_uv(d);
+    let x = u * w as f64 - 0.5;
+    let y = v * h as f64 - 0.5;
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
+    let (x0, y0) = (x0 as i64, y0 as i64);
+    let cr = |t: f32| {
+        // Catmull-Rom weights for taps at −1, 0, 1, 2.
+        let t2 = t * t;
+        let t3 = t2 * t;
+        [
+            0.5 * (-t3 + 2.0 * t2 - t),
+            0.5 * (3.0 * t3 - 5.0 * t2 + 2.0),
+            0.5 * (-3.0 * t3 + 4.0 * t2 + t),
+            0.5 * (t3 - t2),
+        ]
+    };
+    let (wx, wy) = (cr(fx), cr(fy));
+    let texel = |xi: i64, yi: i64| {
+        let (mut xi, mut yi) = (xi, yi);
+        if yi < 0 {
+            yi = -1 - yi;
+            xi += w / 2;
+        } else if yi >= h {
+            yi = 2 * h - 1 - yi;
+            xi += w / 2;
+        }
+        im.data[(yi.clamp(0, h - 1) * w + xi.rem_euclid(w)) as usize]
+    };
+    let mut out = [0.0f32; 3];
+    for (dy, wyv) in wy.iter().enumerate() {
+        let mut row = [0.0f32; 3];
+        for (dx, wxv) in wx.iter().enumerate() {
+            let t = texel(x0 + dx as i64 - 1, y0 + dy as i64 - 1);
+            for c in 0..3 {
+                row[c] += wxv * t[c];
+            }
+        }
+        for c in 0..3 {
+            out[c] += wyv * row[c];
+        }
+    }
+    // Catmull-Rom can undershoot next to a bright source; radiance is ≥ 0.
+    out.map(|v| v.max(0.0))
 }
 
 /// Texel (i, j) of face f of an n×n cube, where i or j may be one texel past
@@ -281,11 +339,33 @@ impl Volume {
         1.0 + 2.0 * 3f64.sqrt() / size as f64
     }
 
-    pub fn bake(filter: &Filter, size: usize, map: RadiusMap, progress: &dyn Progress) -> Self {
+    pub fn bake(filter: &Filter, size: usize, map: RadiusMap, eval: Evaluation, progress: &dyn Progress) -> Self {
         let n = size;
         let reach = Self::reach(n);
         let mut data = vec![[0.0f32; 3]; n * n * n];
         let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
+        // Row kernels: lat-long maps at shells log-spaced in s, one per two
+        // voxels of radius, blended like cube levels (linear in 1/√s).
+        let shells: Vec<(f64, crate::image::Image)> = if eval == Evaluation::RowKernels {
+            let count = (n / 4).max(2) + 1;
+            (0..count)
+                .map(|k| {
+                    let s = map.s_max.powf(k as f64 / (count - 1) as f64);
+                    (s, filter.latlong_map(s))
+                })
+                .collect()
+        } else {
+            vec![]
+        };
+        let from_shells = |d: DVec3, s: f64| -> [f32; 3] {
+            let count = shells.len();
+            let x = s.max(1.0).ln() / map.s_max.ln() * (count - 1) as f64;
+            let k = (x.floor() as usize).min(count - 2);
+            let (s0, s1) = (shells[k].0, shells[k + 1].0);
+            let t = (((1.0 / s0.sqrt()) - 1.0 / s.sqrt()) / (1.0 / s0.sqrt() - 1.0 / s1.sqrt())).clamp(0.0, 1.0) as f32;
+            let (a, b) = (sample_latlong(&shells[k].1, d), sample_latlong(&shells[k + 1].1, d));
+            [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])]
+        };
         data.par_chunks_mut(n).enumerate().for_each(|(row, out)| {
             let (j, k) = (row % n, row / n);
             for (i, px) in out.iter_mut().enumerate() {
@@ -293,7 +373,8 @@ impl Volume {
                 let r = p.length();
                 if r <= reach {
                     let d = if r > 1e-12 { p / r } else { DVec3::Y };
-                    *px = filter.eval(d, map.shininess(r));
+                    let s = map.shininess(r);
+                    *px = if shells.is_empty() { filter.eval(d, s) } else { from_shells(d, s) };
                 }
             }
             progress.inc(n as u64);

@@ -2,7 +2,7 @@
 
 use msenv_core::dir;
 use msenv_core::env::Environment;
-use msenv_core::filter::{Filter, FilterParams, Quality};
+use msenv_core::filter::{Evaluation, Filter, FilterParams, Quality};
 use msenv_core::image::{CubeFaces, Image};
 use msenv_core::layout::{sample_cube_level, CubeChain, LevelMap, RadiusKind, RadiusMap, Volume};
 use msenv_core::metrics::{quantile, relative_error};
@@ -20,15 +20,20 @@ fn close(a: [f32; 3], b: [f32; 3], tol: f32) -> bool {
 fn white_furnace_every_level_and_layout() {
     let c = [0.7f32, 1.3, 2.9];
     let im = Image::filled(128, 64, c);
-    for q in [Quality::Draft, Quality::Default, Quality::High] {
+    for (q, ev) in [
+        (Quality::Draft, Evaluation::TexelCentres),
+        (Quality::Default, Evaluation::TexelCentres),
+        (Quality::High, Evaluation::TexelCentres),
+        (Quality::Default, Evaluation::RowKernels),
+    ] {
         let f = Filter::new(&im, q.params());
-        let chain = CubeChain::bake(&f, 16, LevelMap::new(512.0, 1.0, 5), &NoProgress);
+        let chain = CubeChain::bake(&f, 16, LevelMap::new(512.0, 1.0, 5), ev, &NoProgress);
         for (k, level) in chain.levels.iter().enumerate() {
             for px in level {
                 assert!(close(*px, c, 1e-5), "{q:?} level {k}: {px:?}");
             }
         }
-        let vol = Volume::bake(&f, 12, RadiusMap { kind: RadiusKind::Sqrt, s_max: 512.0, rho_min: 0.2 }, &NoProgress);
+        let vol = Volume::bake(&f, 12, RadiusMap { kind: RadiusKind::Sqrt, s_max: 512.0, rho_min: 0.2 }, ev, &NoProgress);
         let mut rng = SplitMix64(7);
         for _ in 0..500 {
             let d = rng.unit_vector();
@@ -151,18 +156,20 @@ fn layouts_match_exact_reference_at_small_sizes() {
     // of sharp lobes (where the sun still dominates S) are exponential across
     // a texel and bilinear interpolation is off by tens of percent there, on
     // any texel grid; p99 then measures that, the median stays small.
-    for (sun, med_tol, p99_tol) in [(0.0, 5e-3, 3e-2), (2000.0, 1e-2, 0.6)] {
-        check_layouts(&sky(256, 128, sun), med_tol, p99_tol);
+    for ev in [Evaluation::TexelCentres, Evaluation::RowKernels] {
+        for (sun, med_tol, p99_tol) in [(0.0, 5e-3, 3e-2), (2000.0, 1e-2, 0.6)] {
+            check_layouts(&sky(256, 128, sun), ev, med_tol, p99_tol);
+        }
     }
 }
 
-fn check_layouts(im: &Image, med_tol: f64, p99_tol: f64) {
+fn check_layouts(im: &Image, ev: Evaluation, med_tol: f64, p99_tol: f64) {
     let env = Environment::LatLong(im.clone());
     let r = ExactReference::new(&env);
     let f = Filter::new(im, Quality::Default.params());
     let s_max = 64.0;
-    let chain = CubeChain::bake(&f, 32, LevelMap::resolution_matched(32, 6, s_max), &NoProgress);
-    let vol = Volume::bake(&f, 48, RadiusMap { kind: RadiusKind::Sqrt, s_max, rho_min: 0.25 }, &NoProgress);
+    let chain = CubeChain::bake(&f, 32, LevelMap::resolution_matched(32, 6, s_max), ev, &NoProgress);
+    let vol = Volume::bake(&f, 48, RadiusMap { kind: RadiusKind::Sqrt, s_max, rho_min: 0.25 }, ev, &NoProgress);
     let mut rng = SplitMix64(5);
     let (mut ec, mut ev) = (vec![], vec![]);
     for i in 0..600 {
@@ -177,7 +184,7 @@ fn check_layouts(im: &Image, med_tol: f64, p99_tol: f64) {
     }
     for (name, e) in [("cube", &ec), ("volume", &ev)] {
         let (med, p99) = (quantile(e, 0.5), quantile(e, 0.99));
-        eprintln!("{name}: median {med}, p99 {p99}");
+        eprintln!("{ev:?} {name}: median {med}, p99 {p99}");
         assert!(med < med_tol && p99 < p99_tol, "{name}: median {med}, p99 {p99}");
     }
 }

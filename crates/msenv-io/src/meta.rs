@@ -33,6 +33,9 @@ pub struct MapMeta {
     /// Fraction of lobe energy dropped by truncation.
     pub energy_dropped: f64,
     pub texels_per_sigma: f64,
+    /// "texel" or "rows" (see `msenv bake --eval`).
+    #[serde(default)]
+    pub evaluation: String,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

@@ -4,7 +4,7 @@
 
 use msenv_core::dir;
 use msenv_core::env::Environment;
-use msenv_core::filter::{Filter, Quality};
+use msenv_core::filter::{Evaluation, Filter, Quality};
 use msenv_core::image::{faces_to_hcross, Image};
 use msenv_core::layout::{CubeChain, LevelMap, RadiusKind, RadiusMap, Volume};
 use msenv_core::pixel::Format;
@@ -175,8 +175,8 @@ fn exr_and_hdr_of_the_same_panorama_agree() {
 fn small_maps() -> (CubeChain, Volume, Filter) {
     let im = Image::from_fn(64, 32, |x, y| field(dir::latlong_texel_dir(x, y, 64, 32)));
     let f = Filter::new(&im, Quality::Draft.params());
-    let c = CubeChain::bake(&f, 16, LevelMap::resolution_matched(16, 5, 64.0), &NoProgress);
-    let v = Volume::bake(&f, 8, RadiusMap { kind: RadiusKind::Sqrt, s_max: 64.0, rho_min: 0.1 }, &NoProgress);
+    let c = CubeChain::bake(&f, 16, LevelMap::resolution_matched(16, 5, 64.0), Evaluation::TexelCentres, &NoProgress);
+    let v = Volume::bake(&f, 8, RadiusMap { kind: RadiusKind::Sqrt, s_max: 64.0, rho_min: 0.1 }, Evaluation::TexelCentres, &NoProgress);
     (c, v, f)
 }
 
@@ -193,6 +193,7 @@ fn meta(layout: &str, sh: ShininessMeta, format: Format) -> MapMeta {
         quality: "draft".into(),
         energy_dropped: 1e-3,
         texels_per_sigma: 1.5,
+        evaluation: "texel".into(),
     }
 }
 
