@@ -1,5 +1,8 @@
-//! Error breakdown of the bake: filter alone, layouts at their own levels, layouts anywhere.
-use msenv_core::filter::{Filter, FilterParams};
+//! Error breakdown of the bake against the exact reference: the filter alone,
+//! the cube at its own levels' shininess, the layouts at any shininess.
+//! `cargo run --release -p msenv-io --example diag -- PANORAMA [k] [tol] [queries]`
+//! (env: EVAL=rows, RHO_KIND=log|sqrt, RHO_MIN, NO_CUBE, UNIT7).
+use msenv_core::filter::{Evaluation, Filter, FilterParams};
 use msenv_core::layout::{CubeChain, LevelMap, RadiusKind, RadiusMap, Volume};
 use msenv_core::metrics::{quantile, relative_error};
 use msenv_core::progress::NoProgress;
@@ -17,6 +20,7 @@ fn main() {
     let k: f64 = args.get(2).map(|s| s.parse().unwrap()).unwrap_or(2.5);
     let tol: f64 = args.get(3).map(|s| s.parse().unwrap()).unwrap_or(1e-3);
     let nq: usize = args.get(4).map(|s| s.parse().unwrap()).unwrap_or(300);
+    let ev = if std::env::var("EVAL").as_deref() == Ok("rows") { Evaluation::RowKernels } else { Evaluation::TexelCentres };
     let l = msenv_io::load::load_environment(&[path], &Default::default()).unwrap();
     let ll = l.env.to_latlong();
     let t = std::time::Instant::now();
@@ -24,14 +28,14 @@ fn main() {
     println!("{} k={k} tol={tol} eps={:.2e}", l.source, f.energy_dropped);
     let r = ExactReference::new(&l.env);
     let cm = if std::env::var("UNIT7").is_ok() { LevelMap::new(2048.0, 1.0, 8) } else { LevelMap::resolution_matched(256, 8, 2048.0) };
-    let chain = if std::env::var("NO_CUBE").is_ok() { CubeChain::bake(&f, 4, LevelMap::resolution_matched(4, 3, 2048.0), &NoProgress) } else { CubeChain::bake(&f, 256, cm, &NoProgress) };
+    let chain = if std::env::var("NO_CUBE").is_ok() { CubeChain::bake(&f, 4, LevelMap::resolution_matched(4, 3, 2048.0), ev, &NoProgress) } else { CubeChain::bake(&f, 256, cm, ev, &NoProgress) };
     let cm = chain.map;
     let tc = t.elapsed().as_secs_f64();
     let kind = if std::env::var("RHO_KIND").as_deref() == Ok("log") { RadiusKind::Log } else { RadiusKind::Sqrt };
     let rho_min: f64 = std::env::var("RHO_MIN").ok().map(|v| v.parse().unwrap()).unwrap_or(0.1);
     let vm = RadiusMap { kind, s_max: 1024.0, rho_min };
     let t = std::time::Instant::now();
-    let vol = Volume::bake(&f, 128, vm, &NoProgress);
+    let vol = Volume::bake(&f, 128, vm, ev, &NoProgress);
     println!("  cube {tc:.2}s volume {:.2}s", t.elapsed().as_secs_f64());
     let mut rng = SplitMix64(1);
     let q: Vec<_> = (0..nq).map(|i| (rng.unit_vector(), rng.log_uniform(1.0, 2048.0), i)).collect();
