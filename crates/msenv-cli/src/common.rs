@@ -80,6 +80,8 @@ pub enum EvalArg {
     Texel,
     /// Tabulated row kernels on the pyramid's lat-long grid, then resampled.
     Rows,
+    /// At the vertices of geodesic domes (finer for sharper lobes), interpolated.
+    Domes,
 }
 
 impl EvalArg {
@@ -87,6 +89,7 @@ impl EvalArg {
         match self {
             EvalArg::Texel => msenv_core::filter::Evaluation::TexelCentres,
             EvalArg::Rows => msenv_core::filter::Evaluation::RowKernels,
+            EvalArg::Domes => msenv_core::filter::Evaluation::Domes,
         }
     }
 }

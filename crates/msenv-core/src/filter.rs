@@ -73,6 +73,9 @@ pub enum Evaluation {
     /// On the lat-long grid of the chosen pyramid level by tabulated row
     /// kernels, then resampled (Catmull-Rom) into the layout.
     RowKernels,
+    /// At the vertices of a geodesic dome per level (vertex spacing σ/k),
+    /// then interpolated linearly over the dome's triangles.
+    Domes,
 }
 
 impl Evaluation {
@@ -80,6 +83,7 @@ impl Evaluation {
         match self {
             Evaluation::TexelCentres => "texel",
             Evaluation::RowKernels => "rows",
+            Evaluation::Domes => "domes",
         }
     }
 }

@@ -164,16 +164,12 @@ impl CubeChain {
             .map(|k| {
                 let n = (size >> k).max(1);
                 let s = map.shininess(k);
-                let ll = (eval == Evaluation::RowKernels).then(|| filter.latlong_map(s));
+                let grid = Grid::new(filter, s, eval, 6 * n * n);
                 let mut data = vec![[0.0f32; 3]; 6 * n * n];
                 data.par_chunks_mut(n).enumerate().for_each(|(row, out)| {
                     let (f, j) = (row / n, row % n);
                     for (i, px) in out.iter_mut().enumerate() {
-                        let d = dir::cube_texel_dir(f, i, j, n);
-                        *px = match &ll {
-                            Some(im) => sample_latlong(im, d),
-                            None => filter.eval(d, s),
-                        };
+                        *px = grid.sample(filter, dir::cube_texel_dir(f, i, j, n), s);
                     }
                     progress.inc(n as u64);
                 });
@@ -207,6 +203,43 @@ impl CubeChain {
 
     pub fn bytes(&self) -> usize {
         self.levels.iter().map(|l| l.len() * 12).sum()
+    }
+}
+
+/// Where one shininess is evaluated: directly (texel centres), or on a grid
+/// that the layout's texels then sample.
+enum Grid {
+    Direct,
+    LatLong(crate::image::Image),
+    Dome(crate::dome::Dome),
+}
+
+impl Grid {
+    /// The grid for shininess s; `texels` is how many output texels will
+    /// read it (a dome finer than that would cost more than it saves, so the
+    /// texels are evaluated directly then).
+    fn new(filter: &Filter, s: f64, eval: Evaluation, texels: usize) -> Self {
+        match eval {
+            Evaluation::TexelCentres => Grid::Direct,
+            Evaluation::RowKernels => Grid::LatLong(filter.latlong_map(s)),
+            Evaluation::Domes => {
+                let spacing = crate::lobe::sigma(s) / filter.params.texels_per_sigma;
+                let f = crate::dome::Dome::frequency_for(spacing);
+                if 10 * f * f >= texels {
+                    Grid::Direct
+                } else {
+                    Grid::Dome(crate::dome::Dome::new(f, |d| filter.eval(d, s)))
+                }
+            }
+        }
+    }
+
+    fn sample(&self, filter: &Filter, d: DVec3, s: f64) -> [f32; 3] {
+        match self {
+            Grid::Direct => filter.eval(d, s),
+            Grid::LatLong(im) => sample_latlong(im, d),
+            Grid::Dome(dome) => dome.sample(d),
+        }
     }
 }
 
@@ -344,18 +377,19 @@ impl Volume {
         let reach = Self::reach(n);
         let mut data = vec![[0.0f32; 3]; n * n * n];
         let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
-        // Row kernels: lat-long maps at shells log-spaced in s, one per two
-        // voxels of radius, blended like cube levels (linear in 1/√s).
-        let shells: Vec<(f64, crate::image::Image)> = if eval == Evaluation::RowKernels {
+        // Rows and domes: grids at shells log-spaced in s, one per two voxels
+        // of radius, blended like cube levels (linear in 1/√s).
+        let shells: Vec<(f64, Grid)> = if eval == Evaluation::TexelCentres {
+            vec![]
+        } else {
             let count = (n / 4).max(2) + 1;
+            let texels = (n * n * n / count).max(1);
             (0..count)
                 .map(|k| {
                     let s = map.s_max.powf(k as f64 / (count - 1) as f64);
-                    (s, filter.latlong_map(s))
+                    (s, Grid::new(filter, s, eval, texels))
                 })
                 .collect()
-        } else {
-            vec![]
         };
         let from_shells = |d: DVec3, s: f64| -> [f32; 3] {
             let count = shells.len();
@@ -363,7 +397,7 @@ impl Volume {
             let k = (x.floor() as usize).min(count - 2);
             let (s0, s1) = (shells[k].0, shells[k + 1].0);
             let t = (((1.0 / s0.sqrt()) - 1.0 / s.sqrt()) / (1.0 / s0.sqrt() - 1.0 / s1.sqrt())).clamp(0.0, 1.0) as f32;
-            let (a, b) = (sample_latlong(&shells[k].1, d), sample_latlong(&shells[k + 1].1, d));
+            let (a, b) = (shells[k].1.sample(filter, d, s0), shells[k + 1].1.sample(filter, d, s1));
             [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])]
         };
         data.par_chunks_mut(n).enumerate().for_each(|(row, out)| {

@@ -25,6 +25,7 @@ fn white_furnace_every_level_and_layout() {
         (Quality::Default, Evaluation::TexelCentres),
         (Quality::High, Evaluation::TexelCentres),
         (Quality::Default, Evaluation::RowKernels),
+        (Quality::Default, Evaluation::Domes),
     ] {
         let f = Filter::new(&im, q.params());
         let chain = CubeChain::bake(&f, 16, LevelMap::new(512.0, 1.0, 5), ev, &NoProgress);
@@ -156,8 +157,12 @@ fn layouts_match_exact_reference_at_small_sizes() {
     // of sharp lobes (where the sun still dominates S) are exponential across
     // a texel and bilinear interpolation is off by tens of percent there, on
     // any texel grid; p99 then measures that, the median stays small.
-    for ev in [Evaluation::TexelCentres, Evaluation::RowKernels] {
-        for (sun, med_tol, p99_tol) in [(0.0, 5e-3, 3e-2), (2000.0, 1e-2, 0.6)] {
+    // Domes interpolate linearly between vertices σ/2.5 apart (before the
+    // layout interpolates again): a looser p99 on the smooth sky.
+    for (ev, smooth_p99, sun_p99) in
+        [(Evaluation::TexelCentres, 3e-2, 0.6), (Evaluation::RowKernels, 3e-2, 0.6), (Evaluation::Domes, 5e-2, 0.8)]
+    {
+        for (sun, med_tol, p99_tol) in [(0.0, 5e-3, smooth_p99), (2000.0, 1e-2, sun_p99)] {
             check_layouts(&sky(256, 128, sun), ev, med_tol, p99_tol);
         }
     }
@@ -171,7 +176,7 @@ fn check_layouts(im: &Image, ev: Evaluation, med_tol: f64, p99_tol: f64) {
     let chain = CubeChain::bake(&f, 32, LevelMap::resolution_matched(32, 6, s_max), ev, &NoProgress);
     let vol = Volume::bake(&f, 48, RadiusMap { kind: RadiusKind::Sqrt, s_max, rho_min: 0.25 }, ev, &NoProgress);
     let mut rng = SplitMix64(5);
-    let (mut ec, mut ev) = (vec![], vec![]);
+    let (mut ec, mut evol) = (vec![], vec![]);
     for i in 0..600 {
         let d = rng.unit_vector();
         // The cube at its levels' own shininess (angular interpolation alone);
@@ -180,9 +185,9 @@ fn check_layouts(im: &Image, ev: Evaluation, med_tol: f64, p99_tol: f64) {
         let sc = chain.map.shininess(k);
         ec.push(relative_error(chain.sample(d, sc).map(|v| v as f64), r.eval(d, sc)));
         let s = rng.log_uniform(1.0, s_max);
-        ev.push(relative_error(vol.sample(d, s).map(|v| v as f64), r.eval(d, s)));
+        evol.push(relative_error(vol.sample(d, s).map(|v| v as f64), r.eval(d, s)));
     }
-    for (name, e) in [("cube", &ec), ("volume", &ev)] {
+    for (name, e) in [("cube", &ec), ("volume", &evol)] {
         let (med, p99) = (quantile(e, 0.5), quantile(e, 0.99));
         eprintln!("{ev:?} {name}: median {med}, p99 {p99}");
         assert!(med < med_tol && p99 < p99_tol, "{name}: median {med}, p99 {p99}");
