@@ -42,9 +42,10 @@ pub struct Args {
     pub quality: QualityArg,
     #[arg(long, value_enum, default_value = "rgba16f")]
     pub format: FormatArg,
-    /// Where the filter evaluates: directly at texel centres, or by tabulated
-    /// row kernels on a lat-long grid resampled into the layout.
-    #[arg(long, value_enum, default_value = "texel")]
+    /// Where the filter evaluates: directly at texel centres, by tabulated
+    /// row kernels on a lat-long grid, or on geodesic domes (both resampled
+    /// into the layout); auto = rows for the cube, texel for the volume.
+    #[arg(long, value_enum, default_value = "auto")]
     pub eval: EvalArg,
     /// Volume shininess↔radius function.
     #[arg(long, value_enum, default_value = "log")]
@@ -64,7 +65,8 @@ pub struct Args {
 pub struct Plan {
     pub quality: Quality,
     pub format: Format,
-    pub eval: Evaluation,
+    pub cube_eval: Evaluation,
+    pub volume_eval: Evaluation,
     pub cube: Option<(usize, LevelMap)>,
     pub volume: Option<(usize, RadiusMap)>,
 }
@@ -80,7 +82,7 @@ impl Plan {
                 RadiusMap { kind: common::VOLUME_RADIUS, s_max: common::VOLUME_S_MAX, rho_min: common::VOLUME_RHO_MIN },
             )
         });
-        Ok(Plan { quality: Quality::Default, format: Format::Rgba16f, eval: Evaluation::TexelCentres, cube, volume })
+        Ok(Plan { quality: Quality::Default, format: Format::Rgba16f, cube_eval: common::CUBE_EVAL, volume_eval: common::VOLUME_EVAL, cube, volume })
     }
 
     fn from_args(a: &Args) -> Result<Self> {
@@ -108,11 +110,13 @@ impl Plan {
         } else {
             None
         };
-        Ok(Plan { quality: a.quality.quality(), format: a.format.format(), eval: a.eval.evaluation(), cube, volume })
+        let (cube_eval, volume_eval) = a.eval.evaluations();
+        Ok(Plan { quality: a.quality.quality(), format: a.format.format(), cube_eval, volume_eval, cube, volume })
     }
 }
 
 pub fn meta(layout: &str, shininess: ShininessMeta, source: &str, size: (usize, usize), plan: &Plan, filter: &Filter) -> MapMeta {
+    let eval = if layout == "cube" { plan.cube_eval } else { plan.volume_eval };
     MapMeta {
         msenv: env!("CARGO_PKG_VERSION").into(),
         layout: layout.into(),
@@ -127,7 +131,7 @@ pub fn meta(layout: &str, shininess: ShininessMeta, source: &str, size: (usize, 
         quality: plan.quality.name().into(),
         energy_dropped: filter.energy_dropped,
         texels_per_sigma: filter.params.texels_per_sigma,
-        evaluation: plan.eval.name().into(),
+        evaluation: eval.name().into(),
     }
 }
 
@@ -180,7 +184,7 @@ pub fn run(a: Args) -> Result<()> {
     if let (Some((size, map)), Some(path)) = (plan.cube, cube_out.as_ref()) {
         let bar = Bar::new(CubeChain::work_units(size, map.levels), "cube");
         let t = Instant::now();
-        let chain = CubeChain::bake(&filter, size, map, plan.eval, &bar);
+        let chain = CubeChain::bake(&filter, size, map, plan.cube_eval, &bar);
         let dt = t.elapsed().as_secs_f64();
         bar.finish();
         let m = meta("cube", ShininessMeta::cube(&map), &loaded.source, loaded.file_size, &plan, &filter);
@@ -201,7 +205,7 @@ pub fn run(a: Args) -> Result<()> {
     if let (Some((size, map)), Some(path)) = (plan.volume, vol_out.as_ref()) {
         let bar = Bar::new(Volume::work_units(size), "volume");
         let t = Instant::now();
-        let vol = Volume::bake(&filter, size, map, plan.eval, &bar);
+        let vol = Volume::bake(&filter, size, map, plan.volume_eval, &bar);
         let dt = t.elapsed().as_secs_f64();
         bar.finish();
         let m = meta("volume", ShininessMeta::volume(&map), &loaded.source, loaded.file_size, &plan, &filter);

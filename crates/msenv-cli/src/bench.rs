@@ -34,7 +34,7 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Where the filter evaluates (see `msenv bake --eval`).
-    #[arg(long, value_enum, default_value = "texel")]
+    #[arg(long, value_enum, default_value = "auto")]
     pub eval: common::EvalArg,
     /// Skip the error measurement (timings only).
     #[arg(long)]
@@ -94,7 +94,7 @@ pub fn run(a: Args) -> Result<()> {
         panos.push(Pano { name: l.source, env: l.env });
     }
     let mut plan = Plan::defaults(a.layout)?;
-    plan.eval = a.eval.evaluation();
+    (plan.cube_eval, plan.volume_eval) = a.eval.evaluations();
     println!("# msenv bench — {}", machine());
     println!();
     if let Some((n, m)) = plan.cube {
@@ -103,7 +103,13 @@ pub fn run(a: Args) -> Result<()> {
     if let Some((n, m)) = plan.volume {
         println!("volume: {n}³, s_max {}, ρ {} with ρ_min {}, {}", m.s_max, m.kind.name(), m.rho_min, plan.format.name());
     }
-    println!("quality {}: {:?}; evaluation: {}", plan.quality.name(), plan.quality.params(), plan.eval.name());
+    println!(
+        "quality {}: {:?}; evaluation: cube {}, volume {}",
+        plan.quality.name(),
+        plan.quality.params(),
+        plan.cube_eval.name(),
+        plan.volume_eval.name()
+    );
     println!();
 
     // --- Timings: one 1024×512 and one 2048×1024 panorama.
@@ -140,7 +146,7 @@ pub fn run(a: Args) -> Result<()> {
                 let t = Instant::now();
                 let bytes = if row.0 == "cube" {
                     let (n, m) = plan.cube.unwrap();
-                    let c = CubeChain::bake(&f, n, m, plan.eval, &NoProgress);
+                    let c = CubeChain::bake(&f, n, m, plan.cube_eval, &NoProgress);
                     let tb = t.elapsed().as_secs_f64();
                     row.2.push(tb);
                     let t = Instant::now();
@@ -150,7 +156,7 @@ pub fn run(a: Args) -> Result<()> {
                     b
                 } else {
                     let (n, m) = plan.volume.unwrap();
-                    let v = Volume::bake(&f, n, m, plan.eval, &NoProgress);
+                    let v = Volume::bake(&f, n, m, plan.volume_eval, &NoProgress);
                     row.2.push(t.elapsed().as_secs_f64());
                     let t = Instant::now();
                     let md = meta("volume", ShininessMeta::volume(&m), name, (im.width, im.height), &plan, &f);
@@ -198,14 +204,14 @@ pub fn run(a: Args) -> Result<()> {
             let exact = reference.eval_many(&queries, &NoProgress);
             let approx: Vec<[f64; 3]> = if layout == "cube" {
                 let (n, m) = plan.cube.unwrap();
-                let c = CubeChain::bake(&f, n, m, plan.eval, &NoProgress);
+                let c = CubeChain::bake(&f, n, m, plan.cube_eval, &NoProgress);
                 let md = meta("cube", ShininessMeta::cube(&m), &p.name, ll.width_height(), &plan, &f);
                 let back = read_back(&msenv_io::ktx2::cube_bytes(&c, plan.format, &md))?;
                 let c = CubeChain { levels: back, ..c };
                 queries.iter().map(|&(d, s)| c.sample(d, s).map(|v| v as f64)).collect()
             } else {
                 let (n, m) = plan.volume.unwrap();
-                let v = Volume::bake(&f, n, m, plan.eval, &NoProgress);
+                let v = Volume::bake(&f, n, m, plan.volume_eval, &NoProgress);
                 let md = meta("volume", ShininessMeta::volume(&m), &p.name, ll.width_height(), &plan, &f);
                 let back = read_back(&msenv_io::ktx2::volume_bytes(&v, plan.format, &md))?;
                 let v = Volume { data: back.into_iter().next().unwrap(), ..v };

@@ -76,6 +76,8 @@ pub enum ProjectionArg {
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum EvalArg {
+    /// The measured best per layout: rows for the cube, texel for the volume.
+    Auto,
     /// Directly at every texel and voxel centre.
     Texel,
     /// Tabulated row kernels on the pyramid's lat-long grid, then resampled.
@@ -84,9 +86,25 @@ pub enum EvalArg {
     Domes,
 }
 
+/// Defaults per layout, from docs/PERFORMANCE.md: for the cube, error is
+/// dominated by the blend between levels and the row kernels are 6× faster
+/// for the same error; for the volume, direct evaluation (with the pyramid's
+/// power centroids, and no extra shell interpolation) is 2–5× more accurate.
+pub const CUBE_EVAL: msenv_core::filter::Evaluation = msenv_core::filter::Evaluation::RowKernels;
+pub const VOLUME_EVAL: msenv_core::filter::Evaluation = msenv_core::filter::Evaluation::TexelCentres;
+
 impl EvalArg {
-    pub fn evaluation(self) -> msenv_core::filter::Evaluation {
+    /// (cube, volume) evaluations.
+    pub fn evaluations(self) -> (msenv_core::filter::Evaluation, msenv_core::filter::Evaluation) {
         match self {
+            EvalArg::Auto => (CUBE_EVAL, VOLUME_EVAL),
+            e => (e.evaluation(), e.evaluation()),
+        }
+    }
+
+    fn evaluation(self) -> msenv_core::filter::Evaluation {
+        match self {
+            EvalArg::Auto => CUBE_EVAL,
             EvalArg::Texel => msenv_core::filter::Evaluation::TexelCentres,
             EvalArg::Rows => msenv_core::filter::Evaluation::RowKernels,
             EvalArg::Domes => msenv_core::filter::Evaluation::Domes,

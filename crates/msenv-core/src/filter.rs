@@ -62,7 +62,6 @@ pub struct Filter {
     pub params: FilterParams,
     /// Energy fraction ε dropped by truncation (chosen from the environment).
     pub energy_dropped: f64,
-    padded: Vec<std::sync::OnceLock<PaddedLevel>>,
 }
 
 /// Where the filter evaluates `S`.
@@ -95,9 +94,7 @@ impl Filter {
         let mid = lum.len() / 2;
         let l_median = if lum.is_empty() { 0.0 } else { *lum.select_nth_unstable_by(mid, f32::total_cmp).1 as f64 };
         let energy_dropped = lobe::energy_bound_for(params.truncation_tolerance, l_median, l_max);
-        let pyramid = Pyramid::new(im);
-        let padded = (0..pyramid.levels.len()).map(|_| std::sync::OnceLock::new()).collect();
-        Self { pyramid, params, energy_dropped, padded }
+        Self { pyramid: Pyramid::new(im), params, energy_dropped }
     }
 
     /// The pyramid level read for shininess s.
@@ -317,34 +314,6 @@ fn eval_level_impl(level: &Level, d: DVec3, s: f64, x_min: f64) -> [f32; 3] {
     [(acc[0] * inv) as f32, (acc[1] * inv) as f32, (acc[2] * inv) as f32]
 }
 
-/// A pyramid level with every row extended by half a row on each side
-/// (wrapping in azimuth), so a row convolution reads contiguous memory.
-pub struct PaddedLevel {
-    pub pad: usize,
-    pub stride: usize,
-    pub planes: [Vec<f32>; 3],
-}
-
-impl PaddedLevel {
-    pub fn new(level: &Level) -> Self {
-        let (w, h) = (level.width, level.height);
-        let pad = w / 2 + 1;
-        let stride = w + 2 * pad;
-        let mk = |src: &[f32]| {
-            let mut p = vec![0.0f32; stride * h];
-            for y in 0..h {
-                let row = &src[y * w..(y + 1) * w];
-                let out = &mut p[y * stride..(y + 1) * stride];
-                for (k, o) in out.iter_mut().enumerate() {
-                    *o = row[(k as i64 - pad as i64).rem_euclid(w as i64) as usize];
-                }
-            }
-            p
-        };
-        Self { pad, stride, planes: [mk(&level.r), mk(&level.g), mk(&level.b)] }
-    }
-}
-
 impl Filter {
     /// `S(·, s)` on the lat-long grid of the pyramid level `level_for(s)`,
     /// by tabulated row kernels (the fast path).
@@ -362,7 +331,6 @@ impl Filter {
         use rayon::prelude::*;
         let level_index = self.level_for(s);
         let level = &self.pyramid.levels[level_index];
-        let padded = self.padded[level_index].get_or_init(|| PaddedLevel::new(level));
         let (w, h) = (level.width, level.height);
         let x_min = lobe::truncation_cos(s, self.energy_dropped);
         let theta_c = x_min.clamp(-1.0, 1.0).acos();
@@ -372,10 +340,10 @@ impl Filter {
             {
                 if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
                     // SAFETY: the CPU supports AVX2 and FMA, checked just above.
-                    return unsafe { latlong_row_avx2(level, padded, i, s, x_min, theta_c, out_row) };
+                    return unsafe { latlong_row_avx2(level, i, s, x_min, theta_c, out_row) };
                 }
             }
-            latlong_row::<false>(level, padded, i, s, x_min, theta_c, out_row)
+            latlong_row::<false>(level, i, s, x_min, theta_c, out_row)
         });
         out
     }
@@ -383,14 +351,14 @@ impl Filter {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn latlong_row_avx2(level: &Level, padded: &PaddedLevel, i: usize, s: f64, x_min: f64, theta_c: f64, out_row: &mut [[f32; 3]]) {
-    latlong_row::<true>(level, padded, i, s, x_min, theta_c, out_row)
+unsafe fn latlong_row_avx2(level: &Level, i: usize, s: f64, x_min: f64, theta_c: f64, out_row: &mut [[f32; 3]]) {
+    latlong_row::<true>(level, i, s, x_min, theta_c, out_row)
 }
 
 /// One output row of `Filter::latlong_map`. `FMA`: fused multiply-adds
 /// (only where the CPU has them; elsewhere `mul_add` would be a libm call).
 #[inline(always)]
-fn latlong_row<const FMA: bool>(level: &Level, padded: &PaddedLevel, i: usize, s: f64, x_min: f64, theta_c: f64, out_row: &mut [[f32; 3]]) {
+fn latlong_row<const FMA: bool>(level: &Level, i: usize, s: f64, x_min: f64, theta_c: f64, out_row: &mut [[f32; 3]]) {
     let (w, h) = (level.width, level.height);
     let (st, ct) = crate::dir::latlong_row_theta(i, h).sin_cos();
     let theta_i = ct.acos();
@@ -401,6 +369,10 @@ fn latlong_row<const FMA: bool>(level: &Level, padded: &PaddedLevel, i: usize, s
     let mut wsum = 0.0f64;
     let mut kernel: Vec<f32> = Vec::with_capacity(w);
     let half = w / 2;
+    // The source row, wrapped by m_max texels on each side, per channel
+    // (a copy per row pair, far cheaper than the (m_max + 1)·W multiply-adds
+    // that read it, and no padded copy of the whole level in memory).
+    let mut padded = [vec![0.0f32; 2 * w + 2], vec![0.0f32; 2 * w + 2], vec![0.0f32; 2 * w + 2]];
     for r in r0..=r1 {
         let a = ct * level.cos_theta[r];
         let b = st * level.sin_theta[r];
@@ -419,12 +391,18 @@ fn latlong_row<const FMA: bool>(level: &Level, padded: &PaddedLevel, i: usize, s
             let x = a + b * (2.0 * PI * m as f64 / w as f64).cos();
             kernel.push(if x >= x_min { (da * x.powf(s)) as f32 } else { 0.0 });
         }
-        let row = r * padded.stride + padded.pad;
+        let src = [&level.r[r * w..(r + 1) * w], &level.g[r * w..(r + 1) * w], &level.b[r * w..(r + 1) * w]];
+        for (p, src) in padded.iter_mut().zip(src) {
+            p[..m_max].copy_from_slice(&src[w - m_max..]);
+            p[m_max..m_max + w].copy_from_slice(src);
+            p[m_max + w..w + 2 * m_max].copy_from_slice(&src[..m_max]);
+        }
+        let row = m_max;
         // Centre tap, then ±m pairs (the kernel is even): out += k·(L[j+m] + L[j−m]).
         // An even W has one offset, W/2, reached from both sides: count it once.
         if kernel[0] != 0.0 {
             wsum += kernel[0] as f64;
-            for (c, plane) in acc.iter_mut().zip(&padded.planes) {
+            for (c, plane) in acc.iter_mut().zip(&padded) {
                 axpy::<FMA>(c, kernel[0], &plane[row..row + w]);
             }
         }
@@ -435,13 +413,13 @@ fn latlong_row<const FMA: bool>(level: &Level, padded: &PaddedLevel, i: usize, s
             }
             if 2 * m == w {
                 wsum += k as f64;
-                for (c, plane) in acc.iter_mut().zip(&padded.planes) {
+                for (c, plane) in acc.iter_mut().zip(&padded) {
                     axpy::<FMA>(c, k, &plane[row + m..row + m + w]);
                 }
                 continue;
             }
             wsum += 2.0 * k as f64;
-            for (c, plane) in acc.iter_mut().zip(&padded.planes) {
+            for (c, plane) in acc.iter_mut().zip(&padded) {
                 axpy2::<FMA>(c, k, &plane[row + m..row + m + w], &plane[row - m..row - m + w]);
             }
         }
