@@ -33,6 +33,8 @@ pub struct Args {
     pub layout: LayoutArg,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    #[arg(long, value_enum, default_value = "default")]
+    pub quality: common::QualityArg,
     /// Where the filter evaluates (see `msenv bake --eval`).
     #[arg(long, value_enum, default_value = "auto")]
     pub eval: common::EvalArg,
@@ -95,6 +97,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let mut plan = Plan::defaults(a.layout)?;
     (plan.cube_eval, plan.volume_eval) = a.eval.evaluations();
+    plan.quality = a.quality.quality();
     println!("# msenv bench — {}", machine());
     println!();
     if let Some((n, m)) = plan.cube {

@@ -314,6 +314,21 @@ fn eval_level_impl(level: &Level, d: DVec3, s: f64, x_min: f64) -> [f32; 3] {
     [(acc[0] * inv) as f32, (acc[1] * inv) as f32, (acc[2] * inv) as f32]
 }
 
+/// `S(·, s)` on a lat-long grid, but for the polar caps (see
+/// `Filter::latlong_map`).
+pub struct LatLongMap {
+    pub image: Image,
+    /// Directions within this angle of a pole are not on the grid.
+    pub polar_cap: f64,
+}
+
+impl LatLongMap {
+    /// Whether direction d (unit) is on the grid.
+    pub fn covers(&self, d: DVec3) -> bool {
+        d.y.abs() < self.polar_cap.cos()
+    }
+}
+
 impl Filter {
     /// `S(·, s)` on the lat-long grid of the pyramid level `level_for(s)`,
     /// by tabulated row kernels (the fast path).
@@ -327,15 +342,28 @@ impl Filter {
     /// rest is multiply-adds. The normaliser `Σ w` is the same along a row.
     /// Texel centres are used (no power centroids: they break the shift
     /// invariance).
-    pub fn latlong_map(&self, s: f64) -> Image {
+    ///
+    /// Rows whose centre is within `polar_cap(s)` of a pole are left at 0:
+    /// there the lobe's cap covers whole source rows, a lat-long row is
+    /// oversampled many times in azimuth, and such a row costs ~10× an
+    /// equatorial one; callers evaluate directions that close to a pole
+    /// directly (see `LatLongMap`).
+    pub fn latlong_map(&self, s: f64) -> LatLongMap {
         use rayon::prelude::*;
         let level_index = self.level_for(s);
         let level = &self.pyramid.levels[level_index];
         let (w, h) = (level.width, level.height);
         let x_min = lobe::truncation_cos(s, self.energy_dropped);
         let theta_c = x_min.clamp(-1.0, 1.0).acos();
+        let polar = self.polar_cap(s);
+        // Keep three rows inside the cap, for the resampler's 4×4 footprint.
+        let skip = (polar - 3.0 * PI / h as f64).max(0.0);
         let mut out = Image::new(w, h);
         out.data.par_chunks_mut(w).enumerate().for_each(|(i, out_row)| {
+            let theta_i = crate::dir::latlong_row_theta(i, h);
+            if theta_i < skip || theta_i > PI - skip {
+                return;
+            }
             #[cfg(target_arch = "x86_64")]
             {
                 if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
@@ -345,7 +373,15 @@ impl Filter {
             }
             latlong_row::<false>(level, i, s, x_min, theta_c, out_row)
         });
-        out
+        LatLongMap { image: out, polar_cap: polar }
+    }
+
+    /// Angle from a pole within which `latlong_map` does not compute rows:
+    /// twice the truncated lobe's radius (0 for broad lobes, whose maps are
+    /// small anyway).
+    pub fn polar_cap(&self, s: f64) -> f64 {
+        let theta_c = lobe::truncation_cos(s, self.energy_dropped).clamp(-1.0, 1.0).acos();
+        if theta_c > 0.25 { 0.0 } else { 1.5 * theta_c }
     }
 }
 

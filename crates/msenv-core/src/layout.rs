@@ -210,7 +210,7 @@ impl CubeChain {
 /// that the layout's texels then sample.
 enum Grid {
     Direct,
-    LatLong(crate::image::Image),
+    LatLong(crate::filter::LatLongMap),
     Dome(crate::dome::Dome),
 }
 
@@ -237,7 +237,8 @@ impl Grid {
     fn sample(&self, filter: &Filter, d: DVec3, s: f64) -> [f32; 3] {
         match self {
             Grid::Direct => filter.eval(d, s),
-            Grid::LatLong(im) => sample_latlong(im, d),
+            Grid::LatLong(m) if m.covers(d) => sample_latlong(&m.image, d),
+            Grid::LatLong(_) => filter.eval(d, s),
             Grid::Dome(dome) => dome.sample(d),
         }
     }
