@@ -208,14 +208,14 @@ pub fn run(a: Args) -> Result<()> {
             let approx: Vec<[f64; 3]> = if layout == "cube" {
                 let (n, m) = plan.cube.unwrap();
                 let c = CubeChain::bake(&f, n, m, plan.cube_eval, &NoProgress);
-                let md = meta("cube", ShininessMeta::cube(&m), &p.name, ll.width_height(), &plan, &f);
+                let md = meta("cube", ShininessMeta::cube(&m), &p.name, (ll.width, ll.height), &plan, &f);
                 let back = read_back(&msenv_io::ktx2::cube_bytes(&c, plan.format, &md))?;
                 let c = CubeChain { levels: back, ..c };
                 queries.iter().map(|&(d, s)| c.sample(d, s).map(|v| v as f64)).collect()
             } else {
                 let (n, m) = plan.volume.unwrap();
                 let v = Volume::bake(&f, n, m, plan.volume_eval, &NoProgress);
-                let md = meta("volume", ShininessMeta::volume(&m), &p.name, ll.width_height(), &plan, &f);
+                let md = meta("volume", ShininessMeta::volume(&m), &p.name, (ll.width, ll.height), &plan, &f);
                 let back = read_back(&msenv_io::ktx2::volume_bytes(&v, plan.format, &md))?;
                 let v = Volume { data: back.into_iter().next().unwrap(), ..v };
                 queries.iter().map(|&(d, s)| v.sample(d, s).map(|x| x as f64)).collect()
@@ -233,15 +233,6 @@ pub fn run(a: Args) -> Result<()> {
         }
     }
     Ok(())
-}
-
-trait WidthHeight {
-    fn width_height(&self) -> (usize, usize);
-}
-impl WidthHeight for Image {
-    fn width_height(&self) -> (usize, usize) {
-        (self.width, self.height)
-    }
 }
 
 fn read_back(bytes: &[u8]) -> Result<Vec<Vec<[f32; 3]>>> {

@@ -115,15 +115,6 @@ impl Filter {
         let x_min = lobe::truncation_cos(s, self.energy_dropped);
         eval_level(level, d.normalize(), s, x_min)
     }
-
-    /// Source texels the lobe at shininess s touches (for cost estimates).
-    pub fn work(&self, s: f64) -> f64 {
-        let level = &self.pyramid.levels[self.level_for(s)];
-        let x_min = lobe::truncation_cos(s, self.energy_dropped);
-        // The cap's solid angle 2π(1 − x_min) over a texel's ~(π/H)(2π/W).
-        let texel = PI / level.height as f64 * 2.0 * PI / level.width as f64;
-        (2.0 * PI * (1.0 - x_min) / texel).min((level.width * level.height) as f64)
-    }
 }
 
 const LANES: usize = 8;

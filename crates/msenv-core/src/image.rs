@@ -54,11 +54,6 @@ impl Image {
         bad
     }
 
-    /// (min, max) over all components.
-    pub fn value_range(&self) -> (f32, f32) {
-        self.data.iter().flatten().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)))
-    }
-
     pub fn bytes(&self) -> usize {
         self.data.len() * 12
     }

@@ -234,6 +234,15 @@ impl Grid {
         }
     }
 
+    /// Whether the grid holds direction d (else `sample` evaluates directly).
+    fn covers(&self, d: DVec3) -> bool {
+        match self {
+            Grid::Direct => false,
+            Grid::LatLong(m) => m.covers(d),
+            Grid::Dome(_) => true,
+        }
+    }
+
     fn sample(&self, filter: &Filter, d: DVec3, s: f64) -> [f32; 3] {
         match self {
             Grid::Direct => filter.eval(d, s),
@@ -397,6 +406,11 @@ impl Volume {
             let x = s.max(1.0).ln() / map.s_max.ln() * (count - 1) as f64;
             let k = (x.floor() as usize).min(count - 2);
             let (s0, s1) = (shells[k].0, shells[k + 1].0);
+            if !(shells[k].1.covers(d) && shells[k + 1].1.covers(d)) {
+                // Off the grid (a polar cap): one direct evaluation at the
+                // voxel's own s beats two at the shells'.
+                return filter.eval(d, s);
+            }
             let t = (((1.0 / s0.sqrt()) - 1.0 / s.sqrt()) / (1.0 / s0.sqrt() - 1.0 / s1.sqrt())).clamp(0.0, 1.0) as f32;
             let (a, b) = (shells[k].1.sample(filter, d, s0), shells[k + 1].1.sample(filter, d, s1));
             [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])]

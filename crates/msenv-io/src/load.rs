@@ -76,7 +76,7 @@ pub fn load_environment(paths: &[PathBuf], opts: &LoadOptions) -> Result<Loaded>
     }
     let path = &paths[0];
     let mut warnings = vec![];
-    let im = load_image(path, opts.max_pixels, &mut warnings)?;
+    let im = load_image(path, opts.max_pixels)?;
     let (w, h) = (im.width, im.height);
     let proj = match opts.projection {
         Some(p) => p,
@@ -118,7 +118,7 @@ fn load_faces(paths: &[PathBuf], opts: &LoadOptions) -> Result<Loaded> {
     let mut warnings = vec![];
     let mut faces: Vec<Image> = vec![];
     for p in paths {
-        let im = load_image(p, opts.max_pixels, &mut warnings)?;
+        let im = load_image(p, opts.max_pixels)?;
         if im.width != im.height {
             return Err(Error::file(p, format!("is {}×{}: a cube face must be square", im.width, im.height)));
         }
@@ -211,12 +211,11 @@ fn sniff(path: &Path) -> Result<[u8; 16]> {
 }
 
 /// Decodes any supported image to linear RGB f32.
-pub fn load_image(path: &Path, max_pixels: u64, warnings: &mut Vec<String>) -> Result<Image> {
+pub fn load_image(path: &Path, max_pixels: u64) -> Result<Image> {
     let head = sniff(path)?;
     if head[..4] == [0x76, 0x2f, 0x31, 0x01] {
         return load_exr(path, max_pixels);
     }
-    let _ = warnings;
     let known = head.starts_with(b"#?") || head.starts_with(b"\x89PNG") || head.starts_with(&[0xFF, 0xD8, 0xFF]);
     if !known {
         return Err(Error::file(path, "is not a Radiance HDR, OpenEXR, PNG or JPEG file (unrecognised contents)"));

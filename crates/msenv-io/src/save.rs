@@ -3,7 +3,6 @@
 
 use crate::error::{Error, Result};
 use msenv_core::image::Image;
-use msenv_core::metrics::srgb_oetf;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -52,25 +51,10 @@ pub fn write_exr(path: &Path, im: &Image) -> Result<()> {
     })
 }
 
-/// 8-bit sRGB PNG of linear RGB at `exposure`.
-pub fn write_png_display(path: &Path, im: &Image, exposure: f64) -> Result<()> {
-    let bytes: Vec<u8> = im
-        .data
-        .iter()
-        .flat_map(|c| c.map(|v| msenv_core::metrics::to_8bit(v as f64, exposure)))
-        .collect();
-    write_png_rgb8(path, im.width, im.height, &bytes)
-}
-
 /// An 8-bit RGB PNG from raw bytes.
 pub fn write_png_rgb8(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Result<()> {
     atomic_with(path, |tmp| {
         image::save_buffer_with_format(tmp, rgb, width as u32, height as u32, image::ExtendedColorType::Rgb8, image::ImageFormat::Png)
             .map_err(|e| Error::file(path, format!("cannot write PNG: {e}")))
     })
-}
-
-/// Exposure-scaled sRGB encoding of one linear value, [0,1].
-pub fn display(v: f32, exposure: f64) -> f64 {
-    srgb_oetf((v as f64 * exposure).clamp(0.0, 1.0))
 }
