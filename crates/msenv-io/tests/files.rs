@@ -138,6 +138,28 @@ fn crosses_and_faces_load_into_vulkan_faces() {
 }
 
 #[test]
+fn flat_uncompressed_hdr_is_read() {
+    // A Radiance file whose scanlines are flat RGBE (no run-length encoding):
+    // 8×4, every pixel (R, G, B) = (2, 1, 0.5) × 2^k.
+    let tmp = tempfile::tempdir().unwrap();
+    let p = tmp.path().join("flat.hdr");
+    let mut bytes = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 4 +X 8\n".to_vec();
+    for _ in 0..32 {
+        bytes.extend_from_slice(&[128, 64, 32, 130]);
+    }
+    std::fs::write(&p, &bytes).unwrap();
+    let l = load_environment(&[p], &LoadOptions::default()).unwrap();
+    let im = match &l.env {
+        Environment::LatLong(im) => im.clone(),
+        _ => panic!(),
+    };
+    assert_eq!((im.width, im.height), (8, 4));
+    let c = im.get(5, 2);
+    assert!(c[1] > 0.0 && (c[0] / c[1] - 2.0).abs() < 0.05 && (c[2] / c[1] - 0.5).abs() < 0.05, "{c:?}");
+    assert!(im.data.iter().all(|&v| v == c));
+}
+
+#[test]
 fn png_is_decoded_from_srgb_to_linear() {
     let tmp = tempfile::tempdir().unwrap();
     let p = tmp.path().join("grey.png");
