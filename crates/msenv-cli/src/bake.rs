@@ -21,14 +21,17 @@ pub struct Args {
     /// (a trailing .ktx2 is dropped first). Default: the input's stem, here.
     #[arg(short, long)]
     pub out: Option<PathBuf>,
+    /// Which maps to write: the 3-D volume, the cube mip chain, or both.
     #[arg(long, value_enum, default_value = "both")]
     pub layout: LayoutArg,
     /// Cube face size (default 256) or volume side (default 128); with
     /// --layout both, use --cube-size / --volume-size.
     #[arg(long)]
     pub size: Option<usize>,
+    /// Cube face size of level 0 (default 256).
     #[arg(long)]
     pub cube_size: Option<usize>,
+    /// Volume side N of the N³ texture (default 128).
     #[arg(long)]
     pub volume_size: Option<usize>,
     /// Cube mip levels (default 8, at most log2(size)+1).
@@ -38,8 +41,11 @@ pub struct Args {
     /// Default: 2048 for the cube, 1024 for the volume.
     #[arg(long)]
     pub shininess_max: Option<f64>,
+    /// Filter effort: source texels per lobe width and truncation tolerance
+    /// (draft 1.5 / 1e-2, default 2.5 / 1e-2, high 4 / 1e-3).
     #[arg(long, value_enum, default_value = "default")]
     pub quality: QualityArg,
+    /// Texel format of the KTX2 files.
     #[arg(long, value_enum, default_value = "rgba16f")]
     pub format: FormatArg,
     /// Where the filter evaluates: directly at texel centres, by tabulated
