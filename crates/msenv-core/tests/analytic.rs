@@ -147,6 +147,7 @@ fn filter_at_texel_centres_matches_exact_reference() {
         errs.push(relative_error(a, r.eval(d, s)));
     }
     let (med, p99) = (quantile(&errs, 0.5), quantile(&errs, 0.99));
+    eprintln!("filter at texel centres: median {med}, p99 {p99}");
     // Stated tolerances for the filter alone (no layout interpolation).
     assert!(med < 2e-3 && p99 < 2e-2, "median {med}, p99 {p99}");
 }
