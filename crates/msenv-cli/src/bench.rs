@@ -134,7 +134,9 @@ pub fn run(a: Args) -> Result<()> {
     println!("| panorama | size | layout | pyramid (s) | filter (s) | encode (s) | total (s) |");
     println!("| --- | --- | --- | ---: | ---: | ---: | ---: |");
     for (name, im) in &timed {
-        let mut rows: Vec<(&str, Vec<f64>, Vec<f64>, Vec<f64>)> = vec![];
+        // Per layout: pyramid, filter and encode times of every repeat.
+        type Times = (&'static str, Vec<f64>, Vec<f64>, Vec<f64>);
+        let mut rows: Vec<Times> = vec![];
         if plan.cube.is_some() {
             rows.push(("cube", vec![], vec![], vec![]));
         }

@@ -108,11 +108,11 @@ fn single_texel_environment_filter_matches_closed_form() {
     let params = FilterParams { texels_per_sigma: 1e9, truncation_tolerance: 1e-9 };
     let f = Filter::new(&im, params);
     assert_eq!(f.level_for(20.0), 0);
-    for s in [5.0, 20.0, 80.0] {
+    for s in [5.0f64, 20.0, 80.0] {
         for k in 0..50 {
             // Directions on a small circle around ω0, inside the lobe.
             let (t, b) = dir::orthonormal_basis(w0);
-            let ang = 0.5 / (s as f64).sqrt() * (k % 5) as f64;
+            let ang = 0.5 / s.sqrt() * (k % 5) as f64;
             let d = (w0 * ang.cos() + (t * (k as f64).cos() + b * (k as f64).sin()) * ang.sin()).normalize();
             let want = (s + 1.0) / (2.0 * PI) * d.dot(w0).max(0.0).powf(s) * da;
             let got = f.eval(d, s)[1] as f64;

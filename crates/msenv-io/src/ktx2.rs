@@ -103,6 +103,7 @@ fn align(v: &mut Vec<u8>, a: usize) {
 
 /// Serialises a texture. `levels[k]` holds level k's texels in KTX2 order
 /// (for a cube: face-major; for a volume: slice-major), already encoded.
+#[allow(clippy::too_many_arguments)]
 fn build(format: Format, w: u32, h: u32, depth: u32, faces: u32, orientation: &str, meta_json: &str, levels: &[Vec<u8>]) -> Vec<u8> {
     let dfd = dfd_for(format);
     let mut kvd = vec![];
