@@ -119,6 +119,17 @@ impl Filter {
 
 const LANES: usize = 8;
 
+/// Rows of an H-row lat-long level whose centre lies within `theta_c` of
+/// polar angle `theta` — plus one row each side; the per-texel cap test is
+/// the exact one.
+#[inline]
+fn cap_rows(theta: f64, theta_c: f64, h: usize) -> (usize, usize) {
+    let row_of = |t: f64| t * h as f64 / PI - 0.5;
+    let r0 = (row_of(theta - theta_c).ceil() as i64 - 1).max(0) as usize;
+    let r1 = ((row_of(theta + theta_c).floor() as i64 + 1).max(0) as usize).min(h - 1);
+    (r0, r1)
+}
+
 /// Grows `[c0, c1)` to a multiple of `LANES` texels inside `[0, w)` where it can.
 #[inline]
 fn widen_to_lanes((c0, c1): (usize, usize), w: usize) -> (usize, usize) {
@@ -218,11 +229,7 @@ fn eval_level_impl(level: &Level, d: DVec3, s: f64, x_min: f64) -> [f32; 3] {
     let phi_d = spd.atan2(cpd);
     let theta_d = ct.acos();
     let theta_c = x_min.clamp(-1.0, 1.0).acos();
-    // Rows whose centre lies within θc of θd (one extra row each side: the
-    // per-texel test below is the exact one).
-    let row_of = |t: f64| t * h as f64 / PI - 0.5;
-    let r0 = (row_of(theta_d - theta_c).ceil() as i64 - 1).max(0) as usize;
-    let r1 = ((row_of(theta_d + theta_c).floor() as i64 + 1).max(0) as usize).min(h - 1);
+    let (r0, r1) = cap_rows(theta_d, theta_c, h);
     let centroid = !level.wx.is_empty();
     let q_max = 1.0 - x_min;
     let near = q_max <= 0.1;
@@ -389,9 +396,7 @@ fn latlong_row<const FMA: bool>(level: &Level, i: usize, s: f64, x_min: f64, the
     let (w, h) = (level.width, level.height);
     let (st, ct) = crate::dir::latlong_row_theta(i, h).sin_cos();
     let theta_i = ct.acos();
-    let row_of = |t: f64| t * h as f64 / PI - 0.5;
-    let r0 = (row_of(theta_i - theta_c).ceil() as i64 - 1).max(0) as usize;
-    let r1 = ((row_of(theta_i + theta_c).floor() as i64 + 1).max(0) as usize).min(h - 1);
+    let (r0, r1) = cap_rows(theta_i, theta_c, h);
     let mut acc = [vec![0.0f32; w], vec![0.0f32; w], vec![0.0f32; w]];
     let mut wsum = 0.0f64;
     let mut kernel: Vec<f32> = Vec::with_capacity(w);

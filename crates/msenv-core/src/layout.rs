@@ -57,11 +57,9 @@ impl LevelMap {
 
     /// Fractional mip level for shininess s: the whole part from the
     /// geometric schedule, `k = ⌊ln(s_max/s) / ln q⌋`; within `[s_{k+1}, s_k]`
-    /// the blend weight is linear in the lobe width `σ ∝ 1/√s`,
-    /// `t = (√(s_k/s) − 1)/(√q − 1)`, because a lobe blurs detail in
-    /// proportion to its width: measured on the panoramas of the bench, the
-    /// weight that best matches the exact S follows this curve (a plain
-    /// `ln s` blend overshoots it by up to 0.1), and p99 error drops by ~30 %.
+    /// the blend weight is `lobe::width_blend`, linear in `1/√s`, which
+    /// equals `(√(s_k/s) − 1)/(√q − 1)` (a plain `ln s` blend overshoots the
+    /// best-fit weight by up to 0.1; this one cuts p99 error by ~30 %).
     pub fn lod(&self, s: f64) -> f64 {
         let last = (self.levels - 1) as f64;
         let x = (self.s_max / s.max(1e-12)).ln() / self.ratio.ln();
@@ -72,9 +70,8 @@ impl LevelMap {
             return last;
         }
         let k = x.floor();
-        let s_k = self.shininess(k as usize);
-        let t = ((s_k / s).sqrt() - 1.0) / (self.ratio.sqrt() - 1.0);
-        (k + t.clamp(0.0, 1.0)).min(last)
+        let t = crate::lobe::width_blend(self.shininess(k as usize), self.shininess(k as usize + 1), s);
+        (k + t).min(last)
     }
 }
 
@@ -411,7 +408,7 @@ impl Volume {
                 // voxel's own s beats two at the shells'.
                 return filter.eval(d, s);
             }
-            let t = (((1.0 / s0.sqrt()) - 1.0 / s.sqrt()) / (1.0 / s0.sqrt() - 1.0 / s1.sqrt())).clamp(0.0, 1.0) as f32;
+            let t = crate::lobe::width_blend(s0, s1, s) as f32;
             let (a, b) = (shells[k].1.sample(filter, d, s0), shells[k + 1].1.sample(filter, d, s1));
             [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])]
         };

@@ -45,6 +45,18 @@ pub fn energy_bound_for(tolerance: f64, l_typical: f64, l_max: f64) -> f64 {
     (tolerance * l_typical.max(l_max * 1e-12) / l_max).clamp(1e-12, 1e-3)
 }
 
+/// Blend weight towards `b` for a lobe of shininess `s` between two stored
+/// shininess values `a` and `b`: linear in the lobe width `σ ∝ 1/√s`,
+/// `t = (1/√a − 1/√s) / (1/√a − 1/√b)`, clamped to [0, 1]. A lobe blurs
+/// detail in proportion to its width; measured on the bench panoramas this
+/// is the weight that best matches the exact S between two cube levels.
+/// Both the cube's levels and the volume's shells blend with it.
+#[inline]
+pub fn width_blend(a: f64, b: f64, s: f64) -> f64 {
+    let (ia, ib, is) = (1.0 / a.sqrt(), 1.0 / b.sqrt(), 1.0 / s.max(1e-12).sqrt());
+    if ia == ib { 0.0 } else { ((ia - is) / (ia - ib)).clamp(0.0, 1.0) }
+}
+
 const LN2: f32 = std::f32::consts::LN_2;
 const LOG2E: f32 = std::f32::consts::LOG2_E;
 

@@ -1,8 +1,6 @@
 //! Progress reporting without a UI dependency: the library counts units of
 //! work, the caller (the CLI's progress bar) decides what to draw.
 
-use std::sync::atomic::{AtomicU64, Ordering};
-
 /// Receives units of work as they complete, from any thread.
 pub trait Progress: Sync {
     /// `n` more units are done.
@@ -13,13 +11,4 @@ pub trait Progress: Sync {
 pub struct NoProgress;
 impl Progress for NoProgress {
     fn inc(&self, _: u64) {}
-}
-
-/// Counts, for tests.
-#[derive(Default)]
-pub struct Counter(pub AtomicU64);
-impl Progress for Counter {
-    fn inc(&self, n: u64) {
-        self.0.fetch_add(n, Ordering::Relaxed);
-    }
 }
