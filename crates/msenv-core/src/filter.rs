@@ -276,12 +276,21 @@ fn eval_level_impl(level: &Level, d: DVec3, s: f64, x_min: f64) -> [f32; 3] {
             }
         };
         let (bc, bs) = ((b * cpd) as f32, (b * spd) as f32);
+        // Widen to whole lanes (the cap test zeroes the extra texels): a cap
+        // is often 20–40 texels wide, and a scalar tail of up to 7 texels
+        // would cost as much as the vector body. The two spans of a cap that
+        // wraps past φ = ±π may then overlap, and an overlap would count
+        // texels twice: the whole row (cap-tested) replaces them.
+        let mut nspans = nspans;
+        for sp in &mut spans[..nspans] {
+            *sp = widen_to_lanes(*sp, w);
+        }
+        if nspans == 2 && spans[1].1 > spans[0].0 {
+            spans[0] = (0, w);
+            nspans = 1;
+        }
         let mut row_acc = [0.0f32; 4];
         for &span in &spans[..nspans] {
-            // Widen to whole lanes (the cap test zeroes the extra texels):
-            // a cap is often 20–40 texels wide, and a scalar tail of up to 7
-            // texels would cost as much as the vector body.
-            let span = widen_to_lanes(span, w);
             let abc = ((1.0 - a) as f32, bc, bs);
             let (sf, qm) = (s as f32, q_max as f32);
             let part = match (centroid, near) {
