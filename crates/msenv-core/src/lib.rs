@@ -24,6 +24,7 @@ pub mod pixel;
 pub mod progress;
 pub mod pyramid;
 pub mod reference;
+pub mod render;
 pub mod rng;
 pub mod shininess;
 

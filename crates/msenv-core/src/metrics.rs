@@ -90,6 +90,68 @@ impl ErrorSummary {
     }
 }
 
+/// Per-channel statistics of the absolute 8-bit difference of two images
+/// (DESIGN §2: `round(255·srgb(clamp(exposure·L)))` per channel), over the
+/// pixels a mask selects.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ImageDiff {
+    pub pixels: usize,
+    pub mean: [f64; 3],
+    pub p99: [f64; 3],
+    pub p999: [f64; 3],
+    pub max: [u8; 3],
+    /// PSNR of the 8-bit images over the selected pixels, dB (∞ if equal).
+    pub psnr: f64,
+}
+
+impl ImageDiff {
+    /// `a`, `b`: 8-bit values per pixel; `mask[i]` selects pixel i.
+    pub fn from_8bit(a: &[[u8; 3]], b: &[[u8; 3]], mask: Option<&[bool]>) -> Self {
+        assert_eq!(a.len(), b.len());
+        let mut per: [Vec<f64>; 3] = Default::default();
+        let mut sq = 0.0f64;
+        for i in 0..a.len() {
+            if mask.is_some_and(|m| !m[i]) {
+                continue;
+            }
+            for c in 0..3 {
+                let d = a[i][c].abs_diff(b[i][c]);
+                per[c].push(d as f64);
+                sq += (d as f64).powi(2);
+            }
+        }
+        let n = per[0].len();
+        let mean = std::array::from_fn(|c| per[c].iter().sum::<f64>() / n.max(1) as f64);
+        let p99 = std::array::from_fn(|c| if n == 0 { 0.0 } else { quantile(&per[c], 0.99) });
+        let p999 = std::array::from_fn(|c| if n == 0 { 0.0 } else { quantile(&per[c], 0.999) });
+        let max = std::array::from_fn(|c| per[c].iter().cloned().fold(0.0, f64::max) as u8);
+        let mse = sq / (3 * n.max(1)) as f64;
+        let psnr = if mse == 0.0 { f64::INFINITY } else { 10.0 * (255.0f64 * 255.0 / mse).log10() };
+        Self { pixels: n, mean, p99, p999, max, psnr }
+    }
+
+    /// Linear images, converted with `exposure` first.
+    pub fn from_linear(a: &[[f32; 3]], b: &[[f32; 3]], mask: Option<&[bool]>, exposure: f64) -> Self {
+        let q = |im: &[[f32; 3]]| im.iter().map(|p| p.map(|v| to_8bit(v as f64, exposure))).collect::<Vec<_>>();
+        Self::from_8bit(&q(a), &q(b), mask)
+    }
+
+    pub fn mean_max_channel(&self) -> f64 {
+        self.mean.iter().cloned().fold(0.0, f64::max)
+    }
+}
+
+/// A perceptually ordered colour map for difference images ("inferno"-like,
+/// black → purple → orange → yellow), `t` in [0, 1]; sRGB 8-bit out.
+pub fn heat_colour(t: f64) -> [u8; 3] {
+    // Control points of matplotlib's inferno at t = 0, .25, .5, .75, 1.
+    const P: [[f64; 3]; 5] = [[0.0, 0.0, 4.0], [87.0, 16.0, 110.0], [188.0, 55.0, 84.0], [249.0, 142.0, 9.0], [252.0, 255.0, 164.0]];
+    let t = t.clamp(0.0, 1.0) * 4.0;
+    let k = (t.floor() as usize).min(3);
+    let f = t - k as f64;
+    std::array::from_fn(|c| (P[k][c] + f * (P[k + 1][c] - P[k][c])).round() as u8)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -113,5 +175,18 @@ mod tests {
         assert_eq!(quantile(&v, 0.99), 99.0);
         assert_eq!(quantile(&v, 1.0), 100.0);
         assert_eq!(quantile(&v, 0.0), 1.0);
+    }
+
+    #[test]
+    fn image_diff_counts_only_masked_pixels() {
+        let a = [[10u8, 20, 30], [0, 0, 0], [100, 100, 100]];
+        let b = [[12u8, 20, 27], [255, 255, 255], [100, 100, 100]];
+        let m = [true, false, true];
+        let d = ImageDiff::from_8bit(&a, &b, Some(&m));
+        assert_eq!(d.pixels, 2);
+        assert_eq!(d.mean, [1.0, 0.0, 1.5]);
+        assert_eq!(d.max, [2, 0, 3]);
+        let same = ImageDiff::from_8bit(&a, &a, None);
+        assert!(same.psnr.is_infinite() && same.mean == [0.0; 3]);
     }
 }

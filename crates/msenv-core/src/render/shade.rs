@@ -1,0 +1,133 @@
+//! The fast path: the prefilterable model `kd·S(N,1) + ks·S(R,s)` shaded
+//! from a baked map, exactly as `shade.wgsl` does it on the GPU.
+
+use super::material::SurfaceParams;
+use super::raster::{self, GBuffer};
+use super::scene::{Scene, reflect};
+use crate::image::Image;
+use crate::layout::{CubeChain, Volume, sample_cube_level};
+use glam::{DMat3, DVec3};
+use rayon::prelude::*;
+
+/// A baked multi-scale map the renderer can read: `S(d, s)`.
+pub trait Lookup: Sync {
+    fn lookup(&self, d: DVec3, s: f64) -> [f32; 3];
+}
+
+impl Lookup for Volume {
+    fn lookup(&self, d: DVec3, s: f64) -> [f32; 3] {
+        self.sample(d, s)
+    }
+}
+
+impl Lookup for CubeChain {
+    fn lookup(&self, d: DVec3, s: f64) -> [f32; 3] {
+        self.sample(d, s)
+    }
+}
+
+/// How the specular term is formed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FastModel {
+    /// `ks·S(R, s)`: the prefilterable model itself.
+    Prefiltered,
+    /// `ks·(s+2)/(s+1)·max(0, N·R)·S(R, s)`: the free correction towards
+    /// the energy-normalised ("modified") Phong model (DESIGN §2). Since
+    /// `R = 2(N·V)N − V`, `N·R = N·V`.
+    Modified,
+}
+
+impl FastModel {
+    pub fn factor(self, n_dot_v: f64, s: f64) -> f64 {
+        match self {
+            FastModel::Prefiltered => 1.0,
+            FastModel::Modified => (s + 2.0) / (s + 1.0) * n_dot_v.max(0.0),
+        }
+    }
+    pub fn code(self) -> u32 {
+        match self {
+            FastModel::Prefiltered => 0,
+            FastModel::Modified => 1,
+        }
+    }
+}
+
+/// One pixel of the fast path. `rot` takes world directions into the
+/// environment's frame.
+pub fn shade_point(map: &dyn Lookup, rot: &DMat3, n: DVec3, v: DVec3, p: &SurfaceParams, model: FastModel) -> [f32; 3] {
+    let r = reflect(n, v);
+    let diffuse = map.lookup(*rot * n, 1.0);
+    let spec = map.lookup(*rot * r, p.s);
+    let f = model.factor(n.dot(v), p.s) as f32;
+    std::array::from_fn(|c| p.kd[c] * diffuse[c] + p.ks[c] * f * spec[c])
+}
+
+/// What is seen where no object is: the panorama (bilinear, wrapping in
+/// azimuth, clamped at the poles: the GPU's sampler), a cube, or, for a
+/// baked map alone, its sharpest level.
+pub enum Background<'a> {
+    LatLong(&'a Image),
+    Cube { data: &'a [[f32; 3]], size: usize },
+    Map(&'a dyn Lookup, f64),
+}
+
+impl Background<'_> {
+    pub fn sample(&self, d: DVec3) -> [f32; 3] {
+        match self {
+            Background::LatLong(im) => sample_latlong_bilinear(im, d),
+            Background::Cube { data, size } => sample_cube_level(data, *size, d),
+            Background::Map(m, s) => m.lookup(d, *s),
+        }
+    }
+}
+
+/// Bilinear lat-long fetch: u wraps, v clamps to the edge rows. Texel
+/// centres at ((i+½)/W, (j+½)/H), as a GPU sampler with `Repeat` in u and
+/// `ClampToEdge` in v.
+pub fn sample_latlong_bilinear(im: &Image, d: DVec3) -> [f32; 3] {
+    let (u, v) = crate::dir::latlong_uv(d);
+    let (w, h) = (im.width as i64, im.height as i64);
+    let x = u * w as f64 - 0.5;
+    let y = v * h as f64 - 0.5;
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
+    let (x0, y0) = (x0 as i64, y0 as i64);
+    let at = |xi: i64, yi: i64| im.data[(yi.clamp(0, h - 1) * w + xi.rem_euclid(w)) as usize];
+    let (a, b, c, e) = (at(x0, y0), at(x0 + 1, y0), at(x0, y0 + 1), at(x0 + 1, y0 + 1));
+    std::array::from_fn(|k| {
+        let top = a[k] + fx * (b[k] - a[k]);
+        let bot = c[k] + fx * (e[k] - c[k]);
+        top + fy * (bot - top)
+    })
+}
+
+/// Renders the scene on the CPU: rasterise (1 or 4 samples per pixel), shade
+/// every covered sample's triangle at the pixel centre, resolve.
+pub fn render_cpu(scene: &Scene, map: &dyn Lookup, background: &Background, samples: u32, model: FastModel) -> Image {
+    let cov = raster::rasterize(scene, samples);
+    let rot = scene.env_from_world();
+    let shade = |f: &raster::Fragment, p: &SurfaceParams| {
+        let d = |v: glam::Vec3| DVec3::new(v.x as f64, v.y as f64, v.z as f64);
+        shade_point(map, &rot, d(f.n), d(f.v), p, model)
+    };
+    let bg = |d: DVec3| background.sample(rot * d);
+    let data = raster::resolve(scene, &cov, &shade, &bg);
+    Image { width: cov.width, height: cov.height, data }
+}
+
+/// The fast path evaluated at the G-buffer's pixels (no antialiasing: the
+/// same surface points the reference integrates), background elsewhere.
+pub fn shade_gbuffer(scene: &Scene, g: &GBuffer, map: &dyn Lookup, background: &Background, model: FastModel) -> Image {
+    let rot = scene.env_from_world();
+    let mut data = vec![[0.0f32; 3]; g.width * g.height];
+    data.par_iter_mut().enumerate().for_each(|(i, px)| {
+        *px = if g.mask[i] > 0.5 {
+            let (n, v, p) = g.point(i);
+            shade_point(map, &rot, n, v, &p, model)
+        } else {
+            let r = g.ray[i];
+            background.sample(rot * DVec3::new(r[0] as f64, r[1] as f64, r[2] as f64))
+        };
+    });
+    Image { width: g.width, height: g.height, data }
+}
