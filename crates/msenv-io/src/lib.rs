@@ -11,6 +11,8 @@ pub mod error;
 pub mod ktx2;
 pub mod load;
 pub mod meta;
+pub mod mesh;
+pub mod scene;
 pub mod save;
 
 pub use error::{Error, Result};

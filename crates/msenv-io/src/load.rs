@@ -212,6 +212,16 @@ fn sniff(path: &Path) -> Result<[u8; 16]> {
 
 /// Decodes any supported image to linear RGB f32.
 pub fn load_image(path: &Path, max_pixels: u64) -> Result<Image> {
+    load_image_with(path, max_pixels, true)
+}
+
+/// Decodes an image whose values are data, not colour (a shininess map):
+/// 8-bit PNG/JPEG values are taken as they are, `v/255`, not sRGB-decoded.
+pub fn load_data_image(path: &Path, max_pixels: u64) -> Result<Image> {
+    load_image_with(path, max_pixels, false)
+}
+
+fn load_image_with(path: &Path, max_pixels: u64, decode_srgb: bool) -> Result<Image> {
     let head = sniff(path)?;
     if head[..4] == [0x76, 0x2f, 0x31, 0x01] {
         return load_exr(path, max_pixels);
@@ -240,7 +250,7 @@ pub fn load_image(path: &Path, max_pixels: u64) -> Result<Image> {
     limits.max_alloc = Some((max_pixels * 32).max(1 << 20));
     r.limits(limits);
     let decoded = r.decode().map_err(|e| Error::file(path, format!("cannot decode {format:?}: {e}")))?;
-    let srgb = matches!(format, image::ImageFormat::Png | image::ImageFormat::Jpeg);
+    let srgb = decode_srgb && matches!(format, image::ImageFormat::Png | image::ImageFormat::Jpeg);
     let rgb = decoded.into_rgb32f();
     let (w, h) = (rgb.width() as usize, rgb.height() as usize);
     let raw = rgb.into_raw();

@@ -1,0 +1,632 @@
+//! msenv-gpu: the real-time renderer on wgpu (Vulkan, or GL where that is
+//! all there is; lavapipe on machines without a GPU). Headless and
+//! offscreen: the same code will drive the viewer. It shades exactly what
+//! `msenv_core::render::shade` shades on the CPU — same triangles, matrix,
+//! sample positions (MSAA, shaded once per pixel per triangle at the pixel
+//! centre), same mappings (passed from their Rust definitions as uniforms).
+//!
+//! Every GPU object carries a label naming its stage; `Renderer::time_frames`
+//! times whole frames on the GPU queue.
+
+use bytemuck::{Pod, Zeroable};
+use msenv_core::image::Image;
+use msenv_core::layout::{CubeChain, RadiusKind, Volume};
+use msenv_core::render::material::{Colour, Material, ShininessSource, Texture};
+use msenv_core::render::scene::Scene;
+use msenv_core::render::shade::FastModel;
+use std::time::Instant;
+use wgpu::util::DeviceExt;
+
+/// Colour target format: multisample-capable and resolvable everywhere.
+pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// A wgpu device and what it is.
+pub struct Gpu {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub info: wgpu::AdapterInfo,
+    pub limits: wgpu::Limits,
+}
+
+impl Gpu {
+    /// The first adapter wgpu offers (high-performance preferred; a CPU
+    /// implementation such as lavapipe is accepted).
+    pub fn new() -> Result<Gpu, String> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            force_fallback_adapter: false,
+            compatible_surface: None,
+            ..Default::default()
+        }))
+        .map_err(|e| format!("no GPU adapter: {e}"))?;
+        let limits = adapter.limits();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("msenv"),
+            required_features: wgpu::Features::empty(),
+            required_limits: limits.clone(),
+            ..Default::default()
+        }))
+        .map_err(|e| format!("cannot open the GPU device: {e}"))?;
+        Ok(Gpu { device, queue, info: adapter.get_info(), limits })
+    }
+
+    pub fn describe(&self) -> String {
+        format!("{} ({:?}, {:?}, driver {} {})", self.info.name, self.info.device_type, self.info.backend, self.info.driver, self.info.driver_info)
+    }
+
+    pub fn is_software(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+}
+
+/// What the renderer samples: the multi-scale map and the background.
+pub enum MapRef<'a> {
+    Volume(&'a Volume),
+    Cube(&'a CubeChain),
+}
+
+pub enum BackgroundRef<'a> {
+    LatLong(&'a Image),
+    /// The map itself at this shininess (its sharpest).
+    Map(f64),
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Globals {
+    view_proj: [[f32; 4]; 4],
+    env_rot: [[f32; 4]; 4],
+    eye: [f32; 4],
+    forward: [f32; 4],
+    ray_right: [f32; 4],
+    ray_up: [f32; 4],
+    viewport: [f32; 4],
+    mode: [u32; 4],
+    map: [f32; 4],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct MaterialU {
+    kd: [f32; 4],
+    ks: [f32; 4],
+    shin: [f32; 4],
+    flags: [u32; 4],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Vertex {
+    pos: [f32; 3],
+    nrm: [f32; 3],
+    uv: [f32; 2],
+}
+
+struct GpuObject {
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    count: u32,
+    bind: wgpu::BindGroup,
+}
+
+/// A scene and a map uploaded to the GPU, ready to draw frames.
+pub struct Renderer<'g> {
+    gpu: &'g Gpu,
+    width: u32,
+    height: u32,
+    samples: u32,
+    objects: Vec<GpuObject>,
+    globals_bind: wgpu::BindGroup,
+    background: wgpu::RenderPipeline,
+    object_pipeline: wgpu::RenderPipeline,
+    color: wgpu::TextureView,
+    resolve: Option<wgpu::Texture>,
+    color_tex: wgpu::Texture,
+    depth: wgpu::TextureView,
+}
+
+fn f16_rgba(data: &[[f32; 3]]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(data.len() * 8);
+    for p in data {
+        for v in [p[0], p[1], p[2], 1.0] {
+            out.extend_from_slice(&half::f16::from_f32(v).to_le_bytes());
+        }
+    }
+    out
+}
+
+fn f32_rgba(data: &[[f32; 3]]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(data.len() * 16);
+    for p in data {
+        for v in [p[0], p[1], p[2], 1.0] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    out
+}
+
+impl<'g> Renderer<'g> {
+    /// Checks the device can hold this job, then uploads everything.
+    pub fn new(gpu: &'g Gpu, scene: &Scene, map: MapRef, background: BackgroundRef, samples: u32, model: FastModel) -> Result<Self, String> {
+        let dev = &gpu.device;
+        let cam = &scene.camera;
+        let (w, h) = (cam.width as u32, cam.height as u32);
+        let l = &gpu.limits;
+        let need = |what: &str, have: u32, want: u32| {
+            if want > have { Err(format!("device limit {what} is {have}, this job needs {want}")) } else { Ok(()) }
+        };
+        need("max_texture_dimension_2d", l.max_texture_dimension_2d, w.max(h))?;
+        if let BackgroundRef::LatLong(im) = background {
+            need("max_texture_dimension_2d", l.max_texture_dimension_2d, im.width.max(im.height) as u32)?;
+        }
+        match map {
+            MapRef::Volume(v) => need("max_texture_dimension_3d", l.max_texture_dimension_3d, v.size as u32)?,
+            MapRef::Cube(c) => need("max_texture_dimension_2d", l.max_texture_dimension_2d, c.size as u32)?,
+        }
+        let samples = if samples >= 4 { 4 } else { 1 };
+
+        // Map textures (f16: filterable on every device).
+        let (vol_view, cube_view, mode_x, map_params, rho_kind) = {
+            let dummy3 = |dev: &wgpu::Device| {
+                dev.create_texture_with_data(
+                    &gpu.queue,
+                    &wgpu::TextureDescriptor {
+                        label: Some("map: unused volume"),
+                        size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
+                        mip_level_count: 1,
+                        sample_count: 1,
+                        dimension: wgpu::TextureDimension::D3,
+                        format: wgpu::TextureFormat::Rgba16Float,
+                        usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                        view_formats: &[],
+                    },
+                    wgpu::util::TextureDataOrder::LayerMajor,
+                    &f16_rgba(&[[0.0; 3]]),
+                )
+            };
+            let cube_tex = |dev: &wgpu::Device, size: u32, levels: &[Vec<[f32; 3]>], label: &str| {
+                let mut bytes = vec![];
+                // MipMajor order: level 0 all faces, level 1 all faces, …
+                for lv in levels {
+                    bytes.extend(f16_rgba(lv));
+                }
+                dev.create_texture_with_data(
+                    &gpu.queue,
+                    &wgpu::TextureDescriptor {
+                        label: Some(label),
+                        size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 6 },
+                        mip_level_count: levels.len() as u32,
+                        sample_count: 1,
+                        dimension: wgpu::TextureDimension::D2,
+                        format: wgpu::TextureFormat::Rgba16Float,
+                        usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                        view_formats: &[],
+                    },
+                    wgpu::util::TextureDataOrder::MipMajor,
+                    &bytes,
+                )
+            };
+            let cube_view = |t: &wgpu::Texture| {
+                t.create_view(&wgpu::TextureViewDescriptor { label: Some("map: cube view"), dimension: Some(wgpu::TextureViewDimension::Cube), ..Default::default() })
+            };
+            match map {
+                MapRef::Volume(v) => {
+                    let n = v.size as u32;
+                    let t = dev.create_texture_with_data(
+                        &gpu.queue,
+                        &wgpu::TextureDescriptor {
+                            label: Some("map: volume"),
+                            size: wgpu::Extent3d { width: n, height: n, depth_or_array_layers: n },
+                            mip_level_count: 1,
+                            sample_count: 1,
+                            dimension: wgpu::TextureDimension::D3,
+                            format: wgpu::TextureFormat::Rgba16Float,
+                            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                            view_formats: &[],
+                        },
+                        wgpu::util::TextureDataOrder::LayerMajor,
+                        &f16_rgba(&v.data),
+                    );
+                    let c = cube_tex(dev, 1, &[vec![[0.0; 3]; 6]], "map: unused cube");
+                    let kind = match v.map.kind {
+                        RadiusKind::Sqrt => 0,
+                        RadiusKind::Log => 1,
+                    };
+                    (t.create_view(&Default::default()), cube_view(&c), 0u32, [v.map.s_max as f32, v.map.rho_min as f32, 0.0, 0.0], kind)
+                }
+                MapRef::Cube(c) => {
+                    let t = cube_tex(dev, c.size as u32, &c.levels, "map: cube chain");
+                    let d = dummy3(dev);
+                    (d.create_view(&Default::default()), cube_view(&t), 1u32, [c.map.s_max as f32, c.map.ratio as f32, c.map.levels as f32, 0.0], 0)
+                }
+            }
+        };
+        let float_tex = |label: &str, im_w: usize, im_h: usize, data: &[[f32; 3]]| {
+            dev.create_texture_with_data(
+                &gpu.queue,
+                &wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: wgpu::Extent3d { width: im_w as u32, height: im_h as u32, depth_or_array_layers: 1 },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: wgpu::TextureFormat::Rgba32Float,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                },
+                wgpu::util::TextureDataOrder::LayerMajor,
+                &f32_rgba(data),
+            )
+            .create_view(&Default::default())
+        };
+        let (latlong_view, bg_mode, bg_s) = match background {
+            BackgroundRef::LatLong(im) => (float_tex("background: lat-long", im.width, im.height, &im.data), 0u32, 0.0),
+            BackgroundRef::Map(s) => (float_tex("background: unused", 1, 1, &[[0.0; 3]]), 1u32, s),
+        };
+        let mut map_params = map_params;
+        if bg_mode == 1 {
+            // The background reads the map at its sharpest: pass s there.
+            // (fs_background uses g.map.x, which is s_max for both layouts.)
+            let _ = bg_s;
+        }
+        map_params[3] = 0.0;
+
+        let sampler = dev.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("map: trilinear clamp"),
+            address_mode_u: wgpu::AddressMode::ClampToEdge,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            address_mode_w: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+
+        let (r, u, f) = cam.basis();
+        let (ray_right, ray_up) = match cam.projection {
+            msenv_core::render::scene::Projection::Perspective { fov_y_deg } => {
+                let t = (0.5 * fov_y_deg.to_radians()).tan();
+                (r * t * cam.aspect(), u * t)
+            }
+            _ => (r, u),
+        };
+        let rot = scene.env_from_world();
+        let rot4 = [
+            [rot.x_axis.x as f32, rot.x_axis.y as f32, rot.x_axis.z as f32, 0.0],
+            [rot.y_axis.x as f32, rot.y_axis.y as f32, rot.y_axis.z as f32, 0.0],
+            [rot.z_axis.x as f32, rot.z_axis.y as f32, rot.z_axis.z as f32, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ];
+        let globals = Globals {
+            view_proj: scene.view_proj().to_cols_array_2d(),
+            env_rot: rot4,
+            eye: [cam.position.x, cam.position.y, cam.position.z, if cam.is_orthographic() { 1.0 } else { 0.0 }],
+            forward: f.extend(0.0).to_array(),
+            ray_right: ray_right.extend(0.0).to_array(),
+            ray_up: ray_up.extend(0.0).to_array(),
+            viewport: [w as f32, h as f32, 0.0, 0.0],
+            mode: [mode_x, rho_kind, model.code(), bg_mode],
+            map: map_params,
+        };
+        let globals_buf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("globals"),
+            contents: bytemuck::bytes_of(&globals),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+
+        let shader = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("render.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("render.wgsl").into()),
+        });
+        let tex_entry = |binding: u32, dim: wgpu::TextureViewDimension, filterable: bool| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Float { filterable },
+                view_dimension: dim,
+                multisampled: false,
+            },
+            count: None,
+        };
+        let uniform_entry = |binding: u32| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+            count: None,
+        };
+        let layout0 = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("bind layout: globals + map"),
+            entries: &[
+                uniform_entry(0),
+                tex_entry(1, wgpu::TextureViewDimension::D3, true),
+                tex_entry(2, wgpu::TextureViewDimension::Cube, true),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 3,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+                tex_entry(4, wgpu::TextureViewDimension::D2, false),
+            ],
+        });
+        let layout1 = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("bind layout: material"),
+            entries: &[
+                uniform_entry(0),
+                tex_entry(1, wgpu::TextureViewDimension::D2, false),
+                tex_entry(2, wgpu::TextureViewDimension::D2, false),
+                tex_entry(3, wgpu::TextureViewDimension::D2, false),
+            ],
+        });
+        let globals_bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("bind: globals + map"),
+            layout: &layout0,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: globals_buf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&vol_view) },
+                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&cube_view) },
+                wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::Sampler(&sampler) },
+                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(&latlong_view) },
+            ],
+        });
+
+        let mut objects = vec![];
+        for (oi, o) in scene.objects.iter().enumerate() {
+            let m = &o.mesh;
+            let verts: Vec<Vertex> = (0..m.positions.len())
+                .map(|i| Vertex {
+                    pos: m.positions[i].to_array(),
+                    nrm: m.normals.get(i).map_or([0.0, 1.0, 0.0], |n| n.to_array()),
+                    uv: m.uvs.get(i).map_or([0.0, 0.0], |t| t.to_array()),
+                })
+                .collect();
+            let idx: Vec<u32> = m.indices.iter().flatten().copied().collect();
+            let vertices = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&format!("object {oi}: vertices")),
+                contents: bytemuck::cast_slice(&verts),
+                usage: wgpu::BufferUsages::VERTEX,
+            });
+            let indices = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&format!("object {oi}: indices")),
+                contents: bytemuck::cast_slice(&idx),
+                usage: wgpu::BufferUsages::INDEX,
+            });
+            let (mu, kd_t, ks_t, s_t) = material_uniform(&o.material);
+            for t in [&kd_t, &ks_t, &s_t] {
+                need("max_texture_dimension_2d", l.max_texture_dimension_2d, t.width.max(t.height) as u32)?;
+            }
+            let mbuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&format!("object {oi}: material")),
+                contents: bytemuck::bytes_of(&mu),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            let kd_v = float_tex(&format!("object {oi}: kd texture"), kd_t.width, kd_t.height, &kd_t.data);
+            let ks_v = float_tex(&format!("object {oi}: ks texture"), ks_t.width, ks_t.height, &ks_t.data);
+            let s_v = float_tex(&format!("object {oi}: shininess texture"), s_t.width, s_t.height, &s_t.data);
+            let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(&format!("bind: object {oi} material")),
+                layout: &layout1,
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: mbuf.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&kd_v) },
+                    wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&ks_v) },
+                    wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(&s_v) },
+                ],
+            });
+            objects.push(GpuObject { vertices, indices, count: idx.len() as u32, bind });
+        }
+
+        let pl_bg = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("pipeline layout: background"),
+            bind_group_layouts: &[Some(&layout0)],
+            immediate_size: 0,
+        });
+        let pl_obj = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("pipeline layout: objects"),
+            bind_group_layouts: &[Some(&layout0), Some(&layout1)],
+            immediate_size: 0,
+        });
+        let ms = wgpu::MultisampleState { count: samples, mask: !0, alpha_to_coverage_enabled: false };
+        let target = [Some(wgpu::ColorTargetState { format: COLOR_FORMAT, blend: None, write_mask: wgpu::ColorWrites::ALL })];
+        let background = dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("pipeline: background"),
+            layout: Some(&pl_bg),
+            vertex: wgpu::VertexState { module: &shader, entry_point: Some("vs_background"), compilation_options: Default::default(), buffers: &[] },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(false),
+                depth_compare: Some(wgpu::CompareFunction::Always),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: ms,
+            fragment: Some(wgpu::FragmentState { module: &shader, entry_point: Some("fs_background"), compilation_options: Default::default(), targets: &target }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let object_pipeline = dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("pipeline: objects"),
+            layout: Some(&pl_obj),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_object"),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<Vertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2],
+                })],
+            },
+            primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: ms,
+            fragment: Some(wgpu::FragmentState { module: &shader, entry_point: Some("fs_object"), compilation_options: Default::default(), targets: &target }),
+            multiview_mask: None,
+            cache: None,
+        });
+
+        let extent = wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 };
+        let color_tex = dev.create_texture(&wgpu::TextureDescriptor {
+            label: Some("target: colour"),
+            size: extent,
+            mip_level_count: 1,
+            sample_count: samples,
+            dimension: wgpu::TextureDimension::D2,
+            format: COLOR_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | if samples == 1 { wgpu::TextureUsages::COPY_SRC } else { wgpu::TextureUsages::empty() },
+            view_formats: &[],
+        });
+        let resolve = (samples > 1).then(|| {
+            dev.create_texture(&wgpu::TextureDescriptor {
+                label: Some("target: resolved colour"),
+                size: extent,
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: COLOR_FORMAT,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                view_formats: &[],
+            })
+        });
+        let depth = dev
+            .create_texture(&wgpu::TextureDescriptor {
+                label: Some("target: depth"),
+                size: extent,
+                mip_level_count: 1,
+                sample_count: samples,
+                dimension: wgpu::TextureDimension::D2,
+                format: DEPTH_FORMAT,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                view_formats: &[],
+            })
+            .create_view(&Default::default());
+        let color = color_tex.create_view(&Default::default());
+        Ok(Renderer { gpu, width: w, height: h, samples, objects, globals_bind, background, object_pipeline, color, resolve, color_tex, depth })
+    }
+
+    fn encode_frame(&self, enc: &mut wgpu::CommandEncoder) {
+        let resolve_view = self.resolve.as_ref().map(|t| t.create_view(&Default::default()));
+        let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("pass: frame"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &self.color,
+                depth_slice: None,
+                resolve_target: resolve_view.as_ref(),
+                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &self.depth,
+                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_bind_group(0, &self.globals_bind, &[]);
+        pass.set_pipeline(&self.background);
+        pass.draw(0..3, 0..1);
+        pass.set_pipeline(&self.object_pipeline);
+        for o in &self.objects {
+            pass.set_bind_group(1, &o.bind, &[]);
+            pass.set_vertex_buffer(0, o.vertices.slice(..));
+            pass.set_index_buffer(o.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..o.count, 0, 0..1);
+        }
+    }
+
+    fn wait(&self) -> Result<(), String> {
+        self.gpu.device.poll(wgpu::PollType::wait_indefinitely()).map(|_| ()).map_err(|e| format!("GPU wait failed: {e}"))
+    }
+
+    /// Draws one frame and reads it back (linear radiance).
+    pub fn render(&self) -> Result<Image, String> {
+        let dev = &self.gpu.device;
+        let bpp = 8u32;
+        let row = (self.width * bpp).div_ceil(256) * 256;
+        let buf = dev.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback: frame"),
+            size: (row * self.height) as u64,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("encoder: frame + readback") });
+        self.encode_frame(&mut enc);
+        let src = self.resolve.as_ref().unwrap_or(&self.color_tex);
+        enc.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo { texture: src, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+            wgpu::TexelCopyBufferInfo { buffer: &buf, layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(self.height) } },
+            wgpu::Extent3d { width: self.width, height: self.height, depth_or_array_layers: 1 },
+        );
+        self.gpu.queue.submit([enc.finish()]);
+        let (tx, rx) = std::sync::mpsc::channel();
+        buf.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait()?;
+        rx.recv().map_err(|e| format!("readback lost: {e}"))?.map_err(|e| format!("readback failed: {e}"))?;
+        let view = buf.slice(..).get_mapped_range().map_err(|e| format!("readback map failed: {e:?}"))?;
+        let mut data = Vec::with_capacity((self.width * self.height) as usize);
+        for y in 0..self.height as usize {
+            let line = &view[y * row as usize..y * row as usize + (self.width * bpp) as usize];
+            for px in line.chunks_exact(8) {
+                let h = |i: usize| half::f16::from_le_bytes([px[2 * i], px[2 * i + 1]]).to_f32();
+                data.push([h(0), h(1), h(2)]);
+            }
+        }
+        Ok(Image { width: self.width as usize, height: self.height as usize, data })
+    }
+
+    /// Mean wall time per frame over `frames` frames submitted back to back
+    /// (after `warmup`), waiting for the queue to drain: seconds.
+    pub fn time_frames(&self, warmup: usize, frames: usize) -> Result<f64, String> {
+        let dev = &self.gpu.device;
+        let submit = |n: usize| -> Result<(), String> {
+            for _ in 0..n {
+                let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("encoder: timed frame") });
+                self.encode_frame(&mut enc);
+                self.gpu.queue.submit([enc.finish()]);
+            }
+            self.wait()
+        };
+        submit(warmup)?;
+        let t = Instant::now();
+        submit(frames.max(1))?;
+        Ok(t.elapsed().as_secs_f64() / frames.max(1) as f64)
+    }
+
+    pub fn samples(&self) -> u32 {
+        self.samples
+    }
+}
+
+fn one_texel() -> Texture {
+    Texture { width: 1, height: 1, data: vec![[0.0; 3]] }
+}
+
+/// Material → uniform + the three textures (1×1 where constant).
+fn material_uniform(m: &Material) -> (MaterialU, Texture, Texture, Texture) {
+    let (kd, kd_t, kd_f) = match &m.kd {
+        Colour::Const(c) => ([c[0], c[1], c[2], 0.0], one_texel(), 0),
+        Colour::Texture(t) => ([0.0; 4], t.clone(), 1),
+    };
+    let (ks, ks_t, ks_f) = match &m.ks {
+        Colour::Const(c) => ([c[0], c[1], c[2], 0.0], one_texel(), 0),
+        Colour::Texture(t) => ([0.0; 4], t.clone(), 1),
+    };
+    let (shin, s_t) = match &m.shininess {
+        ShininessSource::Const(s) => ([*s as f32, 1.0, 1.0, 0.0], one_texel()),
+        ShininessSource::Exponential { texture, min, max } => ([0.0, *min as f32, *max as f32, 0.0], texture.clone()),
+        ShininessSource::Direct(t) | ShininessSource::Roughness(t) => ([0.0; 4], t.clone()),
+    };
+    (MaterialU { kd, ks, shin, flags: [kd_f, ks_f, m.shininess.mode(), 0] }, kd_t, ks_t, s_t)
+}

@@ -1,0 +1,228 @@
+// The fast path on the GPU: L_o = kd·S(N,1) + ks·S(R,s), S read from the
+// volume (t = 0.5 + 0.5·ρ(s)·d, one trilinear fetch: the paper's 3-D texture
+// lookup) or the cube chain (textureSampleLevel at lod(s)). Mirrors
+// msenv-core's render::shade and layout samplers; the mapping parameters come
+// from the Rust definitions (layout.rs) through the uniforms below.
+
+struct Globals {
+    view_proj: mat4x4<f32>,
+    // World → environment frame (rotation about +Y), upper-left 3×3.
+    env_rot: mat4x4<f32>,
+    // xyz: eye position; w: 1 for an orthographic camera.
+    eye: vec4<f32>,
+    forward: vec4<f32>,
+    // Perspective: right·tan(fov/2)·aspect and up·tan(fov/2).
+    ray_right: vec4<f32>,
+    ray_up: vec4<f32>,
+    // x, y: viewport size in pixels.
+    viewport: vec4<f32>,
+    // x: layout (0 volume, 1 cube); y: radius kind (0 sqrt, 1 log);
+    // z: model (0 prefiltered, 1 modified correction); w: background (0 lat-long, 1 map).
+    mode: vec4<u32>,
+    // Volume: (s_max, rho_min, -, -). Cube: (s_max, ratio, levels, -).
+    map: vec4<f32>,
+};
+
+struct MaterialU {
+    kd: vec4<f32>,
+    ks: vec4<f32>,
+    // x: constant s; y: min; z: max (exponential maps).
+    shin: vec4<f32>,
+    // x: kd textured; y: ks textured; z: shininess mode
+    // (0 const, 1 exponential g, 2 direct s, 3 perceptual roughness).
+    flags: vec4<u32>,
+};
+
+@group(0) @binding(0) var<uniform> g: Globals;
+@group(0) @binding(1) var volume_tex: texture_3d<f32>;
+@group(0) @binding(2) var cube_tex: texture_cube<f32>;
+@group(0) @binding(3) var map_sampler: sampler;
+@group(0) @binding(4) var latlong_tex: texture_2d<f32>;
+
+@group(1) @binding(0) var<uniform> mat: MaterialU;
+@group(1) @binding(1) var kd_tex: texture_2d<f32>;
+@group(1) @binding(2) var ks_tex: texture_2d<f32>;
+@group(1) @binding(3) var s_tex: texture_2d<f32>;
+
+const PI: f32 = 3.14159265358979;
+
+// Bilinear fetch with texel centres at (i+½)/W, wrapping in u; in v wrapping
+// (materials) or clamping (lat-long). Done by hand with textureLoad so that
+// f32 textures need no filtering feature and the CPU's Texture::sample and
+// sample_latlong_bilinear are reproduced exactly.
+fn bilinear(t: texture_2d<f32>, uv: vec2<f32>, clamp_v: bool) -> vec3<f32> {
+    let size = vec2<i32>(textureDimensions(t));
+    let x = uv.x * f32(size.x) - 0.5;
+    let y = uv.y * f32(size.y) - 0.5;
+    let x0 = floor(x);
+    let y0 = floor(y);
+    let fx = x - x0;
+    let fy = y - y0;
+    let xi0 = i32(x0);
+    let yi0 = i32(y0);
+    var xs = array<i32, 2>(((xi0 % size.x) + size.x) % size.x, (((xi0 + 1) % size.x) + size.x) % size.x);
+    var ys: array<i32, 2>;
+    if clamp_v {
+        ys = array<i32, 2>(clamp(yi0, 0, size.y - 1), clamp(yi0 + 1, 0, size.y - 1));
+    } else {
+        ys = array<i32, 2>(((yi0 % size.y) + size.y) % size.y, (((yi0 + 1) % size.y) + size.y) % size.y);
+    }
+    let a = textureLoad(t, vec2<i32>(xs[0], ys[0]), 0).rgb;
+    let b = textureLoad(t, vec2<i32>(xs[1], ys[0]), 0).rgb;
+    let c = textureLoad(t, vec2<i32>(xs[0], ys[1]), 0).rgb;
+    let d = textureLoad(t, vec2<i32>(xs[1], ys[1]), 0).rgb;
+    let top = a + fx * (b - a);
+    let bot = c + fx * (d - c);
+    return top + fy * (bot - top);
+}
+
+// layout.rs RadiusMap::rho: ρ = ρ_min + (1 − ρ_min)·g(s), g(1) = 0, g(s_max) = 1.
+fn rho(s: f32) -> f32 {
+    let s_max = g.map.x;
+    let rho_min = g.map.y;
+    if s_max <= 1.0 {
+        return 1.0;
+    }
+    let sc = clamp(s, 1.0, s_max);
+    var gg: f32;
+    if g.mode.y == 0u {
+        gg = (sqrt(sc) - 1.0) / (sqrt(s_max) - 1.0);
+    } else {
+        gg = log(sc) / log(s_max);
+    }
+    return rho_min + (1.0 - rho_min) * gg;
+}
+
+// lobe.rs width_blend: linear in 1/√s between a (level k) and b (level k+1).
+fn width_blend(a: f32, b: f32, s: f32) -> f32 {
+    let ia = inverseSqrt(a);
+    let ib = inverseSqrt(b);
+    let is = inverseSqrt(max(s, 1e-12));
+    if ia == ib {
+        return 0.0;
+    }
+    return clamp((ia - is) / (ia - ib), 0.0, 1.0);
+}
+
+// layout.rs LevelMap::lod: s_k = s_max·q^(−k).
+fn lod(s: f32) -> f32 {
+    let s_max = g.map.x;
+    let q = g.map.y;
+    let last = g.map.z - 1.0;
+    let x = log(s_max / max(s, 1e-12)) / log(q);
+    if x <= 0.0 {
+        return 0.0;
+    }
+    if x >= last {
+        return last;
+    }
+    let k = floor(x);
+    let sk = s_max / pow(q, k);
+    let t = width_blend(sk, sk / q, s);
+    return min(k + t, last);
+}
+
+fn lookup(d: vec3<f32>, s: f32) -> vec3<f32> {
+    let de = normalize((g.env_rot * vec4<f32>(d, 0.0)).xyz);
+    if g.mode.x == 0u {
+        let t = vec3<f32>(0.5) + 0.5 * rho(s) * de;
+        return textureSampleLevel(volume_tex, map_sampler, t, 0.0).rgb;
+    }
+    return textureSampleLevel(cube_tex, map_sampler, de, lod(s)).rgb;
+}
+
+// dir.rs latlong_uv: u = ½ + atan2(x, −z)/2π, v = acos(y)/π.
+fn latlong_uv(d: vec3<f32>) -> vec2<f32> {
+    let u = 0.5 + atan2(d.x, -d.z) / (2.0 * PI);
+    let v = acos(clamp(d.y, -1.0, 1.0)) / PI;
+    return vec2<f32>(u - floor(u), v);
+}
+
+// shininess.rs: s = (2/α² − 2)/4 with α = r², α floored at 1e-4.
+fn roughness_to_s(r: f32) -> f32 {
+    let a = max(r * r, 1e-4);
+    return max((2.0 / (a * a) - 2.0) / 4.0, 0.0);
+}
+
+struct VsOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) pos: vec3<f32>,
+    @location(1) nrm: vec3<f32>,
+    @location(2) uv: vec2<f32>,
+};
+
+@vertex
+fn vs_object(@location(0) pos: vec3<f32>, @location(1) nrm: vec3<f32>, @location(2) uv: vec2<f32>) -> VsOut {
+    var o: VsOut;
+    o.clip = g.view_proj * vec4<f32>(pos, 1.0);
+    o.pos = pos;
+    o.nrm = nrm;
+    o.uv = uv;
+    return o;
+}
+
+@fragment
+fn fs_object(i: VsOut) -> @location(0) vec4<f32> {
+    var v: vec3<f32>;
+    if g.eye.w > 0.5 {
+        v = -g.forward.xyz;
+    } else {
+        v = normalize(g.eye.xyz - i.pos);
+    }
+    var n = normalize(i.nrm);
+    if dot(n, v) < 0.0 {
+        n = -n;
+    }
+    var kd = mat.kd.rgb;
+    if mat.flags.x != 0u {
+        kd = bilinear(kd_tex, i.uv, false);
+    }
+    var ks = mat.ks.rgb;
+    if mat.flags.y != 0u {
+        ks = bilinear(ks_tex, i.uv, false);
+    }
+    var s = mat.shin.x;
+    if mat.flags.z == 1u {
+        let gv = clamp(bilinear(s_tex, i.uv, false).r, 0.0, 1.0);
+        s = mat.shin.y * pow(mat.shin.z / mat.shin.y, gv);
+    } else if mat.flags.z == 2u {
+        s = max(bilinear(s_tex, i.uv, false).r, 0.0);
+    } else if mat.flags.z == 3u {
+        s = roughness_to_s(clamp(bilinear(s_tex, i.uv, false).r, 0.0, 1.0));
+    }
+    let ndv = dot(n, v);
+    let r = 2.0 * ndv * n - v;
+    let diffuse = lookup(n, 1.0);
+    let spec = lookup(r, s);
+    var f = 1.0;
+    if g.mode.z == 1u {
+        f = (s + 2.0) / (s + 1.0) * max(ndv, 0.0);
+    }
+    return vec4<f32>(kd * diffuse + ks * f * spec, 1.0);
+}
+
+@vertex
+fn vs_background(@builtin(vertex_index) k: u32) -> @builtin(position) vec4<f32> {
+    // One triangle covering the viewport.
+    let x = f32((k << 1u) & 2u) * 2.0 - 1.0;
+    let y = f32(k & 2u) * 2.0 - 1.0;
+    return vec4<f32>(x, y, 1.0, 1.0);
+}
+
+@fragment
+fn fs_background(@builtin(position) p: vec4<f32>) -> @location(0) vec4<f32> {
+    // camera.rs Camera::ray_dir at the pixel centre p.xy.
+    var d: vec3<f32>;
+    if g.eye.w > 0.5 {
+        d = g.forward.xyz;
+    } else {
+        let nx = 2.0 * p.x / g.viewport.x - 1.0;
+        let ny = 1.0 - 2.0 * p.y / g.viewport.y;
+        d = normalize(g.forward.xyz + g.ray_right.xyz * nx + g.ray_up.xyz * ny);
+    }
+    if g.mode.w == 1u {
+        return vec4<f32>(lookup(d, g.map.x), 1.0);
+    }
+    let de = normalize((g.env_rot * vec4<f32>(d, 0.0)).xyz);
+    return vec4<f32>(bilinear(latlong_tex, latlong_uv(de), true), 1.0);
+}

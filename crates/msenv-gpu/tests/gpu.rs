@@ -1,0 +1,140 @@
+//! The GPU path against the CPU path it mirrors. Runs on any wgpu adapter
+//! (lavapipe in CI). Without one the tests say so loudly and pass, unless
+//! MSENV_REQUIRE_GPU=1 (set by CI, which installs lavapipe): then a
+//! missing adapter fails.
+
+use glam::Vec3;
+use msenv_core::dir;
+use msenv_core::filter::{Evaluation, Filter, Quality};
+use msenv_core::image::Image;
+use msenv_core::layout::{CubeChain, LevelMap, RadiusKind, RadiusMap, Volume};
+use msenv_core::metrics::ImageDiff;
+use msenv_core::progress::NoProgress;
+use msenv_core::render::material::{Colour, Material, ShininessSource, Texture};
+use msenv_core::render::mesh::{Mesh, model_matrix};
+use msenv_core::render::scene::{Camera, Object, Projection, Scene};
+use msenv_core::render::shade::{Background, FastModel, Lookup, render_cpu};
+use msenv_core::DVec3;
+use msenv_gpu::{BackgroundRef, Gpu, MapRef, Renderer};
+
+fn gpu() -> Option<Gpu> {
+    match Gpu::new() {
+        Ok(g) => {
+            eprintln!("GPU: {}", g.describe());
+            Some(g)
+        }
+        Err(e) => {
+            if std::env::var("MSENV_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+                panic!("MSENV_REQUIRE_GPU=1 but {e}");
+            }
+            eprintln!("SKIPPED: no GPU adapter ({e}); install mesa-vulkan-drivers for lavapipe");
+            None
+        }
+    }
+}
+
+fn sky(w: usize, h: usize) -> Image {
+    let sun = DVec3::new(0.4, 0.6, -0.7).normalize();
+    Image::from_fn(w, h, |x, y| {
+        let d = dir::latlong_texel_dir(x, y, w, h);
+        let base = 0.3 + 0.7 * d.y.max(0.0) + 0.2 * (3.0 * d.x).sin().abs() + 0.3 * (5.0 * d.z).cos().abs();
+        let sunv = if d.dot(sun) > 0.998 { 60.0 } else { 0.0 };
+        [(base * 0.8 + sunv) as f32, (base + sunv) as f32, (base * 1.3 + sunv * 0.9) as f32]
+    })
+}
+
+fn scene(w: usize, h: usize) -> Scene {
+    let bands = Texture { width: 64, height: 32, data: (0..64 * 32).map(|i| [((i % 64) / 8) as f32 / 7.0; 3]).collect() };
+    let kd_tex = Texture { width: 8, height: 8, data: (0..64).map(|i| if (i / 8 + i % 8) % 2 == 0 { [0.2, 0.05, 0.05] } else { [0.05, 0.05, 0.2] }).collect() };
+    let mut sphere = Mesh::sphere(64, 32);
+    sphere.transform(model_matrix([0.0, 0.0, 0.0], [0.0, 30.0, 0.0], [1.0; 3]));
+    let mut plane = Mesh::plane(4);
+    plane.transform(model_matrix([0.0, -1.0, 0.0], [0.0; 3], [3.0; 3]));
+    Scene {
+        camera: Camera {
+            position: Vec3::new(0.3, 0.9, 3.6),
+            target: Vec3::new(0.0, -0.2, 0.0),
+            up: Vec3::Y,
+            projection: Projection::Perspective { fov_y_deg: 45.0 },
+            width: w,
+            height: h,
+        },
+        objects: vec![
+            Object { mesh: sphere, material: Material { kd: Colour::Const([0.05; 3]), ks: Colour::Const([0.9; 3]), shininess: ShininessSource::Exponential { texture: bands, min: 1.0, max: 512.0 } } },
+            Object { mesh: plane, material: Material { kd: Colour::Texture(kd_tex), ks: Colour::Const([0.3; 3]), shininess: ShininessSource::Const(40.0) } },
+        ],
+        env_rotation_deg: 35.0,
+        exposure: 0.5,
+    }
+}
+
+fn compare(gpu_img: &Image, cpu_img: &Image, what: &str, exposure: f64) -> ImageDiff {
+    let d = ImageDiff::from_linear(&gpu_img.data, &cpu_img.data, None, exposure);
+    eprintln!("{what}: GPU vs CPU {d:?}");
+    d
+}
+
+#[test]
+fn gpu_matches_cpu_for_both_layouts_and_sample_counts() {
+    let Some(gpu) = gpu() else { return };
+    let im = sky(256, 128);
+    let f = Filter::new(&im, Quality::Draft.params());
+    let vol = Volume::bake(&f, 32, RadiusMap { kind: RadiusKind::Log, s_max: 512.0, rho_min: 0.15 }, Evaluation::TexelCentres, &NoProgress);
+    let chain = CubeChain::bake(&f, 32, LevelMap::resolution_matched(32, 6, 512.0), Evaluation::RowKernels, &NoProgress);
+    let sc = scene(120, 90);
+    for samples in [1, 4] {
+        for (name, map, lookup) in [("volume", MapRef::Volume(&vol), &vol as &dyn Lookup), ("cube", MapRef::Cube(&chain), &chain as &dyn Lookup)] {
+            for model in [FastModel::Prefiltered, FastModel::Modified] {
+                let r = Renderer::new(&gpu, &sc, map_clone(&map), BackgroundRef::LatLong(&im), samples, model).unwrap();
+                let g = r.render().unwrap();
+                let c = render_cpu(&sc, lookup, &Background::LatLong(&im), samples, model);
+                let d = compare(&g, &c, &format!("{name} ×{samples} {model:?}"), sc.exposure);
+                // The target: the two paths agree to a mean 8-bit
+                // difference ≤ 0.1 per channel.
+                for ch in 0..3 {
+                    assert!(d.mean[ch] <= 0.1, "{name} samples {samples} {model:?}: {d:?}");
+                }
+            }
+        }
+    }
+}
+
+fn map_clone<'a>(m: &MapRef<'a>) -> MapRef<'a> {
+    match m {
+        MapRef::Volume(v) => MapRef::Volume(v),
+        MapRef::Cube(c) => MapRef::Cube(c),
+    }
+}
+
+#[test]
+fn background_only_matches_cpu_and_map_background_works() {
+    let Some(gpu) = gpu() else { return };
+    let im = sky(128, 64);
+    let f = Filter::new(&im, Quality::Draft.params());
+    let vol = Volume::bake(&f, 16, RadiusMap { kind: RadiusKind::Sqrt, s_max: 64.0, rho_min: 0.2 }, Evaluation::TexelCentres, &NoProgress);
+    let mut sc = scene(64, 48);
+    // Move the objects out of view: only the background remains.
+    sc.camera.target = Vec3::new(0.0, 5.0, 50.0);
+    let r = Renderer::new(&gpu, &sc, MapRef::Volume(&vol), BackgroundRef::LatLong(&im), 1, FastModel::Prefiltered).unwrap();
+    let g = r.render().unwrap();
+    let c = render_cpu(&sc, &vol, &Background::LatLong(&im), 1, FastModel::Prefiltered);
+    let d = compare(&g, &c, "background", 0.5);
+    assert!(d.max.iter().all(|&m| m <= 1), "{d:?}");
+    let r = Renderer::new(&gpu, &sc, MapRef::Volume(&vol), BackgroundRef::Map(64.0), 1, FastModel::Prefiltered).unwrap();
+    let g = r.render().unwrap();
+    let c = render_cpu(&sc, &vol, &Background::Map(&vol, 64.0), 1, FastModel::Prefiltered);
+    let d = compare(&g, &c, "map background", 0.5);
+    assert!(d.mean.iter().all(|&m| m <= 0.1), "{d:?}");
+}
+
+#[test]
+fn device_limits_are_checked_first() {
+    let Some(gpu) = gpu() else { return };
+    let im = sky(64, 32);
+    let f = Filter::new(&im, Quality::Draft.params());
+    let vol = Volume::bake(&f, 8, RadiusMap { kind: RadiusKind::Sqrt, s_max: 64.0, rho_min: 0.2 }, Evaluation::TexelCentres, &NoProgress);
+    let big = gpu.limits.max_texture_dimension_2d as usize + 1;
+    let sc = scene(big, 4);
+    let e = Renderer::new(&gpu, &sc, MapRef::Volume(&vol), BackgroundRef::LatLong(&im), 1, FastModel::Prefiltered).err().unwrap();
+    assert!(e.contains("max_texture_dimension_2d"), "{e}");
+}

@@ -1,0 +1,169 @@
+//! Meshes from files: Wavefront OBJ (tobj) and glTF 2.0 (.gltf/.glb, the
+//! `gltf` crate). Every mesh is validated (indices in range, finite
+//! positions) and gets normals where it has none or bad ones.
+
+use crate::error::{Error, Result};
+use glam::{Mat4, Vec2, Vec3};
+use msenv_core::image::Image;
+use msenv_core::render::material::{Colour, Material, ShininessSource, Texture, from_metallic_roughness};
+use msenv_core::render::mesh::Mesh;
+use std::path::Path;
+
+/// Refuse meshes beyond this many triangles before allocating for them.
+pub const MAX_TRIANGLES: usize = 50_000_000;
+
+/// A loaded model: one mesh (all primitives merged in world space of the
+/// file) and, for glTF, the first primitive's material.
+pub struct Model {
+    pub mesh: Mesh,
+    pub material: Option<Material>,
+    pub warnings: Vec<String>,
+}
+
+pub fn load_model(path: &Path) -> Result<Model> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let mut model = match ext.as_str() {
+        "obj" => load_obj(path)?,
+        "gltf" | "glb" => load_gltf(path)?,
+        _ => return Err(Error::file(path, "unknown model format (expected .obj, .gltf or .glb)")),
+    };
+    model.mesh.validate().map_err(|e| Error::file(path, e))?;
+    let fixed = model.mesh.repair_normals();
+    let n = model.mesh.positions.len();
+    if fixed > 0 && fixed < n {
+        model.warnings.push(format!("{}: {fixed} of {n} normals were zero or not finite; recomputed from the faces", path.display()));
+    }
+    Ok(model)
+}
+
+fn load_obj(path: &Path) -> Result<Model> {
+    let meta = std::fs::metadata(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
+    // An OBJ face line is ≥ 6 bytes: a cheap bound before tobj allocates.
+    if meta.len() / 6 > MAX_TRIANGLES as u64 * 2 {
+        return Err(Error::file(path, "too large for a mesh"));
+    }
+    let opts = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
+    let (models, _) = tobj::load_obj(path, &opts).map_err(|e| Error::file(path, format!("not a valid OBJ file: {e}")))?;
+    let mut mesh = Mesh::default();
+    let mut all_uv = true;
+    for m in &models {
+        let m = &m.mesh;
+        let nv = m.positions.len() / 3;
+        let mut part = Mesh {
+            positions: m.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])).collect(),
+            normals: if m.normals.len() == 3 * nv { m.normals.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])).collect() } else { vec![] },
+            // OBJ's v runs up the image; ours (and glTF's) down.
+            uvs: if m.texcoords.len() == 2 * nv { m.texcoords.chunks_exact(2).map(|p| Vec2::new(p[0], 1.0 - p[1])).collect() } else { vec![] },
+            indices: m.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
+        };
+        if part.normals.is_empty() {
+            part.repair_normals();
+        }
+        all_uv &= part.uvs.len() == nv;
+        mesh.append(&part);
+    }
+    if !all_uv {
+        mesh.uvs.clear();
+    }
+    Ok(Model { mesh, material: None, warnings: vec![] })
+}
+
+fn image_to_texture(img: &gltf::image::Data, path: &Path) -> Result<Texture> {
+    use gltf::image::Format;
+    let (w, h) = (img.width as usize, img.height as usize);
+    let ch = match img.format {
+        Format::R8 => 1,
+        Format::R8G8 => 2,
+        Format::R8G8B8 => 3,
+        Format::R8G8B8A8 => 4,
+        f => return Err(Error::file(path, format!("texture format {f:?} is not supported (8-bit textures only)"))),
+    };
+    if img.pixels.len() != w * h * ch {
+        return Err(Error::file(path, "texture size does not match its data"));
+    }
+    let data = img.pixels.chunks_exact(ch).map(|p| std::array::from_fn(|c| p[c.min(ch - 1)] as f32 / 255.0)).collect();
+    Ok(Texture { width: w, height: h, data })
+}
+
+fn load_gltf(path: &Path) -> Result<Model> {
+    let (doc, buffers, images) = gltf::import(path).map_err(|e| Error::file(path, format!("not a valid glTF file: {e}")))?;
+    let mut mesh = Mesh::default();
+    let mut material = None;
+    let scene = doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| Error::file(path, "glTF file has no scene"))?;
+    let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
+    while let Some((node, parent)) = stack.pop() {
+        let m = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        for c in node.children() {
+            stack.push((c, m));
+        }
+        let Some(gm) = node.mesh() else { continue };
+        for prim in gm.primitives() {
+            if prim.mode() != gltf::mesh::Mode::Triangles {
+                continue;
+            }
+            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+            let positions: Vec<Vec3> = reader
+                .read_positions()
+                .ok_or_else(|| Error::file(path, "a primitive has no POSITION attribute"))?
+                .map(Vec3::from)
+                .collect();
+            let n = positions.len();
+            let normals: Vec<Vec3> = reader.read_normals().map(|it| it.map(Vec3::from).collect()).unwrap_or_default();
+            let uvs: Vec<Vec2> = reader.read_tex_coords(0).map(|t| t.into_f32().map(Vec2::from).collect()).unwrap_or_default();
+            let flat: Vec<u32> = match reader.read_indices() {
+                Some(ix) => ix.into_u32().collect(),
+                None => (0..n as u32).collect(),
+            };
+            if flat.len() % 3 != 0 {
+                return Err(Error::file(path, format!("a primitive has {} indices, not a multiple of 3", flat.len())));
+            }
+            if flat.len() / 3 > MAX_TRIANGLES {
+                return Err(Error::file(path, "too many triangles"));
+            }
+            let mut part = Mesh { positions, normals, uvs, indices: flat.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect() };
+            part.validate().map_err(|e| Error::file(path, e))?;
+            part.repair_normals();
+            part.transform(m);
+            mesh.append(&part);
+            if material.is_none() {
+                material = Some(gltf_material(&prim.material(), &images, path)?);
+            }
+        }
+    }
+    if mesh.indices.is_empty() {
+        return Err(Error::file(path, "glTF file has no triangle meshes"));
+    }
+    Ok(Model { mesh, material, warnings: vec![] })
+}
+
+/// glTF metallic-roughness → Phong (`material::from_metallic_roughness`);
+/// a roughness texture (green channel of `metallicRoughnessTexture`, times
+/// `roughnessFactor`) becomes a per-texel roughness map, converted per
+/// sample by the one roughness → shininess function.
+fn gltf_material(m: &gltf::Material, images: &[gltf::image::Data], path: &Path) -> Result<Material> {
+    let pbr = m.pbr_metallic_roughness();
+    let b = pbr.base_color_factor();
+    let (kd, ks, s) = from_metallic_roughness([b[0], b[1], b[2]], pbr.metallic_factor(), pbr.roughness_factor());
+    let mut mat = Material { kd: Colour::Const(kd), ks: Colour::Const(ks), shininess: ShininessSource::Const(s.0) };
+    if let Some(info) = pbr.base_color_texture() {
+        let img = images.get(info.texture().source().index()).ok_or_else(|| Error::file(path, "base colour texture image missing"))?;
+        let t = image_to_texture(img, path)?;
+        let m = pbr.metallic_factor();
+        let lin = |v: f32| msenv_core::metrics::srgb_eotf(v as f64) as f32;
+        let kd_t = Texture { width: t.width, height: t.height, data: t.data.iter().map(|p| std::array::from_fn(|c| lin(p[c]) * b[c] * (1.0 - m))).collect() };
+        mat.kd = Colour::Texture(kd_t);
+    }
+    if let Some(info) = pbr.metallic_roughness_texture() {
+        let img = images.get(info.texture().source().index()).ok_or_else(|| Error::file(path, "metallic-roughness texture image missing"))?;
+        let t = image_to_texture(img, path)?;
+        let f = pbr.roughness_factor();
+        let r = Texture { width: t.width, height: t.height, data: t.data.iter().map(|p| [p[1] * f; 3]).collect() };
+        mat.shininess = ShininessSource::Roughness(r);
+    }
+    Ok(mat)
+}
+
+/// `Image` → `Texture` (same layout).
+pub fn texture_from_image(im: Image) -> Texture {
+    Texture { width: im.width, height: im.height, data: im.data }
+}

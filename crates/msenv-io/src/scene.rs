@@ -1,0 +1,332 @@
+//! Scene files (TOML). Every key is checked: an unknown key, a missing file
+//! or a bad value is an error naming the scene file and the key.
+//!
+//! ```toml
+//! [camera]                 # kind = "perspective" (fov_y_deg) or "orthographic" (view_height)
+//! kind = "perspective"
+//! position = [0, 0.5, 3]
+//! target = [0, 0, 0]
+//! up = [0, 1, 0]
+//! fov_y_deg = 40
+//! width = 640
+//! height = 480
+//! [environment]            # a panorama or a baked map (.ktx2); rotation about +Y
+//! file = "env.hdr"
+//! rotation_deg = 0
+//! exposure = 1.0           # optional; default: auto (log-average to 0.18)
+//! [[object]]               # builtin "sphere" | "plane" | "torus", or .obj / .gltf / .glb
+//! mesh = "sphere"
+//! translate = [0, 0, 0]
+//! scale = 1.0              # or [sx, sy, sz]
+//! rotate_deg = [0, 0, 0]   # about X, then Y, then Z
+//! [object.material]        # each value a constant or { file = "…" }
+//! kd = [0.05, 0.05, 0.05]
+//! ks = [0.9, 0.9, 0.9]
+//! shininess = 200          # or shininess_map = { file = "rough.png", min = 1, max = 2048 }
+//!                          # or roughness = 0.3 (glTF perceptual roughness)
+//! ```
+//!
+//! Paths are relative to the scene file. A PNG/JPEG shininess map value
+//! `g ∈ [0,1]` (linear, not sRGB-decoded) means `s = min·(max/min)^g`; an
+//! EXR/HDR shininess map holds `s` itself. Colour textures are sRGB-decoded
+//! (PNG/JPEG) or linear (EXR/HDR).
+
+use crate::error::{Error, Result};
+use crate::mesh::{load_model, texture_from_image};
+use glam::Vec3;
+use msenv_core::render::material::{Colour, Material, ShininessSource};
+use msenv_core::render::mesh::{Mesh, model_matrix};
+use msenv_core::render::scene::{Camera, Object, Projection, Scene};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Texture images larger than this are refused before decoding.
+pub const MAX_TEXTURE_PIXELS: u64 = 1 << 26;
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    pub camera: CameraFile,
+    pub environment: EnvFile,
+    #[serde(default, rename = "object")]
+    pub objects: Vec<ObjectFile>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct CameraFile {
+    #[serde(default = "perspective")]
+    pub kind: String,
+    pub position: [f32; 3],
+    #[serde(default)]
+    pub target: [f32; 3],
+    #[serde(default = "y_up")]
+    pub up: [f32; 3],
+    pub fov_y_deg: Option<f32>,
+    pub view_height: Option<f32>,
+    #[serde(default = "default_width")]
+    pub width: usize,
+    #[serde(default = "default_height")]
+    pub height: usize,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct EnvFile {
+    pub file: PathBuf,
+    #[serde(default)]
+    pub rotation_deg: f64,
+    pub exposure: Option<f64>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectFile {
+    pub mesh: String,
+    #[serde(default)]
+    pub translate: [f32; 3],
+    #[serde(default = "one")]
+    pub scale: Scale,
+    #[serde(default)]
+    pub rotate_deg: [f32; 3],
+    /// Tessellation of a builtin (1 = default: the sphere has 16 k triangles).
+    #[serde(default = "one_usize")]
+    pub detail: usize,
+    pub material: Option<MaterialFile>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(untagged)]
+pub enum Scale {
+    Uniform(f32),
+    Axes([f32; 3]),
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(untagged)]
+pub enum ColourValue {
+    Grey(f32),
+    Rgb([f32; 3]),
+    Texture(TextureRef),
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct TextureRef {
+    pub file: PathBuf,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ShininessMap {
+    pub file: PathBuf,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialFile {
+    pub kd: Option<ColourValue>,
+    pub ks: Option<ColourValue>,
+    pub shininess: Option<f64>,
+    pub shininess_map: Option<ShininessMap>,
+    pub roughness: Option<f64>,
+}
+
+fn perspective() -> String {
+    "perspective".into()
+}
+fn y_up() -> [f32; 3] {
+    [0.0, 1.0, 0.0]
+}
+fn default_width() -> usize {
+    640
+}
+fn default_height() -> usize {
+    480
+}
+fn one() -> Scale {
+    Scale::Uniform(1.0)
+}
+fn one_usize() -> usize {
+    1
+}
+
+/// A scene read from a file, with its environment still to load.
+pub struct LoadedScene {
+    pub scene: Scene,
+    /// The environment file (a panorama or a baked .ktx2), resolved.
+    pub environment: PathBuf,
+    /// The exposure the file asks for (None: choose automatically).
+    pub exposure: Option<f64>,
+    pub warnings: Vec<String>,
+}
+
+/// Largest image side accepted for a render (a 16k frame).
+pub const MAX_SIDE: usize = 16384;
+
+pub fn parse_scene(text: &str, path: &Path) -> Result<SceneFile> {
+    toml::from_str(text).map_err(|e| Error::file(path, format!("bad scene file: {}", e.to_string().trim_end())))
+}
+
+pub fn load_scene(path: &Path) -> Result<LoadedScene> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::file(path, format!("cannot read scene: {e}")))?;
+    let file = parse_scene(&text, path)?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    build_scene(&file, base, path)
+}
+
+/// Builds a scene from its parsed file; `base` resolves relative paths and
+/// `path` names the scene in errors.
+pub fn build_scene(file: &SceneFile, base: &Path, path: &Path) -> Result<LoadedScene> {
+    let bad = |key: &str, msg: String| Error::file(path, format!("{key}: {msg}"));
+    let c = &file.camera;
+    let projection = match c.kind.as_str() {
+        "perspective" => {
+            if c.view_height.is_some() {
+                return Err(bad("camera.view_height", "only for kind = \"orthographic\"".into()));
+            }
+            let f = c.fov_y_deg.unwrap_or(40.0);
+            if !(f > 0.0 && f < 179.0) {
+                return Err(bad("camera.fov_y_deg", format!("{f} is not in (0, 179)")));
+            }
+            Projection::Perspective { fov_y_deg: f }
+        }
+        "orthographic" => {
+            if c.fov_y_deg.is_some() {
+                return Err(bad("camera.fov_y_deg", "only for kind = \"perspective\"".into()));
+            }
+            let h = c.view_height.unwrap_or(2.0);
+            if !(h > 0.0 && h.is_finite()) {
+                return Err(bad("camera.view_height", format!("{h} must be positive")));
+            }
+            Projection::Orthographic { view_height: h }
+        }
+        k => return Err(bad("camera.kind", format!("\"{k}\" is neither \"perspective\" nor \"orthographic\""))),
+    };
+    if c.width == 0 || c.height == 0 || c.width > MAX_SIDE || c.height > MAX_SIDE {
+        return Err(bad("camera.width/height", format!("{}×{} is not within 1…{MAX_SIDE}", c.width, c.height)));
+    }
+    let (pos, tgt, up) = (Vec3::from(c.position), Vec3::from(c.target), Vec3::from(c.up));
+    if !(pos.is_finite() && tgt.is_finite() && up.is_finite()) || (tgt - pos).length() < 1e-9 {
+        return Err(bad("camera", "position and target must be finite and distinct".into()));
+    }
+    if (tgt - pos).normalize().cross(up).length() < 1e-6 {
+        return Err(bad("camera.up", "is parallel to the view direction".into()));
+    }
+    let camera = Camera { position: pos, target: tgt, up, projection, width: c.width, height: c.height };
+    let env = &file.environment;
+    let environment = base.join(&env.file);
+    if !environment.is_file() {
+        return Err(bad("environment.file", format!("{} does not exist", environment.display())));
+    }
+    if let Some(e) = env.exposure
+        && !(e > 0.0 && e.is_finite())
+    {
+        return Err(bad("environment.exposure", format!("{e} must be positive")));
+    }
+    if file.objects.is_empty() {
+        return Err(bad("object", "the scene has no [[object]]".into()));
+    }
+    let mut objects = vec![];
+    let mut warnings = vec![];
+    for (i, o) in file.objects.iter().enumerate() {
+        let key = |k: &str| format!("object[{i}].{k}");
+        let (mut mesh, file_mat) = match Mesh::builtin(&o.mesh, o.detail) {
+            Some(m) => (m, None),
+            None => {
+                let p = base.join(&o.mesh);
+                if !p.is_file() {
+                    return Err(bad(&key("mesh"), format!("\"{}\" is not a builtin (sphere, plane, torus) and {} does not exist", o.mesh, p.display())));
+                }
+                let m = load_model(&p)?;
+                warnings.extend(m.warnings);
+                (m.mesh, m.material)
+            }
+        };
+        let scale = match o.scale {
+            Scale::Uniform(s) => [s; 3],
+            Scale::Axes(a) => a,
+        };
+        if scale.iter().any(|s| !(s.is_finite() && *s != 0.0)) {
+            return Err(bad(&key("scale"), format!("{scale:?} must be finite and non-zero")));
+        }
+        let material = match &o.material {
+            Some(mf) => material(mf, file_mat.as_ref(), base, &|k, m| bad(&key(&format!("material.{k}")), m))?,
+            None => file_mat.unwrap_or_default(),
+        };
+        if material_uses_texture(&material) {
+            mesh.ensure_uvs();
+        }
+        mesh.transform(model_matrix(o.translate, o.rotate_deg, scale));
+        objects.push(Object { mesh, material });
+    }
+    let scene = Scene { camera, objects, env_rotation_deg: env.rotation_deg, exposure: env.exposure.unwrap_or(1.0) };
+    Ok(LoadedScene { scene, environment, exposure: env.exposure, warnings })
+}
+
+fn material_uses_texture(m: &Material) -> bool {
+    matches!(m.kd, Colour::Texture(_)) || matches!(m.ks, Colour::Texture(_)) || !matches!(m.shininess, ShininessSource::Const(_))
+}
+
+fn is_8bit_image(p: &Path) -> bool {
+    matches!(p.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref(), Some("png" | "jpg" | "jpeg"))
+}
+
+fn material(mf: &MaterialFile, from_file: Option<&Material>, base: &Path, bad: &dyn Fn(&str, String) -> Error) -> Result<Material> {
+    let mut m = from_file.cloned().unwrap_or_default();
+    let colour = |v: &ColourValue, k: &str| -> Result<Colour> {
+        Ok(match v {
+            ColourValue::Grey(g) => Colour::Const([*g; 3]),
+            ColourValue::Rgb(c) => Colour::Const(*c),
+            ColourValue::Texture(t) => {
+                let p = base.join(&t.file);
+                Colour::Texture(texture_from_image(crate::load::load_image(&p, MAX_TEXTURE_PIXELS)?))
+            }
+        })
+        .and_then(|c| match &c {
+            Colour::Const(v) if v.iter().any(|x| !(x.is_finite() && *x >= 0.0)) => Err(bad(k, format!("{v:?} must be finite and ≥ 0"))),
+            _ => Ok(c),
+        })
+    };
+    if let Some(v) = &mf.kd {
+        m.kd = colour(v, "kd")?;
+    }
+    if let Some(v) = &mf.ks {
+        m.ks = colour(v, "ks")?;
+    }
+    let given = [mf.shininess.is_some(), mf.shininess_map.is_some(), mf.roughness.is_some()].iter().filter(|&&b| b).count();
+    if given > 1 {
+        return Err(bad("shininess", "give one of shininess, shininess_map and roughness".into()));
+    }
+    if let Some(s) = mf.shininess {
+        if !(s >= 0.0 && s.is_finite()) {
+            return Err(bad("shininess", format!("{s} must be ≥ 0")));
+        }
+        m.shininess = ShininessSource::Const(s);
+    }
+    if let Some(r) = mf.roughness {
+        if !(0.0..=1.0).contains(&r) {
+            return Err(bad("roughness", format!("{r} is not in [0, 1]")));
+        }
+        m.shininess = ShininessSource::Const(msenv_core::shininess::PerceptualRoughness(r).shininess().0);
+    }
+    if let Some(sm) = &mf.shininess_map {
+        let p = base.join(&sm.file);
+        if is_8bit_image(&p) {
+            let (lo, hi) = (sm.min.unwrap_or(1.0), sm.max.unwrap_or(2048.0));
+            if !(lo > 0.0 && hi >= lo && hi.is_finite()) {
+                return Err(bad("shininess_map", format!("min = {lo}, max = {hi}: need 0 < min ≤ max")));
+            }
+            let tex = texture_from_image(crate::load::load_data_image(&p, MAX_TEXTURE_PIXELS)?);
+            m.shininess = ShininessSource::Exponential { texture: tex, min: lo, max: hi };
+        } else {
+            if sm.min.is_some() || sm.max.is_some() {
+                return Err(bad("shininess_map", format!("{} holds s itself: min and max apply to 8-bit maps only", p.display())));
+            }
+            m.shininess = ShininessSource::Direct(texture_from_image(crate::load::load_image(&p, MAX_TEXTURE_PIXELS)?));
+        }
+    }
+    Ok(m)
+}
