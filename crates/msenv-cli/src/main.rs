@@ -3,8 +3,12 @@
 mod bake;
 mod bench;
 mod common;
+mod compare;
 mod info;
 mod probe;
+mod reference;
+mod render;
+mod scene_env;
 
 use clap::{Parser, Subcommand};
 
@@ -29,6 +33,12 @@ enum Cmd {
     Info(info::Args),
     /// Time the bake and measure its error against the exact reference.
     Bench(bench::Args),
+    /// Render a scene with the fast path (GPU, or CPU fallback).
+    Render(render::Args),
+    /// Render a scene by brute force over every environment texel.
+    Reference(reference::Args),
+    /// Compare two images: 8-bit differences, PSNR, FLIP, a heat map.
+    Compare(compare::Args),
 }
 
 fn main() {
@@ -41,6 +51,9 @@ fn main() {
         Cmd::Probe(a) => probe::run(a),
         Cmd::Info(a) => info::run(a),
         Cmd::Bench(a) => bench::run(a),
+        Cmd::Render(a) => render::run(a),
+        Cmd::Reference(a) => reference::run(a),
+        Cmd::Compare(a) => compare::run(a),
     };
     if let Err(e) = result {
         eprintln!("msenv: error: {e:#}");

@@ -25,6 +25,29 @@ use crate::progress::Progress;
 use glam::DVec3;
 use rayon::prelude::*;
 
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn pow_unit_matches_powf() {
+        let mut worst = 0.0f64;
+        for i in 1..=2000 {
+            let x = (i as f64 / 2000.0).powi(3);
+            for s in [0.0, 0.5, 1.0, 2.0, 7.3, 100.0, 1000.0, 5000.0] {
+                let want = x.powf(s);
+                if want < 1e-290 {
+                    continue;
+                }
+                let got = super::pow_unit(x, s);
+                worst = worst.max(((got - want) / want).abs());
+            }
+        }
+        // exp(y) turns an absolute error in y = s·ln x into a relative one: at
+        // |y| ≈ 700 one ulp of y is 1.1e-13.
+        assert!(worst < 1e-12, "worst relative error {worst}");
+        assert_eq!(super::pow_unit(1.0, 1000.0), 1.0);
+    }
+}
+
 /// Which integral the specular term is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Model {
@@ -54,6 +77,62 @@ impl Model {
 /// `2⁻⁶⁰`: lobe factors below this are skipped (see the module notes).
 pub const SKIP_EPSILON: f64 = 8.673617379884035e-19;
 const RUN: usize = 64;
+const LANES: usize = 4;
+
+/// `x^s` for `x ∈ (0, 1]`, `s ≥ 0`, as `exp(s·ln x)` in f64 arithmetic the
+/// compiler can vectorise (no libm calls, no branches), relative error
+/// ≲ 2e-13 (tested against `powf`; the conditioning of exp(s·ln x) at
+/// |s·ln x| ≈ 700).
+///
+/// `ln x`: `x = m·2^e`, `m ∈ [√½, √2)`, `ln m = 2·atanh z`, `z = (m−1)/(m+1)`,
+/// `|z| ≤ 0.172`, series to `z¹⁹` (next term < 1e-16).
+/// `exp y` (`y ≤ 0`, clamped at −708): `y = k·ln 2 + t`, `|t| ≤ ln2/2`,
+/// Taylor to `t¹³` (next term < 1e-17), times `2^k` built from its bits.
+#[inline(always)]
+pub fn pow_unit(x: f64, s: f64) -> f64 {
+    const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5·2^52: round to integer
+    let bits = x.to_bits();
+    let mut m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    // Exponent as f64 without an int→float instruction: 2^52 + e_biased.
+    let mut e =
+        f64::from_bits(0x4330_0000_0000_0000 | (bits >> 52)) - 4_503_599_627_370_496.0 - 1023.0;
+    let big = m > std::f64::consts::SQRT_2;
+    m = if big { 0.5 * m } else { m };
+    e = if big { e + 1.0 } else { e };
+    let z = (m - 1.0) / (m + 1.0);
+    let z2 = z * z;
+    let mut p = 1.0 / 19.0;
+    for k in [17.0, 15.0, 13.0, 11.0, 9.0, 7.0, 5.0, 3.0, 1.0] {
+        p = p * z2 + 1.0 / k;
+    }
+    let ln = 2.0 * z * p + e * LN2_HI + e * LN2_LO;
+    let y = (s * ln).max(-708.0);
+    let kt = y * std::f64::consts::LOG2_E + MAGIC;
+    let kf = kt - MAGIC;
+    let t = (y - kf * LN2_HI) - kf * LN2_LO;
+    let mut q = 1.0 / 6_227_020_800.0; // 1/13!
+    for d in [
+        479_001_600.0,
+        39_916_800.0,
+        3_628_800.0,
+        362_880.0,
+        40_320.0,
+        5_040.0,
+        720.0,
+        120.0,
+        24.0,
+        6.0,
+        2.0,
+        1.0,
+        1.0,
+    ] {
+        q = q * t + 1.0 / d;
+    }
+    let k = (kt.to_bits() as i64).wrapping_sub(MAGIC.to_bits() as i64);
+    q * f64::from_bits(((k + 1023) as u64) << 52)
+}
 
 struct Run {
     axis: DVec3,
@@ -61,9 +140,41 @@ struct Run {
     sin_half: f64,
     start: usize,
     end: usize,
+    /// `Σⱼ Lⱼ ΔΩⱼ ωⱼ` per channel: where every texel of the run has
+    /// `d·ω ≥ 0`, `Σⱼ Lⱼ ΔΩⱼ max(0, d·ωⱼ) = d·moment` exactly (the same sum,
+    /// reassociated), so a cosine-weighted run costs one dot product.
+    moment: [DVec3; 3],
 }
 
+/// Consecutive runs under one bounding cone, culled or summed as a whole.
+struct Group {
+    cone: Run,
+    runs: std::ops::Range<usize>,
+}
+
+const GROUP: usize = 16;
+
 impl Run {
+    /// Lower bound of `d·ω` over the cone: cos(min(π, ∠(d, axis) + half)).
+    #[inline]
+    fn min_dot(&self, d: DVec3) -> f64 {
+        let c = d.dot(self.axis);
+        if c <= -self.cos_half {
+            return -1.0;
+        }
+        let s = (1.0 - c * c).max(0.0).sqrt();
+        c * self.cos_half - s * self.sin_half
+    }
+
+    #[inline]
+    fn linear(&self, d: DVec3) -> [f64; 3] {
+        [
+            d.dot(self.moment[0]),
+            d.dot(self.moment[1]),
+            d.dot(self.moment[2]),
+        ]
+    }
+
     /// Upper bound of `d·ω` over the run's cone: cos(max(0, ∠(d, axis) − half)).
     #[inline]
     fn max_dot(&self, d: DVec3) -> f64 {
@@ -86,6 +197,7 @@ pub struct Reference {
     g: Vec<f64>,
     b: Vec<f64>,
     runs: Vec<Run>,
+    groups: Vec<Group>,
     total: f64,
     /// Skip nothing (for the test of the skipping).
     pub no_skip: bool,
@@ -102,33 +214,128 @@ impl Reference {
             g: Vec::with_capacity(n),
             b: Vec::with_capacity(n),
             runs: vec![],
+            groups: vec![],
             total: 0.0,
             no_skip: false,
         };
         // Runs never straddle a row (lat-long) or a face row (cube): both
         // layouts emit texels row by row, so a row's width bounds a run.
         let row = env.width_height().0;
-        env.for_each_texel(|w, da, l| {
-            me.x.push(w.x);
-            me.y.push(w.y);
-            me.z.push(w.z);
-            me.r.push(l[0] as f64 * da);
-            me.g.push(l[1] as f64 * da);
-            me.b.push(l[2] as f64 * da);
-        });
-        me.total = (0..n).map(|j| me.r[j].max(me.g[j]).max(me.b[j])).sum();
+        let mut texels: Vec<(DVec3, [f64; 3])> = Vec::with_capacity(n);
+        env.for_each_texel(|w, da, l| texels.push((w, l.map(|v| v as f64 * da))));
+        me.total = texels.iter().map(|(_, l)| l[0].max(l[1]).max(l[2])).sum();
         let mut start = 0;
         while start < n {
             let end = (start + RUN).min(n).min((start / row + 1) * row);
-            let dir = |j: usize| DVec3::new(me.x[j], me.y[j], me.z[j]);
-            let axis = (start..end).map(dir).sum::<DVec3>().normalize_or(dir(start));
-            let cos_half = (start..end).map(|j| axis.dot(dir(j))).fold(1.0f64, f64::min);
+            let dir = |j: usize| texels[j].0;
+            let axis = (start..end)
+                .map(dir)
+                .sum::<DVec3>()
+                .normalize_or(dir(start));
+            let cos_half = (start..end)
+                .map(|j| axis.dot(dir(j)))
+                .fold(1.0f64, f64::min);
             // Widen by a hair against rounding in the dot products.
             let half = (cos_half.clamp(-1.0, 1.0).acos() + 1e-9).min(std::f64::consts::PI);
-            me.runs.push(Run { axis, cos_half: half.cos(), sin_half: half.sin(), start, end });
+            // Each run is stored padded to whole SIMD lanes with texels of
+            // zero radiance (they add exactly 0).
+            let at = me.x.len();
+            for j in start..end {
+                let (w, l) = texels[j];
+                me.push(w, l);
+            }
+            while (me.x.len() - at) % LANES != 0 {
+                me.push(dir(end - 1), [0.0; 3]);
+            }
+            let mut moment = [DVec3::ZERO; 3];
+            for &(w, l) in &texels[start..end] {
+                for c in 0..3 {
+                    moment[c] += w * l[c];
+                }
+            }
+            me.runs.push(Run {
+                axis,
+                cos_half: half.cos(),
+                sin_half: half.sin(),
+                start: at,
+                end: me.x.len(),
+                moment,
+            });
             start = end;
         }
+        for g0 in (0..me.runs.len()).step_by(GROUP) {
+            let rs = &me.runs[g0..(g0 + GROUP).min(me.runs.len())];
+            let axis = rs
+                .iter()
+                .map(|r| r.axis)
+                .sum::<DVec3>()
+                .normalize_or(rs[0].axis);
+            let half = rs
+                .iter()
+                .map(|r| {
+                    axis.dot(r.axis).clamp(-1.0, 1.0).acos()
+                        + r.cos_half.clamp(-1.0, 1.0).acos()
+                        + 1e-9
+                })
+                .fold(0.0f64, f64::max)
+                .min(std::f64::consts::PI);
+            let mut moment = [DVec3::ZERO; 3];
+            for r in rs {
+                for c in 0..3 {
+                    moment[c] += r.moment[c];
+                }
+            }
+            let cone = Run {
+                axis,
+                cos_half: half.cos(),
+                sin_half: half.sin(),
+                start: rs[0].start,
+                end: rs[rs.len() - 1].end,
+                moment,
+            };
+            me.groups.push(Group {
+                cone,
+                runs: g0..g0 + rs.len(),
+            });
+        }
         me
+    }
+
+    /// The `LANES` texels from k on, as fixed-size arrays (one bounds check
+    /// per group, none per texel: the loops over them vectorise).
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn lanes(
+        &self,
+        k: usize,
+    ) -> (
+        &[f64; LANES],
+        &[f64; LANES],
+        &[f64; LANES],
+        &[f64; LANES],
+        &[f64; LANES],
+        &[f64; LANES],
+    ) {
+        fn a(v: &[f64], k: usize) -> &[f64; LANES] {
+            v[k..k + LANES].try_into().unwrap()
+        }
+        (
+            a(&self.x, k),
+            a(&self.y, k),
+            a(&self.z, k),
+            a(&self.r, k),
+            a(&self.g, k),
+            a(&self.b, k),
+        )
+    }
+
+    fn push(&mut self, w: DVec3, l: [f64; 3]) {
+        self.x.push(w.x);
+        self.y.push(w.y);
+        self.z.push(w.z);
+        self.r.push(l[0]);
+        self.g.push(l[1]);
+        self.b.push(l[2]);
     }
 
     /// Upper bound of what skipping can drop from a specular term at s.
@@ -138,62 +345,160 @@ impl Reference {
 
     /// `D` (the diffuse integral, = S(N,1)) at unit normal n.
     pub fn diffuse(&self, n: DVec3) -> [f64; 3] {
-        let mut acc = [0.0f64; 3];
-        for run in &self.runs {
-            if !self.no_skip && run.max_dot(n) <= 0.0 {
-                continue;
-            }
-            for j in run.start..run.end {
-                let c = (n.x * self.x[j] + n.y * self.y[j] + n.z * self.z[j]).max(0.0);
-                acc[0] += c * self.r[j];
-                acc[1] += c * self.g[j];
-                acc[2] += c * self.b[j];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                return unsafe { self.diffuse_avx2(n) };
             }
         }
-        acc.map(|v| v / std::f64::consts::PI)
+        self.diffuse_impl(n)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn diffuse_avx2(&self, n: DVec3) -> [f64; 3] {
+        self.diffuse_impl(n)
+    }
+
+    #[inline(always)]
+    fn diffuse_impl(&self, n: DVec3) -> [f64; 3] {
+        let mut acc = [[0.0f64; LANES]; 3];
+        let mut lin = [0.0f64; 3];
+        let mut texels = |run: &Run, acc: &mut [[f64; LANES]; 3]| {
+            for k in (run.start..run.end).step_by(LANES) {
+                let (x, y, z, lr, lg, lb) = self.lanes(k);
+                for l in 0..LANES {
+                    let c = (n.x * x[l] + n.y * y[l] + n.z * z[l]).max(0.0);
+                    acc[0][l] += c * lr[l];
+                    acc[1][l] += c * lg[l];
+                    acc[2][l] += c * lb[l];
+                }
+            }
+        };
+        for g in &self.groups {
+            if self.no_skip {
+                for run in &self.runs[g.runs.clone()] {
+                    texels(run, &mut acc);
+                }
+                continue;
+            }
+            if g.cone.max_dot(n) <= 0.0 {
+                continue;
+            }
+            if g.cone.min_dot(n) >= 0.0 {
+                let v = g.cone.linear(n);
+                for c in 0..3 {
+                    lin[c] += v[c];
+                }
+                continue;
+            }
+            for run in &self.runs[g.runs.clone()] {
+                if run.max_dot(n) <= 0.0 {
+                    continue;
+                }
+                if run.min_dot(n) >= 0.0 {
+                    let v = run.linear(n);
+                    for c in 0..3 {
+                        lin[c] += v[c];
+                    }
+                    continue;
+                }
+                texels(run, &mut acc);
+            }
+        }
+        std::array::from_fn(|c| (acc[c].iter().sum::<f64>() + lin[c]) / std::f64::consts::PI)
     }
 
     /// The specular integral `P` of `model` at unit normal n, unit
     /// reflection r, shininess s.
     pub fn specular(&self, model: Model, n: DVec3, r: DVec3, s: f64) -> [f64; 3] {
-        let mut acc = [0.0f64; 3];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                return unsafe { self.specular_avx2(model, n, r, s) };
+            }
+        }
+        self.specular_impl(model, n, r, s)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn specular_avx2(&self, model: Model, n: DVec3, r: DVec3, s: f64) -> [f64; 3] {
+        self.specular_impl(model, n, r, s)
+    }
+
+    #[inline(always)]
+    fn specular_impl(&self, model: Model, n: DVec3, r: DVec3, s: f64) -> [f64; 3] {
+        let mut acc = [[0.0f64; LANES]; 3];
         let ln_eps = SKIP_EPSILON.ln();
         let horizon = model != Model::Exact;
-        for run in &self.runs {
+        let modified = model == Model::Modified;
+        let mut lin = [0.0f64; 3];
+        // A cone is dropped when every lobe factor in it is < ε (or ≤ 0), or
+        // it lies below the horizon; at s = 1 (exact and Phong) a cone
+        // wholly in front of R (and above the horizon) is linear in ω.
+        let skip = |c: &Run| {
+            let m = c.max_dot(r);
+            m <= 0.0 || s * m.ln() < ln_eps || (horizon && c.max_dot(n) <= 0.0)
+        };
+        let linear = |c: &Run| {
+            s == 1.0 && !modified && c.min_dot(r) >= 0.0 && (!horizon || c.min_dot(n) >= 0.0)
+        };
+        for g in &self.groups {
             if !self.no_skip {
-                let m = run.max_dot(r);
-                if m <= 0.0 || s * m.ln() < ln_eps {
+                if skip(&g.cone) {
                     continue;
                 }
-                if horizon && run.max_dot(n) <= 0.0 {
+                if linear(&g.cone) {
+                    let v = g.cone.linear(r);
+                    for c in 0..3 {
+                        lin[c] += v[c];
+                    }
                     continue;
                 }
             }
-            for j in run.start..run.end {
-                let cr = r.x * self.x[j] + r.y * self.y[j] + r.z * self.z[j];
-                if cr <= 0.0 {
-                    continue;
-                }
-                let mut w = if s == 0.0 { 1.0 } else { (s * cr.ln()).exp() };
-                if horizon {
-                    let cn = n.x * self.x[j] + n.y * self.y[j] + n.z * self.z[j];
-                    if cn <= 0.0 {
+            for run in &self.runs[g.runs.clone()] {
+                if !self.no_skip {
+                    if skip(run) {
                         continue;
                     }
-                    if model == Model::Modified {
-                        w *= cn;
+                    if linear(run) {
+                        let v = run.linear(r);
+                        for c in 0..3 {
+                            lin[c] += v[c];
+                        }
+                        continue;
                     }
                 }
-                acc[0] += w * self.r[j];
-                acc[1] += w * self.g[j];
-                acc[2] += w * self.b[j];
+                for k in (run.start..run.end).step_by(LANES) {
+                    let (x, y, z, lr, lg, lb) = self.lanes(k);
+                    for l in 0..LANES {
+                        let cr = r.x * x[l] + r.y * y[l] + r.z * z[l];
+                        let cn = n.x * x[l] + n.y * y[l] + n.z * z[l];
+                        // Branch-free so that it vectorises: the weight is
+                        // computed for every lane and masked.
+                        let p = pow_unit(cr.max(1e-300), s);
+                        let mut w = if cr > 0.0 { p } else { 0.0 };
+                        if horizon {
+                            w = if cn > 0.0 { w } else { 0.0 };
+                        }
+                        if modified {
+                            w *= cn.max(0.0);
+                        }
+                        acc[0][l] += w * lr[l];
+                        acc[1][l] += w * lg[l];
+                        acc[2][l] += w * lb[l];
+                    }
+                }
             }
         }
         let k = match model {
             Model::Modified => (s + 2.0) / (2.0 * std::f64::consts::PI),
             _ => (s + 1.0) / (2.0 * std::f64::consts::PI),
         };
-        acc.map(|v| v * k)
+        std::array::from_fn(|c| (acc[c].iter().sum::<f64>() + lin[c]) * k)
     }
 
     /// `(D, P)` at one surface point; n, v unit, environment frame.
@@ -215,19 +520,25 @@ pub fn render_reference(
 ) -> crate::image::Image {
     let rot = scene.env_from_world();
     let mut data = vec![[0.0f32; 3]; g.width * g.height];
-    data.par_chunks_mut(g.width).enumerate().for_each(|(y, row)| {
-        for (x, px) in row.iter_mut().enumerate() {
-            let i = y * g.width + x;
-            *px = if g.mask[i] > 0.5 {
-                let (n, v, p) = g.point(i);
-                let (d, sp) = reference.point(model, rot * n, rot * v, p.s);
-                std::array::from_fn(|c| (p.kd[c] as f64 * d[c] + p.ks[c] as f64 * sp[c]) as f32)
-            } else {
-                let r = g.ray[i];
-                background(rot * DVec3::new(r[0] as f64, r[1] as f64, r[2] as f64))
-            };
-        }
-        progress.inc(1);
-    });
-    crate::image::Image { width: g.width, height: g.height, data }
+    data.par_chunks_mut(g.width)
+        .enumerate()
+        .for_each(|(y, row)| {
+            for (x, px) in row.iter_mut().enumerate() {
+                let i = y * g.width + x;
+                *px = if g.mask[i] > 0.5 {
+                    let (n, v, p) = g.point(i);
+                    let (d, sp) = reference.point(model, rot * n, rot * v, p.s);
+                    std::array::from_fn(|c| (p.kd[c] as f64 * d[c] + p.ks[c] as f64 * sp[c]) as f32)
+                } else {
+                    let r = g.ray[i];
+                    background(rot * DVec3::new(r[0] as f64, r[1] as f64, r[2] as f64))
+                };
+            }
+            progress.inc(1);
+        });
+    crate::image::Image {
+        width: g.width,
+        height: g.height,
+        data,
+    }
 }

@@ -26,17 +26,31 @@ impl Mesh {
         if self.indices.is_empty() {
             return Err("the mesh has no triangles".into());
         }
-        if let Some((t, tri)) = self.indices.iter().enumerate().find(|(_, t)| t.iter().any(|&i| i as usize >= n)) {
-            return Err(format!("triangle {t} names vertex {} but there are only {n} vertices", tri.iter().max().unwrap()));
+        if let Some((t, tri)) = self
+            .indices
+            .iter()
+            .enumerate()
+            .find(|(_, t)| t.iter().any(|&i| i as usize >= n))
+        {
+            return Err(format!(
+                "triangle {t} names vertex {} but there are only {n} vertices",
+                tri.iter().max().unwrap()
+            ));
         }
         if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
-            return Err(format!("vertex {i} has a non-finite position {:?}", self.positions[i]));
+            return Err(format!(
+                "vertex {i} has a non-finite position {:?}",
+                self.positions[i]
+            ));
         }
         if !self.normals.is_empty() && self.normals.len() != n {
             return Err(format!("{} normals for {n} vertices", self.normals.len()));
         }
         if !self.uvs.is_empty() && self.uvs.len() != n {
-            return Err(format!("{} texture coordinates for {n} vertices", self.uvs.len()));
+            return Err(format!(
+                "{} texture coordinates for {n} vertices",
+                self.uvs.len()
+            ));
         }
         if let Some(i) = self.uvs.iter().position(|p| !p.is_finite()) {
             return Err(format!("vertex {i} has non-finite texture coordinates"));
@@ -58,7 +72,10 @@ impl Mesh {
                 smooth[i as usize] += f;
             }
         }
-        let smooth: Vec<Vec3> = smooth.into_iter().map(|v| v.try_normalize().unwrap_or(Vec3::Y)).collect();
+        let smooth: Vec<Vec3> = smooth
+            .into_iter()
+            .map(|v| v.try_normalize().unwrap_or(Vec3::Y))
+            .collect();
         if self.normals.len() != n {
             self.normals = smooth;
             return n;
@@ -91,13 +108,43 @@ impl Mesh {
             .iter()
             .map(|p| {
                 let d = (*p - c).try_normalize().unwrap_or(Vec3::Y);
-                Vec2::new(0.5 + d.x.atan2(-d.z) / (2.0 * PI), d.y.clamp(-1.0, 1.0).acos() / PI)
+                Vec2::new(
+                    0.5 + d.x.atan2(-d.z) / (2.0 * PI),
+                    d.y.clamp(-1.0, 1.0).acos() / PI,
+                )
             })
             .collect();
+        // A triangle across the seam (u jumps from ~1 to ~0) would otherwise
+        // interpolate across the whole texture: give its low-u corners
+        // copies at u + 1 (textures repeat, so u > 1 reads the same texels).
+        for t in 0..self.indices.len() {
+            let tri = self.indices[t];
+            let us = tri.map(|i| self.uvs[i as usize].x);
+            if us.iter().cloned().fold(f32::MIN, f32::max)
+                - us.iter().cloned().fold(f32::MAX, f32::min)
+                <= 0.5
+            {
+                continue;
+            }
+            for k in 0..3 {
+                let i = tri[k] as usize;
+                if self.uvs[i].x < 0.5 {
+                    self.positions.push(self.positions[i]);
+                    if !self.normals.is_empty() {
+                        self.normals.push(self.normals[i]);
+                    }
+                    self.uvs.push(self.uvs[i] + Vec2::X);
+                    self.indices[t][k] = (self.positions.len() - 1) as u32;
+                }
+            }
+        }
     }
 
     pub fn bounds(&self) -> (Vec3, Vec3) {
-        self.positions.iter().fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| (lo.min(*p), hi.max(*p)))
+        self.positions.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        )
     }
 
     /// Applies a model matrix to positions and (inverse-transpose) normals.
@@ -122,7 +169,8 @@ impl Mesh {
         } else {
             self.uvs.clear();
         }
-        self.indices.extend(other.indices.iter().map(|t| t.map(|i| i + base)));
+        self.indices
+            .extend(other.indices.iter().map(|t| t.map(|i| i + base)));
     }
 
     /// A UV sphere of radius 1 about the origin, `segments` around and
@@ -136,7 +184,11 @@ impl Mesh {
             for i in 0..=segments {
                 let u = i as f32 / segments as f32;
                 let phi = 2.0 * PI * (u - 0.5);
-                let d = Vec3::new(theta.sin() * phi.sin(), theta.cos(), -theta.sin() * phi.cos());
+                let d = Vec3::new(
+                    theta.sin() * phi.sin(),
+                    theta.cos(),
+                    -theta.sin() * phi.cos(),
+                );
                 m.positions.push(d);
                 m.normals.push(d);
                 m.uvs.push(Vec2::new(u, v));
@@ -145,7 +197,12 @@ impl Mesh {
         let row = segments as u32 + 1;
         for j in 0..rings as u32 {
             for i in 0..segments as u32 {
-                let (a, b, c, d) = (j * row + i, j * row + i + 1, (j + 1) * row + i, (j + 1) * row + i + 1);
+                let (a, b, c, d) = (
+                    j * row + i,
+                    j * row + i + 1,
+                    (j + 1) * row + i,
+                    (j + 1) * row + i + 1,
+                );
                 // Counter-clockwise seen from outside: (b−a)×(c−a) points out.
                 if j != 0 {
                     m.indices.push([a, b, c]);
@@ -165,7 +222,8 @@ impl Mesh {
         for j in 0..=n {
             for i in 0..=n {
                 let (u, v) = (i as f32 / n as f32, j as f32 / n as f32);
-                m.positions.push(Vec3::new(2.0 * u - 1.0, 0.0, 2.0 * v - 1.0));
+                m.positions
+                    .push(Vec3::new(2.0 * u - 1.0, 0.0, 2.0 * v - 1.0));
                 m.normals.push(Vec3::Y);
                 m.uvs.push(Vec2::new(u, v));
             }
@@ -173,7 +231,12 @@ impl Mesh {
         let row = n as u32 + 1;
         for j in 0..n as u32 {
             for i in 0..n as u32 {
-                let (a, b, c, d) = (j * row + i, j * row + i + 1, (j + 1) * row + i, (j + 1) * row + i + 1);
+                let (a, b, c, d) = (
+                    j * row + i,
+                    j * row + i + 1,
+                    (j + 1) * row + i,
+                    (j + 1) * row + i + 1,
+                );
                 m.indices.push([a, c, b]);
                 m.indices.push([b, c, d]);
             }
@@ -201,7 +264,12 @@ impl Mesh {
         let row = segments as u32 + 1;
         for j in 0..sides as u32 {
             for i in 0..segments as u32 {
-                let (a, b, c, d) = (j * row + i, j * row + i + 1, (j + 1) * row + i, (j + 1) * row + i + 1);
+                let (a, b, c, d) = (
+                    j * row + i,
+                    j * row + i + 1,
+                    (j + 1) * row + i,
+                    (j + 1) * row + i + 1,
+                );
                 m.indices.push([a, b, c]);
                 m.indices.push([b, d, c]);
             }
@@ -224,7 +292,9 @@ impl Mesh {
 /// Model matrix: scale, then rotations about X, Y, Z (degrees, in that
 /// order), then translation.
 pub fn model_matrix(translate: [f32; 3], rotate_deg: [f32; 3], scale: [f32; 3]) -> Mat4 {
-    let r = Mat4::from_rotation_z(rotate_deg[2].to_radians()) * Mat4::from_rotation_y(rotate_deg[1].to_radians()) * Mat4::from_rotation_x(rotate_deg[0].to_radians());
+    let r = Mat4::from_rotation_z(rotate_deg[2].to_radians())
+        * Mat4::from_rotation_y(rotate_deg[1].to_radians())
+        * Mat4::from_rotation_x(rotate_deg[0].to_radians());
     Mat4::from_translation(Vec3::from(translate)) * r * Mat4::from_scale(Vec3::from(scale))
 }
 
