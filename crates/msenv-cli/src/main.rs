@@ -4,6 +4,7 @@ mod bake;
 mod bench;
 mod common;
 mod compare;
+mod demo;
 mod info;
 mod probe;
 mod reference;
@@ -39,6 +40,8 @@ enum Cmd {
     Reference(reference::Args),
     /// Compare two images: 8-bit differences, PSNR, FLIP, a heat map.
     Compare(compare::Args),
+    /// The paper's experiments end to end on the embedded default; writes DIR/index.html.
+    Demo(demo::Args),
 }
 
 fn main() {
@@ -54,6 +57,7 @@ fn main() {
         Cmd::Render(a) => render::run(a),
         Cmd::Reference(a) => reference::run(a),
         Cmd::Compare(a) => compare::run(a),
+        Cmd::Demo(a) => demo::run(a),
     };
     if let Err(e) = result {
         eprintln!("msenv: error: {e:#}");

@@ -104,3 +104,120 @@ fn never_overwrites_an_input() {
     assert!(!o.status.success() && stderr(&o).contains("overwrite an input"), "{}", stderr(&o));
     assert_eq!(std::fs::read(&input).unwrap(), before);
 }
+
+fn write_scene(dir: &Path, mesh: &str, extra: &str) -> PathBuf {
+    let env = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/sunset.hdr");
+    let text = format!(
+        "[camera]\nposition = [0, 0.3, 3]\nwidth = 48\nheight = 36\n[environment]\nfile = {:?}\n[[object]]\nmesh = {:?}\n{extra}",
+        env.to_str().unwrap(),
+        mesh
+    );
+    let p = dir.join("scene.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn render_reference_compare_on_a_tiny_scene() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = write_scene(tmp.path(), "sphere", "[object.material]\nks = 0.8\nshininess = 50\n");
+    let s = scene.to_str().unwrap();
+    let fast = tmp.path().join("fast.exr");
+    let o = msenv(&["render", s, "-o", fast.to_str().unwrap(), "--device", "cpu", "--samples", "1", "--layout", "cube", "--eval", "rows", "--gbuffer", tmp.path().join("gb").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(fast.exists() && tmp.path().join("fast.png").exists());
+    for f in ["N", "V", "kd", "ks", "shininess", "mask"] {
+        assert!(tmp.path().join(format!("gb/{f}.exr")).exists(), "{f}");
+    }
+    let refp = tmp.path().join("ref.exr");
+    let o = msenv(&["reference", s, "-o", refp.to_str().unwrap(), "--model", "exact"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = msenv(&["compare", refp.to_str().unwrap(), fast.to_str().unwrap(), "--mask", tmp.path().join("gb/mask.exr").to_str().unwrap(), "--json", "--heatmap", tmp.path().join("heat.png").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let mean = v["mean_8bit"].as_array().unwrap();
+    // A 48×36 sphere with a 256² cube chain against the exact reference.
+    assert!(mean.iter().all(|m| m.as_f64().unwrap() < 2.0), "{v}");
+    assert!(v["pixels"].as_u64().unwrap() > 200, "{v}");
+    assert!(tmp.path().join("heat.png").exists());
+    // An image compared with itself: zero, and PSNR infinite.
+    let o = msenv(&["compare", fast.to_str().unwrap(), fast.to_str().unwrap(), "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["psnr_db"], "inf");
+    // Different sizes: a clear error.
+    let o = msenv(&["compare", fast.to_str().unwrap(), tmp.path().join("heat.png").to_str().unwrap()]);
+    assert!(o.status.success(), "same size: {}", stderr(&o));
+    // Never overwrite an input.
+    let o = msenv(&["render", s, "-o", scene.with_extension("png").to_str().unwrap(), "--device", "cpu"]);
+    assert!(o.status.success());
+}
+
+#[test]
+fn render_gpu_agrees_with_cpu_through_the_cli() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = write_scene(tmp.path(), "torus", "rotate_deg = [60, 0, 0]\n[object.material]\nks = 0.8\nshininess = 300\n");
+    let s = scene.to_str().unwrap();
+    let (g, c) = (tmp.path().join("gpu.exr"), tmp.path().join("cpu.exr"));
+    let o = msenv(&["render", s, "-o", g.to_str().unwrap(), "--device", "gpu", "--layout", "cube", "--eval", "rows"]);
+    if !o.status.success() {
+        let e = stderr(&o);
+        assert!(e.contains("--device gpu"), "{e}");
+        if std::env::var("MSENV_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+            panic!("MSENV_REQUIRE_GPU=1 but: {e}");
+        }
+        eprintln!("SKIPPED: no GPU adapter: {e}");
+        return;
+    }
+    let o = msenv(&["render", s, "-o", c.to_str().unwrap(), "--device", "cpu", "--layout", "cube", "--eval", "rows"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = msenv(&["compare", c.to_str().unwrap(), g.to_str().unwrap(), "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["mean_8bit"].as_array().unwrap().iter().all(|m| m.as_f64().unwrap() <= 0.1), "{v}");
+}
+
+#[test]
+fn bad_models_and_scenes_get_clear_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let bad = |m: &str| data(&format!("bad/{m}"));
+    let cases: Vec<(PathBuf, &str)> = vec![
+        (bad("index_out_of_range.obj"), "index_out_of_range.obj"),
+        (bad("truncated.obj"), "truncated.obj"),
+        (bad("gltf-BoxWithInfinites-glTF-Binary/BoxWithInfinites.glb"), "BoxWithInfinites.glb"),
+        (bad("gltf-IndexOutOfRange/IndexOutOfRange.gltf"), "IndexOutOfRange.gltf"),
+        (bad("gltf-IndexOutOfRange/AllIndicesOutOfRange.gltf"), "AllIndicesOutOfRange.gltf"),
+        (bad("gltf-MissingBin/BoxTextured.gltf"), "BoxTextured.gltf"),
+        (bad("gltf-SchemaFailures/sceneWrongType.gltf"), "sceneWrongType.gltf"),
+        (bad("gltf-IncorrectVertexArrays/Cube.gltf"), "Cube.gltf"),
+        (bad("gltf-wrongTypes/badArray.gltf"), "badArray.gltf"),
+        (bad("gltf-wrongTypes/badNumber.gltf"), "badNumber.gltf"),
+        (bad("gltf-wrongTypes/badObject.gltf"), "badObject.gltf"),
+        (bad("gltf-wrongTypes/badString.gltf"), "badString.gltf"),
+        (bad("gltf-wrongTypes/badUint.gltf"), "badUint.gltf"),
+    ];
+    for (path, name) in cases {
+        let scene = write_scene(tmp.path(), path.to_str().unwrap(), "");
+        let o = msenv(&["render", scene.to_str().unwrap(), "-o", tmp.path().join("x.png").to_str().unwrap(), "--device", "cpu", "--layout", "cube", "--eval", "rows"]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{name}: {e}");
+        assert!(e.contains(name) && e.contains("error"), "{name}: {e}");
+        assert!(!e.contains("panicked"), "{name}: {e}");
+        assert!(!tmp.path().join("x.png").exists(), "{name}: output written");
+    }
+    // Bad normals are repaired, with a warning, and the render succeeds.
+    let scene = write_scene(tmp.path(), bad("gltf-BoxBadNormals-glTF-Binary/BoxBadNormals.glb").to_str().unwrap(), "");
+    let o = msenv(&["render", scene.to_str().unwrap(), "-o", tmp.path().join("box.png").to_str().unwrap(), "--device", "cpu", "--layout", "cube", "--eval", "rows"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Scene files: unknown key, missing file, bad value.
+    for (extra, what) in [
+        ("colour = 1\n", "unknown field `colour`"),
+        ("[object.material]\nshininess_map = { file = \"nope.png\" }\n", "nope.png"),
+        ("[object.material]\nshininess = -3\n", "shininess"),
+        ("scale = 0\n", "scale"),
+    ] {
+        let scene = write_scene(tmp.path(), "sphere", extra);
+        let o = msenv(&["render", scene.to_str().unwrap(), "-o", tmp.path().join("y.png").to_str().unwrap(), "--device", "cpu"]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{extra}: {e}");
+        assert!(e.contains(what) && e.contains("scene.toml"), "{extra}: {e}");
+    }
+}

@@ -282,7 +282,7 @@ fn material(mf: &MaterialFile, from_file: Option<&Material>, base: &Path, bad: &
             ColourValue::Rgb(c) => Colour::Const(*c),
             ColourValue::Texture(t) => {
                 let p = base.join(&t.file);
-                Colour::Texture(texture_from_image(crate::load::load_image(&p, MAX_TEXTURE_PIXELS)?))
+                Colour::Texture(texture_from_image(crate::load::load_image(&p, MAX_TEXTURE_PIXELS).map_err(|e| bad(k, e.to_string()))?))
             }
         })
         .and_then(|c| match &c {
@@ -319,13 +319,13 @@ fn material(mf: &MaterialFile, from_file: Option<&Material>, base: &Path, bad: &
             if !(lo > 0.0 && hi >= lo && hi.is_finite()) {
                 return Err(bad("shininess_map", format!("min = {lo}, max = {hi}: need 0 < min ≤ max")));
             }
-            let tex = texture_from_image(crate::load::load_data_image(&p, MAX_TEXTURE_PIXELS)?);
+            let tex = texture_from_image(crate::load::load_data_image(&p, MAX_TEXTURE_PIXELS).map_err(|e| bad("shininess_map", e.to_string()))?);
             m.shininess = ShininessSource::Exponential { texture: tex, min: lo, max: hi };
         } else {
             if sm.min.is_some() || sm.max.is_some() {
                 return Err(bad("shininess_map", format!("{} holds s itself: min and max apply to 8-bit maps only", p.display())));
             }
-            m.shininess = ShininessSource::Direct(texture_from_image(crate::load::load_image(&p, MAX_TEXTURE_PIXELS)?));
+            m.shininess = ShininessSource::Direct(texture_from_image(crate::load::load_image(&p, MAX_TEXTURE_PIXELS).map_err(|e| bad("shininess_map", e.to_string()))?));
         }
     }
     Ok(m)

@@ -365,7 +365,7 @@ impl Reference {
     fn diffuse_impl(&self, n: DVec3) -> [f64; 3] {
         let mut acc = [[0.0f64; LANES]; 3];
         let mut lin = [0.0f64; 3];
-        let mut texels = |run: &Run, acc: &mut [[f64; LANES]; 3]| {
+        let texels = |run: &Run, acc: &mut [[f64; LANES]; 3]| {
             for k in (run.start..run.end).step_by(LANES) {
                 let (x, y, z, lr, lg, lb) = self.lanes(k);
                 for l in 0..LANES {
