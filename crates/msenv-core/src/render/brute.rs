@@ -90,7 +90,7 @@ const LANES: usize = 4;
 /// Taylor to `t¹³` (next term < 1e-17), times `2^k` built from its bits.
 #[inline(always)]
 pub fn pow_unit(x: f64, s: f64) -> f64 {
-    const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
     const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
     const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5·2^52: round to integer
     let bits = x.to_bits();
@@ -240,8 +240,7 @@ impl Reference {
             // Each run is stored padded to whole SIMD lanes with texels of
             // zero radiance (they add exactly 0).
             let at = me.x.len();
-            for j in start..end {
-                let (w, l) = texels[j];
+            for &(w, l) in &texels[start..end] {
                 me.push(w, l);
             }
             while (me.x.len() - at) % LANES != 0 {
@@ -281,8 +280,8 @@ impl Reference {
                 .min(std::f64::consts::PI);
             let mut moment = [DVec3::ZERO; 3];
             for r in rs {
-                for c in 0..3 {
-                    moment[c] += r.moment[c];
+                for (m, rm) in moment.iter_mut().zip(r.moment) {
+                    *m += rm;
                 }
             }
             let cone = Run {

@@ -126,6 +126,7 @@ impl Mesh {
             {
                 continue;
             }
+            #[allow(clippy::needless_range_loop)] // k also indexes self.indices[t]
             for k in 0..3 {
                 let i = tri[k] as usize;
                 if self.uvs[i].x < 0.5 {
