@@ -145,11 +145,17 @@ fn render_reference_compare_on_a_tiny_scene() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["psnr_db"], "inf");
     // Different sizes: a clear error.
-    let o = msenv(&["compare", fast.to_str().unwrap(), tmp.path().join("heat.png").to_str().unwrap()]);
-    assert!(o.status.success(), "same size: {}", stderr(&o));
-    // Never overwrite an input.
-    let o = msenv(&["render", s, "-o", scene.with_extension("png").to_str().unwrap(), "--device", "cpu"]);
-    assert!(o.status.success());
+    let other = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/shininess_waves.png");
+    let o = msenv(&["compare", fast.to_str().unwrap(), other.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("is 48×36 but"), "{}", stderr(&o));
+    // Never overwrite an input: a scene file named like an output.
+    let as_png = tmp.path().join("scene.png");
+    std::fs::copy(&scene, &as_png).unwrap();
+    let o = msenv(&["render", as_png.to_str().unwrap(), "-o", as_png.to_str().unwrap(), "--device", "cpu", "--layout", "cube", "--eval", "rows"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("overwrite an input"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&as_png).unwrap(), std::fs::read(&scene).unwrap());
 }
 
 #[test]

@@ -265,13 +265,9 @@ impl<'g> Renderer<'g> {
             BackgroundRef::LatLong(im) => (float_tex("background: lat-long", im.width, im.height, &im.data), 0u32, 0.0),
             BackgroundRef::Map(s) => (float_tex("background: unused", 1, 1, &[[0.0; 3]]), 1u32, s),
         };
+        // The background's shininess when it reads the map (g.map.w).
         let mut map_params = map_params;
-        if bg_mode == 1 {
-            // The background reads the map at its sharpest: pass s there.
-            // (fs_background uses g.map.x, which is s_max for both layouts.)
-            let _ = bg_s;
-        }
-        map_params[3] = 0.0;
+        map_params[3] = bg_s as f32;
 
         let sampler = dev.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("map: trilinear clamp"),

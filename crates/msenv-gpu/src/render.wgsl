@@ -19,7 +19,8 @@ struct Globals {
     // x: layout (0 volume, 1 cube); y: radius kind (0 sqrt, 1 log);
     // z: model (0 prefiltered, 1 modified correction); w: background (0 lat-long, 1 map).
     mode: vec4<u32>,
-    // Volume: (s_max, rho_min, -, -). Cube: (s_max, ratio, levels, -).
+    // Volume: (s_max, rho_min, -, s_bg). Cube: (s_max, ratio, levels, s_bg);
+    // s_bg: the shininess at which the background reads the map.
     map: vec4<f32>,
 };
 
@@ -221,7 +222,7 @@ fn fs_background(@builtin(position) p: vec4<f32>) -> @location(0) vec4<f32> {
         d = normalize(g.forward.xyz + g.ray_right.xyz * nx + g.ray_up.xyz * ny);
     }
     if g.mode.w == 1u {
-        return vec4<f32>(lookup(d, g.map.x), 1.0);
+        return vec4<f32>(lookup(d, g.map.w), 1.0);
     }
     let de = normalize((g.env_rot * vec4<f32>(d, 0.0)).xyz);
     return vec4<f32>(bilinear(latlong_tex, latlong_uv(de), true), 1.0);
