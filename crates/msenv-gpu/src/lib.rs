@@ -127,24 +127,23 @@ pub struct Renderer<'g> {
     depth: wgpu::TextureView,
 }
 
-fn f16_rgba(data: &[[f32; 3]]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(data.len() * 8);
+/// RGB → RGBA (alpha 1) texel bytes, each channel written by `put`.
+fn rgba_bytes<const N: usize>(data: &[[f32; 3]], put: impl Fn(f32) -> [u8; N]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(data.len() * 4 * N);
     for p in data {
         for v in [p[0], p[1], p[2], 1.0] {
-            out.extend_from_slice(&half::f16::from_f32(v).to_le_bytes());
+            out.extend_from_slice(&put(v));
         }
     }
     out
 }
 
+fn f16_rgba(data: &[[f32; 3]]) -> Vec<u8> {
+    rgba_bytes(data, |v| half::f16::from_f32(v).to_le_bytes())
+}
+
 fn f32_rgba(data: &[[f32; 3]]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(data.len() * 16);
-    for p in data {
-        for v in [p[0], p[1], p[2], 1.0] {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-    }
-    out
+    rgba_bytes(data, f32::to_le_bytes)
 }
 
 impl<'g> Renderer<'g> {

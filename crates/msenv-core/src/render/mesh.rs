@@ -195,22 +195,14 @@ impl Mesh {
                 m.uvs.push(Vec2::new(u, v));
             }
         }
-        let row = segments as u32 + 1;
-        for j in 0..rings as u32 {
-            for i in 0..segments as u32 {
-                let (a, b, c, d) = (
-                    j * row + i,
-                    j * row + i + 1,
-                    (j + 1) * row + i,
-                    (j + 1) * row + i + 1,
-                );
-                // Counter-clockwise seen from outside: (b−a)×(c−a) points out.
-                if j != 0 {
-                    m.indices.push([a, b, c]);
-                }
-                if j + 1 != rings as u32 {
-                    m.indices.push([b, d, c]);
-                }
+        for (j, [a, b, c, d]) in grid_quads(segments, rings) {
+            // Counter-clockwise seen from outside: (b−a)×(c−a) points out.
+            // The pole rows' degenerate halves are left out.
+            if j != 0 {
+                m.indices.push([a, b, c]);
+            }
+            if j + 1 != rings as u32 {
+                m.indices.push([b, d, c]);
             }
         }
         m
@@ -229,18 +221,9 @@ impl Mesh {
                 m.uvs.push(Vec2::new(u, v));
             }
         }
-        let row = n as u32 + 1;
-        for j in 0..n as u32 {
-            for i in 0..n as u32 {
-                let (a, b, c, d) = (
-                    j * row + i,
-                    j * row + i + 1,
-                    (j + 1) * row + i,
-                    (j + 1) * row + i + 1,
-                );
-                m.indices.push([a, c, b]);
-                m.indices.push([b, c, d]);
-            }
+        for (_, [a, b, c, d]) in grid_quads(n, n) {
+            m.indices.push([a, c, b]);
+            m.indices.push([b, c, d]);
         }
         m
     }
@@ -262,18 +245,9 @@ impl Mesh {
                 m.uvs.push(Vec2::new(u, v));
             }
         }
-        let row = segments as u32 + 1;
-        for j in 0..sides as u32 {
-            for i in 0..segments as u32 {
-                let (a, b, c, d) = (
-                    j * row + i,
-                    j * row + i + 1,
-                    (j + 1) * row + i,
-                    (j + 1) * row + i + 1,
-                );
-                m.indices.push([a, b, c]);
-                m.indices.push([b, d, c]);
-            }
+        for (_, [a, b, c, d]) in grid_quads(segments, sides) {
+            m.indices.push([a, b, c]);
+            m.indices.push([b, d, c]);
         }
         m
     }
@@ -288,6 +262,15 @@ impl Mesh {
             _ => return None,
         })
     }
+}
+
+/// The quads of a `(cols+1)×(rows+1)` vertex grid (row-major): for each,
+/// its row and corners `[(j,i), (j,i+1), (j+1,i), (j+1,i+1)]`.
+fn grid_quads(cols: usize, rows: usize) -> impl Iterator<Item = (u32, [u32; 4])> {
+    let row = cols as u32 + 1;
+    (0..rows as u32).flat_map(move |j| {
+        (0..cols as u32).map(move |i| (j, [j * row + i, j * row + i + 1, (j + 1) * row + i, (j + 1) * row + i + 1]))
+    })
 }
 
 /// Model matrix: scale, then rotations about X, Y, Z (degrees, in that
