@@ -21,6 +21,18 @@ pub struct Args {
     /// (a trailing .ktx2 is dropped first). Default: the input's stem, here.
     #[arg(short, long)]
     pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub opts: BakeOpts,
+    /// Also write every level as EXR and a contact sheet PNG here.
+    #[arg(long)]
+    pub dump: Option<PathBuf>,
+    #[command(flatten)]
+    pub input: InputArgs,
+}
+
+/// The options of a bake that change its output (shared by `bake` and `bake-seq`).
+#[derive(clap::Args, Clone, Debug)]
+pub struct BakeOpts {
     /// Which maps to write: the 3-D volume, the cube mip chain, or both.
     #[arg(long, value_enum, default_value = "both")]
     pub layout: LayoutArg,
@@ -59,11 +71,6 @@ pub struct Args {
     /// Volume radius of s = 1 (the centre is singular: keep the roughest shell out).
     #[arg(long, default_value_t = common::VOLUME_RHO_MIN)]
     pub rho_min: f64,
-    /// Also write every level as EXR and a contact sheet PNG here.
-    #[arg(long)]
-    pub dump: Option<PathBuf>,
-    #[command(flatten)]
-    pub input: InputArgs,
 }
 
 /// The settings of one bake, resolved from arguments and defaults.
@@ -91,7 +98,7 @@ impl Plan {
         Ok(Plan { quality: Quality::Default, format: Format::Rgba16f, cube_eval: common::CUBE_EVAL, volume_eval: common::VOLUME_EVAL, cube, volume })
     }
 
-    fn from_args(a: &Args) -> Result<Self> {
+    pub fn from_opts(a: &BakeOpts) -> Result<Self> {
         let want_cube = matches!(a.layout, LayoutArg::Cube | LayoutArg::Both);
         let want_vol = matches!(a.layout, LayoutArg::Volume | LayoutArg::Both);
         if a.layout == LayoutArg::Both && a.size.is_some() {
@@ -151,7 +158,7 @@ fn outputs(a: &Args, source_stem: &str) -> (Option<PathBuf>, Option<PathBuf>) {
         s.push(suffix);
         PathBuf::from(s)
     };
-    match a.layout {
+    match a.opts.layout {
         LayoutArg::Cube => (Some(if a.out.is_some() { base.clone() } else { with(&base, ".cube.ktx2") }), None),
         LayoutArg::Volume => (None, Some(if a.out.is_some() { base.clone() } else { with(&base, ".volume.ktx2") })),
         LayoutArg::Both => (Some(with(&base, ".cube.ktx2")), Some(with(&base, ".volume.ktx2"))),
@@ -159,7 +166,7 @@ fn outputs(a: &Args, source_stem: &str) -> (Option<PathBuf>, Option<PathBuf>) {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    let plan = Plan::from_args(&a)?;
+    let plan = Plan::from_opts(&a.opts)?;
     let t0 = Instant::now();
     let loaded = common::load(&a.inputs, &a.input)?;
     let t_load = t0.elapsed().as_secs_f64();
@@ -186,46 +193,37 @@ pub fn run(a: Args) -> Result<()> {
         filter.pyramid.levels.len(),
         filter.energy_dropped
     );
-    let mut cube = None;
-    if let (Some((size, map)), Some(path)) = (plan.cube, cube_out.as_ref()) {
-        let bar = Bar::new(CubeChain::work_units(size, map.levels), "cube");
-        let t = Instant::now();
-        let chain = CubeChain::bake(&filter, size, map, plan.cube_eval, &bar);
-        let dt = t.elapsed().as_secs_f64();
-        bar.finish();
-        let m = meta("cube", ShininessMeta::cube(&map), &loaded.source, loaded.file_size, &plan, &filter);
-        let bytes = msenv_io::ktx2::cube_bytes(&chain, plan.format, &m);
-        msenv_io::save::atomic_write(path, &bytes)?;
+    let baked = bake_maps(&filter, &plan, &loaded.source, loaded.file_size, true);
+    if let (Some(c), Some(path)) = (&baked.cube, cube_out.as_ref()) {
+        msenv_io::save::atomic_write(path, &c.bytes)?;
+        let map = c.chain.map;
         eprintln!(
-            "msenv: cube {size}² × {} levels (s = {:.4} … {:.4}, s = 1 at level {:.2}) filtered in {dt:.3} s → {} ({:.1} MiB)",
+            "msenv: cube {}² × {} levels (s = {:.4} … {:.4}, s = 1 at level {:.2}) filtered in {:.3} s → {} ({:.1} MiB)",
+            c.chain.size,
             map.levels,
             map.shininess(0),
             map.shininess(map.levels - 1),
             map.unit_level(),
+            c.seconds,
             path.display(),
-            common::mib(bytes.len() as u64)
+            common::mib(c.bytes.len() as u64)
         );
-        cube = Some(chain);
     }
-    let mut volume = None;
-    if let (Some((size, map)), Some(path)) = (plan.volume, vol_out.as_ref()) {
-        let bar = Bar::new(Volume::work_units(size), "volume");
-        let t = Instant::now();
-        let vol = Volume::bake(&filter, size, map, plan.volume_eval, &bar);
-        let dt = t.elapsed().as_secs_f64();
-        bar.finish();
-        let m = meta("volume", ShininessMeta::volume(&map), &loaded.source, loaded.file_size, &plan, &filter);
-        let bytes = msenv_io::ktx2::volume_bytes(&vol, plan.format, &m);
-        msenv_io::save::atomic_write(path, &bytes)?;
+    if let (Some(v), Some(path)) = (&baked.volume, vol_out.as_ref()) {
+        msenv_io::save::atomic_write(path, &v.bytes)?;
+        let map = v.volume.map;
         eprintln!(
-            "msenv: volume {size}³ (s = 1 … {}, ρ {}) filtered in {dt:.3} s → {} ({:.1} MiB)",
+            "msenv: volume {}³ (s = 1 … {}, ρ {}) filtered in {:.3} s → {} ({:.1} MiB)",
+            v.volume.size,
             map.s_max,
             map.kind.name(),
+            v.seconds,
             path.display(),
-            common::mib(bytes.len() as u64)
+            common::mib(v.bytes.len() as u64)
         );
-        volume = Some(vol);
     }
+    let cube = baked.cube.map(|c| c.chain);
+    let volume = baked.volume.map(|v| v.volume);
     if let Some(dir) = &a.dump {
         dump(dir, &loaded.env, &filter, cube.as_ref(), volume.as_ref())?;
     }
@@ -241,6 +239,63 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     Ok(())
+}
+
+pub struct BakedCube {
+    pub chain: CubeChain,
+    pub bytes: Vec<u8>,
+    pub seconds: f64,
+}
+
+pub struct BakedVolume {
+    pub volume: Volume,
+    pub bytes: Vec<u8>,
+    pub seconds: f64,
+}
+
+/// The maps of a plan, filtered and encoded as KTX2 (deterministic: the same
+/// environment and plan give the same bytes).
+pub struct Baked {
+    pub cube: Option<BakedCube>,
+    pub volume: Option<BakedVolume>,
+}
+
+/// Filters and encodes every layout of `plan`; `bars`: show progress bars.
+pub fn bake_maps(filter: &Filter, plan: &Plan, source: &str, file_size: (usize, usize), bars: bool) -> Baked {
+    let quiet = msenv_core::progress::NoProgress;
+    let cube = plan.cube.map(|(size, map)| {
+        let bar = bars.then(|| Bar::new(CubeChain::work_units(size, map.levels), "cube"));
+        let progress: &dyn msenv_core::progress::Progress = match &bar {
+            Some(b) => b,
+            None => &quiet,
+        };
+        let t = Instant::now();
+        let chain = CubeChain::bake(filter, size, map, plan.cube_eval, progress);
+        let seconds = t.elapsed().as_secs_f64();
+        if let Some(b) = &bar {
+            b.finish();
+        }
+        let m = meta("cube", ShininessMeta::cube(&map), source, file_size, plan, filter);
+        let bytes = msenv_io::ktx2::cube_bytes(&chain, plan.format, &m);
+        BakedCube { chain, bytes, seconds }
+    });
+    let volume = plan.volume.map(|(size, map)| {
+        let bar = bars.then(|| Bar::new(Volume::work_units(size), "volume"));
+        let progress: &dyn msenv_core::progress::Progress = match &bar {
+            Some(b) => b,
+            None => &quiet,
+        };
+        let t = Instant::now();
+        let volume = Volume::bake(filter, size, map, plan.volume_eval, progress);
+        let seconds = t.elapsed().as_secs_f64();
+        if let Some(b) = &bar {
+            b.finish();
+        }
+        let m = meta("volume", ShininessMeta::volume(&map), source, file_size, plan, filter);
+        let bytes = msenv_io::ktx2::volume_bytes(&volume, plan.format, &m);
+        BakedVolume { volume, bytes, seconds }
+    });
+    Baked { cube, volume }
 }
 
 fn unwrap(w: usize, h: usize, f: impl Fn(msenv_core::DVec3) -> [f32; 3] + Sync) -> Image {

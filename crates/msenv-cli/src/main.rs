@@ -10,6 +10,7 @@ mod probe;
 mod reference;
 mod render;
 mod scene_env;
+mod seq;
 
 use clap::{Parser, Subcommand};
 
@@ -28,6 +29,10 @@ struct Cli {
 enum Cmd {
     /// Prefilter an environment into a multi-scale map (KTX2).
     Bake(bake::Args),
+    /// Bake every frame of a sequence (pattern, glob or directory), resumably, optionally one shard.
+    BakeSeq(seq::BakeSeqArgs),
+    /// Make a dynamic test sequence from a still panorama: rotation, a moving light, exposure drift.
+    SynthSeq(seq::SynthSeqArgs),
     /// Evaluate a map (or the exact reference) for given directions and shininess.
     Probe(probe::Args),
     /// Describe an environment image or a KTX2 map.
@@ -51,6 +56,8 @@ fn main() {
     }
     let result = match cli.cmd {
         Cmd::Bake(a) => bake::run(a),
+        Cmd::BakeSeq(a) => seq::run_bake_seq(a),
+        Cmd::SynthSeq(a) => seq::run_synth_seq(a),
         Cmd::Probe(a) => probe::run(a),
         Cmd::Info(a) => info::run(a),
         Cmd::Bench(a) => bench::run(a),

@@ -36,8 +36,13 @@ pub fn light_dir(t: f64) -> DVec3 {
     DVec3::new(el.cos() * az.sin(), el.sin(), -el.cos() * az.cos())
 }
 
-/// Frame `i` of `n`.
+/// Frame `i` of `n`, at the panorama's size.
 pub fn synth_frame(src: &Image, i: usize, n: usize, p: &Synth) -> Image {
+    synth_frame_sized(src, i, n, p, src.width, src.height)
+}
+
+/// Frame `i` of `n`, `w`×`h` (the panorama resampled bilinearly).
+pub fn synth_frame_sized(src: &Image, i: usize, n: usize, p: &Synth, w: usize, h: usize) -> Image {
     let t = i as f64 / n.max(1) as f64;
     let rot = DMat3::from_rotation_y(-(p.turn_deg * t).to_radians());
     let mean = src.data.iter().map(|&c| luminance(c) as f64).sum::<f64>() / src.data.len().max(1) as f64;
@@ -45,7 +50,6 @@ pub fn synth_frame(src: &Image, i: usize, n: usize, p: &Synth) -> Image {
     let l = light_dir(t);
     let sigma = p.light_radius_deg.to_radians();
     let peak = p.light_gain * mean.max(1e-6);
-    let (w, h) = (src.width, src.height);
     let mut out = Image::new(w, h);
     out.data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         for (x, px) in row.iter_mut().enumerate() {

@@ -5,14 +5,18 @@
 //!   allocation and bad pixels repaired with one warning.
 //! - `ktx2`: the multi-scale map files (written by hand: no crate writes
 //!   KTX2; read back with validation of every offset and size).
+//! - `seq`, `manifest`: frame sequences (patterns, globs, directories) and
+//!   the resumable journal of a sequence bake.
 //! - `save`: EXR and PNG output, always through a temporary file and a rename.
 
 pub mod error;
 pub mod ktx2;
 pub mod load;
+pub mod manifest;
 pub mod meta;
 pub mod mesh;
 pub mod scene;
 pub mod save;
+pub mod seq;
 
 pub use error::{Error, Result};

@@ -58,3 +58,16 @@ pub fn write_png_rgb8(path: &Path, width: usize, height: usize, rgb: &[u8]) -> R
             .map_err(|e| Error::file(path, format!("cannot write PNG: {e}")))
     })
 }
+
+/// Linear RGB as a Radiance HDR (RGBE) file.
+pub fn write_hdr(path: &Path, im: &Image) -> Result<()> {
+    atomic_with(path, |tmp| {
+        let f = std::fs::File::create(tmp).map_err(|e| Error::file(path, format!("cannot create: {e}")))?;
+        let mut w = std::io::BufWriter::new(f);
+        let px: Vec<image::Rgb<f32>> = im.data.iter().map(|&c| image::Rgb(c.map(|v| v.max(0.0)))).collect();
+        image::codecs::hdr::HdrEncoder::new(&mut w)
+            .encode(&px, im.width, im.height)
+            .map_err(|e| Error::file(path, format!("cannot write HDR: {e}")))?;
+        w.flush().map_err(|e| Error::file(path, format!("cannot write: {e}")))
+    })
+}

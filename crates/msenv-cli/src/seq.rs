@@ -1,0 +1,338 @@
+//! Sequences: `msenv bake-seq` (every frame of a sequence into maps, with a
+//! resumable manifest and shards) and `msenv synth-seq` (a dynamic test
+//! sequence from a still panorama).
+
+use crate::bake::{BakeOpts, Plan, bake_maps};
+use crate::common::{self, Bar, InputArgs};
+use anyhow::{Context, Result, anyhow, bail};
+use msenv_core::filter::Filter;
+use msenv_io::manifest::{self, Entry, Journal, Output, Summary};
+use msenv_io::seq::{self, Frame, Pattern};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct BakeSeqArgs {
+    /// The frames: a pattern (`frames/%04d.hdr`, `frames/####.exr`), a glob
+    /// (`'frames/*.hdr'`, quoted) or a directory of images.
+    pub frames: PathBuf,
+    /// Output directory: `NNNN.cube.ktx2` / `NNNN.volume.ktx2` per frame,
+    /// `manifest.jsonl` (the journal) and `manifest.json` (the summary).
+    #[arg(short, long)]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub opts: BakeOpts,
+    /// Bake only shard I of N (I from 0): a contiguous block of the frames.
+    /// `auto/N` reads I from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX
+    /// (a Slurm array job, a Kubernetes Indexed Job).
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Frames baked at once (default: as many as fit the cores; each frame's
+    /// filter also uses all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Re-bake every frame, even those the manifest verifies.
+    #[arg(long)]
+    pub force: bool,
+    #[command(flatten)]
+    pub input: InputArgs,
+}
+
+/// Parses `I/N` or `auto/N`; the index is 0-based.
+pub fn parse_shard(s: &str, env: impl Fn(&str) -> Option<String>) -> Result<(usize, usize)> {
+    let (i, n) = s.split_once('/').ok_or_else(|| anyhow!("--shard {s:?}: expected I/N (e.g. 0/8) or auto/N"))?;
+    let n: usize = n.trim().parse().map_err(|_| anyhow!("--shard {s:?}: N must be a positive whole number"))?;
+    if n == 0 {
+        bail!("--shard {s:?}: N must be at least 1");
+    }
+    let i = if i.trim() == "auto" {
+        let (var, v) = ["SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX"]
+            .iter()
+            .find_map(|k| env(k).map(|v| (*k, v)))
+            .ok_or_else(|| anyhow!("--shard auto/{n}: neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set"))?;
+        v.trim().parse::<usize>().map_err(|_| anyhow!("--shard auto/{n}: {var}={v:?} is not a whole number"))?
+    } else {
+        i.trim().parse().map_err(|_| anyhow!("--shard {s:?}: I must be a whole number (from 0)"))?
+    };
+    if i >= n {
+        bail!("--shard {s:?}: index {i} is not below the shard count {n} (indices start at 0)");
+    }
+    Ok((i, n))
+}
+
+/// Everything that changes a map's bytes, as text, and its fingerprint.
+fn options_text(plan: &Plan, input: &InputArgs) -> String {
+    format!("msenv {} {:?} projection={:?}", env!("CARGO_PKG_VERSION"), plan, input.projection)
+}
+
+fn frame_name(number: u64, digits: usize, layout: &str) -> String {
+    format!("{number:0digits$}.{layout}.ktx2")
+}
+
+/// Makes a rename durable (the directory entry), where the OS allows it.
+fn sync_dir(dir: &Path) {
+    if let Ok(f) = std::fs::File::open(dir) {
+        let _ = f.sync_all();
+    }
+}
+
+enum Outcome {
+    Verified,
+    Baked,
+}
+
+pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
+    let plan = Plan::from_opts(&a.opts)?;
+    let shard = a.shard.as_deref().map(|s| parse_shard(s, |k| std::env::var(k).ok())).transpose()?;
+    let sequence = seq::resolve(&a.frames)?;
+    let total = sequence.frames.len();
+    let range = match shard {
+        Some((i, n)) => seq::shard_range(total, i, n),
+        None => 0..total,
+    };
+    let frames: Vec<Frame> = sequence.frames[range.clone()].to_vec();
+    std::fs::create_dir_all(&a.out).with_context(|| format!("{}: cannot create the output directory", a.out.display()))?;
+    let text = options_text(&plan, &a.input);
+    let fingerprint = manifest::sha256_hex(text.as_bytes())[..16].to_string();
+    let journal = Journal::open(&a.out.join(manifest::journal_name(shard)))?;
+    let (known, torn) = manifest::read_journals(&a.out);
+    if torn > 0 {
+        eprintln!("msenv: {torn} unreadable manifest line(s) ignored (an interrupted run); those frames are re-checked");
+    }
+    let known: std::collections::HashMap<u64, Entry> =
+        known.into_iter().filter(|e| e.options == fingerprint).map(|e| (e.frame, e)).collect();
+    let layouts: Vec<&str> = [plan.cube.map(|_| "cube"), plan.volume.map(|_| "volume")].into_iter().flatten().collect();
+    eprintln!(
+        "msenv: {} — {total} frame(s){}; baking {} into {} ({}; options {fingerprint})",
+        sequence.spec,
+        shard.map(|(i, n)| format!(", shard {i}/{n} takes frames {}…{}", range.start, range.end.saturating_sub(1))).unwrap_or_default(),
+        frames.len(),
+        a.out.display(),
+        layouts.join(" + "),
+    );
+    let jobs = a.jobs.unwrap_or_else(|| rayon::current_num_threads()).max(1);
+    let bar = Bar::new(frames.len() as u64, "frames");
+    let failures: Mutex<Vec<(PathBuf, String)>> = Mutex::new(vec![]);
+    let (baked, verified) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let t0 = Instant::now();
+    let bake_one = |f: &Frame| -> Result<Outcome> {
+        let (source_bytes, source_sha256) = manifest::sha256_file(&f.path)?;
+        let files: Vec<String> = layouts.iter().map(|l| frame_name(f.number, sequence.digits, l)).collect();
+        if !a.force {
+            if let Some(e) = known.get(&f.number) {
+                let same_source = e.source_bytes == source_bytes && e.source_sha256 == source_sha256;
+                let same_files = e.outputs.iter().map(|o| o.file.as_str()).eq(files.iter().map(String::as_str));
+                if same_source && same_files && manifest::outputs_verified(&a.out, e) {
+                    return Ok(Outcome::Verified);
+                }
+            }
+        }
+        for file in &files {
+            manifest::remove_stale_temps(&a.out, file);
+        }
+        let loaded = msenv_io::load::load_environment(std::slice::from_ref(&f.path), &a.input.options())?;
+        for w in &loaded.warnings {
+            eprintln!("msenv: warning: {w}");
+        }
+        let ll = loaded.env.to_latlong();
+        let filter = Filter::new(&ll, plan.quality.params());
+        // The file name, not the path: a sequence baked from elsewhere gives the same bytes.
+        let source = f.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let maps = bake_maps(&filter, &plan, &source, loaded.file_size, false);
+        let encoded: Vec<&[u8]> =
+            maps.cube.iter().map(|c| c.bytes.as_slice()).chain(maps.volume.iter().map(|v| v.bytes.as_slice())).collect();
+        let mut outputs = vec![];
+        for (file, bytes) in files.iter().zip(encoded) {
+            msenv_io::save::atomic_write(&a.out.join(file), bytes)?;
+            outputs.push(Output { file: file.clone(), bytes: bytes.len() as u64, sha256: manifest::sha256_hex(bytes) });
+        }
+        sync_dir(&a.out);
+        journal.append(&Entry {
+            frame: f.number,
+            source: f.path.display().to_string(),
+            source_bytes,
+            source_sha256,
+            options: fingerprint.clone(),
+            outputs,
+        })?;
+        Ok(Outcome::Baked)
+    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().context("cannot start worker threads")?;
+    pool.install(|| {
+        frames.par_iter().with_max_len(1).for_each(|f| {
+            match bake_one(f) {
+                Ok(Outcome::Baked) => {
+                    baked.fetch_add(1, Ordering::Relaxed);
+                }
+                Ok(Outcome::Verified) => {
+                    verified.fetch_add(1, Ordering::Relaxed);
+                }
+                Err(e) => {
+                    let msg = format!("{e:#}");
+                    bar.0.suspend(|| eprintln!("msenv: error: frame {}: {msg}", f.path.display()));
+                    failures.lock().unwrap().push((f.path.clone(), msg));
+                }
+            }
+            bar.0.inc(1);
+        })
+    });
+    bar.finish();
+    let dt = t0.elapsed().as_secs_f64();
+    let (baked, verified) = (baked.into_inner(), verified.into_inner());
+    eprintln!(
+        "msenv: {baked} frame(s) baked in {dt:.2} s ({:.2} frames/s), {verified} already done and verified",
+        if dt > 0.0 { baked as f64 / dt } else { 0.0 }
+    );
+    // The summary: every frame of the sequence that some journal verifies.
+    let (all, _) = manifest::read_journals(&a.out);
+    let numbers: std::collections::HashSet<u64> = sequence.frames.iter().map(|f| f.number).collect();
+    let done: Vec<Entry> = all.into_iter().filter(|e| e.options == fingerprint && numbers.contains(&e.frame)).collect();
+    let done_count = done.len();
+    manifest::write_summary(
+        &a.out,
+        &Summary {
+            msenv: env!("CARGO_PKG_VERSION").into(),
+            sequence: sequence.spec.clone(),
+            options: fingerprint,
+            options_text: text,
+            frames_total: total,
+            frames: done,
+        },
+    )?;
+    if done_count < total {
+        eprintln!("msenv: {done_count} of {total} frames of the sequence are done (other shards may still be running)");
+    }
+    let failures = failures.into_inner().unwrap();
+    if !failures.is_empty() {
+        let list: Vec<String> = failures.iter().map(|(p, m)| format!("  {}: {m}", p.display())).collect();
+        bail!("{} of {} frame(s) failed (the others are baked and recorded):\n{}", failures.len(), frames.len(), list.join("\n"));
+    }
+    Ok(())
+}
+
+#[derive(clap::Args)]
+pub struct SynthSeqArgs {
+    /// A lat-long panorama (.hdr, .exr, …). Omitted: the embedded sunset.
+    pub panorama: Option<PathBuf>,
+    /// Output pattern, `DIR/%04d.exr` (or `.hdr`).
+    #[arg(short, long)]
+    pub out: PathBuf,
+    /// Number of frames.
+    #[arg(long, default_value_t = 48)]
+    pub frames: usize,
+    /// Output size W×H (default: the panorama's).
+    #[arg(long)]
+    pub size: Option<String>,
+    /// Total rotation about +Y over the sequence, degrees.
+    #[arg(long, default_value_t = 90.0)]
+    pub turn: f64,
+    /// The moving light's radiance, as a multiple of the panorama's mean luminance.
+    #[arg(long, default_value_t = 400.0)]
+    pub light_gain: f64,
+    /// The light's angular radius (Gaussian σ), degrees.
+    #[arg(long, default_value_t = 2.0)]
+    pub light_radius: f64,
+    /// Peak exposure drift, stops (±).
+    #[arg(long, default_value_t = 0.5)]
+    pub drift: f64,
+    #[command(flatten)]
+    pub input: InputArgs,
+}
+
+pub fn parse_size(s: &str) -> Result<(usize, usize)> {
+    let (w, h) = s.split_once(['x', '×', 'X']).ok_or_else(|| anyhow!("size {s:?}: expected W×H, e.g. 1024x512"))?;
+    let (w, h): (usize, usize) = (w.trim().parse().map_err(|_| anyhow!("size {s:?}: bad width"))?, h.trim().parse().map_err(|_| anyhow!("size {s:?}: bad height"))?);
+    if !(1..=16384).contains(&w) || !(1..=16384).contains(&h) {
+        bail!("size {s:?}: each side must be 1 to 16384");
+    }
+    Ok((w, h))
+}
+
+pub fn run_synth_seq(a: SynthSeqArgs) -> Result<()> {
+    let pat = Pattern::parse(&a.out).ok_or_else(|| {
+        anyhow!("{}: the output must be a frame pattern such as frames/%04d.exr or frames/####.exr", a.out.display())
+    })?;
+    let ext = pat.suffix.rsplit('.').next().unwrap_or("").to_ascii_lowercase();
+    if ext != "exr" && ext != "hdr" {
+        bail!("{}: frames are written as OpenEXR (.exr) or Radiance HDR (.hdr), not {ext:?}", a.out.display());
+    }
+    if a.frames == 0 || a.frames > 1_000_000 {
+        bail!("--frames {}: must be 1 to 1000000", a.frames);
+    }
+    for (v, name) in [(a.turn, "--turn"), (a.light_gain, "--light-gain"), (a.light_radius, "--light-radius"), (a.drift, "--drift")] {
+        if !v.is_finite() {
+            bail!("{name} {v}: must be finite");
+        }
+    }
+    if a.light_radius <= 0.0 || a.light_gain < 0.0 {
+        bail!("--light-radius must be > 0 and --light-gain ≥ 0");
+    }
+    let inputs: Vec<PathBuf> = a.panorama.iter().cloned().collect();
+    let loaded = common::load(&inputs, &a.input)?;
+    let src = loaded.env.to_latlong();
+    let (w, h) = match &a.size {
+        Some(s) => parse_size(s)?,
+        None => (src.width, src.height),
+    };
+    let p = msenv_core::seq::Synth { turn_deg: a.turn, light_gain: a.light_gain, light_radius_deg: a.light_radius, drift_stops: a.drift };
+    let bar = Bar::new(a.frames as u64, "frames");
+    let t = Instant::now();
+    for i in 0..a.frames {
+        let path = pat.format(i as u64);
+        common::check_not_input(&path, &inputs)?;
+        let frame = msenv_core::seq::synth_frame_sized(&src, i, a.frames, &p, w, h);
+        if ext == "exr" {
+            msenv_io::save::write_exr(&path, &frame)?;
+        } else {
+            msenv_io::save::write_hdr(&path, &frame)?;
+        }
+        bar.0.inc(1);
+    }
+    bar.finish();
+    eprintln!(
+        "msenv: {} frames {w}×{h} from {} (turn {}°, light ×{} mean luminance, σ {}°, drift ±{} stops) in {:.2} s → {}",
+        a.frames,
+        loaded.source,
+        a.turn,
+        a.light_gain,
+        a.light_radius,
+        a.drift,
+        t.elapsed().as_secs_f64(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shard_specs() {
+        let none = |_: &str| None;
+        assert_eq!(parse_shard("0/4", none).unwrap(), (0, 4));
+        assert_eq!(parse_shard("3/4", none).unwrap(), (3, 4));
+        assert!(parse_shard("4/4", none).unwrap_err().to_string().contains("not below"));
+        assert!(parse_shard("1/0", none).is_err());
+        assert!(parse_shard("x/2", none).is_err());
+        assert!(parse_shard("2", none).is_err());
+        assert!(parse_shard("auto/4", none).unwrap_err().to_string().contains("SLURM_ARRAY_TASK_ID"));
+        let slurm = |k: &str| (k == "SLURM_ARRAY_TASK_ID").then(|| "2".to_string());
+        assert_eq!(parse_shard("auto/4", slurm).unwrap(), (2, 4));
+        let k8s = |k: &str| (k == "JOB_COMPLETION_INDEX").then(|| "1".to_string());
+        assert_eq!(parse_shard("auto/3", k8s).unwrap(), (1, 3));
+        let bad = |k: &str| (k == "JOB_COMPLETION_INDEX").then(|| "one".to_string());
+        assert!(parse_shard("auto/3", bad).unwrap_err().to_string().contains("JOB_COMPLETION_INDEX"));
+    }
+
+    #[test]
+    fn sizes() {
+        assert_eq!(parse_size("1024x512").unwrap(), (1024, 512));
+        assert_eq!(parse_size("64×32").unwrap(), (64, 32));
+        assert!(parse_size("0x5").is_err());
+        assert!(parse_size("12").is_err());
+    }
+}
