@@ -113,7 +113,7 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
         a.out.display(),
         layouts.join(" + "),
     );
-    let jobs = a.jobs.unwrap_or_else(|| rayon::current_num_threads()).max(1);
+    let jobs = a.jobs.unwrap_or_else(rayon::current_num_threads).max(1);
     let bar = Bar::new(frames.len() as u64, "frames");
     let failures: Mutex<Vec<(PathBuf, String)>> = Mutex::new(vec![]);
     let (baked, verified) = (AtomicUsize::new(0), AtomicUsize::new(0));

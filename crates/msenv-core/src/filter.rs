@@ -356,6 +356,11 @@ impl Filter {
     /// equatorial one; callers evaluate directions that close to a pole
     /// directly (see `LatLongMap`).
     pub fn latlong_map(&self, s: f64) -> LatLongMap {
+        self.latlong_map_with(s, true)
+    }
+
+    /// `latlong_map`; `simd`: allow the AVX2 kernel (else the portable one).
+    fn latlong_map_with(&self, s: f64, simd: bool) -> LatLongMap {
         use rayon::prelude::*;
         let level_index = self.level_for(s);
         let level = &self.pyramid.levels[level_index];
@@ -366,19 +371,31 @@ impl Filter {
         // Keep three rows inside the cap, for the resampler's 4×4 footprint.
         let skip = (polar - 3.0 * PI / h as f64).max(0.0);
         let mut out = Image::new(w, h);
-        out.data.par_chunks_mut(w).enumerate().for_each(|(i, out_row)| {
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = simd;
+        #[cfg(target_arch = "x86_64")]
+        let fast = simd && std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+        #[cfg(target_arch = "x86_64")]
+        let padded = fast.then(|| Padded::new(level));
+        let skipped = |i: usize| {
             let theta_i = crate::dir::latlong_row_theta(i, h);
-            if theta_i < skip || theta_i > PI - skip {
-                return;
-            }
-            #[cfg(target_arch = "x86_64")]
-            {
-                if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-                    // SAFETY: the CPU supports AVX2 and FMA, checked just above.
-                    return unsafe { latlong_row_avx2(level, i, s, x_min, theta_c, out_row) };
+            theta_i < skip || theta_i > PI - skip
+        };
+        #[cfg(target_arch = "x86_64")]
+        if let Some(p) = &padded {
+            out.data.par_chunks_mut(QROWS * w).enumerate().for_each(|(g, rows)| {
+                let wanted: Vec<usize> = (g * QROWS..(g * QROWS + rows.len() / w)).filter(|&i| !skipped(i)).collect();
+                if !wanted.is_empty() {
+                    // SAFETY: the CPU supports AVX2 and FMA (`fast`).
+                    unsafe { latlong_rows_blocked(level, p, g * QROWS, &wanted, s, x_min, theta_c, rows) };
                 }
+            });
+            return LatLongMap { image: out, polar_cap: polar };
+        }
+        out.data.par_chunks_mut(w).enumerate().for_each(|(i, out_row)| {
+            if !skipped(i) {
+                latlong_row::<false>(level, i, s, x_min, theta_c, out_row)
             }
-            latlong_row::<false>(level, i, s, x_min, theta_c, out_row)
         });
         LatLongMap { image: out, polar_cap: polar }
     }
@@ -392,10 +409,199 @@ impl Filter {
     }
 }
 
+/// A level's planes with every row wrapped by W/2 texels on each side, so
+/// any azimuth offset |m| ≤ W/2 of any column is one unaligned load.
+#[cfg(target_arch = "x86_64")]
+struct Padded {
+    pad: usize,
+    stride: usize,
+    planes: [Vec<f32>; 3],
+    /// cos(2πm/W) for m = 0 … W/2.
+    cos_m: Vec<f64>,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Padded {
+    fn new(level: &Level) -> Self {
+        let (w, h) = (level.width, level.height);
+        let pad = w / 2;
+        let stride = w + 2 * pad;
+        let plane = |src: &[f32]| {
+            let mut p = vec![0.0f32; stride * h];
+            for (dst, row) in p.chunks_exact_mut(stride).zip(src.chunks_exact(w)) {
+                dst[..pad].copy_from_slice(&row[w - pad..]);
+                dst[pad..pad + w].copy_from_slice(row);
+                dst[pad + w..].copy_from_slice(&row[..pad]);
+            }
+            p
+        };
+        let cos_m = (0..=pad).map(|m| (2.0 * PI * m as f64 / w as f64).cos()).collect();
+        Padded { pad, stride, planes: [plane(&level.r), plane(&level.g), plane(&level.b)], cos_m }
+    }
+}
+
+/// Output rows computed together by `latlong_rows_blocked`.
+#[cfg(target_arch = "x86_64")]
+const QROWS: usize = 4;
+
+/// `latlong_row` for up to four neighbouring output rows at once, with the
+/// same arithmetic per output element in the same order (so the same bits):
+/// for each source row r and offset m, the paired source texels
+/// `L[j+m] + L[j−m]` are loaded once and multiply-added into all four
+/// output rows (their taps differ; a row whose cap misses r or m gets a zero
+/// tap, an exact no-op). 16 columns × 4 rows of one channel stay in
+/// registers over every tap of every source row. `first`: the group's first
+/// row; `wanted`: the rows to compute (the others are left as they are).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn latlong_row_avx2(level: &Level, i: usize, s: f64, x_min: f64, theta_c: f64, out_row: &mut [[f32; 3]]) {
-    latlong_row::<true>(level, i, s, x_min, theta_c, out_row)
+#[allow(clippy::too_many_arguments, unsafe_op_in_unsafe_fn)]
+unsafe fn latlong_rows_blocked(level: &Level, p: &Padded, first: usize, wanted: &[usize], s: f64, x_min: f64, theta_c: f64, out: &mut [[f32; 3]]) {
+    use std::arch::x86_64::*;
+    let (w, h) = (level.width, level.height);
+    let half = w / 2;
+    // Per wanted row: its taps per source row, and its weight sum.
+    struct Taps {
+        r0: usize,
+        // (m_max + 1) taps per source row r0.., empty when r is outside the cap.
+        rows: Vec<Vec<f32>>,
+        wsum: f64,
+    }
+    let taps: Vec<Taps> = wanted
+        .iter()
+        .map(|&i| {
+            let (st, ct) = crate::dir::latlong_row_theta(i, h).sin_cos();
+            let (r0, r1) = cap_rows(ct.acos(), theta_c, h);
+            let mut wsum = 0.0f64;
+            let rows = (r0..=r1)
+                .map(|r| {
+                    let a = ct * level.cos_theta[r];
+                    let b = st * level.sin_theta[r];
+                    if a + b < x_min {
+                        return vec![];
+                    }
+                    let m_max = if b <= 1e-12 || (x_min - a) / b <= -1.0 {
+                        half
+                    } else {
+                        ((((x_min - a) / b).acos() * w as f64 / (2.0 * PI)).floor() as usize).min(half)
+                    };
+                    let da = level.solid_angle[r];
+                    // x^s by the branch-free pow (vectorises; within 1e-12 of powf).
+                    let x: Vec<f64> = p.cos_m[..=m_max].iter().map(|&c| a + b * c).collect();
+                    let xs: Vec<f64> = x.iter().map(|&x| crate::render::brute::pow_unit(x.max(1e-300), s)).collect();
+                    (0..=m_max)
+                        .map(|m| {
+                            let k = if x[m] >= x_min { (da * xs[m]) as f32 } else { 0.0 };
+                            // The weight sum exactly as `latlong_row` forms it; an even
+                            // W's offset W/2 is one texel reached from both sides: its
+                            // tap is halved for the paired form k·(L[j+m] + L[j−m]).
+                            if m == 0 || 2 * m == w {
+                                wsum += k as f64;
+                            } else {
+                                wsum += 2.0 * k as f64;
+                            }
+                            if m > 0 && 2 * m == w { 0.5 * k } else { k }
+                        })
+                        .collect()
+                })
+                .collect();
+            Taps { r0, rows, wsum }
+        })
+        .collect();
+    let tap = |q: usize, r: usize, m: usize| -> f32 {
+        let t = &taps[q];
+        r.checked_sub(t.r0).and_then(|k| t.rows.get(k)).and_then(|row| row.get(m)).copied().unwrap_or(0.0)
+    };
+    // The union of source rows, each with the longest tap list; taps
+    // interleaved [m][q] (QROWS per m, zero-padded).
+    let r_lo = taps.iter().map(|t| t.r0).min().unwrap_or(0);
+    let r_hi = taps.iter().map(|t| t.r0 + t.rows.len()).max().unwrap_or(0);
+    let mut table: Vec<(usize, usize, usize)> = vec![]; // (row, start, m_max)
+    let mut flat: Vec<f32> = vec![];
+    for r in r_lo..r_hi {
+        let len = taps.iter().map(|t| r.checked_sub(t.r0).and_then(|k| t.rows.get(k)).map_or(0, Vec::len)).max().unwrap_or(0);
+        if len == 0 {
+            continue;
+        }
+        let start = flat.len();
+        for m in 0..len {
+            for q in 0..QROWS {
+                flat.push(if q < wanted.len() { tap(q, r, m) } else { 0.0 });
+            }
+        }
+        table.push((r, start, len - 1));
+    }
+    let planes = [p.planes[0].as_ptr(), p.planes[1].as_ptr(), p.planes[2].as_ptr()];
+    const B: usize = 16;
+    let blocks = w / B;
+    let mut sums = vec![[[0.0f32; 3]; QROWS]; w];
+    for blk in 0..blocks {
+        let j0 = blk * B;
+        for (c, &plane) in planes.iter().enumerate() {
+            let mut acc = [[_mm256_setzero_ps(); 2]; QROWS];
+            for &(r, start, m_max) in &table {
+                let base = r * p.stride + p.pad + j0;
+                let t = flat.as_ptr().add(start);
+                // SAFETY: base + 15 < (row + 1)·stride − pad; offsets |m| ≤ m_max ≤ pad stay in the row.
+                let q0 = plane.add(base);
+                let x = [_mm256_loadu_ps(q0), _mm256_loadu_ps(q0.add(8))];
+                for (q, a) in acc.iter_mut().enumerate() {
+                    let k = _mm256_broadcast_ss(&*t.add(q));
+                    a[0] = _mm256_fmadd_ps(x[0], k, a[0]);
+                    a[1] = _mm256_fmadd_ps(x[1], k, a[1]);
+                }
+                for m in 1..=m_max {
+                    let (qp, qm) = (plane.add(base + m), plane.add(base - m));
+                    let x = [
+                        _mm256_add_ps(_mm256_loadu_ps(qp), _mm256_loadu_ps(qm)),
+                        _mm256_add_ps(_mm256_loadu_ps(qp.add(8)), _mm256_loadu_ps(qm.add(8))),
+                    ];
+                    let tm = t.add(m * QROWS);
+                    for (q, a) in acc.iter_mut().enumerate() {
+                        let k = _mm256_broadcast_ss(&*tm.add(q));
+                        a[0] = _mm256_fmadd_ps(x[0], k, a[0]);
+                        a[1] = _mm256_fmadd_ps(x[1], k, a[1]);
+                    }
+                }
+            }
+            for (q, a) in acc.iter().enumerate() {
+                let mut lanes = [0.0f32; B];
+                _mm256_storeu_ps(lanes.as_mut_ptr(), a[0]);
+                _mm256_storeu_ps(lanes.as_mut_ptr().add(8), a[1]);
+                for (jj, v) in lanes.iter().enumerate() {
+                    sums[j0 + jj][q][c] = *v;
+                }
+            }
+        }
+    }
+    // Columns past the last whole block, one at a time, same arithmetic.
+    for (j, sum) in sums.iter_mut().enumerate().skip(blocks * B) {
+        for &(r, start, m_max) in &table {
+            let base = r * p.stride + p.pad + j;
+            for (c, pl) in p.planes.iter().enumerate() {
+                for (q, acc) in sum.iter_mut().enumerate() {
+                    acc[c] = pl[base].mul_add(flat[start + q], acc[c]);
+                    for m in 1..=m_max {
+                        acc[c] = (pl[base + m] + pl[base - m]).mul_add(flat[start + m * QROWS + q], acc[c]);
+                    }
+                }
+            }
+        }
+    }
+    for (q, &i) in wanted.iter().enumerate() {
+        let row = &mut out[(i - first) * w..(i - first + 1) * w];
+        if taps[q].wsum <= 0.0 {
+            // A lobe far sharper than this level: the texels themselves.
+            for (j, px) in row.iter_mut().enumerate() {
+                let k = i * w + j;
+                *px = [level.r[k], level.g[k], level.b[k]];
+            }
+            continue;
+        }
+        let inv = (1.0 / taps[q].wsum) as f32;
+        for (px, sum) in row.iter_mut().zip(&sums) {
+            *px = [sum[q][0] * inv, sum[q][1] * inv, sum[q][2] * inv];
+        }
+    }
 }
 
 /// One output row of `Filter::latlong_map`. `FMA`: fused multiply-adds
@@ -490,5 +696,35 @@ fn axpy<const FMA: bool>(acc: &mut [f32], k: f32, a: &[f32]) {
 fn axpy2<const FMA: bool>(acc: &mut [f32], k: f32, a: &[f32], b: &[f32]) {
     for ((o, x), y) in acc.iter_mut().zip(a).zip(b) {
         *o = if FMA { (x + y).mul_add(k, *o) } else { *o + k * (x + y) };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The register-blocked AVX2 row kernel against the portable one, on
+    /// widths with and without whole 16-column blocks and a tail, lobes sharp
+    /// (polar rows skipped) and broad (whole rows in the cap).
+    #[test]
+    fn blocked_row_kernel_matches_the_portable_one() {
+        for (w, h) in [(256usize, 128usize), (200, 100), (40, 20)] {
+            let im = Image::from_fn(w, h, |x, y| {
+                let spot = if (x as i64 - w as i64 / 3).abs() < 3 && (y as i64 - h as i64 / 4).abs() < 2 { 500.0 } else { 0.0 };
+                [((x * 7 + y * 3) % 11) as f32 * 0.3 + spot, (y % 5) as f32 + 0.1, 1.0 + (x % 3) as f32]
+            });
+            let f = Filter::new(&im, Quality::Default.params());
+            for s in [0.3, 4.0, 60.0, 900.0] {
+                let (a, b) = (f.latlong_map_with(s, true), f.latlong_map_with(s, false));
+                let mut worst = 0.0f32;
+                for (p, q) in a.image.data.iter().zip(&b.image.data) {
+                    for c in 0..3 {
+                        worst = worst.max((p[c] - q[c]).abs() / q[c].abs().max(1e-3));
+                    }
+                }
+                assert!(worst < 2e-5, "{w}x{h} s {s}: worst relative difference {worst}");
+                assert!(b.image.data.iter().any(|p| p[0] > 0.0));
+            }
+        }
     }
 }
