@@ -1,0 +1,186 @@
+//! Sequences end to end: synth-seq, bake-seq killed and resumed, shards,
+//! bad frames.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const FRAMES: usize = 12;
+
+fn cmd(args: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_msenv"));
+    c.args(args).env("MSENV_NO_PROGRESS", "1").env_remove("SLURM_ARRAY_TASK_ID").env_remove("JOB_COMPLETION_INDEX");
+    c
+}
+
+fn msenv(args: &[&str]) -> Output {
+    cmd(args).output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Small frames and maps; one thread, one frame at a time, so a frame takes
+/// long enough (tens of ms) for a kill to land mid-sequence.
+const BAKE: &[&str] = &["--threads", "1", "--cube-size", "32", "--levels", "5", "--volume-size", "24", "--jobs", "1"];
+
+fn bake_seq(pattern: &Path, out: &Path, extra: &[&str]) -> Command {
+    let mut args: Vec<&str> = vec![BAKE[0], BAKE[1], "bake-seq", pattern.to_str().unwrap(), "-o", out.to_str().unwrap()];
+    args.extend_from_slice(&BAKE[2..]);
+    args.extend_from_slice(extra);
+    cmd(&args)
+}
+
+fn synth(dir: &Path) -> PathBuf {
+    let pattern = dir.join("in/%04d.exr");
+    let o = msenv(&["synth-seq", "--size", "256x128", "--frames", &FRAMES.to_string(), "-o", pattern.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    pattern
+}
+
+/// Every map in `dir`, by name.
+fn maps(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".ktx2"))
+        .map(|e| (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap()))
+        .collect()
+}
+
+fn journal_lines(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join("manifest.jsonl")).map(|t| t.lines().filter(|l| l.ends_with('}')).count()).unwrap_or(0)
+}
+
+fn summary_frames(dir: &Path) -> usize {
+    let text = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["frames_total"].as_u64().unwrap() as usize, FRAMES);
+    v["frames"].as_array().unwrap().len()
+}
+
+#[test]
+fn killed_bake_seq_resumes_to_the_same_bytes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let pattern = synth(tmp.path());
+    assert_eq!(std::fs::read_dir(tmp.path().join("in")).unwrap().count(), FRAMES);
+
+    // Uninterrupted.
+    let reference = tmp.path().join("ref");
+    let o = bake_seq(&pattern, &reference, &[]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let want = maps(&reference);
+    assert_eq!(want.len(), 2 * FRAMES);
+    assert_eq!(summary_frames(&reference), FRAMES);
+
+    // Killed (SIGKILL) once two frames are journalled, then run again.
+    let run = tmp.path().join("run");
+    let mut child = bake_seq(&pattern, &run, &[]).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    let t0 = Instant::now();
+    while journal_lines(&run) < 2 {
+        assert!(t0.elapsed() < Duration::from_secs(60), "bake-seq journalled nothing");
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let done = journal_lines(&run);
+    assert!((2..FRAMES).contains(&done), "the kill must land mid-sequence ({done} of {FRAMES} frames journalled)");
+
+    let o = bake_seq(&pattern, &run, &[]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stderr(&o);
+    assert!(text.contains(&format!("{done} already done and verified")), "{text}");
+    assert_eq!(maps(&run), want, "resumed outputs differ from an uninterrupted run");
+    assert_eq!(summary_frames(&run), FRAMES);
+    let leftovers: Vec<_> = std::fs::read_dir(&run).unwrap().flatten().filter(|e| e.file_name().to_string_lossy().ends_with(".tmp")).collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+
+    // A third run bakes nothing; a damaged map is found and re-baked, alone.
+    let o = bake_seq(&pattern, &run, &[]).output().unwrap();
+    assert!(stderr(&o).contains(&format!("0 frame(s) baked in")) && stderr(&o).contains(&format!("{FRAMES} already done")), "{}", stderr(&o));
+    let victim = run.join("0005.cube.ktx2");
+    let mut bytes = std::fs::read(&victim).unwrap();
+    let n = bytes.len();
+    bytes[n - 7] ^= 0x40;
+    std::fs::write(&victim, &bytes).unwrap();
+    let o = bake_seq(&pattern, &run, &[]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("1 frame(s) baked"), "{}", stderr(&o));
+    assert_eq!(maps(&run), want);
+
+    // Other options are another bake: nothing is skipped.
+    let o = bake_seq(&pattern, &run, &["--quality", "draft"]).output().unwrap();
+    assert!(stderr(&o).contains(&format!("{FRAMES} frame(s) baked")), "{}", stderr(&o));
+}
+
+#[test]
+fn shards_split_the_sequence_and_together_make_the_whole() {
+    let tmp = tempfile::tempdir().unwrap();
+    let pattern = synth(tmp.path());
+    let reference = tmp.path().join("ref");
+    assert!(bake_seq(&pattern, &reference, &["--layout", "cube"]).output().unwrap().status.success());
+    let out = tmp.path().join("sharded");
+    // Shard 0 by its index, shard 1 as a Kubernetes Indexed Job would run it.
+    let o = bake_seq(&pattern, &out, &["--layout", "cube", "--shard", "0/2"]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(maps(&out).len(), FRAMES / 2);
+    assert!(out.join("manifest.shard-0-of-2.jsonl").exists());
+    let o = bake_seq(&pattern, &out, &["--layout", "cube", "--shard", "auto/2"]).env("JOB_COMPLETION_INDEX", "1").output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("manifest.shard-1-of-2.jsonl").exists());
+    assert_eq!(maps(&out), maps(&reference));
+    assert_eq!(summary_frames(&out), FRAMES);
+    // The same sequence as a glob and as a directory: nothing left to do.
+    for spec in [tmp.path().join("in/*.exr"), tmp.path().join("in")] {
+        let o = bake_seq(&spec, &out, &["--layout", "cube"]).output().unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(stderr(&o).contains(&format!("{FRAMES} already done")), "{}", stderr(&o));
+    }
+    let o = bake_seq(&pattern, &out, &["--shard", "2/2"]).output().unwrap();
+    assert!(!o.status.success() && stderr(&o).contains("not below"), "{}", stderr(&o));
+    let o = bake_seq(&pattern, &out, &["--shard", "auto/2"]).output().unwrap();
+    assert!(!o.status.success() && stderr(&o).contains("SLURM_ARRAY_TASK_ID"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_bad_frame_is_reported_by_name_and_the_others_are_kept() {
+    let tmp = tempfile::tempdir().unwrap();
+    let pattern = synth(tmp.path());
+    let bad = tmp.path().join("in/0004.exr");
+    let bytes = std::fs::read(&bad).unwrap();
+    std::fs::write(&bad, &bytes[..bytes.len() / 3]).unwrap();
+    let out = tmp.path().join("out");
+    let o = bake_seq(&pattern, &out, &["--layout", "cube"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let text = stderr(&o);
+    assert!(text.contains("0004.exr") && text.contains("1 of 12 frame(s) failed"), "{text}");
+    assert!(!text.contains("panicked"), "{text}");
+    let got = maps(&out);
+    assert_eq!(got.len(), FRAMES - 1);
+    assert!(!got.contains_key("0004.cube.ktx2"));
+    assert_eq!(summary_frames(&out), FRAMES - 1);
+    // Repaired, a second run bakes only that frame.
+    std::fs::write(&bad, &bytes).unwrap();
+    let o = bake_seq(&pattern, &out, &["--layout", "cube"]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("1 frame(s) baked"), "{}", stderr(&o));
+    assert_eq!(summary_frames(&out), FRAMES);
+}
+
+#[test]
+fn synth_seq_rejects_bad_arguments() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = msenv(&["synth-seq", "-o", tmp.path().join("plain.exr").to_str().unwrap(), "--frames", "2"]);
+    assert!(!o.status.success() && stderr(&o).contains("frame pattern"), "{}", stderr(&o));
+    let o = msenv(&["synth-seq", "-o", tmp.path().join("%04d.png").to_str().unwrap(), "--frames", "2"]);
+    assert!(!o.status.success() && stderr(&o).contains("OpenEXR"), "{}", stderr(&o));
+    let o = msenv(&["synth-seq", "-o", tmp.path().join("%04d.exr").to_str().unwrap(), "--frames", "0"]);
+    assert!(!o.status.success(), "{}", stderr(&o));
+    let o = msenv(&["bake-seq", tmp.path().join("none/%04d.exr").to_str().unwrap(), "-o", tmp.path().join("o").to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("none"), "{}", stderr(&o));
+}
