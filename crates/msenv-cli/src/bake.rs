@@ -65,12 +65,22 @@ pub struct BakeOpts {
     /// into the layout); auto = rows for the cube, texel for the volume.
     #[arg(long, value_enum, default_value = "auto")]
     pub eval: EvalArg,
+    /// Where the filter runs: all CPU cores, or the GPU (WGSL compute; it
+    /// evaluates at texel centres, `--eval texel`).
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub device: BakeDevice,
     /// Volume shininess↔radius function.
     #[arg(long, value_enum, default_value = "log")]
     pub radius: RadiusArg,
     /// Volume radius of s = 1 (the centre is singular: keep the roughest shell out).
     #[arg(long, default_value_t = common::VOLUME_RHO_MIN)]
     pub rho_min: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BakeDevice {
+    Cpu,
+    Gpu,
 }
 
 /// The settings of one bake, resolved from arguments and defaults.
@@ -82,6 +92,7 @@ pub struct Plan {
     pub volume_eval: Evaluation,
     pub cube: Option<(usize, LevelMap)>,
     pub volume: Option<(usize, RadiusMap)>,
+    pub device: BakeDevice,
 }
 
 impl Plan {
@@ -95,7 +106,15 @@ impl Plan {
                 RadiusMap { kind: common::VOLUME_RADIUS, s_max: common::VOLUME_S_MAX, rho_min: common::VOLUME_RHO_MIN },
             )
         });
-        Ok(Plan { quality: Quality::Default, format: Format::Rgba16f, cube_eval: common::CUBE_EVAL, volume_eval: common::VOLUME_EVAL, cube, volume })
+        Ok(Plan {
+            quality: Quality::Default,
+            format: Format::Rgba16f,
+            cube_eval: common::CUBE_EVAL,
+            volume_eval: common::VOLUME_EVAL,
+            cube,
+            volume,
+            device: BakeDevice::Cpu,
+        })
     }
 
     pub fn from_opts(a: &BakeOpts) -> Result<Self> {
@@ -123,12 +142,21 @@ impl Plan {
         } else {
             None
         };
-        let (cube_eval, volume_eval) = a.eval.evaluations();
-        Ok(Plan { quality: a.quality.quality(), format: a.format.format(), cube_eval, volume_eval, cube, volume })
+        let (cube_eval, volume_eval) = match a.device {
+            BakeDevice::Cpu => a.eval.evaluations(),
+            BakeDevice::Gpu => {
+                if !matches!(a.eval, EvalArg::Auto | EvalArg::Texel) {
+                    let name = clap::ValueEnum::to_possible_value(&a.eval).map(|v| v.get_name().to_string()).unwrap_or_default();
+                    bail!("--device gpu evaluates at texel centres; --eval {name} is CPU-only");
+                }
+                (Evaluation::TexelCentres, Evaluation::TexelCentres)
+            }
+        };
+        Ok(Plan { quality: a.quality.quality(), format: a.format.format(), cube_eval, volume_eval, cube, volume, device: a.device })
     }
 }
 
-pub fn meta(layout: &str, shininess: ShininessMeta, source: &str, size: (usize, usize), plan: &Plan, filter: &Filter) -> MapMeta {
+pub fn meta(layout: &str, shininess: ShininessMeta, source: &str, size: (usize, usize), plan: &Plan, energy_dropped: f64) -> MapMeta {
     let eval = if layout == "cube" { plan.cube_eval } else { plan.volume_eval };
     MapMeta {
         msenv: env!("CARGO_PKG_VERSION").into(),
@@ -142,8 +170,8 @@ pub fn meta(layout: &str, shininess: ShininessMeta, source: &str, size: (usize, 
         source_size: [size.0, size.1],
         format: plan.format.name().into(),
         quality: plan.quality.name().into(),
-        energy_dropped: filter.energy_dropped,
-        texels_per_sigma: filter.params.texels_per_sigma,
+        energy_dropped,
+        texels_per_sigma: plan.quality.params().texels_per_sigma,
         evaluation: eval.name().into(),
     }
 }
@@ -193,7 +221,25 @@ pub fn run(a: Args) -> Result<()> {
         filter.pyramid.levels.len(),
         filter.energy_dropped
     );
-    let baked = bake_maps(&filter, &plan, &loaded.source, loaded.file_size, true);
+    let gpu = match plan.device {
+        BakeDevice::Gpu => Some(msenv_gpu::Gpu::new().map_err(|e| anyhow::anyhow!("--device gpu: {e}"))?),
+        BakeDevice::Cpu => None,
+    };
+    let baker = gpu.as_ref().map(msenv_gpu::bake::GpuBaker::new).transpose().map_err(|e| anyhow::anyhow!("GPU bake: {e}"))?;
+    let engine = match &baker {
+        Some(b) => {
+            eprintln!("msenv: baking on {}", gpu.as_ref().unwrap().describe());
+            Engine::Gpu(b, &ll)
+        }
+        None => Engine::Cpu(&filter),
+    };
+    let baked = bake_maps(&engine, filter.energy_dropped, &plan, &loaded.source, loaded.file_size, true)?;
+    for p in &baked.passes {
+        match p.gpu_ms {
+            Some(ms) => eprintln!("msenv:   GPU pass {:<32} {ms:9.3} ms", p.label),
+            None => eprintln!("msenv:   GPU pass {} (no timestamp queries on this device)", p.label),
+        }
+    }
     if let (Some(c), Some(path)) = (&baked.cube, cube_out.as_ref()) {
         msenv_io::save::atomic_write(path, &c.bytes)?;
         let map = c.chain.map;
@@ -258,44 +304,79 @@ pub struct BakedVolume {
 pub struct Baked {
     pub cube: Option<BakedCube>,
     pub volume: Option<BakedVolume>,
+    /// The GPU's passes and their times (empty on the CPU).
+    pub passes: Vec<msenv_gpu::bake::PassTime>,
 }
 
-/// Filters and encodes every layout of `plan`; `bars`: show progress bars.
-pub fn bake_maps(filter: &Filter, plan: &Plan, source: &str, file_size: (usize, usize), bars: bool) -> Baked {
+/// Where a bake runs.
+pub enum Engine<'a> {
+    /// The CPU filter (its pyramid built).
+    Cpu(&'a Filter),
+    /// The GPU bake, on the lat-long source.
+    Gpu(&'a msenv_gpu::bake::GpuBaker<'a>, &'a Image),
+}
+
+/// Filters and encodes every layout of `plan`; `bars`: show progress bars
+/// (CPU). `energy_dropped`: the truncation's ε (`Filter::energy_dropped_for`).
+pub fn bake_maps(engine: &Engine, energy_dropped: f64, plan: &Plan, source: &str, file_size: (usize, usize), bars: bool) -> Result<Baked> {
     let quiet = msenv_core::progress::NoProgress;
-    let cube = plan.cube.map(|(size, map)| {
-        let bar = bars.then(|| Bar::new(CubeChain::work_units(size, map.levels), "cube"));
-        let progress: &dyn msenv_core::progress::Progress = match &bar {
-            Some(b) => b,
-            None => &quiet,
-        };
-        let t = Instant::now();
-        let chain = CubeChain::bake(filter, size, map, plan.cube_eval, progress);
-        let seconds = t.elapsed().as_secs_f64();
-        if let Some(b) = &bar {
-            b.finish();
-        }
-        let m = meta("cube", ShininessMeta::cube(&map), source, file_size, plan, filter);
+    let encode_cube = |chain: CubeChain, seconds: f64| {
+        let m = meta("cube", ShininessMeta::cube(&chain.map), source, file_size, plan, energy_dropped);
         let bytes = msenv_io::ktx2::cube_bytes(&chain, plan.format, &m);
         BakedCube { chain, bytes, seconds }
-    });
-    let volume = plan.volume.map(|(size, map)| {
-        let bar = bars.then(|| Bar::new(Volume::work_units(size), "volume"));
-        let progress: &dyn msenv_core::progress::Progress = match &bar {
-            Some(b) => b,
-            None => &quiet,
-        };
-        let t = Instant::now();
-        let volume = Volume::bake(filter, size, map, plan.volume_eval, progress);
-        let seconds = t.elapsed().as_secs_f64();
-        if let Some(b) = &bar {
-            b.finish();
-        }
-        let m = meta("volume", ShininessMeta::volume(&map), source, file_size, plan, filter);
+    };
+    let encode_volume = |volume: Volume, seconds: f64| {
+        let m = meta("volume", ShininessMeta::volume(&volume.map), source, file_size, plan, energy_dropped);
         let bytes = msenv_io::ktx2::volume_bytes(&volume, plan.format, &m);
         BakedVolume { volume, bytes, seconds }
-    });
-    Baked { cube, volume }
+    };
+    match engine {
+        Engine::Cpu(filter) => {
+            let cube = plan.cube.map(|(size, map)| {
+                let bar = bars.then(|| Bar::new(CubeChain::work_units(size, map.levels), "cube"));
+                let progress: &dyn msenv_core::progress::Progress = match &bar {
+                    Some(b) => b,
+                    None => &quiet,
+                };
+                let t = Instant::now();
+                let chain = CubeChain::bake(filter, size, map, plan.cube_eval, progress);
+                let seconds = t.elapsed().as_secs_f64();
+                if let Some(b) = &bar {
+                    b.finish();
+                }
+                encode_cube(chain, seconds)
+            });
+            let volume = plan.volume.map(|(size, map)| {
+                let bar = bars.then(|| Bar::new(Volume::work_units(size), "volume"));
+                let progress: &dyn msenv_core::progress::Progress = match &bar {
+                    Some(b) => b,
+                    None => &quiet,
+                };
+                let t = Instant::now();
+                let volume = Volume::bake(filter, size, map, plan.volume_eval, progress);
+                let seconds = t.elapsed().as_secs_f64();
+                if let Some(b) = &bar {
+                    b.finish();
+                }
+                encode_volume(volume, seconds)
+            });
+            Ok(Baked { cube, volume, passes: vec![] })
+        }
+        Engine::Gpu(baker, ll) => {
+            let g = baker
+                .bake(ll, plan.quality.params(), energy_dropped, plan.cube, plan.volume)
+                .map_err(|e| anyhow::anyhow!("GPU bake: {e}"))?;
+            let sum = |prefix: &str| -> f64 {
+                g.passes.iter().filter(|p| p.label.starts_with(prefix)).filter_map(|p| p.gpu_ms).sum::<f64>() * 1e-3
+            };
+            let (cube_s, vol_s) = if g.gpu_s.is_some() { (sum("cube"), sum("volume")) } else { (g.wall_s, g.wall_s) };
+            Ok(Baked {
+                cube: g.cube.map(|c| encode_cube(c, cube_s)),
+                volume: g.volume.map(|v| encode_volume(v, vol_s)),
+                passes: g.passes,
+            })
+        }
+    }
 }
 
 fn unwrap(w: usize, h: usize, f: impl Fn(msenv_core::DVec3) -> [f32; 3] + Sync) -> Image {

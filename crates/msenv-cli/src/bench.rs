@@ -155,7 +155,7 @@ pub fn run(a: Args) -> Result<()> {
                     let tb = t.elapsed().as_secs_f64();
                     row.2.push(tb);
                     let t = Instant::now();
-                    let md = meta("cube", ShininessMeta::cube(&m), name, (im.width, im.height), &plan, &f);
+                    let md = meta("cube", ShininessMeta::cube(&m), name, (im.width, im.height), &plan, f.energy_dropped);
                     let b = msenv_io::ktx2::cube_bytes(&c, plan.format, &md);
                     row.3.push(t.elapsed().as_secs_f64());
                     b
@@ -164,7 +164,7 @@ pub fn run(a: Args) -> Result<()> {
                     let v = Volume::bake(&f, n, m, plan.volume_eval, &NoProgress);
                     row.2.push(t.elapsed().as_secs_f64());
                     let t = Instant::now();
-                    let md = meta("volume", ShininessMeta::volume(&m), name, (im.width, im.height), &plan, &f);
+                    let md = meta("volume", ShininessMeta::volume(&m), name, (im.width, im.height), &plan, f.energy_dropped);
                     let b = msenv_io::ktx2::volume_bytes(&v, plan.format, &md);
                     row.3.push(t.elapsed().as_secs_f64());
                     b
@@ -210,14 +210,14 @@ pub fn run(a: Args) -> Result<()> {
             let approx: Vec<[f64; 3]> = if layout == "cube" {
                 let (n, m) = plan.cube.unwrap();
                 let c = CubeChain::bake(&f, n, m, plan.cube_eval, &NoProgress);
-                let md = meta("cube", ShininessMeta::cube(&m), &p.name, (ll.width, ll.height), &plan, &f);
+                let md = meta("cube", ShininessMeta::cube(&m), &p.name, (ll.width, ll.height), &plan, f.energy_dropped);
                 let back = read_back(&msenv_io::ktx2::cube_bytes(&c, plan.format, &md))?;
                 let c = CubeChain { levels: back, ..c };
                 queries.iter().map(|&(d, s)| c.sample(d, s).map(|v| v as f64)).collect()
             } else {
                 let (n, m) = plan.volume.unwrap();
                 let v = Volume::bake(&f, n, m, plan.volume_eval, &NoProgress);
-                let md = meta("volume", ShininessMeta::volume(&m), &p.name, (ll.width, ll.height), &plan, &f);
+                let md = meta("volume", ShininessMeta::volume(&m), &p.name, (ll.width, ll.height), &plan, f.energy_dropped);
                 let back = read_back(&msenv_io::ktx2::volume_bytes(&v, plan.format, &md))?;
                 let v = Volume { data: back.into_iter().next().unwrap(), ..v };
                 queries.iter().map(|&(d, s)| v.sample(d, s).map(|x| x as f64)).collect()

@@ -2,7 +2,7 @@
 //! resumable manifest and shards) and `msenv synth-seq` (a dynamic test
 //! sequence from a still panorama).
 
-use crate::bake::{BakeOpts, Plan, bake_maps};
+use crate::bake::{BakeDevice, BakeOpts, Engine, Plan, bake_maps};
 use crate::common::{self, Bar, InputArgs};
 use anyhow::{Context, Result, anyhow, bail};
 use msenv_core::filter::Filter;
@@ -113,7 +113,16 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
         a.out.display(),
         layouts.join(" + "),
     );
-    let jobs = a.jobs.unwrap_or_else(rayon::current_num_threads).max(1);
+    let gpu = match plan.device {
+        BakeDevice::Gpu => Some(msenv_gpu::Gpu::new().map_err(|e| anyhow!("--device gpu: {e}"))?),
+        BakeDevice::Cpu => None,
+    };
+    let baker = gpu.as_ref().map(msenv_gpu::bake::GpuBaker::new).transpose().map_err(|e| anyhow!("GPU bake: {e}"))?;
+    if let Some(g) = &gpu {
+        eprintln!("msenv: baking on {}", g.describe());
+    }
+    // The GPU takes one frame at a time; decoding and encoding overlap it.
+    let jobs = a.jobs.unwrap_or(if gpu.is_some() { 2 } else { rayon::current_num_threads() }).max(1);
     let bar = Bar::new(frames.len() as u64, "frames");
     let failures: Mutex<Vec<(PathBuf, String)>> = Mutex::new(vec![]);
     let (baked, verified) = (AtomicUsize::new(0), AtomicUsize::new(0));
@@ -138,10 +147,16 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
             eprintln!("msenv: warning: {w}");
         }
         let ll = loaded.env.to_latlong();
-        let filter = Filter::new(&ll, plan.quality.params());
         // The file name, not the path: a sequence baked from elsewhere gives the same bytes.
         let source = f.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        let maps = bake_maps(&filter, &plan, &source, loaded.file_size, false);
+        let energy = Filter::energy_dropped_for(&ll, plan.quality.params());
+        let maps = match &baker {
+            Some(b) => bake_maps(&Engine::Gpu(b, &ll), energy, &plan, &source, loaded.file_size, false)?,
+            None => {
+                let filter = Filter::new(&ll, plan.quality.params());
+                bake_maps(&Engine::Cpu(&filter), energy, &plan, &source, loaded.file_size, false)?
+            }
+        };
         let encoded: Vec<&[u8]> =
             maps.cube.iter().map(|c| c.bytes.as_slice()).chain(maps.volume.iter().map(|v| v.bytes.as_slice())).collect();
         let mut outputs = vec![];

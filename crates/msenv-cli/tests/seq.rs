@@ -102,7 +102,7 @@ fn killed_bake_seq_resumes_to_the_same_bytes() {
 
     // A third run bakes nothing; a damaged map is found and re-baked, alone.
     let o = bake_seq(&pattern, &run, &[]).output().unwrap();
-    assert!(stderr(&o).contains(&format!("0 frame(s) baked in")) && stderr(&o).contains(&format!("{FRAMES} already done")), "{}", stderr(&o));
+    assert!(stderr(&o).contains("0 frame(s) baked in") && stderr(&o).contains(&format!("{FRAMES} already done")), "{}", stderr(&o));
     let victim = run.join("0005.cube.ktx2");
     let mut bytes = std::fs::read(&victim).unwrap();
     let n = bytes.len();

@@ -89,12 +89,17 @@ impl Evaluation {
 
 impl Filter {
     pub fn new(im: &Image, params: FilterParams) -> Self {
+        Self { pyramid: Pyramid::new(im), params, energy_dropped: Self::energy_dropped_for(im, params) }
+    }
+
+    /// The truncation's dropped energy fraction ε for this environment
+    /// (from its median and peak luminance), as `new` chooses it.
+    pub fn energy_dropped_for(im: &Image, params: FilterParams) -> f64 {
         let mut lum: Vec<f32> = im.data.iter().map(|&c| crate::image::luminance(c)).collect();
         let l_max = lum.iter().cloned().fold(0.0f32, f32::max) as f64;
         let mid = lum.len() / 2;
         let l_median = if lum.is_empty() { 0.0 } else { *lum.select_nth_unstable_by(mid, f32::total_cmp).1 as f64 };
-        let energy_dropped = lobe::energy_bound_for(params.truncation_tolerance, l_median, l_max);
-        Self { pyramid: Pyramid::new(im), params, energy_dropped }
+        lobe::energy_bound_for(params.truncation_tolerance, l_median, l_max)
     }
 
     /// The pyramid level read for shininess s.

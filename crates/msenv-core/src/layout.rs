@@ -375,13 +375,13 @@ pub struct Volume {
 impl Volume {
     /// Voxels farther than this from the centre (in [-1,1] units) are never
     /// read by a trilinear fetch at radius ≤ 1; they are left at 0.
-    fn reach(size: usize) -> f64 {
+    pub fn reach_of(size: usize) -> f64 {
         1.0 + 2.0 * 3f64.sqrt() / size as f64
     }
 
     pub fn bake(filter: &Filter, size: usize, map: RadiusMap, eval: Evaluation, progress: &dyn Progress) -> Self {
         let n = size;
-        let reach = Self::reach(n);
+        let reach = Self::reach_of(n);
         let mut data = vec![[0.0f32; 3]; n * n * n];
         let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
         // Rows and domes: grids at shells log-spaced in s, one per two voxels

@@ -8,6 +8,8 @@
 //! Every GPU object carries a label naming its stage; `Renderer::time_frames`
 //! times whole frames on the GPU queue.
 
+pub mod bake;
+
 use bytemuck::{Pod, Zeroable};
 use msenv_core::image::Image;
 use msenv_core::layout::{CubeChain, RadiusKind, Volume};
@@ -44,7 +46,8 @@ impl Gpu {
         let limits = adapter.limits();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("msenv"),
-            required_features: wgpu::Features::empty(),
+            // GPU timestamps for the bake's passes, where the adapter has them.
+            required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
             required_limits: limits.clone(),
             ..Default::default()
         }))

@@ -138,3 +138,47 @@ fn device_limits_are_checked_first() {
     let e = Renderer::new(&gpu, &sc, MapRef::Volume(&vol), BackgroundRef::LatLong(&im), 1, FastModel::Prefiltered).err().unwrap();
     assert!(e.contains("max_texture_dimension_2d"), "{e}");
 }
+
+/// Median and 99th percentile of |a − b| / max(|b|, floor) over every channel.
+fn relative_stats(a: &[[f32; 3]], b: &[[f32; 3]], floor: f32) -> (f64, f64) {
+    assert_eq!(a.len(), b.len());
+    let mut r: Vec<f64> = a
+        .iter()
+        .zip(b)
+        .flat_map(|(p, q)| (0..3).map(move |c| ((p[c] - q[c]).abs() / q[c].abs().max(floor)) as f64))
+        .collect();
+    r.sort_by(f64::total_cmp);
+    (r[r.len() / 2], r[r.len() * 99 / 100])
+}
+
+/// The GPU bake against the CPU bake with the same evaluation (texel
+/// centres): the bar is a median relative difference ≤ 0.1 %.
+#[test]
+fn gpu_bake_matches_cpu_bake() {
+    let Some(gpu) = gpu() else { return };
+    let baker = msenv_gpu::bake::GpuBaker::new(&gpu).unwrap();
+    let im = sky(256, 128);
+    let filter = Filter::new(&im, Quality::Default.params());
+    assert_eq!(msenv_gpu::bake::pyramid_sizes(256, 128).len(), filter.pyramid.levels.len());
+    let cube_map = LevelMap::resolution_matched(32, 6, 2048.0);
+    let vol_map = RadiusMap { kind: RadiusKind::Log, s_max: 1024.0, rho_min: 0.15 };
+    let cpu_cube = CubeChain::bake(&filter, 32, cube_map, Evaluation::TexelCentres, &NoProgress);
+    let cpu_vol = Volume::bake(&filter, 24, vol_map, Evaluation::TexelCentres, &NoProgress);
+    let g = baker.bake(&im, filter.params, filter.energy_dropped, Some((32, cube_map)), Some((24, vol_map))).unwrap();
+    let (gc, gv) = (g.cube.unwrap(), g.volume.unwrap());
+    for k in 0..cube_map.levels {
+        let (med, p99) = relative_stats(&gc.levels[k], &cpu_cube.levels[k], 1e-3);
+        eprintln!("cube level {k} (s = {:.3}): median {:.2e}, p99 {:.2e}", cube_map.shininess(k), med, p99);
+        assert!(med <= 1e-3, "cube level {k}: median relative difference {med}");
+        assert!(p99 <= 1e-2, "cube level {k}: p99 relative difference {p99}");
+    }
+    // Voxels inside the reach (the rest are 0 on both).
+    let (med, p99) = relative_stats(&gv.data, &cpu_vol.data, 1e-3);
+    eprintln!("volume 24³: median {med:.2e}, p99 {p99:.2e}");
+    assert!(med <= 1e-3 && p99 <= 1e-2, "volume: median {med}, p99 {p99}");
+    assert!(gv.data.iter().filter(|p| p[1] > 0.0).count() > 24 * 24 * 24 / 3);
+    assert_eq!(g.passes.len(), (filter.pyramid.levels.len() - 1) + cube_map.levels + 1);
+    for p in &g.passes {
+        eprintln!("pass {}: {:?} ms", p.label, p.gpu_ms);
+    }
+}

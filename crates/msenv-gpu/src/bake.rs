@@ -1,0 +1,390 @@
+//! The bake on the GPU (WGSL compute, `bake.wgsl`): the pyramid, then one
+//! pass per cube level and one for the volume, each evaluating the truncated
+//! lobe at every texel / voxel centre exactly as
+//! `msenv_core::filter::eval_level` does (`Evaluation::TexelCentres`), in
+//! f32. Every pass is labelled and, where the adapter has timestamp
+//! queries, timed on the GPU.
+
+use crate::Gpu;
+use bytemuck::{Pod, Zeroable};
+use msenv_core::dir;
+use msenv_core::filter::FilterParams;
+use msenv_core::image::Image;
+use msenv_core::layout::{CubeChain, LevelMap, RadiusKind, RadiusMap, Volume};
+use std::f64::consts::PI;
+use std::time::Instant;
+use wgpu::util::DeviceExt;
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable, Debug)]
+struct LevelInfo {
+    width: u32,
+    height: u32,
+    rgb: u32,
+    cen: u32,
+    rows: u32,
+    cols: u32,
+    _pad: [u32; 2],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable, Default)]
+struct Params {
+    mode: u32,
+    size: u32,
+    level: u32,
+    radius_kind: u32,
+    s: f32,
+    x_min: f32,
+    rho_min: f32,
+    texels_per_sigma: f32,
+    reach: f32,
+    row_threads: u32,
+    _pad: [u32; 2],
+}
+
+const NO_CEN: u32 = u32::MAX;
+const WORKGROUP: u32 = 64;
+
+/// One timed pass.
+#[derive(Clone, Debug)]
+pub struct PassTime {
+    pub label: String,
+    /// GPU time from timestamp queries, milliseconds; None without them.
+    pub gpu_ms: Option<f64>,
+}
+
+/// What a GPU bake gives back.
+pub struct GpuBaked {
+    pub cube: Option<CubeChain>,
+    pub volume: Option<Volume>,
+    pub passes: Vec<PassTime>,
+    /// Upload to read-back, wall clock, seconds.
+    pub wall_s: f64,
+    /// Sum of the passes' GPU times, seconds (None without timestamps).
+    pub gpu_s: Option<f64>,
+}
+
+/// Sizes of the pyramid `msenv_core::pyramid::Pyramid::new` builds.
+pub fn pyramid_sizes(w: usize, h: usize) -> Vec<(usize, usize)> {
+    let mut sizes = vec![(w, h)];
+    loop {
+        let (w, h) = *sizes.last().unwrap();
+        if w % 2 != 0 || h % 2 != 0 || h < 2 || w < 4 {
+            return sizes;
+        }
+        sizes.push((w / 2, h / 2));
+    }
+}
+
+/// `Filter::level_for` on pyramid sizes.
+fn level_for(sizes: &[(usize, usize)], params: &FilterParams, s: f64) -> usize {
+    let h_max = msenv_core::lobe::sigma(s) / params.texels_per_sigma;
+    let mut best = 0;
+    for (i, &(_, h)) in sizes.iter().enumerate() {
+        if PI / h as f64 <= h_max {
+            best = i;
+        }
+    }
+    best
+}
+
+/// The compiled bake pipelines.
+pub struct GpuBaker<'g> {
+    gpu: &'g Gpu,
+    layout: wgpu::BindGroupLayout,
+    cube: wgpu::ComputePipeline,
+    volume: wgpu::ComputePipeline,
+    downsample: wgpu::ComputePipeline,
+}
+
+impl<'g> GpuBaker<'g> {
+    pub fn new(gpu: &'g Gpu) -> Result<Self, String> {
+        let dev = &gpu.device;
+        let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("shader: bake.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("bake.wgsl").into()),
+        });
+        let storage = |binding: u32, read_only: bool| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Storage { read_only }, has_dynamic_offset: false, min_binding_size: None },
+            count: None,
+        };
+        let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("bind layout: bake"),
+            entries: &[
+                storage(0, false),
+                storage(1, true),
+                storage(2, true),
+                storage(3, true),
+                storage(4, false),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 5,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+                    count: None,
+                },
+            ],
+        });
+        let pl = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("pipeline layout: bake"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = |entry: &str| {
+            dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(&format!("pipeline: bake {entry}")),
+                layout: Some(&pl),
+                module: &module,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        };
+        Ok(GpuBaker { gpu, cube: pipeline("bake_cube"), volume: pipeline("bake_volume"), downsample: pipeline("downsample"), layout })
+    }
+
+    /// Bakes the lat-long `im` (already sanitised) into the requested
+    /// layouts with the CPU bake's parameters (`energy_dropped` as
+    /// `Filter::new` chooses it).
+    pub fn bake(
+        &self,
+        im: &Image,
+        params: FilterParams,
+        energy_dropped: f64,
+        cube: Option<(usize, LevelMap)>,
+        volume: Option<(usize, RadiusMap)>,
+    ) -> Result<GpuBaked, String> {
+        let t0 = Instant::now();
+        let dev = &self.gpu.device;
+        let sizes = pyramid_sizes(im.width, im.height);
+        // Layout of `tex`, `rowtab`, `coltab`.
+        let (mut infos, mut texels, mut rowtab, mut coltab) = (vec![], 0usize, vec![], vec![]);
+        for (k, &(w, h)) in sizes.iter().enumerate() {
+            let n = w * h;
+            let rgb = texels;
+            texels += 3 * n;
+            let cen = if k == 0 {
+                NO_CEN as usize
+            } else {
+                texels += 3 * n;
+                rgb + 3 * n
+            };
+            let rows = rowtab.len();
+            for y in 0..h {
+                let (st, ct) = dir::latlong_row_theta(y, h).sin_cos();
+                rowtab.extend_from_slice(&[ct as f32, st as f32, dir::latlong_texel_solid_angle(y, w, h) as f32]);
+            }
+            let cols = coltab.len();
+            for x in 0..w {
+                let (sp, cp) = dir::latlong_col_phi(x, w).sin_cos();
+                coltab.extend_from_slice(&[cp as f32, sp as f32]);
+            }
+            infos.push(LevelInfo { width: w as u32, height: h as u32, rgb: rgb as u32, cen: cen as u32, rows: rows as u32, cols: cols as u32, _pad: [0; 2] });
+        }
+        let limit = (self.gpu.limits.max_storage_buffer_binding_size as u64).min(self.gpu.limits.max_buffer_size);
+        let tex_bytes = (texels * 4) as u64;
+        let vol_bytes = volume.map_or(0, |(n, _)| (n * n * n * 16) as u64);
+        let cube_bytes = cube.map_or(0, |(n, _)| (6 * n * n * 16) as u64);
+        for (what, bytes) in [("the source pyramid", tex_bytes), ("the volume", vol_bytes), ("cube level 0", cube_bytes)] {
+            if bytes > limit {
+                return Err(format!("{what} needs a {:.0} MiB GPU buffer; this device allows {:.0} MiB", bytes as f64 / 1048576.0, limit as f64 / 1048576.0));
+            }
+        }
+        if texels > u32::MAX as usize / 2 {
+            return Err("the source is too large to index on the GPU".into());
+        }
+        let mut tex_init = vec![0.0f32; texels];
+        for (c, plane) in tex_init[..3 * im.width * im.height].chunks_exact_mut(im.width * im.height).enumerate() {
+            for (dst, p) in plane.iter_mut().zip(&im.data) {
+                *dst = p[c];
+            }
+        }
+        let init = |label: &str, contents: &[u8], usage: wgpu::BufferUsages| {
+            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
+        };
+        let tex = init("buffer: pyramid", bytemuck::cast_slice(&tex_init), wgpu::BufferUsages::STORAGE);
+        let levels = init("buffer: pyramid levels", bytemuck::cast_slice(&infos), wgpu::BufferUsages::STORAGE);
+        let rows = init("buffer: row tables", bytemuck::cast_slice(&rowtab), wgpu::BufferUsages::STORAGE);
+        let cols = init("buffer: column tables", bytemuck::cast_slice(&coltab), wgpu::BufferUsages::STORAGE);
+        let dummy = dev.create_buffer(&wgpu::BufferDescriptor { label: Some("buffer: no output"), size: 16, usage: wgpu::BufferUsages::STORAGE, mapped_at_creation: false });
+
+        // The passes: (label, pipeline, params, threads, output buffer).
+        struct Pass {
+            label: String,
+            params: Params,
+            threads: u32,
+            kind: u8,
+            out: Option<usize>,
+        }
+        let mut passes: Vec<Pass> = vec![];
+        for k in 1..sizes.len() {
+            let n = (sizes[k].0 * sizes[k].1) as u32;
+            passes.push(Pass { label: format!("pyramid level {k} {}×{}", sizes[k].0, sizes[k].1), params: Params { mode: 2, size: k as u32, ..Default::default() }, threads: n, kind: 2, out: None });
+        }
+        let mut outs: Vec<(wgpu::Buffer, usize)> = vec![];
+        let mut make_out = |label: &str, count: usize| -> usize {
+            let b = dev.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: (count * 16) as u64,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
+            outs.push((b, count));
+            outs.len() - 1
+        };
+        if let Some((size, map)) = cube {
+            for k in 0..map.levels {
+                let n = (size >> k).max(1);
+                let s = map.shininess(k);
+                let lvl = level_for(&sizes, &params, s);
+                let x_min = msenv_core::lobe::truncation_cos(s, energy_dropped);
+                let label = format!("cube level {k} {n}² s={s:.3}");
+                let out = make_out(&format!("buffer: {label}"), 6 * n * n);
+                passes.push(Pass {
+                    label,
+                    params: Params { mode: 0, size: n as u32, level: lvl as u32, s: s as f32, x_min: x_min as f32, ..Default::default() },
+                    threads: (6 * n * n) as u32,
+                    kind: 0,
+                    out: Some(out),
+                });
+            }
+        }
+        if let Some((n, map)) = volume {
+            let label = format!("volume {n}³");
+            let out = make_out(&format!("buffer: {label}"), n * n * n);
+            passes.push(Pass {
+                label,
+                params: Params {
+                    mode: 1,
+                    size: n as u32,
+                    level: sizes.len() as u32,
+                    radius_kind: match map.kind {
+                        RadiusKind::Sqrt => 0,
+                        RadiusKind::Log => 1,
+                    },
+                    s: map.s_max as f32,
+                    x_min: energy_dropped as f32,
+                    rho_min: map.rho_min as f32,
+                    texels_per_sigma: params.texels_per_sigma as f32,
+                    reach: Volume::reach_of(n) as f32,
+                    ..Default::default()
+                },
+                threads: (n * n * n) as u32,
+                kind: 1,
+                out: Some(out),
+            });
+        }
+        let timestamps = self.gpu.device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let query = timestamps.then(|| {
+            dev.create_query_set(&wgpu::QuerySetDescriptor { label: Some("queries: bake passes"), ty: wgpu::QueryType::Timestamp, count: 2 * passes.len() as u32 })
+        });
+        let max_groups = self.gpu.limits.max_compute_workgroups_per_dimension.max(1);
+        let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("encoder: bake") });
+        for (p_index, p) in passes.iter_mut().enumerate() {
+            let groups = p.threads.div_ceil(WORKGROUP);
+            let (gx, gy) = if groups <= max_groups { (groups, 1) } else { (max_groups, groups.div_ceil(max_groups)) };
+            p.params.row_threads = gx * WORKGROUP;
+            let uniform = init(&format!("uniform: {}", p.label), bytemuck::bytes_of(&p.params), wgpu::BufferUsages::UNIFORM);
+            let out = p.out.map_or(&dummy, |i| &outs[i].0);
+            let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(&format!("bind group: {}", p.label)),
+                layout: &self.layout,
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: tex.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 1, resource: levels.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 2, resource: rows.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 3, resource: cols.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 4, resource: out.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 5, resource: uniform.as_entire_binding() },
+                ],
+            });
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(&format!("pass: {}", p.label)),
+                timestamp_writes: query.as_ref().map(|q| wgpu::ComputePassTimestampWrites {
+                    query_set: q,
+                    beginning_of_pass_write_index: Some(2 * p_index as u32),
+                    end_of_pass_write_index: Some(2 * p_index as u32 + 1),
+                }),
+            });
+            pass.set_pipeline(match p.kind {
+                0 => &self.cube,
+                1 => &self.volume,
+                _ => &self.downsample,
+            });
+            pass.set_bind_group(0, &bind, &[]);
+            pass.dispatch_workgroups(gx, gy, 1);
+        }
+        // Read-back.
+        let staging: Vec<wgpu::Buffer> = outs
+            .iter()
+            .map(|(b, count)| {
+                let s = dev.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("readback: bake output"),
+                    size: (count * 16) as u64,
+                    usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                    mapped_at_creation: false,
+                });
+                enc.copy_buffer_to_buffer(b, 0, &s, 0, (count * 16) as u64);
+                s
+            })
+            .collect();
+        let ts = query.as_ref().map(|q| {
+            let n = 2 * passes.len() as u64;
+            let resolve = dev.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("buffer: timestamps"),
+                size: 8 * n,
+                usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
+            let read = dev.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("readback: timestamps"),
+                size: 8 * n,
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            });
+            enc.resolve_query_set(q, 0..n as u32, &resolve, 0);
+            enc.copy_buffer_to_buffer(&resolve, 0, &read, 0, 8 * n);
+            read
+        });
+        self.gpu.queue.submit([enc.finish()]);
+        let read = |buf: &wgpu::Buffer| -> Result<Vec<u8>, String> {
+            let (tx, rx) = std::sync::mpsc::channel();
+            buf.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+                let _ = tx.send(r);
+            });
+            dev.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| format!("GPU wait failed: {e}"))?;
+            rx.recv().map_err(|e| format!("readback lost: {e}"))?.map_err(|e| format!("readback failed: {e}"))?;
+            let v = buf.slice(..).get_mapped_range().map_err(|e| format!("readback map failed: {e:?}"))?.to_vec();
+            buf.unmap();
+            Ok(v)
+        };
+        let mut data: Vec<Vec<[f32; 3]>> = vec![];
+        for s in &staging {
+            let bytes = read(s)?;
+            let f: &[f32] = bytemuck::cast_slice(&bytes);
+            data.push(f.chunks_exact(4).map(|c| [c[0], c[1], c[2]]).collect());
+        }
+        let mut times = vec![];
+        let mut gpu_s = None;
+        if let Some(rb) = &ts {
+            let bytes = read(rb)?;
+            let t: &[u64] = bytemuck::cast_slice(&bytes);
+            let period = self.gpu.queue.get_timestamp_period() as f64;
+            let mut total = 0.0;
+            for (i, p) in passes.iter().enumerate() {
+                let ms = t[2 * i + 1].saturating_sub(t[2 * i]) as f64 * period * 1e-6;
+                total += ms;
+                times.push(PassTime { label: p.label.clone(), gpu_ms: Some(ms) });
+            }
+            gpu_s = Some(total * 1e-3);
+        } else {
+            times = passes.iter().map(|p| PassTime { label: p.label.clone(), gpu_ms: None }).collect();
+        }
+        let mut data = data.into_iter();
+        let cube = cube.map(|(size, map)| CubeChain { size, map, levels: (0..map.levels).map(|_| data.next().unwrap_or_default()).collect() });
+        let volume = volume.map(|(size, map)| Volume { size, map, data: data.next().unwrap_or_default() });
+        Ok(GpuBaked { cube, volume, passes: times, wall_s: t0.elapsed().as_secs_f64(), gpu_s })
+    }
+}

@@ -1,0 +1,299 @@
+// The bake's filter on the GPU: the pyramid (solid-angle-weighted 2×2
+// means, power centroids) and S(d, s) over the truncated lobe evaluated at
+// every cube texel / volume voxel centre — msenv_core::filter::eval_level
+// and pyramid::Level::downsample, line for line, in f32.
+//
+// All pyramid levels live in one buffer `tex`; `levels[k]` says where.
+// Per level: planes r, g, b (n = w·h each) at `rgb`, centroid planes x, y, z
+// at `cen` (none at level 0: NO_CEN), and per-row (cos θ, sin θ, ΔΩ) at
+// `rows` in `rowtab`, per-column (cos φ, sin φ) at `cols` in `coltab`.
+
+const PI: f32 = 3.14159265358979;
+const NO_CEN: u32 = 0xffffffffu;
+
+struct LevelInfo {
+    width: u32,
+    height: u32,
+    rgb: u32,
+    cen: u32,
+    rows: u32,
+    cols: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+struct Params {
+    // 0: cube level, 1: volume, 2: downsample
+    mode: u32,
+    // cube: face size n; volume: side N; downsample: target level
+    size: u32,
+    // cube: the pyramid level read; volume: number of pyramid levels
+    level: u32,
+    // volume: 0 = sqrt radius map, 1 = log
+    radius_kind: u32,
+    // cube: s; volume: s_max
+    s: f32,
+    // cube: x_min; volume: ε (energy dropped)
+    x_min: f32,
+    // volume: ρ_min
+    rho_min: f32,
+    // volume: texels per σ
+    texels_per_sigma: f32,
+    // volume: voxels farther than this from the centre stay 0
+    reach: f32,
+    // threads per row of the dispatch grid (2-D dispatch for big volumes)
+    row_threads: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+@group(0) @binding(0) var<storage, read_write> tex: array<f32>;
+@group(0) @binding(1) var<storage, read> levels: array<LevelInfo>;
+@group(0) @binding(2) var<storage, read> rowtab: array<f32>;
+@group(0) @binding(3) var<storage, read> coltab: array<f32>;
+@group(0) @binding(4) var<storage, read_write> out: array<vec4<f32>>;
+@group(0) @binding(5) var<uniform> P: Params;
+
+fn luminance(c: vec3<f32>) -> f32 {
+    return 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z;
+}
+
+fn texel_dir(l: LevelInfo, x: u32, y: u32) -> vec3<f32> {
+    let ct = rowtab[l.rows + 3u * y];
+    let st = rowtab[l.rows + 3u * y + 1u];
+    let cp = coltab[l.cols + 2u * x];
+    let sp = coltab[l.cols + 2u * x + 1u];
+    return vec3<f32>(st * sp, ct, -st * cp);
+}
+
+fn weigh_dir(l: LevelInfo, x: u32, y: u32) -> vec3<f32> {
+    if (l.cen == NO_CEN) {
+        return texel_dir(l, x, y);
+    }
+    let n = l.width * l.height;
+    let i = y * l.width + x;
+    return vec3<f32>(tex[l.cen + i], tex[l.cen + n + i], tex[l.cen + 2u * n + i]);
+}
+
+fn texel(l: LevelInfo, i: u32) -> vec3<f32> {
+    let n = l.width * l.height;
+    return vec3<f32>(tex[l.rgb + i], tex[l.rgb + n + i], tex[l.rgb + 2u * n + i]);
+}
+
+// ln(1 − q) for 0 ≤ q ≤ 0.1 (lobe::ln_one_minus).
+fn ln_one_minus(q: f32) -> f32 {
+    return -q * (1.0 + q * (0.5 + q * (1.0 / 3.0 + q * (0.25 + q * 0.2))));
+}
+
+fn rem_euclid(a: i32, w: i32) -> i32 {
+    let r = a % w;
+    return select(r, r + w, r < 0);
+}
+
+// S(d, s) from level `li` over the cap d·ω ≥ x_min (filter::eval_level).
+fn eval_level(li: u32, d: vec3<f32>, s: f32, x_min: f32) -> vec3<f32> {
+    let l = levels[li];
+    let w = l.width;
+    let h = l.height;
+    let ct = clamp(d.y, -1.0, 1.0);
+    let st = sqrt(max(1.0 - ct * ct, 0.0));
+    var cpd = 1.0;
+    var spd = 0.0;
+    if (st > 1e-7) {
+        cpd = -d.z / st;
+        spd = d.x / st;
+    }
+    let phi_d = atan2(spd, cpd);
+    let theta_d = acos(ct);
+    let theta_c = acos(clamp(x_min, -1.0, 1.0));
+    // cap_rows
+    let hf = f32(h);
+    let r0 = u32(max(i32(ceil((theta_d - theta_c) * hf / PI - 0.5)) - 1, 0));
+    let r1 = u32(min(max(i32(floor((theta_d + theta_c) * hf / PI - 0.5)) + 1, 0), i32(h) - 1));
+    let centroid = l.cen != NO_CEN;
+    let q_max = 1.0 - x_min;
+    let near = q_max <= 0.1;
+    let n = w * h;
+    var acc = vec4<f32>(0.0);
+    for (var row = r0; row <= r1; row = row + 1u) {
+        let a = ct * rowtab[l.rows + 3u * row];
+        let b = st * rowtab[l.rows + 3u * row + 1u];
+        var lo = 0;
+        var hi = i32(w) - 1;
+        if (b <= 1e-7) {
+            if (a < x_min) {
+                continue;
+            }
+        } else {
+            let t = (x_min - a) / b;
+            if (t > 1.0) {
+                continue;
+            }
+            if (t > -1.0) {
+                let dphi = acos(t);
+                let wf = f32(w);
+                let c_lo = i32(ceil(((phi_d - dphi) / (2.0 * PI) + 0.5) * wf - 0.5)) - 1;
+                let c_hi = i32(floor(((phi_d + dphi) / (2.0 * PI) + 0.5) * wf - 0.5)) + 1;
+                if (c_hi - c_lo + 1 < i32(w)) {
+                    lo = c_lo;
+                    hi = c_hi;
+                }
+            }
+        }
+        let one_a = 1.0 - a;
+        let bc = b * cpd;
+        let bs = b * spd;
+        let base = row * w;
+        var racc = vec4<f32>(0.0);
+        for (var k = lo; k <= hi; k = k + 1) {
+            let col = u32(rem_euclid(k, i32(w)));
+            let i = base + col;
+            var q: f32;
+            if (centroid) {
+                q = 1.0 - (d.x * tex[l.cen + i] + d.y * tex[l.cen + n + i] + d.z * tex[l.cen + 2u * n + i]);
+            } else {
+                q = one_a - bc * coltab[l.cols + 2u * col] - bs * coltab[l.cols + 2u * col + 1u];
+            }
+            if (q < q_max) {
+                var ln: f32;
+                if (near) {
+                    ln = ln_one_minus(q);
+                } else {
+                    ln = log(1.0 - q);
+                }
+                let wt = exp(s * ln);
+                racc = racc + wt * vec4<f32>(tex[l.rgb + i], tex[l.rgb + n + i], tex[l.rgb + 2u * n + i], 1.0);
+            }
+        }
+        acc = acc + racc * rowtab[l.rows + 3u * row + 2u];
+    }
+    if (acc.w <= 0.0) {
+        // No texel centre in the cap: the nearest texel.
+        let u = atan2(d.x, -d.z) / (2.0 * PI) + 0.5;
+        let v = theta_d / PI;
+        let x = min(u32(max(u * f32(w), 0.0)), w - 1u);
+        let y = min(u32(max(v * f32(h), 0.0)), h - 1u);
+        return texel(l, y * w + x);
+    }
+    return acc.xyz / acc.w;
+}
+
+// Vulkan / KTX2 face frames (dir::face_frame): N, T (columns), B (rows).
+fn cube_dir(f: u32, i: u32, j: u32, n: u32) -> vec3<f32> {
+    let a = 2.0 * (f32(i) + 0.5) / f32(n) - 1.0;
+    let b = 2.0 * (f32(j) + 0.5) / f32(n) - 1.0;
+    var p: vec3<f32>;
+    switch f {
+        case 0u: { p = vec3<f32>(1.0, -b, -a); }
+        case 1u: { p = vec3<f32>(-1.0, -b, a); }
+        case 2u: { p = vec3<f32>(a, 1.0, b); }
+        case 3u: { p = vec3<f32>(a, -1.0, -b); }
+        case 4u: { p = vec3<f32>(a, -b, 1.0); }
+        default: { p = vec3<f32>(-a, -b, -1.0); }
+    }
+    return normalize(p);
+}
+
+fn thread_index(gid: vec3<u32>) -> u32 {
+    return gid.x + gid.y * P.row_threads;
+}
+
+@compute @workgroup_size(64)
+fn bake_cube(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let idx = thread_index(gid);
+    let n = P.size;
+    if (idx >= 6u * n * n) {
+        return;
+    }
+    let f = idx / (n * n);
+    let j = (idx / n) % n;
+    let i = idx % n;
+    out[idx] = vec4<f32>(eval_level(P.level, cube_dir(f, i, j, n), P.s, P.x_min), 1.0);
+}
+
+// RadiusMap::shininess
+fn radius_shininess(rho: f32) -> f32 {
+    let g = clamp((rho - P.rho_min) / (1.0 - P.rho_min), 0.0, 1.0);
+    if (P.radius_kind == 0u) {
+        let r = 1.0 + g * (sqrt(P.s) - 1.0);
+        return r * r;
+    }
+    return exp(g * log(P.s));
+}
+
+// Filter::level_for: the coarsest level with π/H ≤ σ/k.
+fn level_for(s: f32) -> u32 {
+    let h_max = min(1.0 / sqrt(max(s, 1e-9)), 1.0) / P.texels_per_sigma;
+    var best = 0u;
+    for (var i = 0u; i < P.level; i = i + 1u) {
+        if (PI / f32(levels[i].height) <= h_max) {
+            best = i;
+        }
+    }
+    return best;
+}
+
+@compute @workgroup_size(64)
+fn bake_volume(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let idx = thread_index(gid);
+    let n = P.size;
+    if (idx >= n * n * n) {
+        return;
+    }
+    let i = idx % n;
+    let j = (idx / n) % n;
+    let k = idx / (n * n);
+    let c = 2.0 * (vec3<f32>(f32(i), f32(j), f32(k)) + 0.5) / f32(n) - 1.0;
+    let r = length(c);
+    if (r > P.reach) {
+        out[idx] = vec4<f32>(0.0);
+        return;
+    }
+    var d = vec3<f32>(0.0, 1.0, 0.0);
+    if (r > 1e-7) {
+        d = c / r;
+    }
+    let s = radius_shininess(r);
+    let x_min = exp(log(P.x_min) / (s + 1.0));
+    out[idx] = vec4<f32>(eval_level(level_for(s), d, s, x_min), 1.0);
+}
+
+// Pyramid::downsample into level P.size from level P.size − 1.
+@compute @workgroup_size(64)
+fn downsample(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let idx = thread_index(gid);
+    let dst = levels[P.size];
+    let src = levels[P.size - 1u];
+    let n2 = dst.width * dst.height;
+    if (idx >= n2) {
+        return;
+    }
+    let x = idx % dst.width;
+    let y = idx / dst.width;
+    let w = src.width;
+    let wa = rowtab[src.rows + 3u * (2u * y) + 2u];
+    let wb = rowtab[src.rows + 3u * (2u * y + 1u) + 2u];
+    let na = wa / (2.0 * (wa + wb));
+    let nb = wb / (2.0 * (wa + wb));
+    let i00 = (2u * y) * w + 2u * x;
+    let i10 = (2u * y + 1u) * w + 2u * x;
+    let c00 = texel(src, i00);
+    let c01 = texel(src, i00 + 1u);
+    let c10 = texel(src, i10);
+    let c11 = texel(src, i10 + 1u);
+    let c = na * (c00 + c01) + nb * (c10 + c11);
+    tex[dst.rgb + idx] = c.x;
+    tex[dst.rgb + n2 + idx] = c.y;
+    tex[dst.rgb + 2u * n2 + idx] = c.z;
+    var m = luminance(c00) * wa * weigh_dir(src, 2u * x, 2u * y)
+        + luminance(c01) * wa * weigh_dir(src, 2u * x + 1u, 2u * y)
+        + luminance(c10) * wb * weigh_dir(src, 2u * x, 2u * y + 1u)
+        + luminance(c11) * wb * weigh_dir(src, 2u * x + 1u, 2u * y + 1u);
+    var dir = texel_dir(dst, x, y);
+    if (dot(m, m) > 0.0) {
+        dir = normalize(m);
+    }
+    tex[dst.cen + idx] = dir.x;
+    tex[dst.cen + n2 + idx] = dir.y;
+    tex[dst.cen + 2u * n2 + idx] = dir.z;
+}
