@@ -183,7 +183,7 @@ impl<'g> GpuBaker<'g> {
             }
             infos.push(LevelInfo { width: w as u32, height: h as u32, rgb: rgb as u32, cen: cen as u32, rows: rows as u32, cols: cols as u32, _pad: [0; 2] });
         }
-        let limit = (self.gpu.limits.max_storage_buffer_binding_size as u64).min(self.gpu.limits.max_buffer_size);
+        let limit = self.gpu.limits.max_storage_buffer_binding_size.min(self.gpu.limits.max_buffer_size);
         let tex_bytes = (texels * 4) as u64;
         let vol_bytes = volume.map_or(0, |(n, _)| (n * n * n * 16) as u64);
         let cube_bytes = cube.map_or(0, |(n, _)| (6 * n * n * 16) as u64);
@@ -219,9 +219,9 @@ impl<'g> GpuBaker<'g> {
             out: Option<usize>,
         }
         let mut passes: Vec<Pass> = vec![];
-        for k in 1..sizes.len() {
-            let n = (sizes[k].0 * sizes[k].1) as u32;
-            passes.push(Pass { label: format!("pyramid level {k} {}×{}", sizes[k].0, sizes[k].1), params: Params { mode: 2, size: k as u32, ..Default::default() }, threads: n, kind: 2, out: None });
+        for (k, &(w, h)) in sizes.iter().enumerate().skip(1) {
+            let n = (w * h) as u32;
+            passes.push(Pass { label: format!("pyramid level {k} {w}×{h}"), params: Params { mode: 2, size: k as u32, ..Default::default() }, threads: n, kind: 2, out: None });
         }
         let mut outs: Vec<(wgpu::Buffer, usize)> = vec![];
         let mut make_out = |label: &str, count: usize| -> usize {
