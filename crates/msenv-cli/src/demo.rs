@@ -95,13 +95,20 @@ fn by_ndotv(a: &Image, b: &Image, g: &GBuffer, e: f64, bins: &[f64]) -> Vec<(usi
         .collect()
 }
 
+/// Writes the embedded demo assets (sunset, bunny, shininess texture, the
+/// bunny scene, their licences) into `dir`; returns the scene's path.
+pub fn write_assets(dir: &Path) -> Result<PathBuf> {
+    std::fs::create_dir_all(dir.join("scenes")).with_context(|| format!("{}: cannot create", dir.display()))?;
+    for (name, bytes) in ASSETS {
+        msenv_io::save::atomic_write(&dir.join(name), bytes)?;
+    }
+    Ok(dir.join("scenes/bunny.toml"))
+}
+
 pub fn run(a: Args) -> Result<()> {
     let dir = &a.out;
     let assets = dir.join("assets");
-    std::fs::create_dir_all(assets.join("scenes")).with_context(|| format!("{}: cannot create", dir.display()))?;
-    for (name, bytes) in ASSETS {
-        msenv_io::save::atomic_write(&assets.join(name), bytes)?;
-    }
+    write_assets(&assets)?;
     let t_all = Instant::now();
     let sa = SceneArgs { scene: assets.join("scenes/bunny.toml"), width: Some(a.width), height: Some(a.height), exposure: None };
     let mut l = scene_env::load_scene(&sa)?;

@@ -11,6 +11,7 @@ mod reference;
 mod render;
 mod scene_env;
 mod seq;
+mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -33,6 +34,8 @@ enum Cmd {
     BakeSeq(seq::BakeSeqArgs),
     /// Make a dynamic test sequence from a still panorama: rotation, a moving light, exposure drift.
     SynthSeq(seq::SynthSeqArgs),
+    /// The real-time viewer: orbit, environment, material, layout and quality controls; sequences.
+    View(view::Args),
     /// Evaluate a map (or the exact reference) for given directions and shininess.
     Probe(probe::Args),
     /// Describe an environment image or a KTX2 map.
@@ -58,6 +61,7 @@ fn main() {
         Cmd::Bake(a) => bake::run(a),
         Cmd::BakeSeq(a) => seq::run_bake_seq(a),
         Cmd::SynthSeq(a) => seq::run_synth_seq(a),
+        Cmd::View(a) => view::run(a),
         Cmd::Probe(a) => probe::run(a),
         Cmd::Info(a) => info::run(a),
         Cmd::Bench(a) => bench::run(a),

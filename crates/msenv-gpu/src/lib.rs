@@ -9,6 +9,9 @@
 //! times whole frames on the GPU queue.
 
 pub mod bake;
+pub mod display;
+
+pub use wgpu;
 
 use bytemuck::{Pod, Zeroable};
 use msenv_core::image::Image;
@@ -47,6 +50,20 @@ impl Gpu {
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("msenv"),
             // GPU timestamps for the bake's passes, where the adapter has them.
+            required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
+            required_limits: limits.clone(),
+            ..Default::default()
+        }))
+        .map_err(|e| format!("cannot open the GPU device: {e}"))?;
+        Ok(Gpu { device, queue, info: adapter.get_info(), limits })
+    }
+
+    /// A device on a given adapter (the viewer picks one that can present
+    /// to its window).
+    pub fn from_adapter(adapter: &wgpu::Adapter) -> Result<Gpu, String> {
+        let limits = adapter.limits();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("msenv"),
             required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
             required_limits: limits.clone(),
             ..Default::default()
@@ -112,6 +129,7 @@ struct GpuObject {
     indices: wgpu::Buffer,
     count: u32,
     bind: wgpu::BindGroup,
+    material: wgpu::Buffer,
 }
 
 /// A scene and a map uploaded to the GPU, ready to draw frames.
@@ -121,13 +139,218 @@ pub struct Renderer<'g> {
     height: u32,
     samples: u32,
     objects: Vec<GpuObject>,
+    globals: Globals,
+    globals_buf: wgpu::Buffer,
+    globals_layout: wgpu::BindGroupLayout,
     globals_bind: wgpu::BindGroup,
+    sampler: wgpu::Sampler,
+    /// The map's volume view, cube view and the lat-long background view.
+    views: [wgpu::TextureView; 3],
     background: wgpu::RenderPipeline,
     object_pipeline: wgpu::RenderPipeline,
+    targets: Targets,
+}
+
+/// The render targets, recreated on resize.
+struct Targets {
     color: wgpu::TextureView,
     resolve: Option<wgpu::Texture>,
     color_tex: wgpu::Texture,
     depth: wgpu::TextureView,
+}
+
+impl Targets {
+    fn new(dev: &wgpu::Device, w: u32, h: u32, samples: u32) -> Targets {
+        let extent = wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 };
+        let sampled = wgpu::TextureUsages::COPY_SRC | wgpu::TextureUsages::TEXTURE_BINDING;
+        let color_tex = dev.create_texture(&wgpu::TextureDescriptor {
+            label: Some("target: colour"),
+            size: extent,
+            mip_level_count: 1,
+            sample_count: samples,
+            dimension: wgpu::TextureDimension::D2,
+            format: COLOR_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | if samples == 1 { sampled } else { wgpu::TextureUsages::empty() },
+            view_formats: &[],
+        });
+        let resolve = (samples > 1).then(|| {
+            dev.create_texture(&wgpu::TextureDescriptor {
+                label: Some("target: resolved colour"),
+                size: extent,
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: COLOR_FORMAT,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | sampled,
+                view_formats: &[],
+            })
+        });
+        let depth = dev
+            .create_texture(&wgpu::TextureDescriptor {
+                label: Some("target: depth"),
+                size: extent,
+                mip_level_count: 1,
+                sample_count: samples,
+                dimension: wgpu::TextureDimension::D2,
+                format: DEPTH_FORMAT,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                view_formats: &[],
+            })
+            .create_view(&Default::default());
+        let color = color_tex.create_view(&Default::default());
+        Targets { color, resolve, color_tex, depth }
+    }
+
+    /// The single-sample linear colour the frame ends in.
+    fn output(&self) -> &wgpu::Texture {
+        self.resolve.as_ref().unwrap_or(&self.color_tex)
+    }
+}
+
+/// The camera part of the globals.
+fn view_globals(scene: &Scene, g: &mut Globals) {
+    let cam = &scene.camera;
+    let (r, u, f) = cam.basis();
+    let (ray_right, ray_up) = match cam.projection {
+        msenv_core::render::scene::Projection::Perspective { fov_y_deg } => {
+            let t = (0.5 * fov_y_deg.to_radians()).tan();
+            (r * t * cam.aspect(), u * t)
+        }
+        _ => (r, u),
+    };
+    let rot = scene.env_from_world();
+    g.env_rot = [
+        [rot.x_axis.x as f32, rot.x_axis.y as f32, rot.x_axis.z as f32, 0.0],
+        [rot.y_axis.x as f32, rot.y_axis.y as f32, rot.y_axis.z as f32, 0.0],
+        [rot.z_axis.x as f32, rot.z_axis.y as f32, rot.z_axis.z as f32, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+    ];
+    g.view_proj = scene.view_proj().to_cols_array_2d();
+    g.eye = [cam.position.x, cam.position.y, cam.position.z, if cam.is_orthographic() { 1.0 } else { 0.0 }];
+    g.forward = f.extend(0.0).to_array();
+    g.ray_right = ray_right.extend(0.0).to_array();
+    g.ray_up = ray_up.extend(0.0).to_array();
+    g.viewport = [cam.width as f32, cam.height as f32, 0.0, 0.0];
+}
+
+/// The map's textures: (volume view, cube view, layout code, map params, radius kind).
+fn map_textures(gpu: &Gpu, map: MapRef) -> (wgpu::TextureView, wgpu::TextureView, u32, [f32; 4], u32) {
+    let dev = &gpu.device;
+    let dummy3 = |dev: &wgpu::Device| {
+        dev.create_texture_with_data(
+            &gpu.queue,
+            &wgpu::TextureDescriptor {
+                label: Some("map: unused volume"),
+                size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D3,
+                format: wgpu::TextureFormat::Rgba16Float,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            },
+            wgpu::util::TextureDataOrder::LayerMajor,
+            &f16_rgba(&[[0.0; 3]]),
+        )
+    };
+    let cube_tex = |dev: &wgpu::Device, size: u32, levels: &[Vec<[f32; 3]>], label: &str| {
+        let mut bytes = vec![];
+        // MipMajor order: level 0 all faces, level 1 all faces, …
+        for lv in levels {
+            bytes.extend(f16_rgba(lv));
+        }
+        dev.create_texture_with_data(
+            &gpu.queue,
+            &wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 6 },
+                mip_level_count: levels.len() as u32,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::Rgba16Float,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            },
+            wgpu::util::TextureDataOrder::MipMajor,
+            &bytes,
+        )
+    };
+    let cube_view = |t: &wgpu::Texture| {
+        t.create_view(&wgpu::TextureViewDescriptor { label: Some("map: cube view"), dimension: Some(wgpu::TextureViewDimension::Cube), ..Default::default() })
+    };
+    match map {
+        MapRef::Volume(v) => {
+            let n = v.size as u32;
+            let t = dev.create_texture_with_data(
+                &gpu.queue,
+                &wgpu::TextureDescriptor {
+                    label: Some("map: volume"),
+                    size: wgpu::Extent3d { width: n, height: n, depth_or_array_layers: n },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D3,
+                    format: wgpu::TextureFormat::Rgba16Float,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                },
+                wgpu::util::TextureDataOrder::LayerMajor,
+                &f16_rgba(&v.data),
+            );
+            let c = cube_tex(dev, 1, &[vec![[0.0; 3]; 6]], "map: unused cube");
+            let kind = match v.map.kind {
+                RadiusKind::Sqrt => 0,
+                RadiusKind::Log => 1,
+            };
+            (t.create_view(&Default::default()), cube_view(&c), 0u32, [v.map.s_max as f32, v.map.rho_min as f32, 0.0, 0.0], kind)
+        }
+        MapRef::Cube(c) => {
+            let t = cube_tex(dev, c.size as u32, &c.levels, "map: cube chain");
+            let d = dummy3(dev);
+            (d.create_view(&Default::default()), cube_view(&t), 1u32, [c.map.s_max as f32, c.map.ratio as f32, c.map.levels as f32, 0.0], 0)
+        }
+    }
+}
+
+fn float_texture(gpu: &Gpu, label: &str, im_w: usize, im_h: usize, data: &[[f32; 3]]) -> wgpu::TextureView {
+    gpu.device
+        .create_texture_with_data(
+            &gpu.queue,
+            &wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d { width: im_w as u32, height: im_h as u32, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::Rgba32Float,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            },
+            wgpu::util::TextureDataOrder::LayerMajor,
+            &f32_rgba(data),
+        )
+        .create_view(&Default::default())
+}
+
+/// The background's view, mode and shininess.
+fn background_view(gpu: &Gpu, background: BackgroundRef) -> (wgpu::TextureView, u32, f64) {
+    match background {
+        BackgroundRef::LatLong(im) => (float_texture(gpu, "background: lat-long", im.width, im.height, &im.data), 0u32, 0.0),
+        BackgroundRef::Map(s) => (float_texture(gpu, "background: unused", 1, 1, &[[0.0; 3]]), 1u32, s),
+    }
+}
+
+fn globals_bind_group(dev: &wgpu::Device, layout: &wgpu::BindGroupLayout, buf: &wgpu::Buffer, views: &[wgpu::TextureView; 3], sampler: &wgpu::Sampler) -> wgpu::BindGroup {
+    dev.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("bind: globals + map"),
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry { binding: 0, resource: buf.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&views[0]) },
+            wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&views[1]) },
+            wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::Sampler(sampler) },
+            wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(&views[2]) },
+        ],
+    })
 }
 
 /// RGB → RGBA (alpha 1) texel bytes, each channel written by `put`.
@@ -170,103 +393,9 @@ impl<'g> Renderer<'g> {
         let samples = if samples >= 4 { 4 } else { 1 };
 
         // Map textures (f16: filterable on every device).
-        let (vol_view, cube_view, mode_x, map_params, rho_kind) = {
-            let dummy3 = |dev: &wgpu::Device| {
-                dev.create_texture_with_data(
-                    &gpu.queue,
-                    &wgpu::TextureDescriptor {
-                        label: Some("map: unused volume"),
-                        size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
-                        mip_level_count: 1,
-                        sample_count: 1,
-                        dimension: wgpu::TextureDimension::D3,
-                        format: wgpu::TextureFormat::Rgba16Float,
-                        usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                        view_formats: &[],
-                    },
-                    wgpu::util::TextureDataOrder::LayerMajor,
-                    &f16_rgba(&[[0.0; 3]]),
-                )
-            };
-            let cube_tex = |dev: &wgpu::Device, size: u32, levels: &[Vec<[f32; 3]>], label: &str| {
-                let mut bytes = vec![];
-                // MipMajor order: level 0 all faces, level 1 all faces, …
-                for lv in levels {
-                    bytes.extend(f16_rgba(lv));
-                }
-                dev.create_texture_with_data(
-                    &gpu.queue,
-                    &wgpu::TextureDescriptor {
-                        label: Some(label),
-                        size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 6 },
-                        mip_level_count: levels.len() as u32,
-                        sample_count: 1,
-                        dimension: wgpu::TextureDimension::D2,
-                        format: wgpu::TextureFormat::Rgba16Float,
-                        usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                        view_formats: &[],
-                    },
-                    wgpu::util::TextureDataOrder::MipMajor,
-                    &bytes,
-                )
-            };
-            let cube_view = |t: &wgpu::Texture| {
-                t.create_view(&wgpu::TextureViewDescriptor { label: Some("map: cube view"), dimension: Some(wgpu::TextureViewDimension::Cube), ..Default::default() })
-            };
-            match map {
-                MapRef::Volume(v) => {
-                    let n = v.size as u32;
-                    let t = dev.create_texture_with_data(
-                        &gpu.queue,
-                        &wgpu::TextureDescriptor {
-                            label: Some("map: volume"),
-                            size: wgpu::Extent3d { width: n, height: n, depth_or_array_layers: n },
-                            mip_level_count: 1,
-                            sample_count: 1,
-                            dimension: wgpu::TextureDimension::D3,
-                            format: wgpu::TextureFormat::Rgba16Float,
-                            usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                            view_formats: &[],
-                        },
-                        wgpu::util::TextureDataOrder::LayerMajor,
-                        &f16_rgba(&v.data),
-                    );
-                    let c = cube_tex(dev, 1, &[vec![[0.0; 3]; 6]], "map: unused cube");
-                    let kind = match v.map.kind {
-                        RadiusKind::Sqrt => 0,
-                        RadiusKind::Log => 1,
-                    };
-                    (t.create_view(&Default::default()), cube_view(&c), 0u32, [v.map.s_max as f32, v.map.rho_min as f32, 0.0, 0.0], kind)
-                }
-                MapRef::Cube(c) => {
-                    let t = cube_tex(dev, c.size as u32, &c.levels, "map: cube chain");
-                    let d = dummy3(dev);
-                    (d.create_view(&Default::default()), cube_view(&t), 1u32, [c.map.s_max as f32, c.map.ratio as f32, c.map.levels as f32, 0.0], 0)
-                }
-            }
-        };
-        let float_tex = |label: &str, im_w: usize, im_h: usize, data: &[[f32; 3]]| {
-            dev.create_texture_with_data(
-                &gpu.queue,
-                &wgpu::TextureDescriptor {
-                    label: Some(label),
-                    size: wgpu::Extent3d { width: im_w as u32, height: im_h as u32, depth_or_array_layers: 1 },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format: wgpu::TextureFormat::Rgba32Float,
-                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                    view_formats: &[],
-                },
-                wgpu::util::TextureDataOrder::LayerMajor,
-                &f32_rgba(data),
-            )
-            .create_view(&Default::default())
-        };
-        let (latlong_view, bg_mode, bg_s) = match background {
-            BackgroundRef::LatLong(im) => (float_tex("background: lat-long", im.width, im.height, &im.data), 0u32, 0.0),
-            BackgroundRef::Map(s) => (float_tex("background: unused", 1, 1, &[[0.0; 3]]), 1u32, s),
-        };
+        let (vol_view, cube_view, mode_x, map_params, rho_kind) = map_textures(gpu, map);
+        let float_tex = |label: &str, im_w: usize, im_h: usize, data: &[[f32; 3]]| float_texture(gpu, label, im_w, im_h, data);
+        let (latlong_view, bg_mode, bg_s) = background_view(gpu, background);
         // The background's shininess when it reads the map (g.map.w).
         let mut map_params = map_params;
         map_params[3] = bg_s as f32;
@@ -282,36 +411,14 @@ impl<'g> Renderer<'g> {
             ..Default::default()
         });
 
-        let (r, u, f) = cam.basis();
-        let (ray_right, ray_up) = match cam.projection {
-            msenv_core::render::scene::Projection::Perspective { fov_y_deg } => {
-                let t = (0.5 * fov_y_deg.to_radians()).tan();
-                (r * t * cam.aspect(), u * t)
-            }
-            _ => (r, u),
-        };
-        let rot = scene.env_from_world();
-        let rot4 = [
-            [rot.x_axis.x as f32, rot.x_axis.y as f32, rot.x_axis.z as f32, 0.0],
-            [rot.y_axis.x as f32, rot.y_axis.y as f32, rot.y_axis.z as f32, 0.0],
-            [rot.z_axis.x as f32, rot.z_axis.y as f32, rot.z_axis.z as f32, 0.0],
-            [0.0, 0.0, 0.0, 1.0],
-        ];
-        let globals = Globals {
-            view_proj: scene.view_proj().to_cols_array_2d(),
-            env_rot: rot4,
-            eye: [cam.position.x, cam.position.y, cam.position.z, if cam.is_orthographic() { 1.0 } else { 0.0 }],
-            forward: f.extend(0.0).to_array(),
-            ray_right: ray_right.extend(0.0).to_array(),
-            ray_up: ray_up.extend(0.0).to_array(),
-            viewport: [w as f32, h as f32, 0.0, 0.0],
-            mode: [mode_x, rho_kind, model.code(), bg_mode],
-            map: map_params,
-        };
+        let mut globals = Globals::zeroed();
+        view_globals(scene, &mut globals);
+        globals.mode = [mode_x, rho_kind, model.code(), bg_mode];
+        globals.map = map_params;
         let globals_buf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("globals"),
             contents: bytemuck::bytes_of(&globals),
-            usage: wgpu::BufferUsages::UNIFORM,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
 
         let shader = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -358,17 +465,8 @@ impl<'g> Renderer<'g> {
                 tex_entry(3, wgpu::TextureViewDimension::D2, false),
             ],
         });
-        let globals_bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("bind: globals + map"),
-            layout: &layout0,
-            entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: globals_buf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&vol_view) },
-                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&cube_view) },
-                wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::Sampler(&sampler) },
-                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(&latlong_view) },
-            ],
-        });
+        let views = [vol_view, cube_view, latlong_view];
+        let globals_bind = globals_bind_group(dev, &layout0, &globals_buf, &views, &sampler);
 
         let mut objects = vec![];
         for (oi, o) in scene.objects.iter().enumerate() {
@@ -398,7 +496,7 @@ impl<'g> Renderer<'g> {
             let mbuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(&format!("object {oi}: material")),
                 contents: bytemuck::bytes_of(&mu),
-                usage: wgpu::BufferUsages::UNIFORM,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             });
             let kd_v = float_tex(&format!("object {oi}: kd texture"), kd_t.width, kd_t.height, &kd_t.data);
             let ks_v = float_tex(&format!("object {oi}: ks texture"), ks_t.width, ks_t.height, &ks_t.data);
@@ -413,7 +511,7 @@ impl<'g> Renderer<'g> {
                     wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(&s_v) },
                 ],
             });
-            objects.push(GpuObject { vertices, indices, count: idx.len() as u32, bind });
+            objects.push(GpuObject { vertices, indices, count: idx.len() as u32, bind, material: mbuf });
         }
 
         let pl_bg = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -472,57 +570,93 @@ impl<'g> Renderer<'g> {
             cache: None,
         });
 
-        let extent = wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 };
-        let color_tex = dev.create_texture(&wgpu::TextureDescriptor {
-            label: Some("target: colour"),
-            size: extent,
-            mip_level_count: 1,
-            sample_count: samples,
-            dimension: wgpu::TextureDimension::D2,
-            format: COLOR_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | if samples == 1 { wgpu::TextureUsages::COPY_SRC } else { wgpu::TextureUsages::empty() },
-            view_formats: &[],
-        });
-        let resolve = (samples > 1).then(|| {
-            dev.create_texture(&wgpu::TextureDescriptor {
-                label: Some("target: resolved colour"),
-                size: extent,
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: COLOR_FORMAT,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-                view_formats: &[],
-            })
-        });
-        let depth = dev
-            .create_texture(&wgpu::TextureDescriptor {
-                label: Some("target: depth"),
-                size: extent,
-                mip_level_count: 1,
-                sample_count: samples,
-                dimension: wgpu::TextureDimension::D2,
-                format: DEPTH_FORMAT,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-                view_formats: &[],
-            })
-            .create_view(&Default::default());
-        let color = color_tex.create_view(&Default::default());
-        Ok(Renderer { gpu, width: w, height: h, samples, objects, globals_bind, background, object_pipeline, color, resolve, color_tex, depth })
+        let targets = Targets::new(dev, w, h, samples);
+        Ok(Renderer {
+            gpu,
+            width: w,
+            height: h,
+            samples,
+            objects,
+            globals,
+            globals_buf,
+            globals_layout: layout0,
+            globals_bind,
+            sampler,
+            views,
+            background,
+            object_pipeline,
+            targets,
+        })
     }
 
-    fn encode_frame(&self, enc: &mut wgpu::CommandEncoder) {
-        let resolve_view = self.resolve.as_ref().map(|t| t.create_view(&Default::default()));
+    /// Moves the camera, the environment rotation (and the image size, which
+    /// recreates the targets) to the scene's.
+    pub fn set_view(&mut self, scene: &Scene) -> Result<(), String> {
+        let (w, h) = (scene.camera.width as u32, scene.camera.height as u32);
+        if w == 0 || h == 0 || w.max(h) > self.gpu.limits.max_texture_dimension_2d {
+            return Err(format!("image size {w}×{h} is outside this device's limits"));
+        }
+        if (w, h) != (self.width, self.height) {
+            self.targets = Targets::new(&self.gpu.device, w, h, self.samples);
+            (self.width, self.height) = (w, h);
+        }
+        view_globals(scene, &mut self.globals);
+        self.gpu.queue.write_buffer(&self.globals_buf, 0, bytemuck::bytes_of(&self.globals));
+        Ok(())
+    }
+
+    /// Rewrites the objects' material constants (kd, ks, shininess and which
+    /// of them come from textures). Textures are the ones uploaded at
+    /// creation: a material may switch between its texture and constants.
+    pub fn set_materials(&self, scene: &Scene) {
+        for (o, so) in self.objects.iter().zip(&scene.objects) {
+            let (mu, ..) = material_uniform(&so.material);
+            self.gpu.queue.write_buffer(&o.material, 0, bytemuck::bytes_of(&mu));
+        }
+    }
+
+    /// Replaces the multi-scale map (and the background, when given).
+    pub fn set_map(&mut self, map: MapRef, background: Option<BackgroundRef>) {
+        let (vol_view, cube_view, mode_x, mut map_params, rho_kind) = map_textures(self.gpu, map);
+        map_params[3] = self.globals.map[3];
+        let [_, _, bg_old] = std::mem::replace(&mut self.views, [vol_view, cube_view.clone(), cube_view]);
+        let mut bg_view = bg_old;
+        if let Some(bg) = background {
+            let (v, mode, s) = background_view(self.gpu, bg);
+            bg_view = v;
+            self.globals.mode[3] = mode;
+            map_params[3] = s as f32;
+        }
+        self.views[2] = bg_view;
+        self.globals.mode[0] = mode_x;
+        self.globals.mode[1] = rho_kind;
+        self.globals.map = map_params;
+        self.gpu.queue.write_buffer(&self.globals_buf, 0, bytemuck::bytes_of(&self.globals));
+        self.globals_bind = globals_bind_group(&self.gpu.device, &self.globals_layout, &self.globals_buf, &self.views, &self.sampler);
+    }
+
+    /// The frame's linear colour (single-sample, `COLOR_FORMAT`, sampleable).
+    pub fn output(&self) -> &wgpu::Texture {
+        self.targets.output()
+    }
+
+    pub fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+
+    /// Records one frame into `enc`.
+    pub fn encode_frame(&self, enc: &mut wgpu::CommandEncoder) {
+        let resolve_view = self.targets.resolve.as_ref().map(|t| t.create_view(&Default::default()));
         let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("pass: frame"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &self.color,
+                view: &self.targets.color,
                 depth_slice: None,
                 resolve_target: resolve_view.as_ref(),
                 ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
             })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &self.depth,
+                view: &self.targets.depth,
                 depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
                 stencil_ops: None,
             }),
@@ -559,7 +693,7 @@ impl<'g> Renderer<'g> {
         });
         let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("encoder: frame + readback") });
         self.encode_frame(&mut enc);
-        let src = self.resolve.as_ref().unwrap_or(&self.color_tex);
+        let src = self.targets.output();
         enc.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo { texture: src, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
             wgpu::TexelCopyBufferInfo { buffer: &buf, layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(self.height) } },
