@@ -1030,7 +1030,8 @@ impl Viewer {
                 let rgb = self.display.read_rgb8().map_err(|e| anyhow!(e))?;
                 let (w, h) = self.display.size();
                 msenv_io::save::write_png_rgb8(path, w as usize, h as usize, &rgb)?;
-                eprintln!("msenv: screenshot of frame {} ({w}×{h}) → {}", self.frames_drawn, path.display());
+                let seq = self.seq.as_ref().map(|s| format!(", sequence frame {}/{}", s.current + 1, s.frames.len())).unwrap_or_default();
+                eprintln!("msenv: screenshot of frame {} ({w}×{h}{seq}) → {}", self.frames_drawn, path.display());
                 return Ok(true);
             }
         }
