@@ -60,11 +60,30 @@ pub struct Args {
     /// Time this many frames after the render (GPU: back-to-back frames; CPU: repeated renders).
     #[arg(long, default_value_t = 0)]
     pub time_frames: usize,
+    /// Play a sequence: environment frames (a pattern such as
+    /// `frames/%04d.hdr`, a glob or a directory) in place of the scene's
+    /// environment, one image per frame; -o is then a pattern too
+    /// (`out/%04d.png` or `.exr`).
+    #[arg(long)]
+    pub sequence: Option<PathBuf>,
+    /// The sequence's maps, precomputed by `bake-seq` into this directory
+    /// (else each frame is baked live: on the GPU when there is a hardware one).
+    #[arg(long)]
+    pub maps: Option<PathBuf>,
+    /// The sequence's frame rate, to report playback against.
+    #[arg(long, default_value_t = 24.0)]
+    pub fps: f64,
 }
 
 pub fn run(a: Args) -> Result<()> {
     if a.samples != 1 && a.samples != 4 {
         bail!("--samples {}: must be 1 or 4", a.samples);
+    }
+    if a.sequence.is_some() {
+        return run_sequence(&a);
+    }
+    if a.maps.is_some() {
+        bail!("--maps goes with --sequence");
     }
     let l = scene_env::load_scene(&a.scene)?;
     let (map, _) = scene_env::map_for(&l, a.layout, a.eval)?;
@@ -124,6 +143,125 @@ pub fn run(a: Args) -> Result<()> {
         a.model,
         l.exposure,
         written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+    );
+    Ok(())
+}
+
+/// `render --sequence`: every frame's map (read from `--maps` or baked
+/// now), rendered and written; playback speed against `--fps`.
+fn run_sequence(a: &Args) -> Result<()> {
+    use crate::bake::{BakeDevice, Engine, Plan, bake_maps};
+    use crate::scene_env::Map;
+    use msenv_core::filter::Filter;
+    let spec = a.sequence.as_ref().unwrap();
+    let seq = msenv_io::seq::resolve(spec)?;
+    let pattern = msenv_io::seq::Pattern::parse(&a.out)
+        .ok_or_else(|| anyhow::anyhow!("{}: with --sequence the output is a pattern, e.g. out/%04d.png", a.out.display()))?;
+    if !(a.fps > 0.0 && a.fps.is_finite()) {
+        bail!("--fps {}: must be positive", a.fps);
+    }
+    let layout = if a.layout == LayoutArg::Cube { LayoutArg::Cube } else { LayoutArg::Volume };
+    let layout_name = scene_env::layout_name(layout);
+    // One exposure for the whole sequence (the scene's, else automatic from
+    // the scene's own environment): frames must not flicker.
+    let l = scene_env::load_scene(&a.scene)?;
+    let gpu = match a.device {
+        DeviceArg::Cpu => None,
+        DeviceArg::Gpu => Some(msenv_gpu::Gpu::new().map_err(|e| anyhow::anyhow!("--device gpu: {e}"))?),
+        DeviceArg::Auto => msenv_gpu::Gpu::new().ok(),
+    };
+    // Live bakes go to the GPU only where it is real hardware (lavapipe is
+    // slower than the CPU bake).
+    let bake_on_gpu = gpu.as_ref().is_some_and(|g| !g.is_software());
+    let mut plan = Plan::defaults(layout)?;
+    if bake_on_gpu {
+        plan.device = BakeDevice::Gpu;
+        plan.cube_eval = msenv_core::filter::Evaluation::TexelCentres;
+        plan.volume_eval = msenv_core::filter::Evaluation::TexelCentres;
+    } else {
+        let (ce, ve) = a.eval.evaluations();
+        plan.cube_eval = ce;
+        plan.volume_eval = ve;
+    }
+    let baker = if bake_on_gpu { Some(msenv_gpu::bake::GpuBaker::new(gpu.as_ref().unwrap()).map_err(|e| anyhow::anyhow!("GPU bake: {e}"))?) } else { None };
+    let mut renderer: Option<msenv_gpu::Renderer> = None;
+    let inputs: Vec<PathBuf> = seq.frames.iter().map(|f| f.path.clone()).collect();
+    let (mut t_map, mut t_render) = (0.0f64, 0.0f64);
+    let bar = crate::common::Bar::new(seq.frames.len() as u64, "frames");
+    for f in &seq.frames {
+        let t0 = Instant::now();
+        let (map, ll) = match &a.maps {
+            Some(dir) => {
+                let path = dir.join(format!("{:0w$}.{layout_name}.ktx2", f.number, w = seq.digits));
+                let (m, _) = msenv_io::ktx2::read_map(&path)?;
+                let m = match m {
+                    msenv_io::ktx2::Map::Cube(c) => Map::Cube(c),
+                    msenv_io::ktx2::Map::Volume(v) => Map::Volume(v),
+                };
+                (m, None)
+            }
+            None => {
+                let loaded = msenv_io::load::load_environment(std::slice::from_ref(&f.path), &Default::default())?;
+                let ll = loaded.env.to_latlong().into_owned();
+                let energy = Filter::energy_dropped_for(&ll, plan.quality.params());
+                let baked = match &baker {
+                    Some(b) => bake_maps(&Engine::Gpu(b, &ll), energy, &plan, "frame", (ll.width, ll.height), false)?,
+                    None => {
+                        let filter = Filter::new(&ll, plan.quality.params());
+                        bake_maps(&Engine::Cpu(&filter), energy, &plan, "frame", (ll.width, ll.height), false)?
+                    }
+                };
+                let m = match (baked.cube, baked.volume) {
+                    (Some(c), _) => Map::Cube(c.chain),
+                    (_, Some(v)) => Map::Volume(v.volume),
+                    _ => bail!("nothing baked"),
+                };
+                (m, Some(ll))
+            }
+        };
+        let t1 = Instant::now();
+        t_map += (t1 - t0).as_secs_f64();
+        let img = match &gpu {
+            Some(g) => {
+                let bg = match &ll {
+                    Some(im) => msenv_gpu::BackgroundRef::LatLong(im),
+                    None => msenv_gpu::BackgroundRef::Map(map.s_max()),
+                };
+                match renderer.as_mut() {
+                    Some(r) => r.set_map(map.gpu(), Some(bg)),
+                    None => renderer = Some(msenv_gpu::Renderer::new(g, &l.scene, map.gpu(), bg, a.samples, a.model.fast()).map_err(|e| anyhow::anyhow!("GPU: {e}"))?),
+                }
+                renderer.as_ref().unwrap().render().map_err(|e| anyhow::anyhow!("GPU: {e}"))?
+            }
+            None => {
+                let bg = match &ll {
+                    Some(im) => msenv_core::render::shade::Background::LatLong(im),
+                    None => msenv_core::render::shade::Background::Map(map.lookup(), map.s_max()),
+                };
+                render_cpu(&l.scene, map.lookup(), &bg, a.samples, a.model.fast())
+            }
+        };
+        t_render += t1.elapsed().as_secs_f64();
+        scene_env::write_outputs(&pattern.format(f.number), &img, l.exposure, &inputs)?;
+        bar.0.inc(1);
+    }
+    bar.finish();
+    let n = seq.frames.len() as f64;
+    let per_frame = (t_map + t_render) / n;
+    eprintln!(
+        "msenv: {} frames of {} ({}×{}, {layout_name} map {}, render on {}): {:.1} ms/frame {} + {:.1} ms render = {:.2} fps; the sequence runs at {} fps: {}",
+        seq.frames.len(),
+        seq.spec,
+        l.scene.camera.width,
+        l.scene.camera.height,
+        if a.maps.is_some() { "read from --maps" } else if bake_on_gpu { "baked on the GPU" } else { "baked on the CPU" },
+        gpu.as_ref().map_or_else(|| "the CPU".to_string(), |g| g.describe()),
+        t_map / n * 1e3,
+        if a.maps.is_some() { "read" } else { "bake" },
+        t_render / n * 1e3,
+        1.0 / per_frame,
+        a.fps,
+        if 1.0 / per_frame >= a.fps { "real time".to_string() } else { format!("{:.1}× slower than real time", per_frame * a.fps) }
     );
     Ok(())
 }

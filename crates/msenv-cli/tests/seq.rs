@@ -184,3 +184,28 @@ fn synth_seq_rejects_bad_arguments() {
     let o = msenv(&["bake-seq", tmp.path().join("none/%04d.exr").to_str().unwrap(), "-o", tmp.path().join("o").to_str().unwrap()]);
     assert!(!o.status.success() && stderr(&o).contains("none"), "{}", stderr(&o));
 }
+
+#[test]
+fn render_plays_a_sequence_live_and_from_baked_maps() {
+    let tmp = tempfile::tempdir().unwrap();
+    let pattern = synth(tmp.path());
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/bunny.toml");
+    let maps = tmp.path().join("maps");
+    assert!(bake_seq(&pattern, &maps, &["--layout", "cube"]).output().unwrap().status.success());
+    for (dir, extra) in [("live", vec![]), ("baked", vec!["--maps", maps.to_str().unwrap()])] {
+        let out = tmp.path().join(dir).join("%04d.png");
+        let mut args = vec!["render", scene.to_str().unwrap(), "--width", "64", "--height", "48", "--layout", "cube"];
+        args.extend(["--device", "cpu", "--sequence", pattern.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        args.extend(extra.iter().copied());
+        // The maps were baked with --cube-size 32: render reads what is there.
+        let o = msenv(&args);
+        assert!(o.status.success(), "{dir}: {}", stderr(&o));
+        assert!(stderr(&o).contains("fps"), "{}", stderr(&o));
+        let n = std::fs::read_dir(tmp.path().join(dir)).unwrap().count();
+        assert_eq!(n, FRAMES, "{dir}: {n} images");
+    }
+    let o = msenv(&["render", scene.to_str().unwrap(), "--sequence", pattern.to_str().unwrap(), "-o", tmp.path().join("one.png").to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("pattern"), "{}", stderr(&o));
+    let o = msenv(&["render", scene.to_str().unwrap(), "--maps", maps.to_str().unwrap(), "-o", tmp.path().join("one.png").to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("--sequence"), "{}", stderr(&o));
+}
