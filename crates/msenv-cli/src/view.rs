@@ -242,6 +242,8 @@ struct Viewer {
     frames_drawn: usize,
     fixed_size: Option<(usize, usize)>,
     device: BakeDevice,
+    /// Frames drawn while a bake was running, and the longest frame interval among them (ms).
+    during_bake: (usize, f64),
 }
 
 /// The inputs, sorted out.
@@ -532,6 +534,7 @@ impl Viewer {
             frames_drawn: 0,
             fixed_size: fixed,
             device,
+            during_bake: (0, 0.0),
         })
     }
 
@@ -934,6 +937,10 @@ impl Viewer {
     /// One frame; true when the viewer is done (a screenshot saved).
     fn frame(&mut self, a: &Args) -> Result<bool> {
         let now = Instant::now();
+        if self.baking.is_some() && self.frames_drawn > 0 {
+            let dt = (now - self.last_frame).as_secs_f64() * 1e3;
+            self.during_bake = (self.during_bake.0 + 1, self.during_bake.1.max(dt));
+        }
         self.frame_ms = 0.9 * self.frame_ms + 0.1 * (now - self.last_frame).as_secs_f64() * 1e3;
         if self.frames_drawn == 0 {
             self.frame_ms = 0.0;
@@ -943,9 +950,15 @@ impl Viewer {
         let raw = self.egui_state.take_egui_input(&self.window);
         let mut view_px = (self.scene.camera.width, self.scene.camera.height);
         let ctx = self.egui_ctx.clone();
-        let full = ctx.run_pass(raw, |ctx| {
+        let mut full = ctx.run_pass(raw, |ctx| {
             view_px = self.ui(ctx);
         });
+        // Texture updates: applied below, before anything can fail; the
+        // frees after this frame's draw. (The delta must not be dropped unapplied.)
+        let mut textures = std::mem::take(&mut full.textures_delta);
+        let texture_sets = std::mem::take(&mut textures.set);
+        let texture_frees = std::mem::take(&mut textures.free);
+        textures.clear();
         self.egui_state.handle_platform_output(&self.window, full.platform_output);
         if (self.c.layout, self.c.quality) != self.applied {
             self.applied = (self.c.layout, self.c.quality);
@@ -981,7 +994,7 @@ impl Viewer {
 
         let ppp = full.pixels_per_point;
         let paint = self.egui_ctx.tessellate(full.shapes, ppp);
-        for (id, deltas) in &full.textures_delta.set {
+        for (id, deltas) in &texture_sets {
             for delta in deltas.iter() {
                 self.egui_renderer.update_texture(dev, &self.gpu.queue, *id, delta);
             }
@@ -1020,7 +1033,7 @@ impl Viewer {
             self.window.pre_present_notify();
             self.gpu.queue.present(frame);
         }
-        for id in &full.textures_delta.free {
+        for id in &texture_frees {
             self.egui_renderer.free_texture(id);
         }
         self.frames_drawn += 1;
@@ -1032,6 +1045,12 @@ impl Viewer {
                 msenv_io::save::write_png_rgb8(path, w as usize, h as usize, &rgb)?;
                 let seq = self.seq.as_ref().map(|s| format!(", sequence frame {}/{}", s.current + 1, s.frames.len())).unwrap_or_default();
                 eprintln!("msenv: screenshot of frame {} ({w}×{h}{seq}) → {}", self.frames_drawn, path.display());
+                eprintln!(
+                    "msenv: {} frames drawn while a bake ran (longest frame interval {:.1} ms); last bake {:.1} ms",
+                    self.during_bake.0,
+                    self.during_bake.1,
+                    self.bake_seconds * 1e3
+                );
                 return Ok(true);
             }
         }
