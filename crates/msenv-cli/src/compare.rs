@@ -7,9 +7,10 @@ use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Reference image (EXR/HDR: linear; PNG/JPEG: display values as they are).
+    /// Test image (EXR/HDR: linear; PNG/JPEG: display values as they are),
+    /// or a map (.ktx2): two maps are compared level by level, in relative terms.
     pub a: PathBuf,
-    /// Test image.
+    /// Reference image (or map).
     pub b: PathBuf,
     /// Compare only where this image's first channel is > 0.5 (e.g. a G-buffer's mask.exr).
     #[arg(long)]
@@ -115,7 +116,76 @@ pub fn json(c: &Comparison) -> serde_json::Value {
     })
 }
 
+/// Median, p99 and max of |a − b| / max(|b|, floor) over every channel.
+pub fn relative_stats(a: &[[f32; 3]], b: &[[f32; 3]], floor: f32) -> (f64, f64, f64) {
+    let mut r: Vec<f64> = a.iter().zip(b).flat_map(|(p, q)| (0..3).map(move |c| ((p[c] - q[c]).abs() / q[c].abs().max(floor)) as f64)).collect();
+    if r.is_empty() {
+        return (0.0, 0.0, 0.0);
+    }
+    r.sort_by(f64::total_cmp);
+    (r[r.len() / 2], r[r.len() * 99 / 100], r[r.len() - 1])
+}
+
+/// `compare A.ktx2 B.ktx2`: two maps of the same layout and size (say the
+/// GPU bake and the CPU bake), level by level: relative differences, B the
+/// reference. The floor is 1e-3 of B's median so black texels do not divide by 0.
+fn compare_maps(a: &Args) -> Result<()> {
+    let (ma, _) = msenv_io::ktx2::read_map(&a.a)?;
+    let (mb, _) = msenv_io::ktx2::read_map(&a.b)?;
+    let rows: Vec<(String, (f64, f64, f64))> = match (&ma, &mb) {
+        (msenv_io::ktx2::Map::Cube(x), msenv_io::ktx2::Map::Cube(y)) => {
+            if x.size != y.size || x.levels.len() != y.levels.len() {
+                bail!("{} is a {}² × {} cube, {} a {}² × {}", a.a.display(), x.size, x.levels.len(), a.b.display(), y.size, y.levels.len());
+            }
+            (0..x.levels.len())
+                .map(|k| {
+                    let floor = median_lum(&y.levels[k]) * 1e-3;
+                    (format!("level {k} (s = {:.3})", y.map.shininess(k)), relative_stats(&x.levels[k], &y.levels[k], floor))
+                })
+                .collect()
+        }
+        (msenv_io::ktx2::Map::Volume(x), msenv_io::ktx2::Map::Volume(y)) => {
+            if x.size != y.size {
+                bail!("{} is a {}³ volume, {} a {}³", a.a.display(), x.size, a.b.display(), y.size);
+            }
+            vec![(format!("volume {}³", x.size), relative_stats(&x.data, &y.data, median_lum(&y.data) * 1e-3))]
+        }
+        _ => bail!("{} and {} hold different layouts", a.a.display(), a.b.display()),
+    };
+    if a.json {
+        let v: Vec<serde_json::Value> =
+            rows.iter().map(|(n, (m, p, x))| serde_json::json!({ "part": n, "median_rel": m, "p99_rel": p, "max_rel": x })).collect();
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!("relative difference of {} against {} (per channel, over texels):", a.a.display(), a.b.display());
+        println!("  {:<28} {:>10} {:>10} {:>10}", "", "median", "p99", "max");
+        for (n, (m, p, x)) in &rows {
+            println!("  {n:<28} {:>9.3e} {:>10.3e} {:>10.3e}", m, p, x);
+        }
+    }
+    Ok(())
+}
+
+fn median_lum(d: &[[f32; 3]]) -> f32 {
+    let mut l: Vec<f32> = d.iter().map(|&c| msenv_core::image::luminance(c)).filter(|v| *v > 0.0).collect();
+    if l.is_empty() {
+        return 1e-6;
+    }
+    let mid = l.len() / 2;
+    *l.select_nth_unstable_by(mid, f32::total_cmp).1
+}
+
 pub fn run(a: Args) -> Result<()> {
+    let ktx = |p: &Path| {
+        p.extension().is_some_and(|e| e.eq_ignore_ascii_case("ktx2"))
+            || std::fs::File::open(p).is_ok_and(|mut f| {
+                let mut magic = [0u8; 12];
+                std::io::Read::read_exact(&mut f, &mut magic).is_ok() && magic == *b"\xABKTX 20\xBB\r\n\x1A\n"
+            })
+    };
+    if ktx(&a.a) || ktx(&a.b) {
+        return compare_maps(&a);
+    }
     if !(a.exposure > 0.0 && a.exposure.is_finite()) {
         bail!("--exposure {}: must be positive", a.exposure);
     }

@@ -244,6 +244,8 @@ struct Viewer {
     device: BakeDevice,
     /// Frames drawn while a bake was running, and the longest frame interval among them (ms).
     during_bake: (usize, f64),
+    /// When the first frame was drawn.
+    first_frame: Option<Instant>,
 }
 
 /// The inputs, sorted out.
@@ -535,6 +537,7 @@ impl Viewer {
             fixed_size: fixed,
             device,
             during_bake: (0, 0.0),
+            first_frame: None,
         })
     }
 
@@ -946,6 +949,7 @@ impl Viewer {
             self.frame_ms = 0.0;
         }
         self.last_frame = now;
+        self.first_frame.get_or_insert(now);
         self.poll(a.fps);
         let raw = self.egui_state.take_egui_input(&self.window);
         let mut view_px = (self.scene.camera.width, self.scene.camera.height);
@@ -1045,8 +1049,11 @@ impl Viewer {
                 msenv_io::save::write_png_rgb8(path, w as usize, h as usize, &rgb)?;
                 let seq = self.seq.as_ref().map(|s| format!(", sequence frame {}/{}", s.current + 1, s.frames.len())).unwrap_or_default();
                 eprintln!("msenv: screenshot of frame {} ({w}×{h}{seq}) → {}", self.frames_drawn, path.display());
+                let span = self.first_frame.map_or(0.0, |t| t.elapsed().as_secs_f64());
+                let mean = if self.frames_drawn > 1 { span / (self.frames_drawn - 1) as f64 * 1e3 } else { 0.0 };
                 eprintln!(
-                    "msenv: {} frames drawn while a bake ran (longest frame interval {:.1} ms); last bake {:.1} ms",
+                    "msenv: mean frame interval {mean:.1} ms over {} frames; {} drawn while a bake ran (longest interval {:.1} ms); last bake {:.1} ms",
+                    self.frames_drawn,
                     self.during_bake.0,
                     self.during_bake.1,
                     self.bake_seconds * 1e3

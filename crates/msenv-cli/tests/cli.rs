@@ -159,6 +159,46 @@ fn render_reference_compare_on_a_tiny_scene() {
 }
 
 #[test]
+fn gpu_bake_agrees_with_the_cpu_bake_through_the_cli() {
+    let tmp = tempfile::tempdir().unwrap();
+    let small = ["--quality", "draft", "--cube-size", "32", "--levels", "6", "--volume-size", "16"];
+    let (g, c) = (tmp.path().join("gpu"), tmp.path().join("cpu"));
+    let mut args = vec!["bake", "-o", g.to_str().unwrap(), "--device", "gpu"];
+    args.extend(small);
+    let o = msenv(&args);
+    if !o.status.success() {
+        let e = stderr(&o);
+        assert!(e.contains("--device gpu"), "{e}");
+        if std::env::var("MSENV_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+            panic!("MSENV_REQUIRE_GPU=1 but: {e}");
+        }
+        eprintln!("SKIPPED: no GPU adapter: {e}");
+        return;
+    }
+    assert!(stderr(&o).contains("GPU pass cube level 0"), "{}", stderr(&o));
+    let mut args = vec!["bake", "-o", c.to_str().unwrap(), "--eval", "texel"];
+    args.extend(small);
+    assert!(msenv(&args).status.success());
+    for layout in ["cube", "volume"] {
+        let (a, b) = (tmp.path().join(format!("gpu.{layout}.ktx2")), tmp.path().join(format!("cpu.{layout}.ktx2")));
+        let o = msenv(&["compare", a.to_str().unwrap(), b.to_str().unwrap(), "--json"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        for part in v.as_array().unwrap() {
+            assert!(part["median_rel"].as_f64().unwrap() <= 1e-3, "{layout}: {part}");
+        }
+    }
+    // Maps of different sizes are refused, by name.
+    let mut args = vec!["bake", "-o", c.to_str().unwrap(), "--layout", "cube", "--cube-size", "16", "--levels", "5"];
+    args.extend(&small[..2]);
+    assert!(msenv(&args).status.success());
+    let o = msenv(&["compare", tmp.path().join("gpu.cube.ktx2").to_str().unwrap(), c.to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("cube"), "{}", stderr(&o));
+    let o = msenv(&["bake", "-o", c.to_str().unwrap(), "--device", "gpu", "--eval", "rows"]);
+    assert!(!o.status.success() && stderr(&o).contains("--eval rows is CPU-only"), "{}", stderr(&o));
+}
+
+#[test]
 fn render_gpu_agrees_with_cpu_through_the_cli() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = write_scene(tmp.path(), "torus", "rotate_deg = [60, 0, 0]\n[object.material]\nks = 0.8\nshininess = 300\n");
