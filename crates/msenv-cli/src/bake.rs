@@ -194,6 +194,22 @@ fn outputs(a: &Args, source_stem: &str) -> (Option<PathBuf>, Option<PathBuf>) {
 }
 
 pub fn run(a: Args) -> Result<()> {
+    // A sequence (pattern, glob, directory) is baked as `bake-seq` bakes it.
+    if a.inputs.len() == 1 && !a.inputs[0].is_file() && msenv_io::seq::is_sequence(&a.inputs[0]) {
+        if a.dump.is_some() {
+            bail!("--dump is for one environment; {} is a sequence", a.inputs[0].display());
+        }
+        let out = a.out.clone().ok_or_else(|| anyhow::anyhow!("{} is a sequence: give an output directory with -o", a.inputs[0].display()))?;
+        return crate::seq::run_bake_seq(crate::seq::BakeSeqArgs {
+            frames: a.inputs[0].clone(),
+            out,
+            opts: a.opts,
+            shard: None,
+            jobs: None,
+            force: false,
+            input: a.input,
+        });
+    }
     let plan = Plan::from_opts(&a.opts)?;
     let t0 = Instant::now();
     let loaded = common::load(&a.inputs, &a.input)?;

@@ -15,9 +15,32 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<()> {
+    if !a.file.is_file() && msenv_io::seq::is_sequence(&a.file) {
+        return sequence(&a);
+    }
     let mut head = [0u8; 12];
     let is_ktx2 = std::fs::File::open(&a.file).and_then(|mut f| f.read_exact(&mut head)).is_ok() && head == IDENTIFIER;
     if is_ktx2 { ktx2(&a) } else { environment(&a) }
+}
+
+/// A sequence: its frames, then the first frame as `info` describes a file.
+fn sequence(a: &Args) -> Result<()> {
+    let s = msenv_io::seq::resolve(&a.file)?;
+    let (first, last) = (&s.frames[0], &s.frames[s.frames.len() - 1]);
+    println!(
+        "{}: sequence of {} frame(s), numbers {} … {}, first {}, last {}",
+        s.spec,
+        s.frames.len(),
+        first.number,
+        last.number,
+        first.path.display(),
+        last.path.display()
+    );
+    let gaps = s.frames.windows(2).filter(|w| w[1].number != w[0].number + 1).count();
+    if gaps > 0 {
+        println!("  {gaps} gap(s) in the numbering");
+    }
+    environment(&Args { file: first.path.clone(), input: a.input.clone() })
 }
 
 fn ktx2(a: &Args) -> Result<()> {

@@ -209,3 +209,20 @@ fn render_plays_a_sequence_live_and_from_baked_maps() {
     let o = msenv(&["render", scene.to_str().unwrap(), "--maps", maps.to_str().unwrap(), "-o", tmp.path().join("one.png").to_str().unwrap()]);
     assert!(!o.status.success() && stderr(&o).contains("--sequence"), "{}", stderr(&o));
 }
+
+#[test]
+fn bake_and_info_take_a_sequence_too() {
+    let tmp = tempfile::tempdir().unwrap();
+    let pattern = synth(tmp.path());
+    let out = tmp.path().join("maps");
+    let o = msenv(&["bake", tmp.path().join("in/*.exr").to_str().unwrap(), "-o", out.to_str().unwrap(), "--layout", "cube", "--cube-size", "16", "--levels", "4"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(maps(&out).len(), FRAMES);
+    assert_eq!(summary_frames(&out), FRAMES);
+    let o = msenv(&["bake", pattern.to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("output directory"), "{}", stderr(&o));
+    let o = msenv(&["info", pattern.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains(&format!("sequence of {FRAMES} frame(s), numbers 0 … {}", FRAMES - 1)) && text.contains("256×128"), "{text}");
+}
