@@ -141,6 +141,13 @@ fn shards_split_the_sequence_and_together_make_the_whole() {
         assert!(o.status.success(), "{}", stderr(&o));
         assert!(stderr(&o).contains(&format!("{FRAMES} already done")), "{}", stderr(&o));
     }
+    // Deterministic whatever the thread count: two threads, two frames at a time.
+    let threads = tmp.path().join("threads");
+    let o = cmd(&["--threads", "2", "bake-seq", pattern.to_str().unwrap(), "-o", threads.to_str().unwrap(), "--layout", "cube", "--cube-size", "32", "--levels", "5", "--jobs", "2"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(maps(&threads), maps(&reference), "maps depend on the thread count");
     let o = bake_seq(&pattern, &out, &["--shard", "2/2"]).output().unwrap();
     assert!(!o.status.success() && stderr(&o).contains("not below"), "{}", stderr(&o));
     let o = bake_seq(&pattern, &out, &["--shard", "auto/2"]).output().unwrap();
