@@ -251,13 +251,15 @@ struct Viewer {
 /// The inputs, sorted out.
 struct Inputs {
     scene: PathBuf,
+    /// The embedded demo assets written for this run (removed at exit).
+    temp: Option<PathBuf>,
     panorama: Option<PathBuf>,
     sequence: Option<msenv_io::seq::Sequence>,
     model: Option<PathBuf>,
 }
 
 fn classify(inputs: &[PathBuf]) -> Result<Inputs> {
-    let mut out = Inputs { scene: PathBuf::new(), panorama: None, sequence: None, model: None };
+    let mut out = Inputs { scene: PathBuf::new(), temp: None, panorama: None, sequence: None, model: None };
     let mut scene = None;
     for p in inputs {
         let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
@@ -281,6 +283,7 @@ fn classify(inputs: &[PathBuf]) -> Result<Inputs> {
         Some(s) => s,
         None => {
             let dir = std::env::temp_dir().join(format!("msenv-view-{}", std::process::id()));
+            out.temp = Some(dir.clone());
             crate::demo::write_assets(&dir)?
         }
     };
@@ -315,6 +318,15 @@ pub fn run(a: Args) -> Result<()> {
         bail!("--fps {}: must be in (0, 1000]", a.fps);
     }
     let inputs = classify(&a.inputs)?;
+    let temp = inputs.temp.clone();
+    let result = run_with(a, inputs);
+    if let Some(dir) = temp {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    result
+}
+
+fn run_with(a: Args, inputs: Inputs) -> Result<()> {
     let fixed_size = match (a.width, a.height) {
         (Some(w), Some(h)) => Some((w, h)),
         (None, None) => None,
