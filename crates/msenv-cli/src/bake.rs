@@ -395,6 +395,19 @@ pub fn bake_maps(engine: &Engine, energy_dropped: f64, plan: &Plan, source: &str
     }
 }
 
+/// Bakes a lat-long environment with `plan` on the GPU (`baker`) or the CPU
+/// (building the pyramid), choosing ε as `Filter::new` does.
+pub fn bake_latlong(ll: &Image, plan: &Plan, baker: Option<&msenv_gpu::bake::GpuBaker>, source: &str, file_size: (usize, usize)) -> Result<Baked> {
+    let energy = Filter::energy_dropped_for(ll, plan.quality.params());
+    match baker {
+        Some(b) => bake_maps(&Engine::Gpu(b, ll), energy, plan, source, file_size, false),
+        None => {
+            let filter = Filter::new(ll, plan.quality.params());
+            bake_maps(&Engine::Cpu(&filter), energy, plan, source, file_size, false)
+        }
+    }
+}
+
 fn unwrap(w: usize, h: usize, f: impl Fn(msenv_core::DVec3) -> [f32; 3] + Sync) -> Image {
     use rayon::prelude::*;
     let mut im = Image::new(w, h);

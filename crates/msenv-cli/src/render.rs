@@ -150,9 +150,8 @@ pub fn run(a: Args) -> Result<()> {
 /// `render --sequence`: every frame's map (read from `--maps` or baked
 /// now), rendered and written; playback speed against `--fps`.
 fn run_sequence(a: &Args) -> Result<()> {
-    use crate::bake::{BakeDevice, Engine, Plan, bake_maps};
+    use crate::bake::{BakeDevice, Plan, bake_latlong};
     use crate::scene_env::Map;
-    use msenv_core::filter::Filter;
     let spec = a.sequence.as_ref().unwrap();
     let seq = msenv_io::seq::resolve(spec)?;
     let pattern = msenv_io::seq::Pattern::parse(&a.out)
@@ -193,30 +192,13 @@ fn run_sequence(a: &Args) -> Result<()> {
         let (map, ll) = match &a.maps {
             Some(dir) => {
                 let path = dir.join(format!("{:0w$}.{layout_name}.ktx2", f.number, w = seq.digits));
-                let (m, _) = msenv_io::ktx2::read_map(&path)?;
-                let m = match m {
-                    msenv_io::ktx2::Map::Cube(c) => Map::Cube(c),
-                    msenv_io::ktx2::Map::Volume(v) => Map::Volume(v),
-                };
-                (m, None)
+                (Map::read(&path)?, None)
             }
             None => {
                 let loaded = msenv_io::load::load_environment(std::slice::from_ref(&f.path), &Default::default())?;
                 let ll = loaded.env.to_latlong().into_owned();
-                let energy = Filter::energy_dropped_for(&ll, plan.quality.params());
-                let baked = match &baker {
-                    Some(b) => bake_maps(&Engine::Gpu(b, &ll), energy, &plan, "frame", (ll.width, ll.height), false)?,
-                    None => {
-                        let filter = Filter::new(&ll, plan.quality.params());
-                        bake_maps(&Engine::Cpu(&filter), energy, &plan, "frame", (ll.width, ll.height), false)?
-                    }
-                };
-                let m = match (baked.cube, baked.volume) {
-                    (Some(c), _) => Map::Cube(c.chain),
-                    (_, Some(v)) => Map::Volume(v.volume),
-                    _ => bail!("nothing baked"),
-                };
-                (m, Some(ll))
+                let baked = bake_latlong(&ll, &plan, baker.as_ref(), "frame", (ll.width, ll.height))?;
+                (Map::from_baked(baked)?, Some(ll))
             }
         };
         let t1 = Instant::now();

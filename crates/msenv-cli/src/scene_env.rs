@@ -19,6 +19,23 @@ pub enum Map {
 }
 
 impl Map {
+    /// A baked map file (.ktx2).
+    pub fn read(path: &Path) -> Result<Map> {
+        Ok(match msenv_io::ktx2::read_map(path)?.0 {
+            msenv_io::ktx2::Map::Cube(c) => Map::Cube(c),
+            msenv_io::ktx2::Map::Volume(v) => Map::Volume(v),
+        })
+    }
+
+    /// The one layout a bake made (the cube when it made both).
+    pub fn from_baked(b: crate::bake::Baked) -> Result<Map> {
+        match (b.cube, b.volume) {
+            (Some(c), _) => Ok(Map::Cube(c.chain)),
+            (_, Some(v)) => Ok(Map::Volume(v.volume)),
+            _ => bail!("the bake made no map"),
+        }
+    }
+
     pub fn lookup(&self) -> &dyn Lookup {
         match self {
             Map::Volume(v) => v,
@@ -123,11 +140,7 @@ pub fn map_for(l: &Loaded, layout: LayoutArg, eval: common::EvalArg) -> Result<(
     let t = Instant::now();
     match &l.env {
         None => {
-            let (m, _) = msenv_io::ktx2::read_map(&l.env_path)?;
-            let m = match m {
-                msenv_io::ktx2::Map::Cube(c) => Map::Cube(c),
-                msenv_io::ktx2::Map::Volume(v) => Map::Volume(v),
-            };
+            let m = Map::read(&l.env_path)?;
             if layout != LayoutArg::Both && m.name() != layout_name(layout) {
                 bail!("{}: holds a {} map, not the requested --layout {}", l.env_path.display(), m.name(), layout_name(layout));
             }

@@ -2,10 +2,9 @@
 //! resumable manifest and shards) and `msenv synth-seq` (a dynamic test
 //! sequence from a still panorama).
 
-use crate::bake::{BakeDevice, BakeOpts, Engine, Plan, bake_maps};
+use crate::bake::{BakeDevice, BakeOpts, Plan, bake_latlong};
 use crate::common::{self, Bar, InputArgs};
 use anyhow::{Context, Result, anyhow, bail};
-use msenv_core::filter::Filter;
 use msenv_io::manifest::{self, Entry, Journal, Output, Summary};
 use msenv_io::seq::{self, Frame, Pattern};
 use rayon::prelude::*;
@@ -149,14 +148,7 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
         let ll = loaded.env.to_latlong();
         // The file name, not the path: a sequence baked from elsewhere gives the same bytes.
         let source = f.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        let energy = Filter::energy_dropped_for(&ll, plan.quality.params());
-        let maps = match &baker {
-            Some(b) => bake_maps(&Engine::Gpu(b, &ll), energy, &plan, &source, loaded.file_size, false)?,
-            None => {
-                let filter = Filter::new(&ll, plan.quality.params());
-                bake_maps(&Engine::Cpu(&filter), energy, &plan, &source, loaded.file_size, false)?
-            }
-        };
+        let maps = bake_latlong(&ll, &plan, baker.as_ref(), &source, loaded.file_size)?;
         let encoded: Vec<&[u8]> =
             maps.cube.iter().map(|c| c.bytes.as_slice()).chain(maps.volume.iter().map(|v| v.bytes.as_slice())).collect();
         let mut outputs = vec![];

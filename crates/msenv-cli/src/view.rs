@@ -4,12 +4,11 @@
 //! a sequence) run on a worker thread and swap the map in when done, so the
 //! window never waits for one.
 
-use crate::bake::{BakeDevice, Engine, Plan, bake_maps};
+use crate::bake::{BakeDevice, Plan, bake_latlong};
 use crate::common::{LayoutArg, QualityArg};
 use crate::scene_env::{self, Map, SceneArgs};
 use anyhow::{Context as _, Result, anyhow, bail};
 use egui_wgpu::wgpu;
-use msenv_core::filter::Filter;
 use msenv_core::image::Image;
 use msenv_core::render::material::{Colour, Material, ShininessSource};
 use msenv_core::render::scene::{Object, Scene};
@@ -109,19 +108,11 @@ enum Job {
 }
 
 fn bake_env(gpu: &'static Gpu, ll: &Image, plan: &Plan) -> Result<Map> {
-    let energy = Filter::energy_dropped_for(ll, plan.quality.params());
-    let baked = if plan.device == BakeDevice::Gpu {
-        let baker = msenv_gpu::bake::GpuBaker::new(gpu).map_err(|e| anyhow!("GPU bake: {e}"))?;
-        bake_maps(&Engine::Gpu(&baker, ll), energy, plan, "viewer", (ll.width, ll.height), false)?
-    } else {
-        let filter = Filter::new(ll, plan.quality.params());
-        bake_maps(&Engine::Cpu(&filter), energy, plan, "viewer", (ll.width, ll.height), false)?
+    let baker = match plan.device {
+        BakeDevice::Gpu => Some(msenv_gpu::bake::GpuBaker::new(gpu).map_err(|e| anyhow!("GPU bake: {e}"))?),
+        BakeDevice::Cpu => None,
     };
-    match (baked.cube, baked.volume) {
-        (Some(c), _) => Ok(Map::Cube(c.chain)),
-        (_, Some(v)) => Ok(Map::Volume(v.volume)),
-        _ => bail!("nothing to bake"),
-    }
+    Map::from_baked(bake_latlong(ll, plan, baker.as_ref(), "viewer", (ll.width, ll.height))?)
 }
 
 fn worker(gpu: &'static Gpu, jobs: Receiver<Job>, done: Sender<BakeDone>) {
@@ -143,14 +134,7 @@ fn worker(gpu: &'static Gpu, jobs: Receiver<Job>, done: Sender<BakeDone>) {
                 (serial, frame, r)
             }
             Job::Map { serial, path, frame } => {
-                let r = msenv_io::ktx2::read_map(&path).map_err(anyhow::Error::from).map(|(m, _)| {
-                    let m = match m {
-                        msenv_io::ktx2::Map::Cube(c) => Map::Cube(c),
-                        msenv_io::ktx2::Map::Volume(v) => Map::Volume(v),
-                    };
-                    (m, None)
-                });
-                (serial, frame, r)
+                (serial, frame, Map::read(&path).map(|m| (m, None)))
             }
         };
         let msg = BakeDone { serial, result: result.map_err(|e| format!("{e:#}")), seconds: t.elapsed().as_secs_f64(), frame };

@@ -158,6 +158,19 @@ fn render_reference_compare_on_a_tiny_scene() {
     assert_eq!(std::fs::read(&as_png).unwrap(), std::fs::read(&scene).unwrap());
 }
 
+/// Whether a `--device gpu` run found a GPU; without one it must say so, and
+/// the caller skips (unless MSENV_REQUIRE_GPU=1, where that fails).
+fn gpu_ran(o: &Output) -> bool {
+    if o.status.success() {
+        return true;
+    }
+    let e = stderr(o);
+    assert!(e.contains("--device gpu"), "{e}");
+    assert!(!std::env::var("MSENV_REQUIRE_GPU").is_ok_and(|v| v == "1"), "MSENV_REQUIRE_GPU=1 but: {e}");
+    eprintln!("SKIPPED: no GPU adapter: {e}");
+    false
+}
+
 #[test]
 fn gpu_bake_agrees_with_the_cpu_bake_through_the_cli() {
     let tmp = tempfile::tempdir().unwrap();
@@ -166,13 +179,7 @@ fn gpu_bake_agrees_with_the_cpu_bake_through_the_cli() {
     let mut args = vec!["bake", "-o", g.to_str().unwrap(), "--device", "gpu"];
     args.extend(small);
     let o = msenv(&args);
-    if !o.status.success() {
-        let e = stderr(&o);
-        assert!(e.contains("--device gpu"), "{e}");
-        if std::env::var("MSENV_REQUIRE_GPU").is_ok_and(|v| v == "1") {
-            panic!("MSENV_REQUIRE_GPU=1 but: {e}");
-        }
-        eprintln!("SKIPPED: no GPU adapter: {e}");
+    if !gpu_ran(&o) {
         return;
     }
     assert!(stderr(&o).contains("GPU pass cube level 0"), "{}", stderr(&o));
@@ -205,13 +212,7 @@ fn render_gpu_agrees_with_cpu_through_the_cli() {
     let s = scene.to_str().unwrap();
     let (g, c) = (tmp.path().join("gpu.exr"), tmp.path().join("cpu.exr"));
     let o = msenv(&["render", s, "-o", g.to_str().unwrap(), "--device", "gpu", "--layout", "cube", "--eval", "rows"]);
-    if !o.status.success() {
-        let e = stderr(&o);
-        assert!(e.contains("--device gpu"), "{e}");
-        if std::env::var("MSENV_REQUIRE_GPU").is_ok_and(|v| v == "1") {
-            panic!("MSENV_REQUIRE_GPU=1 but: {e}");
-        }
-        eprintln!("SKIPPED: no GPU adapter: {e}");
+    if !gpu_ran(&o) {
         return;
     }
     let o = msenv(&["render", s, "-o", c.to_str().unwrap(), "--device", "cpu", "--layout", "cube", "--eval", "rows"]);
