@@ -107,15 +107,22 @@ enum Job {
     Map { serial: u64, path: PathBuf, frame: Option<usize> },
 }
 
-fn bake_env(gpu: &'static Gpu, ll: &Image, plan: &Plan) -> Result<Map> {
-    let baker = match plan.device {
-        BakeDevice::Gpu => Some(msenv_gpu::bake::GpuBaker::new(gpu).map_err(|e| anyhow!("GPU bake: {e}"))?),
-        BakeDevice::Cpu => None,
-    };
-    Map::from_baked(bake_latlong(ll, plan, baker.as_ref(), "viewer", (ll.width, ll.height))?)
+/// Bakes on the GPU when `plan` says so (with the pipelines compiled once,
+/// in `baker`), else on the CPU.
+fn bake_env(baker: Option<&msenv_gpu::bake::GpuBaker>, ll: &Image, plan: &Plan) -> Result<Map> {
+    let baker = if plan.device == BakeDevice::Gpu { baker } else { None };
+    Map::from_baked(bake_latlong(ll, plan, baker, "viewer", (ll.width, ll.height))?)
 }
 
-fn worker(gpu: &'static Gpu, jobs: Receiver<Job>, done: Sender<BakeDone>) {
+fn gpu_baker(gpu: &'static Gpu, device: BakeDevice) -> Result<Option<msenv_gpu::bake::GpuBaker<'static>>> {
+    match device {
+        BakeDevice::Gpu => Ok(Some(msenv_gpu::bake::GpuBaker::new(gpu).map_err(|e| anyhow!("GPU bake: {e}"))?)),
+        BakeDevice::Cpu => Ok(None),
+    }
+}
+
+fn worker(baker: Option<msenv_gpu::bake::GpuBaker<'static>>, jobs: Receiver<Job>, done: Sender<BakeDone>) {
+    let baker = baker.as_ref();
     while let Ok(mut job) = jobs.recv() {
         // Only the newest request matters: skip those superseded meanwhile.
         while let Ok(newer) = jobs.try_recv() {
@@ -123,13 +130,13 @@ fn worker(gpu: &'static Gpu, jobs: Receiver<Job>, done: Sender<BakeDone>) {
         }
         let t = Instant::now();
         let (serial, frame, result) = match job {
-            Job::Env { serial, env, plan, frame } => (serial, frame, bake_env(gpu, &env, &plan).map(|m| (m, None))),
+            Job::Env { serial, env, plan, frame } => (serial, frame, bake_env(baker, &env, &plan).map(|m| (m, None))),
             Job::File { serial, path, plan, frame } => {
                 let r = msenv_io::load::load_environment(std::slice::from_ref(&path), &Default::default())
                     .map_err(anyhow::Error::from)
                     .and_then(|l| {
                         let ll = l.env.to_latlong().into_owned();
-                        bake_env(gpu, &ll, &plan).map(|m| (m, Some(ll)))
+                        bake_env(baker, &ll, &plan).map(|m| (m, Some(ll)))
                     });
                 (serial, frame, r)
             }
@@ -440,10 +447,11 @@ impl Viewer {
         let device = if gpu.is_software() { BakeDevice::Cpu } else { BakeDevice::Gpu };
         let plan = plan_for(a.layout, a.quality, device)?;
         let t = Instant::now();
+        let first_baker = gpu_baker(gpu, device)?;
         let (map, ll) = match &l.env {
             Some(env) => {
                 let ll = env.to_latlong().into_owned();
-                (bake_env(gpu, &ll, &plan)?, Some(ll))
+                (bake_env(first_baker.as_ref(), &ll, &plan)?, Some(ll))
             }
             None => (scene_env::map_for(&l, LayoutArg::Both, crate::common::EvalArg::Auto)?.0, None),
         };
@@ -463,7 +471,7 @@ impl Viewer {
 
         let (job_tx, job_rx) = channel();
         let (done_tx, done_rx) = channel();
-        std::thread::Builder::new().name("msenv bake".into()).spawn(move || worker(gpu, job_rx, done_tx)).context("cannot start the bake thread")?;
+        std::thread::Builder::new().name("msenv bake".into()).spawn(move || worker(first_baker, job_rx, done_tx)).context("cannot start the bake thread")?;
 
         let seq = inputs.sequence.map(|s| Sequence { frames: s.frames, digits: s.digits, current: 0, last_advance: Instant::now(), requested: None });
         let orbit = Orbit::from_camera(&l.scene.camera);
