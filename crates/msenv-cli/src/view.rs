@@ -47,6 +47,7 @@ pub struct Args {
     /// --screenshot, the scene camera's size).
     #[arg(long)]
     pub width: Option<usize>,
+    /// Height of the 3-D view (with --width).
     #[arg(long)]
     pub height: Option<usize>,
     /// Display exposure (default: the scene's, else automatic).
@@ -58,6 +59,7 @@ pub struct Args {
     /// Render --frames frames, save the 3-D view of the last as PNG here, exit.
     #[arg(long)]
     pub screenshot: Option<PathBuf>,
+    /// Frames to draw before the screenshot.
     #[arg(long, default_value_t = 3)]
     pub frames: usize,
     /// Sequence playback rate, frames per second.
