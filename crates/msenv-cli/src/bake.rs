@@ -324,6 +324,20 @@ pub struct Baked {
     pub passes: Vec<msenv_gpu::bake::PassTime>,
 }
 
+/// Runs `work` under a progress bar of `units` (when `bars`); its result and seconds.
+fn with_bar<T>(bars: bool, units: u64, what: &str, work: impl FnOnce(&dyn msenv_core::progress::Progress) -> T) -> (T, f64) {
+    let bar = bars.then(|| Bar::new(units, what));
+    let t = Instant::now();
+    let out = match &bar {
+        Some(b) => work(b),
+        None => work(&msenv_core::progress::NoProgress),
+    };
+    if let Some(b) = &bar {
+        b.finish();
+    }
+    (out, t.elapsed().as_secs_f64())
+}
+
 /// Where a bake runs.
 pub enum Engine<'a> {
     /// The CPU filter (its pyramid built).
@@ -335,7 +349,6 @@ pub enum Engine<'a> {
 /// Filters and encodes every layout of `plan`; `bars`: show progress bars
 /// (CPU). `energy_dropped`: the truncation's ε (`Filter::energy_dropped_for`).
 pub fn bake_maps(engine: &Engine, energy_dropped: f64, plan: &Plan, source: &str, file_size: (usize, usize), bars: bool) -> Result<Baked> {
-    let quiet = msenv_core::progress::NoProgress;
     let encode_cube = |chain: CubeChain, seconds: f64| {
         let m = meta("cube", ShininessMeta::cube(&chain.map), source, file_size, plan, energy_dropped);
         let bytes = msenv_io::ktx2::cube_bytes(&chain, plan.format, &m);
@@ -349,31 +362,14 @@ pub fn bake_maps(engine: &Engine, energy_dropped: f64, plan: &Plan, source: &str
     match engine {
         Engine::Cpu(filter) => {
             let cube = plan.cube.map(|(size, map)| {
-                let bar = bars.then(|| Bar::new(CubeChain::work_units(size, map.levels), "cube"));
-                let progress: &dyn msenv_core::progress::Progress = match &bar {
-                    Some(b) => b,
-                    None => &quiet,
-                };
-                let t = Instant::now();
-                let chain = CubeChain::bake(filter, size, map, plan.cube_eval, progress);
-                let seconds = t.elapsed().as_secs_f64();
-                if let Some(b) = &bar {
-                    b.finish();
-                }
+                let (chain, seconds) = with_bar(bars, CubeChain::work_units(size, map.levels), "cube", |p| {
+                    CubeChain::bake(filter, size, map, plan.cube_eval, p)
+                });
                 encode_cube(chain, seconds)
             });
             let volume = plan.volume.map(|(size, map)| {
-                let bar = bars.then(|| Bar::new(Volume::work_units(size), "volume"));
-                let progress: &dyn msenv_core::progress::Progress = match &bar {
-                    Some(b) => b,
-                    None => &quiet,
-                };
-                let t = Instant::now();
-                let volume = Volume::bake(filter, size, map, plan.volume_eval, progress);
-                let seconds = t.elapsed().as_secs_f64();
-                if let Some(b) = &bar {
-                    b.finish();
-                }
+                let (volume, seconds) =
+                    with_bar(bars, Volume::work_units(size), "volume", |p| Volume::bake(filter, size, map, plan.volume_eval, p));
                 encode_volume(volume, seconds)
             });
             Ok(Baked { cube, volume, passes: vec![] })

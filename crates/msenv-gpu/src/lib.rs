@@ -46,16 +46,7 @@ impl Gpu {
             ..Default::default()
         }))
         .map_err(|e| format!("no GPU adapter: {e}"))?;
-        let limits = adapter.limits();
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("msenv"),
-            // GPU timestamps for the bake's passes, where the adapter has them.
-            required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
-            required_limits: limits.clone(),
-            ..Default::default()
-        }))
-        .map_err(|e| format!("cannot open the GPU device: {e}"))?;
-        Ok(Gpu { device, queue, info: adapter.get_info(), limits })
+        Self::from_adapter(&adapter)
     }
 
     /// A device on a given adapter (the viewer picks one that can present
@@ -64,6 +55,7 @@ impl Gpu {
         let limits = adapter.limits();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("msenv"),
+            // GPU timestamps for the bake's passes, where the adapter has them.
             required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
             required_limits: limits.clone(),
             ..Default::default()
