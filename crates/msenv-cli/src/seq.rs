@@ -124,6 +124,8 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
     let jobs = a.jobs.unwrap_or(if gpu.is_some() { 2 } else { rayon::current_num_threads() }).max(1);
     let bar = Bar::new(frames.len() as u64, "frames");
     let failures: Mutex<Vec<(PathBuf, String)>> = Mutex::new(vec![]);
+    // Frames of this shard that this run verified or baked.
+    let good: Mutex<std::collections::HashSet<u64>> = Mutex::new(Default::default());
     let (baked, verified) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let t0 = Instant::now();
     let bake_one = |f: &Frame| -> Result<Outcome> {
@@ -171,11 +173,10 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
     pool.install(|| {
         frames.par_iter().with_max_len(1).for_each(|f| {
             match bake_one(f) {
-                Ok(Outcome::Baked) => {
-                    baked.fetch_add(1, Ordering::Relaxed);
-                }
-                Ok(Outcome::Verified) => {
-                    verified.fetch_add(1, Ordering::Relaxed);
+                Ok(outcome) => {
+                    let counter = if matches!(outcome, Outcome::Baked) { &baked } else { &verified };
+                    counter.fetch_add(1, Ordering::Relaxed);
+                    good.lock().unwrap().insert(f.number);
                 }
                 Err(e) => {
                     let msg = format!("{e:#}");
@@ -193,10 +194,16 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
         "msenv: {baked} frame(s) baked in {dt:.2} s ({:.2} frames/s), {verified} already done and verified",
         if dt > 0.0 { baked as f64 / dt } else { 0.0 }
     );
-    // The summary: every frame of the sequence that some journal verifies.
+    // The summary: this shard's frames that this run verified or baked, and
+    // the other frames of the sequence as their shards' journals record them.
     let (all, _) = manifest::read_journals(&a.out);
+    let good = good.into_inner().unwrap();
+    let mine: std::collections::HashSet<u64> = frames.iter().map(|f| f.number).collect();
     let numbers: std::collections::HashSet<u64> = sequence.frames.iter().map(|f| f.number).collect();
-    let done: Vec<Entry> = all.into_iter().filter(|e| e.options == fingerprint && numbers.contains(&e.frame)).collect();
+    let done: Vec<Entry> = all
+        .into_iter()
+        .filter(|e| e.options == fingerprint && numbers.contains(&e.frame) && (!mine.contains(&e.frame) || good.contains(&e.frame)))
+        .collect();
     let done_count = done.len();
     manifest::write_summary(
         &a.out,

@@ -177,6 +177,11 @@ fn a_bad_frame_is_reported_by_name_and_the_others_are_kept() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("1 frame(s) baked"), "{}", stderr(&o));
     assert_eq!(summary_frames(&out), FRAMES);
+    // Broken again after it was baked: its old journal entry no longer counts.
+    std::fs::write(&bad, &bytes[..bytes.len() / 3]).unwrap();
+    let o = bake_seq(&pattern, &out, &["--layout", "cube"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert_eq!(summary_frames(&out), FRAMES - 1);
 }
 
 #[test]
