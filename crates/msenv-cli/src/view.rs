@@ -1067,8 +1067,10 @@ impl Viewer {
                 return Ok(true);
             }
         }
-        // Don't spin faster than needed while idle in a sequence wait.
-        if self.seq.is_none() && self.baking.is_none() && !self.moved {
+        // The view redraws continuously (the frame time is live); where the
+        // surface does not block on vsync (Xvfb), give the cores back to a
+        // bake or a sequence between idle frames.
+        if self.seq.is_none() && self.baking.is_none() {
             std::thread::sleep(Duration::from_millis(1));
         }
         Ok(false)
