@@ -359,7 +359,9 @@ impl ApplicationHandler for App {
 
     fn window_event(&mut self, el: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
         let Some(v) = self.viewer.as_mut() else { return };
-        let consumed = v.egui_state.on_window_event(&v.window, &event).consumed;
+        // egui sees every event; drags and scrolls on the 3-D view come back
+        // through its image widget's response (see `ui`).
+        let _ = v.egui_state.on_window_event(&v.window, &event);
         match event {
             WindowEvent::CloseRequested => el.exit(),
             WindowEvent::Resized(size) => {
@@ -376,9 +378,7 @@ impl ApplicationHandler for App {
                     el.exit();
                 }
             },
-            _ => {
-                let _ = consumed;
-            }
+            _ => {}
         }
     }
 
