@@ -117,6 +117,14 @@ impl Plan {
         })
     }
 
+    /// The plan baked on the GPU, which evaluates at texel centres only.
+    pub fn on_gpu(mut self) -> Self {
+        self.device = BakeDevice::Gpu;
+        self.cube_eval = Evaluation::TexelCentres;
+        self.volume_eval = Evaluation::TexelCentres;
+        self
+    }
+
     pub fn from_opts(a: &BakeOpts) -> Result<Self> {
         let want_cube = matches!(a.layout, LayoutArg::Cube | LayoutArg::Both);
         let want_vol = matches!(a.layout, LayoutArg::Volume | LayoutArg::Both);

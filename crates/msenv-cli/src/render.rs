@@ -150,7 +150,7 @@ pub fn run(a: Args) -> Result<()> {
 /// `render --sequence`: every frame's map (read from `--maps` or baked
 /// now), rendered and written; playback speed against `--fps`.
 fn run_sequence(a: &Args) -> Result<()> {
-    use crate::bake::{BakeDevice, Plan, bake_latlong};
+    use crate::bake::{Plan, bake_latlong};
     use crate::scene_env::Map;
     let spec = a.sequence.as_ref().unwrap();
     let seq = msenv_io::seq::resolve(spec)?;
@@ -174,13 +174,9 @@ fn run_sequence(a: &Args) -> Result<()> {
     let bake_on_gpu = gpu.as_ref().is_some_and(|g| !g.is_software());
     let mut plan = Plan::defaults(layout)?;
     if bake_on_gpu {
-        plan.device = BakeDevice::Gpu;
-        plan.cube_eval = msenv_core::filter::Evaluation::TexelCentres;
-        plan.volume_eval = msenv_core::filter::Evaluation::TexelCentres;
+        plan = plan.on_gpu();
     } else {
-        let (ce, ve) = a.eval.evaluations();
-        plan.cube_eval = ce;
-        plan.volume_eval = ve;
+        (plan.cube_eval, plan.volume_eval) = a.eval.evaluations();
     }
     let baker = if bake_on_gpu { Some(msenv_gpu::bake::GpuBaker::new(gpu.as_ref().unwrap()).map_err(|e| anyhow::anyhow!("GPU bake: {e}"))?) } else { None };
     let mut renderer: Option<msenv_gpu::Renderer> = None;

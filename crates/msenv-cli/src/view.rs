@@ -83,12 +83,7 @@ fn plan_for(layout: ViewLayout, quality: QualityArg, device: BakeDevice) -> Resu
         plan.cube = plan.cube.map(|_| (128, msenv_core::layout::LevelMap::resolution_matched(128, 8, crate::common::CUBE_S_MAX)));
         plan.volume = plan.volume.map(|(_, m)| (64, m));
     }
-    if device == BakeDevice::Gpu {
-        plan.cube_eval = msenv_core::filter::Evaluation::TexelCentres;
-        plan.volume_eval = msenv_core::filter::Evaluation::TexelCentres;
-    }
-    plan.device = device;
-    Ok(plan)
+    Ok(if device == BakeDevice::Gpu { plan.on_gpu() } else { plan })
 }
 
 /// A finished bake from the worker.
