@@ -30,8 +30,12 @@ impl Drop for Xvfb {
 
 fn xvfb() -> Option<Xvfb> {
     let required = std::env::var("MSENV_REQUIRE_GPU").is_ok_and(|v| v == "1");
-    for attempt in 0..20u32 {
-        let n = 40 + (std::process::id() + attempt * 7) % 200;
+    // Tests run in parallel threads of one process: each takes its own
+    // display number (the pid alone would give them the same one).
+    static NEXT: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    for _ in 0..20 {
+        let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let n = 40 + (std::process::id() * 13 + k * 7) % 400;
         if Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() || Path::new(&format!("/tmp/.X{n}-lock")).exists() {
             continue;
         }
@@ -43,9 +47,13 @@ fn xvfb() -> Option<Xvfb> {
                 return None;
             }
         };
-        let x = Xvfb { child, display: format!(":{n}") };
+        let mut x = Xvfb { child, display: format!(":{n}") };
         let t = Instant::now();
         while t.elapsed() < Duration::from_secs(15) {
+            // Ours only if our server is still running (another may own the number).
+            if x.child.try_wait().ok().flatten().is_some() {
+                break;
+            }
             if Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() {
                 return Some(x);
             }
