@@ -17,6 +17,31 @@ pub enum DeviceArg {
     Cpu,
 }
 
+/// The GPU to render a map of this layout on. `--device gpu` insists: no
+/// adapter, or one that cannot render the layout right, is an error. `auto`
+/// takes a GPU that can, and otherwise says once why it renders on the CPU.
+pub fn render_gpu(device: DeviceArg, cube: bool) -> Result<Option<msenv_gpu::Gpu>> {
+    let found = match device {
+        DeviceArg::Cpu => return Ok(None),
+        DeviceArg::Gpu => msenv_gpu::Gpu::new().map_err(|e| anyhow::anyhow!("--device gpu: {e}"))?,
+        DeviceArg::Auto => match msenv_gpu::Gpu::new() {
+            Ok(g) => g,
+            Err(e) => {
+                eprintln!("msenv: {e}; rendering on the CPU");
+                return Ok(None);
+            }
+        },
+    };
+    match found.cannot_render_cube().filter(|_| cube) {
+        None => Ok(Some(found)),
+        Some(why) if device == DeviceArg::Gpu => bail!("--device gpu: {why}"),
+        Some(why) => {
+            eprintln!("msenv: {why}; rendering on the CPU");
+            Ok(None)
+        }
+    }
+}
+
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum ModelArg {
     /// kd·S(N,1) + ks·S(R,s): the prefilterable model.
@@ -90,17 +115,7 @@ pub fn run(a: Args) -> Result<()> {
     let ll = l.env.as_ref().map(|e| e.to_latlong().into_owned());
     let bg = scene_env::background(&l, ll.as_ref(), &map);
     let inputs = vec![a.scene.scene.clone(), l.env_path.clone()];
-    let use_gpu = match a.device {
-        DeviceArg::Cpu => None,
-        DeviceArg::Gpu => Some(msenv_gpu::Gpu::new().map_err(|e| anyhow::anyhow!("--device gpu: {e}"))?),
-        DeviceArg::Auto => match msenv_gpu::Gpu::new() {
-            Ok(g) => Some(g),
-            Err(e) => {
-                eprintln!("msenv: {e}; rendering on the CPU");
-                None
-            }
-        },
-    };
+    let use_gpu = render_gpu(a.device, matches!(map, scene_env::Map::Cube(_)))?;
     let t = Instant::now();
     let (img, device) = match &use_gpu {
         Some(gpu) => {
@@ -164,14 +179,10 @@ fn run_sequence(a: &Args) -> Result<()> {
     // One exposure for the whole sequence (the scene's, else automatic from
     // the scene's own environment): frames must not flicker.
     let l = scene_env::load_scene(&a.scene)?;
-    let gpu = match a.device {
-        DeviceArg::Cpu => None,
-        DeviceArg::Gpu => Some(msenv_gpu::Gpu::new().map_err(|e| anyhow::anyhow!("--device gpu: {e}"))?),
-        DeviceArg::Auto => msenv_gpu::Gpu::new().ok(),
-    };
+    let gpu = render_gpu(a.device, layout == LayoutArg::Cube)?;
     // Live bakes go to the GPU only where it is real hardware (lavapipe is
     // slower than the CPU bake).
-    let bake_on_gpu = gpu.as_ref().is_some_and(|g| !g.is_software());
+    let bake_on_gpu = gpu.as_ref().is_some_and(|g| !g.is_software() && g.cannot_bake().is_none());
     let mut plan = Plan::defaults(layout)?;
     if bake_on_gpu {
         plan = plan.on_gpu();
@@ -206,7 +217,7 @@ fn run_sequence(a: &Args) -> Result<()> {
                     None => msenv_gpu::BackgroundRef::Map(map.s_max()),
                 };
                 match renderer.as_mut() {
-                    Some(r) => r.set_map(map.gpu(), Some(bg)),
+                    Some(r) => r.set_map(map.gpu(), Some(bg)).map_err(|e| anyhow::anyhow!("GPU: {e}"))?,
                     None => renderer = Some(msenv_gpu::Renderer::new(g, &l.scene, map.gpu(), bg, a.samples, a.model.fast()).map_err(|e| anyhow::anyhow!("GPU: {e}"))?),
                 }
                 renderer.as_ref().unwrap().render().map_err(|e| anyhow::anyhow!("GPU: {e}"))?

@@ -441,7 +441,12 @@ impl Viewer {
         surface.configure(&gpu.device, &config);
         eprintln!("msenv: viewer on {}", gpu.describe());
 
-        let device = if gpu.is_software() { BakeDevice::Cpu } else { BakeDevice::Gpu };
+        // Bakes go to the GPU where it is real hardware that can run them
+        // (lavapipe is slower than the CPU bake; GL 3.3 has no compute).
+        if let Some(why) = gpu.cannot_bake().filter(|_| !gpu.is_software()) {
+            eprintln!("msenv: {why}; bakes run on the CPU");
+        }
+        let device = if gpu.is_software() || gpu.cannot_bake().is_some() { BakeDevice::Cpu } else { BakeDevice::Gpu };
         let plan = plan_for(a.layout, a.quality, device)?;
         let t = Instant::now();
         let first_baker = gpu_baker(gpu, device)?;
@@ -664,7 +669,13 @@ impl Viewer {
                     if let Some(im) = &bg {
                         self.env = Some(im.clone());
                     }
-                    self.renderer.set_map(map.gpu(), bg.as_deref().map(BackgroundRef::LatLong));
+                    if let Err(e) = self.renderer.set_map(map.gpu(), bg.as_deref().map(BackgroundRef::LatLong)) {
+                        // The device cannot show this layout (a GL adapter without seamless cube maps):
+                        // keep the map on screen and say why, once per bake.
+                        self.bake_note = format!("cannot show this map: {e}");
+                        eprintln!("msenv: {e}");
+                        continue;
+                    }
                     self.map = map;
                     self.bake_seconds = d.seconds;
                     let what = if d.frame.is_some() && self.maps_dir.is_some() { "map read" } else { "bake" };

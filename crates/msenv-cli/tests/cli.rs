@@ -160,8 +160,18 @@ fn render_reference_compare_on_a_tiny_scene() {
 
 /// Whether a `--device gpu` run found a GPU; without one it must say so, and
 /// the caller skips (unless MSENV_REQUIRE_GPU=1, where that fails).
+/// Where CI sets MSENV_EXPECT_BACKEND (gl or vulkan), the run must have
+/// been on that wgpu backend (msenv names the device it used).
 fn gpu_ran(o: &Output) -> bool {
     if o.status.success() {
+        if let Ok(b) = std::env::var("MSENV_EXPECT_BACKEND") {
+            let name = match b.as_str() {
+                "gl" => "Gl",
+                "vulkan" => "Vulkan",
+                other => panic!("MSENV_EXPECT_BACKEND={other}: gl or vulkan"),
+            };
+            assert!(stderr(o).contains(&format!(", {name}, driver")), "expected the {name} backend: {}", stderr(o));
+        }
         return true;
     }
     let e = stderr(o);

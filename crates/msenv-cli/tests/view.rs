@@ -1,7 +1,8 @@
 //! The viewer under a virtual X server (Xvfb) on whatever Vulkan device
 //! there is (lavapipe in CI): its screenshot against `msenv render` of the
 //! same view, sequences, models, bad input. Without Xvfb the tests say so
-//! and pass, unless MSENV_REQUIRE_GPU=1 (CI), where they fail.
+//! and pass, unless MSENV_REQUIRE_DISPLAY=1 (CI, once it has installed
+//! Xvfb), where they fail.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -29,7 +30,7 @@ impl Drop for Xvfb {
 }
 
 fn xvfb() -> Option<Xvfb> {
-    let required = std::env::var("MSENV_REQUIRE_GPU").is_ok_and(|v| v == "1");
+    let required = std::env::var("MSENV_REQUIRE_DISPLAY").is_ok_and(|v| v == "1");
     // Tests run in parallel threads of one process: each takes its own
     // display number (the pid alone would give them the same one).
     static NEXT: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
@@ -42,7 +43,7 @@ fn xvfb() -> Option<Xvfb> {
         let child = match Command::new("Xvfb").args([&format!(":{n}"), "-screen", "0", "1280x900x24", "-nolisten", "tcp"]).stdout(Stdio::null()).stderr(Stdio::null()).spawn() {
             Ok(c) => c,
             Err(e) => {
-                assert!(!required, "MSENV_REQUIRE_GPU=1 but Xvfb cannot start: {e} (apt-get install xvfb)");
+                assert!(!required, "MSENV_REQUIRE_DISPLAY=1 but Xvfb cannot start: {e} (apt-get install xvfb)");
                 eprintln!("SKIPPED: no Xvfb ({e}); apt-get install xvfb to run the viewer tests");
                 return None;
             }
@@ -60,7 +61,7 @@ fn xvfb() -> Option<Xvfb> {
             std::thread::sleep(Duration::from_millis(50));
         }
     }
-    assert!(!required, "MSENV_REQUIRE_GPU=1 but no Xvfb display came up");
+    assert!(!required, "MSENV_REQUIRE_DISPLAY=1 but no Xvfb display came up");
     eprintln!("SKIPPED: no Xvfb display came up");
     None
 }

@@ -100,6 +100,9 @@ pub struct GpuBaker<'g> {
 
 impl<'g> GpuBaker<'g> {
     pub fn new(gpu: &'g Gpu) -> Result<Self, String> {
+        if let Some(why) = gpu.cannot_bake() {
+            return Err(why);
+        }
         let dev = &gpu.device;
         let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("shader: bake.wgsl"),

@@ -32,6 +32,56 @@ pub struct Gpu {
     pub queue: wgpu::Queue,
     pub info: wgpu::AdapterInfo,
     pub limits: wgpu::Limits,
+    pub caps: Capabilities,
+}
+
+/// What msenv relies on that not every backend gives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Capabilities {
+    /// Cube maps filtered across face edges (Vulkan, Metal, D3D12 and GLES 3
+    /// always; desktop GL only once `GL_TEXTURE_CUBE_MAP_SEAMLESS` is on).
+    /// Without it the cube chain's coarse levels — faces of a few texels,
+    /// where most lookups straddle an edge — read clamped face borders.
+    pub seamless_cube: bool,
+    /// Compute shaders (the GPU bake).
+    pub compute: bool,
+}
+
+/// Desktop GL filters cube maps across face edges only when
+/// `GL_TEXTURE_CUBE_MAP_SEAMLESS` is enabled (GL 3.2 core, ARB_seamless_cube_map);
+/// GLES 3 and WebGL 2 always do. wgpu's GL backend (wgpu-hal 30) never enables
+/// it, so on a machine whose only adapter is OpenGL (llvmpipe, older drivers)
+/// `textureSampleLevel` on a cube differed from Vulkan and the CPU sampler at
+/// every face edge (measured on llvmpipe: mean 0.21, max 13 8-bit levels
+/// against 0.02 for the volume). It is context state that wgpu never touches,
+/// so enabling it once on the device's context holds for the device's life.
+/// Returns whether cube maps are seamless on this context.
+fn enable_seamless_cube_gl(device: &wgpu::Device) -> bool {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        use glow::HasContext;
+        // SAFETY: the context is locked (and made current) for the two calls
+        // below and not kept; enabling a capability wgpu never sets or reads
+        // cannot break its state tracking.
+        unsafe {
+            let Some(hal) = device.as_hal::<wgpu::hal::api::Gles>() else { return false };
+            let gl = hal.context().lock();
+            let v = gl.version();
+            if v.is_embedded {
+                return v.major >= 3;
+            }
+            if (v.major, v.minor) < (3, 2) && !gl.supported_extensions().contains("GL_ARB_seamless_cube_map") {
+                return false;
+            }
+            gl.enable(glow::TEXTURE_CUBE_MAP_SEAMLESS);
+            gl.is_enabled(glow::TEXTURE_CUBE_MAP_SEAMLESS)
+        }
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        let _ = device;
+        true
+    }
 }
 
 impl Gpu {
@@ -61,7 +111,13 @@ impl Gpu {
             ..Default::default()
         }))
         .map_err(|e| format!("cannot open the GPU device: {e}"))?;
-        Ok(Gpu { device, queue, info: adapter.get_info(), limits })
+        let info = adapter.get_info();
+        let seamless_cube = match info.backend {
+            wgpu::Backend::Gl => enable_seamless_cube_gl(&device),
+            _ => true,
+        };
+        let compute = adapter.get_downlevel_capabilities().flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS);
+        Ok(Gpu { device, queue, info, limits, caps: Capabilities { seamless_cube, compute } })
     }
 
     pub fn describe(&self) -> String {
@@ -70,6 +126,17 @@ impl Gpu {
 
     pub fn is_software(&self) -> bool {
         self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
+    /// Why this device cannot render the cube chain as the CPU path does,
+    /// if it cannot (see [`Capabilities::seamless_cube`]).
+    pub fn cannot_render_cube(&self) -> Option<String> {
+        (!self.caps.seamless_cube).then(|| format!("{} ({:?}) does not filter cube maps across face edges, so the cube chain would render wrong on it", self.info.name, self.info.backend))
+    }
+
+    /// Why this device cannot run the GPU bake, if it cannot.
+    pub fn cannot_bake(&self) -> Option<String> {
+        (!self.caps.compute).then(|| format!("{} ({:?}) has no compute shaders, which the GPU bake needs", self.info.name, self.info.backend))
     }
 }
 
@@ -382,6 +449,9 @@ impl<'g> Renderer<'g> {
             MapRef::Volume(v) => need("max_texture_dimension_3d", l.max_texture_dimension_3d, v.size as u32)?,
             MapRef::Cube(c) => need("max_texture_dimension_2d", l.max_texture_dimension_2d, c.size as u32)?,
         }
+        if let (MapRef::Cube(_), Some(why)) = (&map, gpu.cannot_render_cube()) {
+            return Err(why);
+        }
         let samples = if samples >= 4 { 4 } else { 1 };
 
         // Map textures (f16: filterable on every device).
@@ -608,7 +678,10 @@ impl<'g> Renderer<'g> {
     }
 
     /// Replaces the multi-scale map (and the background, when given).
-    pub fn set_map(&mut self, map: MapRef, background: Option<BackgroundRef>) {
+    pub fn set_map(&mut self, map: MapRef, background: Option<BackgroundRef>) -> Result<(), String> {
+        if let (MapRef::Cube(_), Some(why)) = (&map, self.gpu.cannot_render_cube()) {
+            return Err(why);
+        }
         let (vol_view, cube_view, mode_x, mut map_params, rho_kind) = map_textures(self.gpu, map);
         map_params[3] = self.globals.map[3];
         let [_, _, bg_old] = std::mem::replace(&mut self.views, [vol_view, cube_view.clone(), cube_view]);
@@ -625,6 +698,7 @@ impl<'g> Renderer<'g> {
         self.globals.map = map_params;
         self.gpu.queue.write_buffer(&self.globals_buf, 0, bytemuck::bytes_of(&self.globals));
         self.globals_bind = globals_bind_group(&self.gpu.device, &self.globals_layout, &self.globals_buf, &self.views, &self.sampler);
+        Ok(())
     }
 
     /// The frame's linear colour (single-sample, `COLOR_FORMAT`, sampleable).

@@ -21,6 +21,15 @@ fn gpu() -> Option<Gpu> {
     match Gpu::new() {
         Ok(g) => {
             eprintln!("GPU: {}", g.describe());
+            // CI runs these tests once per backend and says which it means.
+            if let Ok(b) = std::env::var("MSENV_EXPECT_BACKEND") {
+                let want = match b.as_str() {
+                    "gl" => msenv_gpu::wgpu::Backend::Gl,
+                    "vulkan" => msenv_gpu::wgpu::Backend::Vulkan,
+                    other => panic!("MSENV_EXPECT_BACKEND={other}: gl or vulkan"),
+                };
+                assert_eq!(g.info.backend, want, "MSENV_EXPECT_BACKEND={b} but the adapter is {}", g.describe());
+            }
             Some(g)
         }
         Err(e) => {
@@ -125,6 +134,61 @@ fn background_only_matches_cpu_and_map_background_works() {
     let c = render_cpu(&sc, &vol, &Background::Map(&vol, 64.0), 1, FastModel::Prefiltered);
     let d = compare(&g, &c, "map background", 0.5);
     assert!(d.mean.iter().all(|&m| m <= 0.1), "{d:?}");
+}
+
+/// Seamless cube filtering, the property the GL backend lacked (issue 9): a
+/// chain whose six faces are six constant colours, read at every level. A
+/// filter that clamps at face borders returns each face's own colour up to
+/// its edge; a seamless one (Vulkan's rule, the CPU sampler's) blends the
+/// neighbouring faces there, and on the 2² and 1² levels almost everywhere.
+#[test]
+fn cube_filtering_is_seamless_across_face_edges() {
+    let Some(gpu) = gpu() else { return };
+    let colours = [[4.0, 0.0, 0.0], [0.0, 4.0, 0.0], [0.0, 0.0, 4.0], [4.0, 4.0, 0.0], [0.0, 4.0, 4.0], [4.0, 0.0, 4.0]];
+    let (size, levels) = (8usize, 4usize);
+    let map = LevelMap::new(64.0, 1.0, levels);
+    let chain = CubeChain {
+        size,
+        map,
+        levels: (0..levels).map(|k| {
+            let n = (size >> k).max(1);
+            (0..6).flat_map(|f| std::iter::repeat_n(colours[f], n * n)).collect()
+        }).collect(),
+    };
+    let mut sc = scene(96, 72);
+    sc.camera.target = Vec3::new(0.0, 5.0, 50.0);
+    sc.camera.projection = Projection::Perspective { fov_y_deg: 120.0 };
+    for k in 0..levels {
+        let s = map.s_max / map.ratio.powi(k as i32);
+        let r = Renderer::new(&gpu, &sc, MapRef::Cube(&chain), BackgroundRef::Map(s), 1, FastModel::Prefiltered).unwrap();
+        let g = r.render().unwrap();
+        let c = render_cpu(&sc, &chain, &Background::Map(&chain, s), 1, FastModel::Prefiltered);
+        let d = compare(&g, &c, &format!("six-colour cube, level {k}"), 0.2);
+        assert!(d.max.iter().all(|&m| m <= 2), "level {k}: {d:?}");
+    }
+}
+
+/// A device without seamless cube maps or compute shaders (a GL context
+/// where the seamless switch failed, GL 3.3) refuses what it would do wrong,
+/// by name, so `--device auto` can take the CPU path and `--device gpu` can
+/// say why; the volume still renders.
+#[test]
+fn missing_capabilities_are_refused_by_name() {
+    let Some(mut gpu) = gpu() else { return };
+    gpu.caps = msenv_gpu::Capabilities { seamless_cube: false, compute: false };
+    let im = sky(64, 32);
+    let f = Filter::new(&im, Quality::Draft.params());
+    let chain = CubeChain::bake(&f, 8, LevelMap::resolution_matched(8, 4, 64.0), Evaluation::TexelCentres, &NoProgress);
+    let vol = Volume::bake(&f, 8, RadiusMap { kind: RadiusKind::Log, s_max: 64.0, rho_min: 0.15 }, Evaluation::TexelCentres, &NoProgress);
+    let sc = scene(16, 12);
+    let e = Renderer::new(&gpu, &sc, MapRef::Cube(&chain), BackgroundRef::LatLong(&im), 1, FastModel::Prefiltered).err().unwrap();
+    assert!(e.contains("does not filter cube maps across face edges"), "{e}");
+    let mut r = Renderer::new(&gpu, &sc, MapRef::Volume(&vol), BackgroundRef::LatLong(&im), 1, FastModel::Prefiltered).unwrap();
+    let e = r.set_map(MapRef::Cube(&chain), None).err().unwrap();
+    assert!(e.contains("does not filter cube maps across face edges"), "{e}");
+    r.render().unwrap();
+    let e = msenv_gpu::bake::GpuBaker::new(&gpu).err().unwrap();
+    assert!(e.contains("no compute shaders"), "{e}");
 }
 
 #[test]
