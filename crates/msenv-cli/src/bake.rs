@@ -1,14 +1,14 @@
 //! `msenv bake`: environment → multi-scale map(s) on disk.
 
-use crate::common::{self, Bar, EvalArg, FormatArg, InputArgs, LayoutArg, QualityArg, RadiusArg};
+use crate::common::{self, EvalArg, FormatArg, InputArgs, LayoutArg, QualityArg, RadiusArg, TermBars};
 use anyhow::{Result, bail};
+use msenv::bake::{Engine, bake_maps};
+use msenv::{BakeOptions, Device, Plan};
 use msenv_core::dir;
 use msenv_core::env::Environment;
-use msenv_core::filter::{Evaluation, Filter, Quality};
+use msenv_core::filter::Filter;
 use msenv_core::image::Image;
-use msenv_core::layout::{CubeChain, LevelMap, RadiusMap, Volume};
-use msenv_core::pixel::Format;
-use msenv_io::meta::{DIRECTIONS, MapMeta, ShininessMeta};
+use msenv_core::layout::{CubeChain, Volume};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -73,7 +73,7 @@ pub struct BakeOpts {
     #[arg(long, value_enum, default_value = "log")]
     pub radius: RadiusArg,
     /// Volume radius of s = 1 (the centre is singular: keep the roughest shell out).
-    #[arg(long, default_value_t = common::VOLUME_RHO_MIN)]
+    #[arg(long, default_value_t = msenv::defaults::VOLUME_RHO_MIN)]
     pub rho_min: f64,
 }
 
@@ -83,104 +83,37 @@ pub enum BakeDevice {
     Gpu,
 }
 
-/// The settings of one bake, resolved from arguments and defaults.
-#[derive(Clone, Debug)]
-pub struct Plan {
-    pub quality: Quality,
-    pub format: Format,
-    pub cube_eval: Evaluation,
-    pub volume_eval: Evaluation,
-    pub cube: Option<(usize, LevelMap)>,
-    pub volume: Option<(usize, RadiusMap)>,
-    pub device: BakeDevice,
-}
-
-impl Plan {
-    pub fn defaults(layout: LayoutArg) -> Result<Self> {
-        let cube = matches!(layout, LayoutArg::Cube | LayoutArg::Both).then(|| {
-            (common::CUBE_SIZE, LevelMap::resolution_matched(common::CUBE_SIZE, common::CUBE_LEVELS, common::CUBE_S_MAX))
-        });
-        let volume = matches!(layout, LayoutArg::Volume | LayoutArg::Both).then(|| {
-            (
-                common::VOLUME_SIZE,
-                RadiusMap { kind: common::VOLUME_RADIUS, s_max: common::VOLUME_S_MAX, rho_min: common::VOLUME_RHO_MIN },
-            )
-        });
-        Ok(Plan {
-            quality: Quality::Default,
-            format: Format::Rgba16f,
-            cube_eval: common::CUBE_EVAL,
-            volume_eval: common::VOLUME_EVAL,
-            cube,
-            volume,
-            device: BakeDevice::Cpu,
-        })
-    }
-
-    /// The plan baked on the GPU, which evaluates at texel centres only.
-    pub fn on_gpu(mut self) -> Self {
-        self.device = BakeDevice::Gpu;
-        self.cube_eval = Evaluation::TexelCentres;
-        self.volume_eval = Evaluation::TexelCentres;
-        self
-    }
-
-    pub fn from_opts(a: &BakeOpts) -> Result<Self> {
-        let want_cube = matches!(a.layout, LayoutArg::Cube | LayoutArg::Both);
-        let want_vol = matches!(a.layout, LayoutArg::Volume | LayoutArg::Both);
-        if a.layout == LayoutArg::Both && a.size.is_some() {
-            bail!("--size is ambiguous with --layout both: use --cube-size and --volume-size");
+impl BakeDevice {
+    pub fn device(self) -> Device {
+        match self {
+            BakeDevice::Cpu => Device::Cpu,
+            BakeDevice::Gpu => Device::Gpu,
         }
-        let cube = if want_cube {
-            let size = a.cube_size.or(a.size).unwrap_or(common::CUBE_SIZE);
-            if !(1..=16384).contains(&size) {
-                bail!("cube size {size}: must be 1 to 16384");
-            }
-            let levels = a.levels.unwrap_or(common::CUBE_LEVELS.min(size.ilog2() as usize + 1));
-            Some((size, common::level_map(size, levels, a.shininess_max.unwrap_or(common::CUBE_S_MAX))?))
-        } else {
-            None
-        };
-        let volume = if want_vol {
-            let size = a.volume_size.or(a.size).unwrap_or(common::VOLUME_SIZE);
-            if !(2..=512).contains(&size) {
-                bail!("volume size {size}: must be 2 to 512");
-            }
-            Some((size, common::radius_map(a.radius, a.shininess_max.unwrap_or(common::VOLUME_S_MAX), a.rho_min)?))
-        } else {
-            None
-        };
-        let (cube_eval, volume_eval) = match a.device {
-            BakeDevice::Cpu => a.eval.evaluations(),
-            BakeDevice::Gpu => {
-                if !matches!(a.eval, EvalArg::Auto | EvalArg::Texel) {
-                    let name = clap::ValueEnum::to_possible_value(&a.eval).map(|v| v.get_name().to_string()).unwrap_or_default();
-                    bail!("--device gpu evaluates at texel centres; --eval {name} is CPU-only");
-                }
-                (Evaluation::TexelCentres, Evaluation::TexelCentres)
-            }
-        };
-        Ok(Plan { quality: a.quality.quality(), format: a.format.format(), cube_eval, volume_eval, cube, volume, device: a.device })
     }
 }
 
-pub fn meta(layout: &str, shininess: ShininessMeta, source: &str, size: (usize, usize), plan: &Plan, energy_dropped: f64) -> MapMeta {
-    let eval = if layout == "cube" { plan.cube_eval } else { plan.volume_eval };
-    MapMeta {
-        msenv: env!("CARGO_PKG_VERSION").into(),
-        layout: layout.into(),
-        quantity: "S(d,s) = (s+1)/(2pi) * integral over d.w>0 of L(w) (d.w)^s dw: linear radiance, the normalised \
-                   Phong lobe map; S(N,1) is irradiance/pi"
-            .into(),
-        directions: DIRECTIONS.into(),
-        shininess,
-        source: source.into(),
-        source_size: [size.0, size.1],
-        format: plan.format.name().into(),
-        quality: plan.quality.name().into(),
-        energy_dropped,
-        texels_per_sigma: plan.quality.params().texels_per_sigma,
-        evaluation: eval.name().into(),
+impl BakeOpts {
+    /// The library's options for these flags.
+    pub fn options(&self) -> BakeOptions {
+        BakeOptions {
+            layouts: self.layout.layouts(),
+            size: self.size,
+            cube_size: self.cube_size,
+            volume_size: self.volume_size,
+            levels: self.levels,
+            shininess_max: self.shininess_max,
+            quality: self.quality.quality(),
+            format: self.format.format(),
+            eval: self.eval.evaluation(),
+            device: self.device.device(),
+            radius: self.radius.kind(),
+            rho_min: self.rho_min,
+        }
+    }
+
+    /// The plan these flags ask for.
+    pub fn plan(&self) -> Result<Plan> {
+        Ok(Plan::from_options(&self.options())?)
     }
 }
 
@@ -218,7 +151,7 @@ pub fn run(a: Args) -> Result<()> {
             input: a.input,
         });
     }
-    let plan = Plan::from_opts(&a.opts)?;
+    let plan = a.opts.plan()?;
     let t0 = Instant::now();
     let loaded = common::load(&a.inputs, &a.input)?;
     let t_load = t0.elapsed().as_secs_f64();
@@ -246,8 +179,8 @@ pub fn run(a: Args) -> Result<()> {
         filter.energy_dropped
     );
     let gpu = match plan.device {
-        BakeDevice::Gpu => Some(msenv_gpu::Gpu::new().map_err(|e| anyhow::anyhow!("--device gpu: {e}"))?),
-        BakeDevice::Cpu => None,
+        Device::Gpu => Some(msenv_gpu::Gpu::new().map_err(|e| anyhow::anyhow!("--device gpu: {e}"))?),
+        Device::Cpu => None,
     };
     let baker = gpu.as_ref().map(msenv_gpu::bake::GpuBaker::new).transpose().map_err(|e| anyhow::anyhow!("GPU bake: {e}"))?;
     let engine = match &baker {
@@ -257,7 +190,7 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => Engine::Cpu(&filter),
     };
-    let baked = bake_maps(&engine, filter.energy_dropped, &plan, &loaded.source, loaded.file_size, true)?;
+    let baked = bake_maps(&engine, filter.energy_dropped, &plan, &loaded.source, loaded.file_size, &TermBars)?;
     for p in &baked.passes {
         match p.gpu_ms {
             Some(ms) => eprintln!("msenv:   GPU pass {:<32} {ms:9.3} ms", p.label),
@@ -309,107 +242,6 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     Ok(())
-}
-
-pub struct BakedCube {
-    pub chain: CubeChain,
-    pub bytes: Vec<u8>,
-    pub seconds: f64,
-}
-
-pub struct BakedVolume {
-    pub volume: Volume,
-    pub bytes: Vec<u8>,
-    pub seconds: f64,
-}
-
-/// The maps of a plan, filtered and encoded as KTX2 (deterministic: the same
-/// environment and plan give the same bytes).
-pub struct Baked {
-    pub cube: Option<BakedCube>,
-    pub volume: Option<BakedVolume>,
-    /// The GPU's passes and their times (empty on the CPU).
-    pub passes: Vec<msenv_gpu::bake::PassTime>,
-}
-
-/// Runs `work` under a progress bar of `units` (when `bars`); its result and seconds.
-fn with_bar<T>(bars: bool, units: u64, what: &str, work: impl FnOnce(&dyn msenv_core::progress::Progress) -> T) -> (T, f64) {
-    let bar = bars.then(|| Bar::new(units, what));
-    let t = Instant::now();
-    let out = match &bar {
-        Some(b) => work(b),
-        None => work(&msenv_core::progress::NoProgress),
-    };
-    if let Some(b) = &bar {
-        b.finish();
-    }
-    (out, t.elapsed().as_secs_f64())
-}
-
-/// Where a bake runs.
-pub enum Engine<'a> {
-    /// The CPU filter (its pyramid built).
-    Cpu(&'a Filter),
-    /// The GPU bake, on the lat-long source.
-    Gpu(&'a msenv_gpu::bake::GpuBaker<'a>, &'a Image),
-}
-
-/// Filters and encodes every layout of `plan`; `bars`: show progress bars
-/// (CPU). `energy_dropped`: the truncation's ε (`Filter::energy_dropped_for`).
-pub fn bake_maps(engine: &Engine, energy_dropped: f64, plan: &Plan, source: &str, file_size: (usize, usize), bars: bool) -> Result<Baked> {
-    let encode_cube = |chain: CubeChain, seconds: f64| {
-        let m = meta("cube", ShininessMeta::cube(&chain.map), source, file_size, plan, energy_dropped);
-        let bytes = msenv_io::ktx2::cube_bytes(&chain, plan.format, &m);
-        BakedCube { chain, bytes, seconds }
-    };
-    let encode_volume = |volume: Volume, seconds: f64| {
-        let m = meta("volume", ShininessMeta::volume(&volume.map), source, file_size, plan, energy_dropped);
-        let bytes = msenv_io::ktx2::volume_bytes(&volume, plan.format, &m);
-        BakedVolume { volume, bytes, seconds }
-    };
-    match engine {
-        Engine::Cpu(filter) => {
-            let cube = plan.cube.map(|(size, map)| {
-                let (chain, seconds) = with_bar(bars, CubeChain::work_units(size, map.levels), "cube", |p| {
-                    CubeChain::bake(filter, size, map, plan.cube_eval, p)
-                });
-                encode_cube(chain, seconds)
-            });
-            let volume = plan.volume.map(|(size, map)| {
-                let (volume, seconds) =
-                    with_bar(bars, Volume::work_units(size), "volume", |p| Volume::bake(filter, size, map, plan.volume_eval, p));
-                encode_volume(volume, seconds)
-            });
-            Ok(Baked { cube, volume, passes: vec![] })
-        }
-        Engine::Gpu(baker, ll) => {
-            let g = baker
-                .bake(ll, plan.quality.params(), energy_dropped, plan.cube, plan.volume)
-                .map_err(|e| anyhow::anyhow!("GPU bake: {e}"))?;
-            let sum = |prefix: &str| -> f64 {
-                g.passes.iter().filter(|p| p.label.starts_with(prefix)).filter_map(|p| p.gpu_ms).sum::<f64>() * 1e-3
-            };
-            let (cube_s, vol_s) = if g.gpu_s.is_some() { (sum("cube"), sum("volume")) } else { (g.wall_s, g.wall_s) };
-            Ok(Baked {
-                cube: g.cube.map(|c| encode_cube(c, cube_s)),
-                volume: g.volume.map(|v| encode_volume(v, vol_s)),
-                passes: g.passes,
-            })
-        }
-    }
-}
-
-/// Bakes a lat-long environment with `plan` on the GPU (`baker`) or the CPU
-/// (building the pyramid), choosing ε as `Filter::new` does.
-pub fn bake_latlong(ll: &Image, plan: &Plan, baker: Option<&msenv_gpu::bake::GpuBaker>, source: &str, file_size: (usize, usize)) -> Result<Baked> {
-    let energy = Filter::energy_dropped_for(ll, plan.quality.params());
-    match baker {
-        Some(b) => bake_maps(&Engine::Gpu(b, ll), energy, plan, source, file_size, false),
-        None => {
-            let filter = Filter::new(ll, plan.quality.params());
-            bake_maps(&Engine::Cpu(&filter), energy, plan, source, file_size, false)
-        }
-    }
 }
 
 fn unwrap(w: usize, h: usize, f: impl Fn(msenv_core::DVec3) -> [f32; 3] + Sync) -> Image {

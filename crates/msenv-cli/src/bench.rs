@@ -1,7 +1,8 @@
 //! `msenv bench`: bake time per layout at default settings, and error
 //! against the exact reference, in one table.
 
-use crate::bake::{Plan, meta};
+use msenv::Plan;
+use msenv::bake::meta;
 use crate::common::{self, LayoutArg};
 use anyhow::{Result, bail};
 use msenv_core::env::Environment;
@@ -88,14 +89,14 @@ pub fn run(a: Args) -> Result<()> {
     let paths = if a.envs.is_empty() { default_envs() } else { a.envs.clone() };
     let mut panos = vec![];
     if paths.is_empty() {
-        let l = msenv_io::load::load_embedded(common::DEFAULT_ENV_NAME, common::DEFAULT_ENV)?;
+        let l = msenv_io::load::load_embedded(msenv::defaults::DEFAULT_ENV_NAME, msenv::defaults::DEFAULT_ENV)?;
         panos.push(Pano { name: format!("{} (embedded)", l.source), env: l.env });
     }
     for p in &paths {
         let l = common::load(std::slice::from_ref(p), &common::InputArgs { projection: None, max_pixels: msenv_io::load::DEFAULT_MAX_PIXELS })?;
         panos.push(Pano { name: l.source, env: l.env });
     }
-    let mut plan = Plan::defaults(a.layout)?;
+    let mut plan = Plan::defaults(a.layout.layouts());
     (plan.cube_eval, plan.volume_eval) = a.eval.evaluations();
     plan.quality = a.quality.quality();
     println!("# msenv bench — {}", machine());

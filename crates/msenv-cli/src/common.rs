@@ -4,30 +4,27 @@ use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 use msenv_core::filter::Quality;
-use msenv_core::layout::{LevelMap, RadiusKind, RadiusMap};
+use msenv_core::layout::RadiusKind;
 use msenv_core::pixel::Format;
 use msenv_io::load::{LoadOptions, Loaded, Projection};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-
-/// The embedded default environment (assets/sunset.hdr, CC0).
-pub const DEFAULT_ENV_NAME: &str = "sunset.hdr";
-pub const DEFAULT_ENV: &[u8] = include_bytes!("../../../assets/sunset.hdr");
-
-/// Defaults, chosen by measurement (docs/PERFORMANCE.md).
-pub const CUBE_SIZE: usize = 256;
-pub const CUBE_LEVELS: usize = 8;
-pub const CUBE_S_MAX: f64 = 2048.0;
-pub const VOLUME_SIZE: usize = 128;
-pub const VOLUME_S_MAX: f64 = 1024.0;
-pub const VOLUME_RHO_MIN: f64 = 0.15;
-pub const VOLUME_RADIUS: RadiusKind = RadiusKind::Log;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum LayoutArg {
     Volume,
     Cube,
     Both,
+}
+
+impl LayoutArg {
+    pub fn layouts(self) -> msenv::Layouts {
+        match self {
+            LayoutArg::Volume => msenv::Layouts::Volume,
+            LayoutArg::Cube => msenv::Layouts::Cube,
+            LayoutArg::Both => msenv::Layouts::Both,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -86,29 +83,20 @@ pub enum EvalArg {
     Domes,
 }
 
-/// Defaults per layout, from docs/PERFORMANCE.md: for the cube, error is
-/// dominated by the blend between levels and the row kernels are 6× faster
-/// for the same error; for the volume, direct evaluation (with the pyramid's
-/// power centroids, and no extra shell interpolation) is 2–5× more accurate.
-pub const CUBE_EVAL: msenv_core::filter::Evaluation = msenv_core::filter::Evaluation::RowKernels;
-pub const VOLUME_EVAL: msenv_core::filter::Evaluation = msenv_core::filter::Evaluation::TexelCentres;
-
 impl EvalArg {
-    /// (cube, volume) evaluations.
-    pub fn evaluations(self) -> (msenv_core::filter::Evaluation, msenv_core::filter::Evaluation) {
+    /// The evaluation asked for (`None`: the measured default per layout).
+    pub fn evaluation(self) -> Option<msenv_core::filter::Evaluation> {
         match self {
-            EvalArg::Auto => (CUBE_EVAL, VOLUME_EVAL),
-            e => (e.evaluation(), e.evaluation()),
+            EvalArg::Auto => None,
+            EvalArg::Texel => Some(msenv_core::filter::Evaluation::TexelCentres),
+            EvalArg::Rows => Some(msenv_core::filter::Evaluation::RowKernels),
+            EvalArg::Domes => Some(msenv_core::filter::Evaluation::Domes),
         }
     }
 
-    fn evaluation(self) -> msenv_core::filter::Evaluation {
-        match self {
-            EvalArg::Auto => CUBE_EVAL,
-            EvalArg::Texel => msenv_core::filter::Evaluation::TexelCentres,
-            EvalArg::Rows => msenv_core::filter::Evaluation::RowKernels,
-            EvalArg::Domes => msenv_core::filter::Evaluation::Domes,
-        }
+    /// (cube, volume) evaluations.
+    pub fn evaluations(self) -> (msenv_core::filter::Evaluation, msenv_core::filter::Evaluation) {
+        msenv::plan::evaluations(self.evaluation())
     }
 }
 
@@ -116,6 +104,15 @@ impl EvalArg {
 pub enum RadiusArg {
     Sqrt,
     Log,
+}
+
+impl RadiusArg {
+    pub fn kind(self) -> RadiusKind {
+        match self {
+            RadiusArg::Sqrt => RadiusKind::Sqrt,
+            RadiusArg::Log => RadiusKind::Log,
+        }
+    }
 }
 
 /// How to read environment inputs.
@@ -145,42 +142,11 @@ impl InputArgs {
 /// Loads the given files, or the embedded default when there are none;
 /// prints the loader's warnings.
 pub fn load(paths: &[PathBuf], input: &InputArgs) -> Result<Loaded> {
-    let loaded = if paths.is_empty() {
-        msenv_io::load::load_embedded(DEFAULT_ENV_NAME, DEFAULT_ENV)?
-    } else {
-        msenv_io::load::load_environment(paths, &input.options())?
-    };
+    let loaded = msenv::load_environment(paths, &input.options())?;
     for w in &loaded.warnings {
         eprintln!("msenv: warning: {w}");
     }
     Ok(loaded)
-}
-
-pub fn level_map(size: usize, levels: usize, s_max: f64) -> Result<LevelMap> {
-    if levels == 0 || levels > (size.max(1).ilog2() as usize + 1) {
-        bail!("--levels {levels}: a {size}² cube has 1 to {} mip levels", size.max(1).ilog2() + 1);
-    }
-    check_s_max(s_max)?;
-    Ok(LevelMap::resolution_matched(size, levels, s_max))
-}
-
-pub fn radius_map(kind: RadiusArg, s_max: f64, rho_min: f64) -> Result<RadiusMap> {
-    check_s_max(s_max)?;
-    if !(0.0..0.9).contains(&rho_min) {
-        bail!("--rho-min {rho_min}: must be in [0, 0.9)");
-    }
-    let kind = match kind {
-        RadiusArg::Sqrt => RadiusKind::Sqrt,
-        RadiusArg::Log => RadiusKind::Log,
-    };
-    Ok(RadiusMap { kind, s_max, rho_min })
-}
-
-fn check_s_max(s_max: f64) -> Result<()> {
-    if !(s_max.is_finite() && s_max > 1.0 && s_max <= 1e7) {
-        bail!("--shininess-max {s_max}: must be in (1, 1e7]");
-    }
-    Ok(())
 }
 
 /// A progress bar on a terminal, nothing otherwise.
@@ -210,6 +176,20 @@ impl Bar {
 impl msenv_core::progress::Progress for Bar {
     fn inc(&self, n: u64) {
         self.0.inc(n);
+    }
+}
+
+impl Drop for Bar {
+    fn drop(&mut self) {
+        self.0.finish_and_clear();
+    }
+}
+
+/// A bar per piece of work on a terminal (`msenv::Bars`).
+pub struct TermBars;
+impl msenv::Bars for TermBars {
+    fn bar(&self, units: u64, what: &str) -> Box<dyn msenv_core::progress::Progress + '_> {
+        Box::new(Bar::new(units, what))
     }
 }
 

@@ -2,7 +2,7 @@
 //! values people see (DESIGN §2) and perceptually (FLIP).
 
 use anyhow::{Result, bail};
-use msenv_core::metrics::{ImageDiff, heat_colour, to_8bit};
+use msenv_core::metrics::{ImageDiff, heat_colour};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
@@ -50,7 +50,7 @@ pub fn load_8bit(p: &Path, exposure: f64) -> Result<(usize, usize, Vec<[u8; 3]>)
     // PNG/JPEG are decoded to linear by the loader; re-encoding at exposure
     // 1 gives back their exact 8-bit values.
     let e = if is_display(p) { 1.0 } else { exposure };
-    Ok((im.width, im.height, im.data.iter().map(|c| c.map(|v| to_8bit(v as f64, e))).collect()))
+    Ok((im.width, im.height, msenv_core::metrics::to_rgb8_pixels(&im.data, e)))
 }
 
 pub fn compare_8bit(w: usize, h: usize, a8: Vec<[u8; 3]>, b8: Vec<[u8; 3]>, mask: Option<Vec<bool>>) -> Comparison {

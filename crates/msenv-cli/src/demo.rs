@@ -5,15 +5,14 @@
 //! and a short dynamic sequence with a map baked per frame; all of it in
 //! DIR/index.html.
 
-use crate::bake::Plan;
-use crate::common::{self, Bar, LayoutArg};
+use msenv::Plan;
+use crate::common::Bar;
 use crate::compare::{compare_8bit, heatmap};
 use crate::scene_env::{self, SceneArgs};
 use anyhow::{Context, Result};
 use msenv_core::filter::{Evaluation, Filter};
 use msenv_core::image::Image;
 use msenv_core::layout::{CubeChain, LevelMap, Volume};
-use msenv_core::metrics::to_8bit;
 use msenv_core::render::brute::{Model, Reference, render_reference};
 use msenv_core::render::raster::GBuffer;
 use msenv_core::render::shade::{Background, FastModel, Lookup, sample_latlong_bilinear, shade_gbuffer};
@@ -22,7 +21,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 const ASSETS: &[(&str, &[u8])] = &[
-    ("sunset.hdr", common::DEFAULT_ENV),
+    ("sunset.hdr", msenv::defaults::DEFAULT_ENV),
     ("bunny.obj", include_bytes!("../../../assets/bunny.obj")),
     ("shininess_waves.png", include_bytes!("../../../assets/shininess_waves.png")),
     ("scenes/bunny.toml", include_bytes!("../../../assets/scenes/bunny.toml")),
@@ -60,13 +59,13 @@ struct Row {
 }
 
 fn save_png(dir: &Path, name: &str, im: &Image, exposure: f64) -> Result<String> {
-    let rgb: Vec<u8> = im.data.iter().flat_map(|p| p.map(|v| to_8bit(v as f64, exposure))).collect();
+    let rgb = msenv_core::metrics::to_rgb8(&im.data, exposure);
     msenv_io::save::write_png_rgb8(&dir.join(name), im.width, im.height, &rgb)?;
     Ok(name.to_string())
 }
 
 fn to8(im: &Image, e: f64) -> Vec<[u8; 3]> {
-    im.data.iter().map(|p| p.map(|v| to_8bit(v as f64, e))).collect()
+    msenv_core::metrics::to_rgb8_pixels(&im.data, e)
 }
 
 /// Mean 8-bit difference (max over channels of the per-channel means) per
@@ -126,7 +125,7 @@ pub fn run(a: Args) -> Result<()> {
     let mut times: Vec<(String, f64)> = vec![];
 
     // The two layouts, with the defaults `msenv bake` uses.
-    let plan = Plan::defaults(LayoutArg::Both)?;
+    let plan = Plan::defaults(msenv::Layouts::Both);
     let t = Instant::now();
     let filter = Filter::new(&ll, plan.quality.params());
     let (vs, vmap) = plan.volume.unwrap();

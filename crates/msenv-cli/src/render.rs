@@ -5,6 +5,7 @@ use crate::scene_env::{self, SceneArgs};
 use anyhow::{Result, bail};
 use clap::ValueEnum;
 use msenv_core::render::raster::GBuffer;
+use msenv_gpu::AsMapRef;
 use msenv_core::render::shade::{FastModel, render_cpu};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -115,7 +116,7 @@ pub fn run(a: Args) -> Result<()> {
     let ll = l.env.as_ref().map(|e| e.to_latlong().into_owned());
     let bg = scene_env::background(&l, ll.as_ref(), &map);
     let inputs = vec![a.scene.scene.clone(), l.env_path.clone()];
-    let use_gpu = render_gpu(a.device, matches!(map, scene_env::Map::Cube(_)))?;
+    let use_gpu = render_gpu(a.device, matches!(map, msenv::Map::Cube(_)))?;
     let t = Instant::now();
     let (img, device) = match &use_gpu {
         Some(gpu) => {
@@ -165,8 +166,7 @@ pub fn run(a: Args) -> Result<()> {
 /// `render --sequence`: every frame's map (read from `--maps` or baked
 /// now), rendered and written; playback speed against `--fps`.
 fn run_sequence(a: &Args) -> Result<()> {
-    use crate::bake::{Plan, bake_latlong};
-    use crate::scene_env::Map;
+    use msenv::{NoBars, Plan, bake_latlong};
     let spec = a.sequence.as_ref().unwrap();
     let seq = msenv_io::seq::resolve(spec)?;
     let pattern = msenv_io::seq::Pattern::parse(&a.out)
@@ -183,7 +183,7 @@ fn run_sequence(a: &Args) -> Result<()> {
     // Live bakes go to the GPU only where it is real hardware (lavapipe is
     // slower than the CPU bake).
     let bake_on_gpu = gpu.as_ref().is_some_and(|g| !g.is_software() && g.cannot_bake().is_none());
-    let mut plan = Plan::defaults(layout)?;
+    let mut plan = Plan::defaults(layout.layouts());
     if bake_on_gpu {
         plan = plan.on_gpu();
     } else {
@@ -199,13 +199,13 @@ fn run_sequence(a: &Args) -> Result<()> {
         let (map, ll) = match &a.maps {
             Some(dir) => {
                 let path = dir.join(format!("{:0w$}.{layout_name}.ktx2", f.number, w = seq.digits));
-                (Map::read(&path)?, None)
+                (msenv::map::read_map(&path)?, None)
             }
             None => {
                 let loaded = msenv_io::load::load_environment(std::slice::from_ref(&f.path), &Default::default())?;
                 let ll = loaded.env.to_latlong().into_owned();
-                let baked = bake_latlong(&ll, &plan, baker.as_ref(), "frame", (ll.width, ll.height))?;
-                (Map::from_baked(baked)?, Some(ll))
+                let baked = bake_latlong(&ll, &plan, baker.as_ref(), "frame", (ll.width, ll.height), &NoBars)?;
+                (baked.into_map().ok_or_else(|| anyhow::anyhow!("the bake made no map"))?, Some(ll))
             }
         };
         let t1 = Instant::now();

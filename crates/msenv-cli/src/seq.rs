@@ -2,8 +2,9 @@
 //! resumable manifest and shards) and `msenv synth-seq` (a dynamic test
 //! sequence from a still panorama).
 
-use crate::bake::{BakeDevice, BakeOpts, Plan, bake_latlong};
+use crate::bake::BakeOpts;
 use crate::common::{self, Bar, InputArgs};
+use msenv::{Device, NoBars, Plan, bake_latlong};
 use anyhow::{Context, Result, anyhow, bail};
 use msenv_io::manifest::{self, Entry, Journal, Output, Summary};
 use msenv_io::seq::{self, Frame, Pattern};
@@ -84,7 +85,7 @@ enum Outcome {
 }
 
 pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
-    let plan = Plan::from_opts(&a.opts)?;
+    let plan = a.opts.plan()?;
     let shard = a.shard.as_deref().map(|s| parse_shard(s, |k| std::env::var(k).ok())).transpose()?;
     let sequence = seq::resolve(&a.frames)?;
     let total = sequence.frames.len();
@@ -113,8 +114,8 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
         layouts.join(" + "),
     );
     let gpu = match plan.device {
-        BakeDevice::Gpu => Some(msenv_gpu::Gpu::new().map_err(|e| anyhow!("--device gpu: {e}"))?),
-        BakeDevice::Cpu => None,
+        Device::Gpu => Some(msenv_gpu::Gpu::new().map_err(|e| anyhow!("--device gpu: {e}"))?),
+        Device::Cpu => None,
     };
     let baker = gpu.as_ref().map(msenv_gpu::bake::GpuBaker::new).transpose().map_err(|e| anyhow!("GPU bake: {e}"))?;
     if let Some(g) = &gpu {
@@ -150,7 +151,7 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
         let ll = loaded.env.to_latlong();
         // The file name, not the path: a sequence baked from elsewhere gives the same bytes.
         let source = f.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        let maps = bake_latlong(&ll, &plan, baker.as_ref(), &source, loaded.file_size)?;
+        let maps = bake_latlong(&ll, &plan, baker.as_ref(), &source, loaded.file_size, &NoBars)?;
         let encoded: Vec<&[u8]> =
             maps.cube.iter().map(|c| c.bytes.as_slice()).chain(maps.volume.iter().map(|v| v.bytes.as_slice())).collect();
         let mut outputs = vec![];

@@ -4,16 +4,16 @@
 //! a sequence) run on a worker thread and swap the map in when done, so the
 //! window never waits for one.
 
-use crate::bake::{BakeDevice, Plan, bake_latlong};
 use crate::common::{LayoutArg, QualityArg};
-use crate::scene_env::{self, Map, SceneArgs};
+use crate::scene_env::{self, SceneArgs};
+use msenv::{Device as BakeDevice, Layouts, Map, NoBars, Plan, bake_latlong};
 use anyhow::{Context as _, Result, anyhow, bail};
 use egui_wgpu::wgpu;
 use msenv_core::image::Image;
 use msenv_core::render::material::{Colour, Material, ShininessSource};
 use msenv_core::render::scene::{Object, Scene};
 use msenv_gpu::display::Display;
-use msenv_gpu::{BackgroundRef, Gpu, Renderer};
+use msenv_gpu::{AsMapRef, BackgroundRef, Gpu, Renderer};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, channel};
@@ -71,18 +71,13 @@ pub struct Args {
     pub maps: Option<PathBuf>,
 }
 
-/// The bake settings of a viewer quality.
+/// The bake settings of a viewer quality (the library's, draft included).
 fn plan_for(layout: ViewLayout, quality: QualityArg, device: BakeDevice) -> Result<Plan> {
     let l = match layout {
-        ViewLayout::Volume => LayoutArg::Volume,
-        ViewLayout::Cube => LayoutArg::Cube,
+        ViewLayout::Volume => Layouts::Volume,
+        ViewLayout::Cube => Layouts::Cube,
     };
-    let mut plan = Plan::defaults(l)?;
-    plan.quality = quality.quality();
-    if quality == QualityArg::Draft {
-        plan.cube = plan.cube.map(|_| (128, msenv_core::layout::LevelMap::resolution_matched(128, 8, crate::common::CUBE_S_MAX)));
-        plan.volume = plan.volume.map(|(_, m)| (64, m));
-    }
+    let plan = Plan::at_quality(l, quality.quality());
     Ok(if device == BakeDevice::Gpu { plan.on_gpu() } else { plan })
 }
 
@@ -107,8 +102,7 @@ enum Job {
 /// Bakes on the GPU when `plan` says so (with the pipelines compiled once,
 /// in `baker`), else on the CPU.
 fn bake_env(baker: Option<&msenv_gpu::bake::GpuBaker>, ll: &Image, plan: &Plan) -> Result<Map> {
-    let baker = if plan.device == BakeDevice::Gpu { baker } else { None };
-    Map::from_baked(bake_latlong(ll, plan, baker, "viewer", (ll.width, ll.height))?)
+    bake_latlong(ll, plan, baker, "viewer", (ll.width, ll.height), &NoBars)?.into_map().ok_or_else(|| anyhow!("the bake made no map"))
 }
 
 fn gpu_baker(gpu: &'static Gpu, device: BakeDevice) -> Result<Option<msenv_gpu::bake::GpuBaker<'static>>> {
@@ -138,7 +132,7 @@ fn worker(baker: Option<msenv_gpu::bake::GpuBaker<'static>>, jobs: Receiver<Job>
                 (serial, frame, r)
             }
             Job::Map { serial, path, frame } => {
-                (serial, frame, Map::read(&path).map(|m| (m, None)))
+                (serial, frame, msenv::map::read_map(&path).map(|m| (m, None)).map_err(anyhow::Error::from))
             }
         };
         let msg = BakeDone { serial, result: result.map_err(|e| format!("{e:#}")), seconds: t.elapsed().as_secs_f64(), frame };

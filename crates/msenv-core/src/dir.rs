@@ -33,6 +33,24 @@ pub fn latlong_uv(d: DVec3) -> (f64, f64) {
     (phi / (2.0 * PI) + 0.5, theta / PI)
 }
 
+/// [`latlong_dir`] in f32 arithmetic, for f32 geometry (the builtin sphere);
+/// checked against the f64 one in the tests.
+#[inline]
+pub fn latlong_dir_f32(u: f32, v: f32) -> glam::Vec3 {
+    use std::f32::consts::PI;
+    let theta = PI * v;
+    let phi = 2.0 * PI * (u - 0.5);
+    glam::Vec3::new(theta.sin() * phi.sin(), theta.cos(), -theta.sin() * phi.cos())
+}
+
+/// [`latlong_uv`] in f32 arithmetic, for f32 geometry (mesh texture
+/// coordinates); `d` unit. Checked against the f64 one in the tests.
+#[inline]
+pub fn latlong_uv_f32(d: glam::Vec3) -> glam::Vec2 {
+    use std::f32::consts::PI;
+    glam::Vec2::new(0.5 + d.x.atan2(-d.z) / (2.0 * PI), d.y.clamp(-1.0, 1.0).acos() / PI)
+}
+
 /// Centre direction of lat-long texel (x, y) in a W×H image.
 #[inline]
 pub fn latlong_texel_dir(x: usize, y: usize, w: usize, h: usize) -> DVec3 {
@@ -143,6 +161,30 @@ pub fn orthonormal_basis(n: DVec3) -> (DVec3, DVec3) {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn latlong_dir_f32_matches_f64() {
+        for j in 0..=200 {
+            for i in 0..=400 {
+                let (u, v) = (i as f32 / 400.0, j as f32 / 200.0);
+                let d = latlong_dir(u as f64, v as f64);
+                assert!((latlong_dir_f32(u, v).as_dvec3() - d).length() < 1e-6, "({u}, {v})");
+            }
+        }
+    }
+
+    #[test]
+    fn latlong_uv_f32_matches_f64() {
+        let mut r = crate::rng::SplitMix64(7);
+        for _ in 0..20_000 {
+            let d = r.unit_vector();
+            let (u, v) = latlong_uv(d);
+            let uv = latlong_uv_f32(d.as_vec3());
+            // u across the seam: 0 ≡ 1.
+            let du = (uv.x as f64 - u) - (uv.x as f64 - u).round();
+            assert!(du.abs() < 1e-6 && (uv.y as f64 - v).abs() < 1e-6, "{d:?}: {uv:?} vs ({u}, {v})");
+        }
+    }
+
     use super::*;
 
     #[test]

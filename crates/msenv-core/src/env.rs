@@ -3,7 +3,7 @@
 
 use crate::dir;
 use crate::image::{CubeFaces, Image};
-use crate::layout::sample_cube_level;
+use crate::sample::sample_cube_level;
 use glam::DVec3;
 use rayon::prelude::*;
 

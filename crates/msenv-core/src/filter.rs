@@ -56,6 +56,20 @@ impl Quality {
     }
 }
 
+/// The pyramid level read for shininess s, given the levels' heights
+/// (finest first): the coarsest whose row spacing π/H is at most
+/// σ(s)/k, k = `texels_per_sigma` — the lobe spans at least k texels.
+pub fn level_for(heights: impl IntoIterator<Item = usize>, texels_per_sigma: f64, s: f64) -> usize {
+    let h_max = lobe::sigma(s) / texels_per_sigma;
+    let mut best = 0;
+    for (i, h) in heights.into_iter().enumerate() {
+        if PI / h as f64 <= h_max {
+            best = i;
+        }
+    }
+    best
+}
+
 /// Evaluates `S(d, s)` for any direction and shininess.
 pub struct Filter {
     pub pyramid: Pyramid,
@@ -104,14 +118,7 @@ impl Filter {
 
     /// The pyramid level read for shininess s.
     pub fn level_for(&self, s: f64) -> usize {
-        let h_max = lobe::sigma(s) / self.params.texels_per_sigma;
-        let mut best = 0;
-        for (i, l) in self.pyramid.levels.iter().enumerate() {
-            if PI / l.height as f64 <= h_max {
-                best = i;
-            }
-        }
-        best
+        level_for(self.pyramid.levels.iter().map(|l| l.height), self.params.texels_per_sigma, s)
     }
 
     /// `S(d, s)`; `d` need not be unit.
@@ -492,7 +499,7 @@ unsafe fn latlong_rows_blocked(level: &Level, p: &Padded, first: usize, wanted: 
                     let da = level.solid_angle[r];
                     // x^s by the branch-free pow (vectorises; within 1e-12 of powf).
                     let x: Vec<f64> = p.cos_m[..=m_max].iter().map(|&c| a + b * c).collect();
-                    let xs: Vec<f64> = x.iter().map(|&x| crate::render::brute::pow_unit(x.max(1e-300), s)).collect();
+                    let xs: Vec<f64> = x.iter().map(|&x| lobe::pow_unit(x.max(1e-300), s)).collect();
                     (0..=m_max)
                         .map(|m| {
                             let k = if x[m] >= x_min { (da * xs[m]) as f32 } else { 0.0 };

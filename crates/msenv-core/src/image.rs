@@ -91,8 +91,11 @@ impl CubeFaces {
 /// Rec. 709 luminance of linear RGB.
 #[inline]
 pub fn luminance(c: [f32; 3]) -> f32 {
-    0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+    LUMA[0] * c[0] + LUMA[1] * c[1] + LUMA[2] * c[2]
 }
+
+/// Rec. 709 / sRGB luminance weights of linear R, G, B.
+pub const LUMA: [f32; 3] = [0.2126, 0.7152, 0.0722];
 
 /// Cells of a horizontal cross (4×3 cells of n²): `+Y` above `+Z`; the middle
 /// row is `−X +Z +X −Z`; `−Y` below `+Z`. With Vulkan face orientation the

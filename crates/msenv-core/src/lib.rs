@@ -26,6 +26,7 @@ pub mod pyramid;
 pub mod reference;
 pub mod render;
 pub mod rng;
+pub mod sample;
 pub mod seq;
 pub mod shininess;
 

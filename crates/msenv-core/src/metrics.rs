@@ -24,6 +24,16 @@ pub fn to_8bit(l: f64, exposure: f64) -> u8 {
     (255.0 * srgb_oetf((exposure * l).clamp(0.0, 1.0))).round() as u8
 }
 
+/// Display pixels of linear RGB at `exposure` ([`to_8bit`] per channel).
+pub fn to_rgb8_pixels(data: &[[f32; 3]], exposure: f64) -> Vec<[u8; 3]> {
+    data.iter().map(|p| p.map(|v| to_8bit(v as f64, exposure))).collect()
+}
+
+/// [`to_rgb8_pixels`] as tightly packed bytes (R, G, B, R, …), what PNG writers take.
+pub fn to_rgb8(data: &[[f32; 3]], exposure: f64) -> Vec<u8> {
+    to_rgb8_pixels(data, exposure).into_iter().flatten().collect()
+}
+
 /// Exposure that maps the environment's log-average luminance to middle grey
 /// 0.18 (Reinhard et al. 2002, "key value"), weighted by solid angle so a
 /// lat-long image's stretched poles do not count extra.

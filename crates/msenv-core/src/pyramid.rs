@@ -62,10 +62,7 @@ impl Level {
     /// The next coarser level, or None when a side is odd or too small.
     pub fn downsample(&self) -> Option<Level> {
         let (w, h) = (self.width, self.height);
-        if w % 2 != 0 || h % 2 != 0 || h < 2 || w < 4 {
-            return None;
-        }
-        let (w2, h2) = (w / 2, h / 2);
+        let (w2, h2) = next_size(w, h)?;
         let mut planes = [vec![0.0f32; w2 * h2], vec![0.0f32; w2 * h2], vec![0.0f32; w2 * h2]];
         let src = [&self.r, &self.g, &self.b];
         for y in 0..h2 {
@@ -125,6 +122,21 @@ impl Level {
 /// Level 0 is the source; each next level halves both sides.
 pub struct Pyramid {
     pub levels: Vec<Level>,
+}
+
+/// The size of the level below a `w`×`h` one: halved while both sides are
+/// even, at least 2 rows and 4 columns remain (a 2×1 level is the coarsest).
+pub fn next_size(w: usize, h: usize) -> Option<(usize, usize)> {
+    (w % 2 == 0 && h % 2 == 0 && h >= 2 && w >= 4).then(|| (w / 2, h / 2))
+}
+
+/// Every level's size of the pyramid of a `w`×`h` lat-long image, finest first.
+pub fn level_sizes(w: usize, h: usize) -> Vec<(usize, usize)> {
+    let mut sizes = vec![(w, h)];
+    while let Some(next) = next_size(sizes[sizes.len() - 1].0, sizes[sizes.len() - 1].1) {
+        sizes.push(next);
+    }
+    sizes
 }
 
 impl Pyramid {

@@ -13,6 +13,9 @@
 //! the reflection vector, so angles double and exponents divide by 4), so
 //! `s = n/4 = (2/α² − 2)/4`.
 
+/// The smallest α the conversion to shininess takes (a mirror: s ≈ 5·10⁷).
+pub const ALPHA_FLOOR: f64 = 1e-4;
+
 #[derive(Clone, Copy, Debug, PartialEq, PartialOrd)]
 pub struct Shininess(pub f64);
 
@@ -35,9 +38,9 @@ impl Alpha {
     pub fn perceptual(self) -> PerceptualRoughness {
         PerceptualRoughness(self.0.max(0.0).sqrt())
     }
-    /// `s = (2/α² − 2)/4`, ≥ 0; α is floored at 1e-4 (s ≈ 5·10⁷).
+    /// `s = (2/α² − 2)/4`, ≥ 0; α is floored at [`ALPHA_FLOOR`] (s ≈ 5·10⁷).
     pub fn shininess(self) -> Shininess {
-        let a = self.0.max(1e-4);
+        let a = self.0.max(ALPHA_FLOOR);
         Shininess(((2.0 / (a * a) - 2.0) / 4.0).max(0.0))
     }
 }

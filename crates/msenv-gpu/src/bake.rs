@@ -5,13 +5,12 @@
 //! f32. Every pass is labelled and, where the adapter has timestamp
 //! queries, timed on the GPU.
 
-use crate::Gpu;
+use crate::{Gpu, GpuError};
 use bytemuck::{Pod, Zeroable};
 use msenv_core::dir;
 use msenv_core::filter::FilterParams;
 use msenv_core::image::Image;
-use msenv_core::layout::{CubeChain, LevelMap, RadiusKind, RadiusMap, Volume};
-use std::f64::consts::PI;
+use msenv_core::layout::{CubeChain, LevelMap, RadiusMap, Volume};
 use std::time::Instant;
 use wgpu::util::DeviceExt;
 
@@ -43,7 +42,8 @@ struct Params {
     _pad: [u32; 2],
 }
 
-const NO_CEN: u32 = u32::MAX;
+/// `LevelInfo::cen` of a level without power centroids (level 0).
+pub(crate) const NO_CEN: u32 = u32::MAX;
 const WORKGROUP: u32 = 64;
 
 /// One timed pass.
@@ -65,30 +65,6 @@ pub struct GpuBaked {
     pub gpu_s: Option<f64>,
 }
 
-/// Sizes of the pyramid `msenv_core::pyramid::Pyramid::new` builds.
-pub fn pyramid_sizes(w: usize, h: usize) -> Vec<(usize, usize)> {
-    let mut sizes = vec![(w, h)];
-    loop {
-        let (w, h) = *sizes.last().unwrap();
-        if w % 2 != 0 || h % 2 != 0 || h < 2 || w < 4 {
-            return sizes;
-        }
-        sizes.push((w / 2, h / 2));
-    }
-}
-
-/// `Filter::level_for` on pyramid sizes.
-fn level_for(sizes: &[(usize, usize)], params: &FilterParams, s: f64) -> usize {
-    let h_max = msenv_core::lobe::sigma(s) / params.texels_per_sigma;
-    let mut best = 0;
-    for (i, &(_, h)) in sizes.iter().enumerate() {
-        if PI / h as f64 <= h_max {
-            best = i;
-        }
-    }
-    best
-}
-
 /// The compiled bake pipelines.
 pub struct GpuBaker<'g> {
     gpu: &'g Gpu,
@@ -99,15 +75,12 @@ pub struct GpuBaker<'g> {
 }
 
 impl<'g> GpuBaker<'g> {
-    pub fn new(gpu: &'g Gpu) -> Result<Self, String> {
+    pub fn new(gpu: &'g Gpu) -> Result<Self, GpuError> {
         if let Some(why) = gpu.cannot_bake() {
-            return Err(why);
+            return Err(GpuError::Unsupported(why));
         }
         let dev = &gpu.device;
-        let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("shader: bake.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("bake.wgsl").into()),
-        });
+        let module = crate::shader::module(dev, "shader: bake.wgsl", include_str!("bake.wgsl"));
         let storage = |binding: u32, read_only: bool| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::COMPUTE,
@@ -158,10 +131,10 @@ impl<'g> GpuBaker<'g> {
         energy_dropped: f64,
         cube: Option<(usize, LevelMap)>,
         volume: Option<(usize, RadiusMap)>,
-    ) -> Result<GpuBaked, String> {
+    ) -> Result<GpuBaked, GpuError> {
         let t0 = Instant::now();
         let dev = &self.gpu.device;
-        let sizes = pyramid_sizes(im.width, im.height);
+        let sizes = msenv_core::pyramid::level_sizes(im.width, im.height);
         // Layout of `tex`, `rowtab`, `coltab`.
         let (mut infos, mut texels, mut rowtab, mut coltab) = (vec![], 0usize, vec![], vec![]);
         for (k, &(w, h)) in sizes.iter().enumerate() {
@@ -192,11 +165,11 @@ impl<'g> GpuBaker<'g> {
         let cube_bytes = cube.map_or(0, |(n, _)| (6 * n * n * 16) as u64);
         for (what, bytes) in [("the source pyramid", tex_bytes), ("the volume", vol_bytes), ("cube level 0", cube_bytes)] {
             if bytes > limit {
-                return Err(format!("{what} needs a {:.0} MiB GPU buffer; this device allows {:.0} MiB", bytes as f64 / 1048576.0, limit as f64 / 1048576.0));
+                return Err(GpuError::Buffer { what: what.to_string(), need_mib: bytes as f64 / 1048576.0, limit_mib: limit as f64 / 1048576.0 });
             }
         }
         if texels > u32::MAX as usize / 2 {
-            return Err("the source is too large to index on the GPU".into());
+            return Err(GpuError::Unsupported("the source is too large to index on the GPU".into()));
         }
         let mut tex_init = vec![0.0f32; texels];
         for (c, plane) in tex_init[..3 * im.width * im.height].chunks_exact_mut(im.width * im.height).enumerate() {
@@ -241,7 +214,7 @@ impl<'g> GpuBaker<'g> {
             for k in 0..map.levels {
                 let n = (size >> k).max(1);
                 let s = map.shininess(k);
-                let lvl = level_for(&sizes, &params, s);
+                let lvl = msenv_core::filter::level_for(sizes.iter().map(|&(_, h)| h), params.texels_per_sigma, s);
                 let x_min = msenv_core::lobe::truncation_cos(s, energy_dropped);
                 let label = format!("cube level {k} {n}² s={s:.3}");
                 let out = make_out(&format!("buffer: {label}"), 6 * n * n);
@@ -263,10 +236,7 @@ impl<'g> GpuBaker<'g> {
                     mode: 1,
                     size: n as u32,
                     level: sizes.len() as u32,
-                    radius_kind: match map.kind {
-                        RadiusKind::Sqrt => 0,
-                        RadiusKind::Log => 1,
-                    },
+                    radius_kind: map.kind.code(),
                     s: map.s_max as f32,
                     x_min: energy_dropped as f32,
                     rho_min: map.rho_min as f32,
@@ -352,17 +322,7 @@ impl<'g> GpuBaker<'g> {
             read
         });
         self.gpu.queue.submit([enc.finish()]);
-        let read = |buf: &wgpu::Buffer| -> Result<Vec<u8>, String> {
-            let (tx, rx) = std::sync::mpsc::channel();
-            buf.slice(..).map_async(wgpu::MapMode::Read, move |r| {
-                let _ = tx.send(r);
-            });
-            dev.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| format!("GPU wait failed: {e}"))?;
-            rx.recv().map_err(|e| format!("readback lost: {e}"))?.map_err(|e| format!("readback failed: {e}"))?;
-            let v = buf.slice(..).get_mapped_range().map_err(|e| format!("readback map failed: {e:?}"))?.to_vec();
-            buf.unmap();
-            Ok(v)
-        };
+        let read = |buf: &wgpu::Buffer| crate::readback::read_buffer(dev, buf);
         let mut data: Vec<Vec<[f32; 3]>> = vec![];
         for s in &staging {
             let bytes = read(s)?;
@@ -389,5 +349,48 @@ impl<'g> GpuBaker<'g> {
         let cube = cube.map(|(size, map)| CubeChain { size, map, levels: (0..map.levels).map(|_| data.next().unwrap_or_default()).collect() });
         let volume = volume.map(|(size, map)| Volume { size, map, data: data.next().unwrap_or_default() });
         Ok(GpuBaked { cube, volume, passes: times, wall_s: t0.elapsed().as_secs_f64(), gpu_s })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::{offset_of, size_of};
+
+    /// The storage and uniform structs the bake writes are laid out as
+    /// bake.wgsl reads them.
+    #[test]
+    fn buffer_layouts_match_bake_wgsl() {
+        let body = include_str!("bake.wgsl");
+        crate::shader::tests::assert_same_layout(
+            body,
+            "LevelInfo",
+            size_of::<LevelInfo>(),
+            &[
+                ("width", offset_of!(LevelInfo, width)),
+                ("height", offset_of!(LevelInfo, height)),
+                ("rgb", offset_of!(LevelInfo, rgb)),
+                ("cen", offset_of!(LevelInfo, cen)),
+                ("rows", offset_of!(LevelInfo, rows)),
+                ("cols", offset_of!(LevelInfo, cols)),
+            ],
+        );
+        crate::shader::tests::assert_same_layout(
+            body,
+            "Params",
+            size_of::<Params>(),
+            &[
+                ("mode", offset_of!(Params, mode)),
+                ("size", offset_of!(Params, size)),
+                ("level", offset_of!(Params, level)),
+                ("radius_kind", offset_of!(Params, radius_kind)),
+                ("s", offset_of!(Params, s)),
+                ("x_min", offset_of!(Params, x_min)),
+                ("rho_min", offset_of!(Params, rho_min)),
+                ("texels_per_sigma", offset_of!(Params, texels_per_sigma)),
+                ("reach", offset_of!(Params, reach)),
+                ("row_threads", offset_of!(Params, row_threads)),
+            ],
+        );
     }
 }

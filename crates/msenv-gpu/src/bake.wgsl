@@ -1,4 +1,4 @@
-// The bake's filter on the GPU: the pyramid (solid-angle-weighted 2×2
+// The bake's filter on the GPU (after maps.wgsl, composed by shader.rs): the pyramid (solid-angle-weighted 2×2
 // means, power centroids) and S(d, s) over the truncated lobe evaluated at
 // every cube texel / volume voxel centre — msenv_core::filter::eval_level
 // and pyramid::Level::downsample, line for line, in f32.
@@ -8,8 +8,6 @@
 // at `cen` (none at level 0: NO_CEN), and per-row (cos θ, sin θ, ΔΩ) at
 // `rows` in `rowtab`, per-column (cos φ, sin φ) at `cols` in `coltab`.
 
-const PI: f32 = 3.14159265358979;
-const NO_CEN: u32 = 0xffffffffu;
 
 struct LevelInfo {
     width: u32,
@@ -29,7 +27,7 @@ struct Params {
     size: u32,
     // cube: the pyramid level read; volume: number of pyramid levels
     level: u32,
-    // volume: 0 = sqrt radius map, 1 = log
+    // volume: the radius kind (RADIUS_*)
     radius_kind: u32,
     // cube: s; volume: s_max
     s: f32,
@@ -54,10 +52,6 @@ struct Params {
 @group(0) @binding(4) var<storage, read_write> out: array<vec4<f32>>;
 @group(0) @binding(5) var<uniform> P: Params;
 
-fn luminance(c: vec3<f32>) -> f32 {
-    return 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z;
-}
-
 fn texel_dir(l: LevelInfo, x: u32, y: u32) -> vec3<f32> {
     let ct = rowtab[l.rows + 3u * y];
     let st = rowtab[l.rows + 3u * y + 1u];
@@ -78,11 +72,6 @@ fn weigh_dir(l: LevelInfo, x: u32, y: u32) -> vec3<f32> {
 fn texel(l: LevelInfo, i: u32) -> vec3<f32> {
     let n = l.width * l.height;
     return vec3<f32>(tex[l.rgb + i], tex[l.rgb + n + i], tex[l.rgb + 2u * n + i]);
-}
-
-// ln(1 − q) for 0 ≤ q ≤ 0.1 (lobe::ln_one_minus).
-fn ln_one_minus(q: f32) -> f32 {
-    return -q * (1.0 + q * (0.5 + q * (1.0 / 3.0 + q * (0.25 + q * 0.2))));
 }
 
 fn rem_euclid(a: i32, w: i32) -> i32 {
@@ -157,7 +146,7 @@ fn eval_level(li: u32, d: vec3<f32>, s: f32, x_min: f32) -> vec3<f32> {
             if (q < q_max) {
                 var ln: f32;
                 if (near) {
-                    ln = ln_one_minus(q);
+                    ln = msenv_ln_one_minus(q);
                 } else {
                     ln = log(1.0 - q);
                 }
@@ -169,8 +158,9 @@ fn eval_level(li: u32, d: vec3<f32>, s: f32, x_min: f32) -> vec3<f32> {
     }
     if (acc.w <= 0.0) {
         // No texel centre in the cap: the nearest texel.
-        let u = atan2(d.x, -d.z) / (2.0 * PI) + 0.5;
-        let v = theta_d / PI;
+        let uv = msenv_latlong_uv(d);
+        let u = uv.x;
+        let v = uv.y;
         let x = min(u32(max(u * f32(w), 0.0)), w - 1u);
         let y = min(u32(max(v * f32(h), 0.0)), h - 1u);
         return texel(l, y * w + x);
@@ -178,20 +168,11 @@ fn eval_level(li: u32, d: vec3<f32>, s: f32, x_min: f32) -> vec3<f32> {
     return acc.xyz / acc.w;
 }
 
-// Vulkan / KTX2 face frames (dir::face_frame): N, T (columns), B (rows).
+// dir::cube_texel_dir: the centre of texel (i, j) of face f, n×n texels.
 fn cube_dir(f: u32, i: u32, j: u32, n: u32) -> vec3<f32> {
     let a = 2.0 * (f32(i) + 0.5) / f32(n) - 1.0;
     let b = 2.0 * (f32(j) + 0.5) / f32(n) - 1.0;
-    var p: vec3<f32>;
-    switch f {
-        case 0u: { p = vec3<f32>(1.0, -b, -a); }
-        case 1u: { p = vec3<f32>(-1.0, -b, a); }
-        case 2u: { p = vec3<f32>(a, 1.0, b); }
-        case 3u: { p = vec3<f32>(a, -1.0, -b); }
-        case 4u: { p = vec3<f32>(a, -b, 1.0); }
-        default: { p = vec3<f32>(-a, -b, -1.0); }
-    }
-    return normalize(p);
+    return normalize(msenv_cube_point(f, a, b));
 }
 
 fn thread_index(gid: vec3<u32>) -> u32 {
@@ -211,19 +192,9 @@ fn bake_cube(@builtin(global_invocation_id) gid: vec3<u32>) {
     out[idx] = vec4<f32>(eval_level(P.level, cube_dir(f, i, j, n), P.s, P.x_min), 1.0);
 }
 
-// RadiusMap::shininess
-fn radius_shininess(rho: f32) -> f32 {
-    let g = clamp((rho - P.rho_min) / (1.0 - P.rho_min), 0.0, 1.0);
-    if (P.radius_kind == 0u) {
-        let r = 1.0 + g * (sqrt(P.s) - 1.0);
-        return r * r;
-    }
-    return exp(g * log(P.s));
-}
-
-// Filter::level_for: the coarsest level with π/H ≤ σ/k.
+// filter::level_for: the coarsest level with π/H ≤ σ/k.
 fn level_for(s: f32) -> u32 {
-    let h_max = min(1.0 / sqrt(max(s, 1e-9)), 1.0) / P.texels_per_sigma;
+    let h_max = msenv_sigma(s) / P.texels_per_sigma;
     var best = 0u;
     for (var i = 0u; i < P.level; i = i + 1u) {
         if (PI / f32(levels[i].height) <= h_max) {
@@ -253,8 +224,8 @@ fn bake_volume(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (r > 1e-7) {
         d = c / r;
     }
-    let s = radius_shininess(r);
-    let x_min = exp(log(P.x_min) / (s + 1.0));
+    let s = msenv_radius_shininess(r, P.s, P.rho_min, P.radius_kind);
+    let x_min = msenv_truncation_cos(s, P.x_min);
     out[idx] = vec4<f32>(eval_level(level_for(s), d, s, x_min), 1.0);
 }
 
@@ -285,10 +256,10 @@ fn downsample(@builtin(global_invocation_id) gid: vec3<u32>) {
     tex[dst.rgb + idx] = c.x;
     tex[dst.rgb + n2 + idx] = c.y;
     tex[dst.rgb + 2u * n2 + idx] = c.z;
-    var m = luminance(c00) * wa * weigh_dir(src, 2u * x, 2u * y)
-        + luminance(c01) * wa * weigh_dir(src, 2u * x + 1u, 2u * y)
-        + luminance(c10) * wb * weigh_dir(src, 2u * x, 2u * y + 1u)
-        + luminance(c11) * wb * weigh_dir(src, 2u * x + 1u, 2u * y + 1u);
+    var m = msenv_luminance(c00) * wa * weigh_dir(src, 2u * x, 2u * y)
+        + msenv_luminance(c01) * wa * weigh_dir(src, 2u * x + 1u, 2u * y)
+        + msenv_luminance(c10) * wb * weigh_dir(src, 2u * x, 2u * y + 1u)
+        + msenv_luminance(c11) * wb * weigh_dir(src, 2u * x + 1u, 2u * y + 1u);
     var dir = texel_dir(dst, x, y);
     if (dot(m, m) > 0.0) {
         dir = normalize(m);

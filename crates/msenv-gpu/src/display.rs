@@ -3,7 +3,7 @@
 //! texture that a UI can show (egui needs that format) and a screenshot can
 //! read back.
 
-use crate::{Gpu, Renderer};
+use crate::{Gpu, GpuError, Renderer};
 use wgpu::util::DeviceExt;
 
 pub const DISPLAY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -21,10 +21,7 @@ pub struct Display<'g> {
 impl<'g> Display<'g> {
     pub fn new(gpu: &'g Gpu, width: u32, height: u32) -> Self {
         let dev = &gpu.device;
-        let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("shader: display.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("display.wgsl").into()),
-        });
+        let module = crate::shader::module(dev, "shader: display.wgsl", include_str!("display.wgsl"));
         let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("bind layout: display"),
             entries: &[
@@ -138,7 +135,7 @@ impl<'g> Display<'g> {
     }
 
     /// Reads the 8-bit frame back as tightly packed RGB.
-    pub fn read_rgb8(&self) -> Result<Vec<u8>, String> {
+    pub fn read_rgb8(&self) -> Result<Vec<u8>, GpuError> {
         let dev = &self.gpu.device;
         let (w, h) = self.size;
         let row = (w * 4).div_ceil(256) * 256;
@@ -155,13 +152,7 @@ impl<'g> Display<'g> {
             wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
         );
         self.gpu.queue.submit([enc.finish()]);
-        let (tx, rx) = std::sync::mpsc::channel();
-        buf.slice(..).map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        dev.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| format!("GPU wait failed: {e}"))?;
-        rx.recv().map_err(|e| format!("readback lost: {e}"))?.map_err(|e| format!("readback failed: {e}"))?;
-        let view = buf.slice(..).get_mapped_range().map_err(|e| format!("readback map failed: {e:?}"))?;
+        let view = crate::readback::read_buffer(dev, &buf)?;
         let mut out = Vec::with_capacity((w * h * 3) as usize);
         for y in 0..h as usize {
             let line = &view[y * row as usize..y * row as usize + (w * 4) as usize];

@@ -1,8 +1,9 @@
 // The fast path on the GPU: L_o = kd·S(N,1) + ks·S(R,s), S read from the
 // volume (t = 0.5 + 0.5·ρ(s)·d, one trilinear fetch: the paper's 3-D texture
 // lookup) or the cube chain (textureSampleLevel at lod(s)). Mirrors
-// msenv-core's render::shade and layout samplers; the mapping parameters come
-// from the Rust definitions (layout.rs) through the uniforms below.
+// msenv-core's render::shade and layout samplers. The mappings are maps.wgsl's
+// (composed ahead of this file with the generated constants, shader.rs); their
+// parameters come from the Rust definitions (layout.rs) through the uniforms.
 
 struct Globals {
     view_proj: mat4x4<f32>,
@@ -16,8 +17,8 @@ struct Globals {
     ray_up: vec4<f32>,
     // x, y: viewport size in pixels.
     viewport: vec4<f32>,
-    // x: layout (0 volume, 1 cube); y: radius kind (0 sqrt, 1 log);
-    // z: model (0 prefiltered, 1 modified correction); w: background (0 lat-long, 1 map).
+    // x: layout (LAYOUT_*); y: radius kind (RADIUS_*);
+    // z: model (MODEL_*); w: background (BACKGROUND_*).
     mode: vec4<u32>,
     // Volume: (s_max, rho_min, -, s_bg). Cube: (s_max, ratio, levels, s_bg);
     // s_bg: the shininess at which the background reads the map.
@@ -29,8 +30,7 @@ struct MaterialU {
     ks: vec4<f32>,
     // x: constant s; y: min; z: max (exponential maps).
     shin: vec4<f32>,
-    // x: kd textured; y: ks textured; z: shininess mode
-    // (0 const, 1 exponential g, 2 direct s, 3 perceptual roughness).
+    // x: kd textured; y: ks textured; z: shininess mode (SHININESS_*).
     flags: vec4<u32>,
 };
 
@@ -44,8 +44,6 @@ struct MaterialU {
 @group(1) @binding(1) var kd_tex: texture_2d<f32>;
 @group(1) @binding(2) var ks_tex: texture_2d<f32>;
 @group(1) @binding(3) var s_tex: texture_2d<f32>;
-
-const PI: f32 = 3.14159265358979;
 
 // Bilinear fetch with texel centres at (i+½)/W, wrapping in u; in v wrapping
 // (materials) or clamping (lat-long). Done by hand with textureLoad so that
@@ -77,72 +75,15 @@ fn bilinear(t: texture_2d<f32>, uv: vec2<f32>, clamp_v: bool) -> vec3<f32> {
     return top + fy * (bot - top);
 }
 
-// layout.rs RadiusMap::rho: ρ = ρ_min + (1 − ρ_min)·g(s), g(1) = 0, g(s_max) = 1.
-fn rho(s: f32) -> f32 {
-    let s_max = g.map.x;
-    let rho_min = g.map.y;
-    if s_max <= 1.0 {
-        return 1.0;
-    }
-    let sc = clamp(s, 1.0, s_max);
-    var gg: f32;
-    if g.mode.y == 0u {
-        gg = (sqrt(sc) - 1.0) / (sqrt(s_max) - 1.0);
-    } else {
-        gg = log(sc) / log(s_max);
-    }
-    return rho_min + (1.0 - rho_min) * gg;
-}
-
-// lobe.rs width_blend: linear in 1/√s between a (level k) and b (level k+1).
-fn width_blend(a: f32, b: f32, s: f32) -> f32 {
-    let ia = inverseSqrt(a);
-    let ib = inverseSqrt(b);
-    let is = inverseSqrt(max(s, 1e-12));
-    if ia == ib {
-        return 0.0;
-    }
-    return clamp((ia - is) / (ia - ib), 0.0, 1.0);
-}
-
-// layout.rs LevelMap::lod: s_k = s_max·q^(−k).
-fn lod(s: f32) -> f32 {
-    let s_max = g.map.x;
-    let q = g.map.y;
-    let last = g.map.z - 1.0;
-    let x = log(s_max / max(s, 1e-12)) / log(q);
-    if x <= 0.0 {
-        return 0.0;
-    }
-    if x >= last {
-        return last;
-    }
-    let k = floor(x);
-    let sk = s_max / pow(q, k);
-    let t = width_blend(sk, sk / q, s);
-    return min(k + t, last);
-}
-
+// The map in world direction d at shininess s: layout::Volume::sample or
+// layout::CubeChain::sample, one fetch.
 fn lookup(d: vec3<f32>, s: f32) -> vec3<f32> {
     let de = normalize((g.env_rot * vec4<f32>(d, 0.0)).xyz);
-    if g.mode.x == 0u {
-        let t = vec3<f32>(0.5) + 0.5 * rho(s) * de;
+    if g.mode.x == LAYOUT_VOLUME {
+        let t = vec3<f32>(0.5) + 0.5 * msenv_rho(s, g.map.x, g.map.y, g.mode.y) * de;
         return textureSampleLevel(volume_tex, map_sampler, t, 0.0).rgb;
     }
-    return textureSampleLevel(cube_tex, map_sampler, de, lod(s)).rgb;
-}
-
-// dir.rs latlong_uv: u = ½ + atan2(x, −z)/2π, v = acos(y)/π.
-fn latlong_uv(d: vec3<f32>) -> vec2<f32> {
-    let u = 0.5 + atan2(d.x, -d.z) / (2.0 * PI);
-    let v = acos(clamp(d.y, -1.0, 1.0)) / PI;
-    return vec2<f32>(u - floor(u), v);
-}
-
-// shininess.rs: s = (2/α² − 2)/4 with α = r², α floored at 1e-4.
-fn roughness_to_s(r: f32) -> f32 {
-    let a = max(r * r, 1e-4);
-    return max((2.0 / (a * a) - 2.0) / 4.0, 0.0);
+    return textureSampleLevel(cube_tex, map_sampler, de, msenv_cube_lod(s, g.map.x, g.map.y, g.map.z)).rgb;
 }
 
 struct VsOut {
@@ -182,22 +123,22 @@ fn fs_object(i: VsOut) -> @location(0) vec4<f32> {
     if mat.flags.y != 0u {
         ks = bilinear(ks_tex, i.uv, false);
     }
+    // render::material::ShininessSource::at
     var s = mat.shin.x;
-    if mat.flags.z == 1u {
-        let gv = clamp(bilinear(s_tex, i.uv, false).r, 0.0, 1.0);
-        s = mat.shin.y * pow(mat.shin.z / mat.shin.y, gv);
-    } else if mat.flags.z == 2u {
+    if mat.flags.z == SHININESS_EXPONENTIAL {
+        s = msenv_exponential_shininess(bilinear(s_tex, i.uv, false).r, mat.shin.y, mat.shin.z);
+    } else if mat.flags.z == SHININESS_DIRECT {
         s = max(bilinear(s_tex, i.uv, false).r, 0.0);
-    } else if mat.flags.z == 3u {
-        s = roughness_to_s(clamp(bilinear(s_tex, i.uv, false).r, 0.0, 1.0));
+    } else if mat.flags.z == SHININESS_ROUGHNESS {
+        s = msenv_roughness_to_s(clamp(bilinear(s_tex, i.uv, false).r, 0.0, 1.0));
     }
     let ndv = dot(n, v);
     let r = 2.0 * ndv * n - v;
     let diffuse = lookup(n, 1.0);
     let spec = lookup(r, s);
     var f = 1.0;
-    if g.mode.z == 1u {
-        f = (s + 2.0) / (s + 1.0) * max(ndv, 0.0);
+    if g.mode.z == MODEL_MODIFIED {
+        f = msenv_modified_factor(ndv, s);
     }
     return vec4<f32>(kd * diffuse + ks * f * spec, 1.0);
 }
@@ -221,9 +162,10 @@ fn fs_background(@builtin(position) p: vec4<f32>) -> @location(0) vec4<f32> {
         let ny = 1.0 - 2.0 * p.y / g.viewport.y;
         d = normalize(g.forward.xyz + g.ray_right.xyz * nx + g.ray_up.xyz * ny);
     }
-    if g.mode.w == 1u {
+    if g.mode.w == BACKGROUND_MAP {
         return vec4<f32>(lookup(d, g.map.w), 1.0);
     }
     let de = normalize((g.env_rot * vec4<f32>(d, 0.0)).xyz);
-    return vec4<f32>(bilinear(latlong_tex, latlong_uv(de), true), 1.0);
+    let uv = msenv_latlong_uv(de);
+    return vec4<f32>(bilinear(latlong_tex, vec2<f32>(uv.x - floor(uv.x), uv.y), true), 1.0);
 }

@@ -15,7 +15,7 @@ use msenv_core::render::mesh::{Mesh, model_matrix};
 use msenv_core::render::scene::{Camera, Object, Projection, Scene};
 use msenv_core::render::shade::{Background, FastModel, Lookup, render_cpu};
 use msenv_core::DVec3;
-use msenv_gpu::{BackgroundRef, Gpu, MapRef, Renderer};
+use msenv_gpu::{BackgroundRef, Gpu, GpuError, MapRef, Renderer};
 
 fn gpu() -> Option<Gpu> {
     match Gpu::new() {
@@ -182,13 +182,13 @@ fn missing_capabilities_are_refused_by_name() {
     let vol = Volume::bake(&f, 8, RadiusMap { kind: RadiusKind::Log, s_max: 64.0, rho_min: 0.15 }, Evaluation::TexelCentres, &NoProgress);
     let sc = scene(16, 12);
     let e = Renderer::new(&gpu, &sc, MapRef::Cube(&chain), BackgroundRef::LatLong(&im), 1, FastModel::Prefiltered).err().unwrap();
-    assert!(e.contains("does not filter cube maps across face edges"), "{e}");
+    assert!(matches!(&e, GpuError::Unsupported(m) if m.contains("does not filter cube maps across face edges")), "{e}");
     let mut r = Renderer::new(&gpu, &sc, MapRef::Volume(&vol), BackgroundRef::LatLong(&im), 1, FastModel::Prefiltered).unwrap();
     let e = r.set_map(MapRef::Cube(&chain), None).err().unwrap();
-    assert!(e.contains("does not filter cube maps across face edges"), "{e}");
+    assert!(matches!(&e, GpuError::Unsupported(m) if m.contains("does not filter cube maps across face edges")), "{e}");
     r.render().unwrap();
     let e = msenv_gpu::bake::GpuBaker::new(&gpu).err().unwrap();
-    assert!(e.contains("no compute shaders"), "{e}");
+    assert!(matches!(&e, GpuError::Unsupported(m) if m.contains("no compute shaders")), "{e}");
 }
 
 #[test]
@@ -200,7 +200,7 @@ fn device_limits_are_checked_first() {
     let big = gpu.limits.max_texture_dimension_2d as usize + 1;
     let sc = scene(big, 4);
     let e = Renderer::new(&gpu, &sc, MapRef::Volume(&vol), BackgroundRef::LatLong(&im), 1, FastModel::Prefiltered).err().unwrap();
-    assert!(e.contains("max_texture_dimension_2d"), "{e}");
+    assert!(matches!(e, GpuError::Limit { what: "max_texture_dimension_2d", .. }), "{e}");
 }
 
 /// Median and 99th percentile of |a − b| / max(|b|, floor) over every channel.
@@ -223,7 +223,7 @@ fn gpu_bake_matches_cpu_bake() {
     let baker = msenv_gpu::bake::GpuBaker::new(&gpu).unwrap();
     let im = sky(256, 128);
     let filter = Filter::new(&im, Quality::Default.params());
-    assert_eq!(msenv_gpu::bake::pyramid_sizes(256, 128).len(), filter.pyramid.levels.len());
+    assert_eq!(msenv_core::pyramid::level_sizes(256, 128).len(), filter.pyramid.levels.len());
     let cube_map = LevelMap::resolution_matched(32, 6, 2048.0);
     let vol_map = RadiusMap { kind: RadiusKind::Log, s_max: 1024.0, rho_min: 0.15 };
     let cpu_cube = CubeChain::bake(&filter, 32, cube_map, Evaluation::TexelCentres, &NoProgress);

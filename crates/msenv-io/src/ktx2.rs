@@ -315,11 +315,8 @@ impl Ktx2 {
     }
 }
 
-/// Loaded map: whichever layout the file holds.
-pub enum Map {
-    Cube(CubeChain),
-    Volume(Volume),
-}
+/// The map a file holds: msenv-core's one map type, re-exported where it is read.
+pub use msenv_core::layout::Map;
 
 /// Reads an msenv map (needs msenv metadata for the shininess mapping).
 pub fn read_map(path: &Path) -> Result<(Map, MapMeta)> {

@@ -21,32 +21,10 @@
 use super::raster::GBuffer;
 use super::scene::{Scene, reflect};
 use crate::env::Environment;
+use crate::lobe::pow_unit;
 use crate::progress::Progress;
 use glam::DVec3;
 use rayon::prelude::*;
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn pow_unit_matches_powf() {
-        let mut worst = 0.0f64;
-        for i in 1..=2000 {
-            let x = (i as f64 / 2000.0).powi(3);
-            for s in [0.0, 0.5, 1.0, 2.0, 7.3, 100.0, 1000.0, 5000.0] {
-                let want = x.powf(s);
-                if want < 1e-290 {
-                    continue;
-                }
-                let got = super::pow_unit(x, s);
-                worst = worst.max(((got - want) / want).abs());
-            }
-        }
-        // exp(y) turns an absolute error in y = s·ln x into a relative one: at
-        // |y| ≈ 700 one ulp of y is 1.1e-13.
-        assert!(worst < 1e-12, "worst relative error {worst}");
-        assert_eq!(super::pow_unit(1.0, 1000.0), 1.0);
-    }
-}
 
 /// Which integral the specular term is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -78,61 +56,6 @@ impl Model {
 pub const SKIP_EPSILON: f64 = 8.673617379884035e-19;
 const RUN: usize = 64;
 const LANES: usize = 4;
-
-/// `x^s` for `x ∈ (0, 1]`, `s ≥ 0`, as `exp(s·ln x)` in f64 arithmetic the
-/// compiler can vectorise (no libm calls, no branches), relative error
-/// ≲ 2e-13 (tested against `powf`; the conditioning of exp(s·ln x) at
-/// |s·ln x| ≈ 700).
-///
-/// `ln x`: `x = m·2^e`, `m ∈ [√½, √2)`, `ln m = 2·atanh z`, `z = (m−1)/(m+1)`,
-/// `|z| ≤ 0.172`, series to `z¹⁹` (next term < 1e-16).
-/// `exp y` (`y ≤ 0`, clamped at −708): `y = k·ln 2 + t`, `|t| ≤ ln2/2`,
-/// Taylor to `t¹³` (next term < 1e-17), times `2^k` built from its bits.
-#[inline(always)]
-pub fn pow_unit(x: f64, s: f64) -> f64 {
-    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-    const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5·2^52: round to integer
-    let bits = x.to_bits();
-    let mut m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
-    // Exponent as f64 without an int→float instruction: 2^52 + e_biased.
-    let mut e =
-        f64::from_bits(0x4330_0000_0000_0000 | (bits >> 52)) - 4_503_599_627_370_496.0 - 1023.0;
-    let big = m > std::f64::consts::SQRT_2;
-    m = if big { 0.5 * m } else { m };
-    e = if big { e + 1.0 } else { e };
-    let z = (m - 1.0) / (m + 1.0);
-    let z2 = z * z;
-    let mut p = 1.0 / 19.0;
-    for k in [17.0, 15.0, 13.0, 11.0, 9.0, 7.0, 5.0, 3.0, 1.0] {
-        p = p * z2 + 1.0 / k;
-    }
-    let ln = 2.0 * z * p + e * LN2_HI + e * LN2_LO;
-    let y = (s * ln).max(-708.0);
-    let kt = y * std::f64::consts::LOG2_E + MAGIC;
-    let kf = kt - MAGIC;
-    let t = (y - kf * LN2_HI) - kf * LN2_LO;
-    let mut q = 1.0 / 6_227_020_800.0; // 1/13!
-    for d in [
-        479_001_600.0,
-        39_916_800.0,
-        3_628_800.0,
-        362_880.0,
-        40_320.0,
-        5_040.0,
-        720.0,
-        120.0,
-        24.0,
-        6.0,
-        2.0,
-        1.0,
-        1.0,
-    ] {
-        q = q * t + 1.0 / d;
-    }
-    let k = (kt.to_bits() as i64).wrapping_sub(MAGIC.to_bits() as i64);
-    q * f64::from_bits(((k + 1023) as u64) << 52)
-}
 
 struct Run {
     axis: DVec3,

@@ -63,26 +63,35 @@ pub enum ShininessSource {
     Roughness(Texture),
 }
 
+/// An exponential shininess map's value: `g ∈ [0, 1]` (clamped) means
+/// `s = min·(max/min)^g`.
+pub fn exponential_shininess(g: f64, min: f64, max: f64) -> f64 {
+    min * (max / min).powf(g.clamp(0.0, 1.0))
+}
+
 impl ShininessSource {
     pub fn at(&self, uv: Vec2) -> f64 {
         match self {
             ShininessSource::Const(s) => *s,
-            ShininessSource::Exponential { texture, min, max } => {
-                let g = (texture.sample(uv)[0] as f64).clamp(0.0, 1.0);
-                min * (max / min).powf(g)
-            }
+            ShininessSource::Exponential { texture, min, max } => exponential_shininess(texture.sample(uv)[0] as f64, *min, *max),
             ShininessSource::Direct(t) => (t.sample(uv)[0] as f64).max(0.0),
             ShininessSource::Roughness(t) => PerceptualRoughness((t.sample(uv)[0] as f64).clamp(0.0, 1.0)).shininess().0,
         }
     }
 
-    /// Code the GPU shader switches on (see `shade.wgsl`).
+    pub const MODE_CONST: u32 = 0;
+    pub const MODE_EXPONENTIAL: u32 = 1;
+    pub const MODE_DIRECT: u32 = 2;
+    pub const MODE_ROUGHNESS: u32 = 3;
+
+    /// Code the GPU shader switches on (msenv-gpu's render.wgsl, through the
+    /// constants `shader::prelude` generates from these).
     pub fn mode(&self) -> u32 {
         match self {
-            ShininessSource::Const(_) => 0,
-            ShininessSource::Exponential { .. } => 1,
-            ShininessSource::Direct(_) => 2,
-            ShininessSource::Roughness(_) => 3,
+            ShininessSource::Const(_) => Self::MODE_CONST,
+            ShininessSource::Exponential { .. } => Self::MODE_EXPONENTIAL,
+            ShininessSource::Direct(_) => Self::MODE_DIRECT,
+            ShininessSource::Roughness(_) => Self::MODE_ROUGHNESS,
         }
     }
 }

@@ -107,11 +107,7 @@ impl Mesh {
             .positions
             .iter()
             .map(|p| {
-                let d = (*p - c).try_normalize().unwrap_or(Vec3::Y);
-                Vec2::new(
-                    0.5 + d.x.atan2(-d.z) / (2.0 * PI),
-                    d.y.clamp(-1.0, 1.0).acos() / PI,
-                )
+                crate::dir::latlong_uv_f32((*p - c).try_normalize().unwrap_or(Vec3::Y))
             })
             .collect();
         // A triangle across the seam (u jumps from ~1 to ~0) would otherwise
@@ -181,15 +177,9 @@ impl Mesh {
         let mut m = Mesh::default();
         for j in 0..=rings {
             let v = j as f32 / rings as f32;
-            let theta = PI * v;
             for i in 0..=segments {
                 let u = i as f32 / segments as f32;
-                let phi = 2.0 * PI * (u - 0.5);
-                let d = Vec3::new(
-                    theta.sin() * phi.sin(),
-                    theta.cos(),
-                    -theta.sin() * phi.cos(),
-                );
+                let d = crate::dir::latlong_dir_f32(u, v);
                 m.positions.push(d);
                 m.normals.push(d);
                 m.uvs.push(Vec2::new(u, v));

@@ -5,7 +5,8 @@ use super::material::SurfaceParams;
 use super::raster::{self, GBuffer};
 use super::scene::{Scene, reflect};
 use crate::image::Image;
-use crate::layout::{CubeChain, Volume, sample_cube_level};
+use crate::layout::{CubeChain, Map, Volume};
+use crate::sample::sample_cube_level;
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
@@ -23,6 +24,19 @@ impl Lookup for Volume {
 impl Lookup for CubeChain {
     fn lookup(&self, d: DVec3, s: f64) -> [f32; 3] {
         self.sample(d, s)
+    }
+}
+
+impl Lookup for Map {
+    fn lookup(&self, d: DVec3, s: f64) -> [f32; 3] {
+        self.sample(d, s)
+    }
+}
+
+impl Map {
+    /// The map as the fast path's `Lookup`.
+    pub fn lookup(&self) -> &dyn Lookup {
+        self
     }
 }
 
@@ -44,10 +58,14 @@ impl FastModel {
             FastModel::Modified => (s + 2.0) / (s + 1.0) * n_dot_v.max(0.0),
         }
     }
+    pub const CODE_PREFILTERED: u32 = 0;
+    pub const CODE_MODIFIED: u32 = 1;
+
+    /// Code the GPU shader switches on (`MODEL_*` in msenv-gpu's prelude).
     pub fn code(self) -> u32 {
         match self {
-            FastModel::Prefiltered => 0,
-            FastModel::Modified => 1,
+            FastModel::Prefiltered => Self::CODE_PREFILTERED,
+            FastModel::Modified => Self::CODE_MODIFIED,
         }
     }
 }

@@ -1,0 +1,130 @@
+// The mappings every msenv shader shares: each function is the f32 twin of
+// one Rust definition, named above it, and nothing else in WGSL re-derives
+// it. `shader::compose` puts this module (after the constants it generates
+// from Rust: PI, the kind codes, LUMA, ALPHA_FLOOR, …) ahead of render.wgsl,
+// bake.wgsl and display.wgsl. `tests/formulas.rs` runs every function here on
+// the GPU over ≥ 10⁴ inputs (poles, seams, face edges, level boundaries
+// included) against its Rust original, so a drift on either side fails.
+
+// lobe::sigma: the lobe's angular width, σ(s) = min(1/√s, 1) rad.
+fn msenv_sigma(s: f32) -> f32 {
+    return min(1.0 / sqrt(max(s, SIGMA_S_FLOOR)), 1.0);
+}
+
+// lobe::truncation_cos: the cap d·ω ≥ x_min drops ε of the lobe's energy
+// when x_min = ε^{1/(s+1)}.
+fn msenv_truncation_cos(s: f32, eps: f32) -> f32 {
+    return exp(log(eps) / (s + 1.0));
+}
+
+// lobe::ln_one_minus: ln(1 − q) for 0 ≤ q ≤ 0.1, no cancellation.
+fn msenv_ln_one_minus(q: f32) -> f32 {
+    return -q * (1.0 + q * (0.5 + q * (1.0 / 3.0 + q * (0.25 + q * 0.2))));
+}
+
+// lobe::width_blend: the weight of b in a blend between shininess a and b
+// that is linear in the lobe width 1/√s.
+fn msenv_width_blend(a: f32, b: f32, s: f32) -> f32 {
+    let ia = inverseSqrt(a);
+    let ib = inverseSqrt(b);
+    let is = inverseSqrt(max(s, 1e-12));
+    if ia == ib {
+        return 0.0;
+    }
+    return clamp((ia - is) / (ia - ib), 0.0, 1.0);
+}
+
+// layout::RadiusMap::rho: ρ = ρ_min + (1 − ρ_min)·g(s), g(1) = 0, g(s_max) = 1;
+// g = (√s − 1)/(√s_max − 1) (RADIUS_SQRT) or ln s / ln s_max (RADIUS_LOG).
+fn msenv_rho(s: f32, s_max: f32, rho_min: f32, kind: u32) -> f32 {
+    if s_max <= 1.0 {
+        return 1.0;
+    }
+    let sc = clamp(s, 1.0, s_max);
+    var gg: f32;
+    if kind == RADIUS_SQRT {
+        gg = (sqrt(sc) - 1.0) / (sqrt(s_max) - 1.0);
+    } else {
+        gg = log(sc) / log(s_max);
+    }
+    return rho_min + (1.0 - rho_min) * gg;
+}
+
+// layout::RadiusMap::shininess: the inverse of msenv_rho (clamped).
+fn msenv_radius_shininess(rho: f32, s_max: f32, rho_min: f32, kind: u32) -> f32 {
+    let g = clamp((rho - rho_min) / (1.0 - rho_min), 0.0, 1.0);
+    if kind == RADIUS_SQRT {
+        let r = 1.0 + g * (sqrt(s_max) - 1.0);
+        return r * r;
+    }
+    return exp(g * log(s_max));
+}
+
+// layout::LevelMap::lod: s_k = s_max·q^(−k); the whole level from the
+// schedule, the fraction by msenv_width_blend between s_k and s_{k+1}.
+fn msenv_cube_lod(s: f32, s_max: f32, q: f32, levels: f32) -> f32 {
+    let last = levels - 1.0;
+    let x = log(s_max / max(s, 1e-12)) / log(q);
+    if x <= 0.0 {
+        return 0.0;
+    }
+    if x >= last {
+        return last;
+    }
+    let k = floor(x);
+    let sk = s_max / pow(q, k);
+    let t = msenv_width_blend(sk, sk / q, s);
+    return min(k + t, last);
+}
+
+// dir::latlong_uv: u = ½ + atan2(x, −z)/2π ∈ (0, 1] (the seam at u = 0 ≡ 1),
+// v = acos(y)/π; d unit.
+fn msenv_latlong_uv(d: vec3<f32>) -> vec2<f32> {
+    let u = 0.5 + atan2(d.x, -d.z) / (2.0 * PI);
+    let v = acos(clamp(d.y, -1.0, 1.0)) / PI;
+    return vec2<f32>(u, v);
+}
+
+// dir::cube_point: the point N + a·T + b·B of face f's plane (Vulkan / KTX2
+// face order and orientation, dir::face_frame), not normalised.
+fn msenv_cube_point(f: u32, a: f32, b: f32) -> vec3<f32> {
+    switch f {
+        case 0u: { return vec3<f32>(1.0, -b, -a); }
+        case 1u: { return vec3<f32>(-1.0, -b, a); }
+        case 2u: { return vec3<f32>(a, 1.0, b); }
+        case 3u: { return vec3<f32>(a, -1.0, -b); }
+        case 4u: { return vec3<f32>(a, -b, 1.0); }
+        default: { return vec3<f32>(-a, -b, -1.0); }
+    }
+}
+
+// shininess::PerceptualRoughness::shininess: α = r² (floored at ALPHA_FLOOR),
+// s = (2/α² − 2)/4.
+fn msenv_roughness_to_s(r: f32) -> f32 {
+    let a = max(r * r, ALPHA_FLOOR);
+    return max((2.0 / (a * a) - 2.0) / 4.0, 0.0);
+}
+
+// render::material::exponential_shininess: g ∈ [0, 1] → s = min·(max/min)^g.
+fn msenv_exponential_shininess(g: f32, s_min: f32, s_max: f32) -> f32 {
+    return s_min * pow(s_max / s_min, clamp(g, 0.0, 1.0));
+}
+
+// render::shade::FastModel::factor (MODEL_MODIFIED): the specular term's
+// factor (s+2)/(s+1)·max(0, N·V) towards the energy-normalised Phong model.
+fn msenv_modified_factor(n_dot_v: f32, s: f32) -> f32 {
+    return (s + 2.0) / (s + 1.0) * max(n_dot_v, 0.0);
+}
+
+// image::luminance: Rec. 709 / sRGB weights.
+fn msenv_luminance(c: vec3<f32>) -> f32 {
+    return LUMA_R * c.x + LUMA_G * c.y + LUMA_B * c.z;
+}
+
+// metrics::srgb_oetf: linear → sRGB-encoded, for x in [0, 1].
+fn msenv_srgb_oetf(x: f32) -> f32 {
+    if x <= 0.0031308 {
+        return 12.92 * x;
+    }
+    return 1.055 * pow(x, 1.0 / 2.4) - 0.055;
+}

@@ -1,0 +1,168 @@
+//! Uploads: the map's textures (volume or cube chain, f16), float textures
+//! for materials and the lat-long background, RGB → RGBA texel bytes.
+
+use crate::Gpu;
+use crate::shader;
+use msenv_core::image::Image;
+use msenv_core::layout::{CubeChain, Volume};
+use msenv_core::render::material::Texture;
+use wgpu::util::DeviceExt;
+
+/// What the renderer samples: the multi-scale map and the background.
+pub enum MapRef<'a> {
+    Volume(&'a Volume),
+    Cube(&'a CubeChain),
+}
+
+/// `map.gpu()`: the renderer's view of a map of either layout.
+pub trait AsMapRef {
+    fn gpu(&self) -> MapRef<'_>;
+}
+
+impl AsMapRef for msenv_core::layout::Map {
+    fn gpu(&self) -> MapRef<'_> {
+        MapRef::from(self)
+    }
+}
+
+impl<'a> From<&'a msenv_core::layout::Map> for MapRef<'a> {
+    fn from(m: &'a msenv_core::layout::Map) -> Self {
+        match m {
+            msenv_core::layout::Map::Volume(v) => MapRef::Volume(v),
+            msenv_core::layout::Map::Cube(c) => MapRef::Cube(c),
+        }
+    }
+}
+
+pub enum BackgroundRef<'a> {
+    LatLong(&'a Image),
+    /// The map itself at this shininess (its sharpest).
+    Map(f64),
+}
+
+/// The map's textures: (volume view, cube view, layout code, map params, radius kind).
+pub(crate) fn map_textures(gpu: &Gpu, map: MapRef) -> (wgpu::TextureView, wgpu::TextureView, u32, [f32; 4], u32) {
+    let dev = &gpu.device;
+    let dummy3 = |dev: &wgpu::Device| {
+        dev.create_texture_with_data(
+            &gpu.queue,
+            &wgpu::TextureDescriptor {
+                label: Some("map: unused volume"),
+                size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D3,
+                format: wgpu::TextureFormat::Rgba16Float,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            },
+            wgpu::util::TextureDataOrder::LayerMajor,
+            &f16_rgba(&[[0.0; 3]]),
+        )
+    };
+    let cube_tex = |dev: &wgpu::Device, size: u32, levels: &[Vec<[f32; 3]>], label: &str| {
+        let mut bytes = vec![];
+        // MipMajor order: level 0 all faces, level 1 all faces, …
+        for lv in levels {
+            bytes.extend(f16_rgba(lv));
+        }
+        dev.create_texture_with_data(
+            &gpu.queue,
+            &wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 6 },
+                mip_level_count: levels.len() as u32,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::Rgba16Float,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            },
+            wgpu::util::TextureDataOrder::MipMajor,
+            &bytes,
+        )
+    };
+    let cube_view = |t: &wgpu::Texture| {
+        t.create_view(&wgpu::TextureViewDescriptor { label: Some("map: cube view"), dimension: Some(wgpu::TextureViewDimension::Cube), ..Default::default() })
+    };
+    match map {
+        MapRef::Volume(v) => {
+            let n = v.size as u32;
+            let t = dev.create_texture_with_data(
+                &gpu.queue,
+                &wgpu::TextureDescriptor {
+                    label: Some("map: volume"),
+                    size: wgpu::Extent3d { width: n, height: n, depth_or_array_layers: n },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D3,
+                    format: wgpu::TextureFormat::Rgba16Float,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                },
+                wgpu::util::TextureDataOrder::LayerMajor,
+                &f16_rgba(&v.data),
+            );
+            let c = cube_tex(dev, 1, &[vec![[0.0; 3]; 6]], "map: unused cube");
+            let kind = v.map.kind.code();
+            (t.create_view(&Default::default()), cube_view(&c), shader::LAYOUT_VOLUME, [v.map.s_max as f32, v.map.rho_min as f32, 0.0, 0.0], kind)
+        }
+        MapRef::Cube(c) => {
+            let t = cube_tex(dev, c.size as u32, &c.levels, "map: cube chain");
+            let d = dummy3(dev);
+            (d.create_view(&Default::default()), cube_view(&t), shader::LAYOUT_CUBE, [c.map.s_max as f32, c.map.ratio as f32, c.map.levels as f32, 0.0], 0)
+        }
+    }
+}
+
+pub(crate) fn float_texture(gpu: &Gpu, label: &str, im_w: usize, im_h: usize, data: &[[f32; 3]]) -> wgpu::TextureView {
+    gpu.device
+        .create_texture_with_data(
+            &gpu.queue,
+            &wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d { width: im_w as u32, height: im_h as u32, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::Rgba32Float,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            },
+            wgpu::util::TextureDataOrder::LayerMajor,
+            &f32_rgba(data),
+        )
+        .create_view(&Default::default())
+}
+
+/// The background's view, mode and shininess.
+pub(crate) fn background_view(gpu: &Gpu, background: BackgroundRef) -> (wgpu::TextureView, u32, f64) {
+    match background {
+        BackgroundRef::LatLong(im) => (float_texture(gpu, "background: lat-long", im.width, im.height, &im.data), shader::BACKGROUND_LATLONG, 0.0),
+        BackgroundRef::Map(s) => (float_texture(gpu, "background: unused", 1, 1, &[[0.0; 3]]), shader::BACKGROUND_MAP, s),
+    }
+}
+
+/// RGB → RGBA (alpha 1) texel bytes, each channel written by `put`.
+fn rgba_bytes<const N: usize>(data: &[[f32; 3]], put: impl Fn(f32) -> [u8; N]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(data.len() * 4 * N);
+    for p in data {
+        for v in [p[0], p[1], p[2], 1.0] {
+            out.extend_from_slice(&put(v));
+        }
+    }
+    out
+}
+
+pub(crate) fn f16_rgba(data: &[[f32; 3]]) -> Vec<u8> {
+    rgba_bytes(data, |v| half::f16::from_f32(v).to_le_bytes())
+}
+
+pub(crate) fn f32_rgba(data: &[[f32; 3]]) -> Vec<u8> {
+    rgba_bytes(data, f32::to_le_bytes)
+}
+
+/// A 1×1 black texture, bound where a material has a constant.
+pub(crate) fn one_texel() -> Texture {
+    Texture { width: 1, height: 1, data: vec![[0.0; 3]] }
+}

@@ -1,0 +1,31 @@
+//! The measured defaults of a bake, in one place (docs/PERFORMANCE.md says
+//! how each was chosen). The CLI's options, the viewer's qualities and the
+//! bindings all start from these.
+
+use msenv_core::filter::Evaluation;
+use msenv_core::layout::RadiusKind;
+
+/// The embedded default environment (assets/sunset.hdr, CC0), so every
+/// command works with no input.
+pub const DEFAULT_ENV_NAME: &str = "sunset.hdr";
+pub const DEFAULT_ENV: &[u8] = include_bytes!("../../../assets/sunset.hdr");
+
+pub const CUBE_SIZE: usize = 256;
+pub const CUBE_LEVELS: usize = 8;
+pub const CUBE_S_MAX: f64 = 2048.0;
+pub const VOLUME_SIZE: usize = 128;
+pub const VOLUME_S_MAX: f64 = 1024.0;
+pub const VOLUME_RHO_MIN: f64 = 0.15;
+pub const VOLUME_RADIUS: RadiusKind = RadiusKind::Log;
+
+/// Per layout: for the cube, error is dominated by the blend between levels
+/// and the row kernels are 6× faster for the same error; for the volume,
+/// direct evaluation (with the pyramid's power centroids, and no extra shell
+/// interpolation) is 2–5× more accurate.
+pub const CUBE_EVAL: Evaluation = Evaluation::RowKernels;
+pub const VOLUME_EVAL: Evaluation = Evaluation::TexelCentres;
+
+/// The viewer's draft quality: a 128² cube chain of 8 levels, a 64³ volume,
+/// the draft filter (interactive re-bakes).
+pub const DRAFT_CUBE_SIZE: usize = 128;
+pub const DRAFT_VOLUME_SIZE: usize = 64;

@@ -1,0 +1,208 @@
+//! What a bake makes and how: a [`Plan`], resolved from [`BakeOptions`] and
+//! the measured defaults, validated with errors that name the option.
+
+use crate::defaults::*;
+use crate::error::{Result, invalid};
+use msenv_core::filter::{Evaluation, Quality};
+use msenv_core::layout::{LevelMap, RadiusKind, RadiusMap};
+use msenv_core::pixel::Format;
+
+/// Which maps a bake writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Layouts {
+    Volume,
+    Cube,
+    Both,
+}
+
+impl Layouts {
+    pub fn cube(self) -> bool {
+        matches!(self, Layouts::Cube | Layouts::Both)
+    }
+    pub fn volume(self) -> bool {
+        matches!(self, Layouts::Volume | Layouts::Both)
+    }
+}
+
+/// Where the filter runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Device {
+    /// All CPU cores.
+    Cpu,
+    /// WGSL compute (evaluates at texel centres).
+    Gpu,
+}
+
+/// The options of a bake that change its output — the CLI's `bake` flags,
+/// the bindings' keyword arguments. `None` means the measured default.
+#[derive(Clone, Debug)]
+pub struct BakeOptions {
+    pub layouts: Layouts,
+    /// Cube face size or volume side (ambiguous with `Layouts::Both`).
+    pub size: Option<usize>,
+    pub cube_size: Option<usize>,
+    pub volume_size: Option<usize>,
+    pub levels: Option<usize>,
+    pub shininess_max: Option<f64>,
+    pub quality: Quality,
+    pub format: Format,
+    /// `None`: the measured best per layout ([`CUBE_EVAL`], [`VOLUME_EVAL`]).
+    pub eval: Option<Evaluation>,
+    pub device: Device,
+    pub radius: RadiusKind,
+    pub rho_min: f64,
+}
+
+impl Default for BakeOptions {
+    fn default() -> Self {
+        BakeOptions {
+            layouts: Layouts::Both,
+            size: None,
+            cube_size: None,
+            volume_size: None,
+            levels: None,
+            shininess_max: None,
+            quality: Quality::Default,
+            format: Format::Rgba16f,
+            eval: None,
+            device: Device::Cpu,
+            radius: VOLUME_RADIUS,
+            rho_min: VOLUME_RHO_MIN,
+        }
+    }
+}
+
+/// (cube, volume) evaluations for a requested one (`None`: the defaults).
+pub fn evaluations(eval: Option<Evaluation>) -> (Evaluation, Evaluation) {
+    match eval {
+        None => (CUBE_EVAL, VOLUME_EVAL),
+        Some(e) => (e, e),
+    }
+}
+
+/// The settings of one bake, resolved.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    pub quality: Quality,
+    pub format: Format,
+    pub cube_eval: Evaluation,
+    pub volume_eval: Evaluation,
+    pub cube: Option<(usize, LevelMap)>,
+    pub volume: Option<(usize, RadiusMap)>,
+    pub device: Device,
+}
+
+impl Plan {
+    /// The measured defaults for these layouts.
+    pub fn defaults(layouts: Layouts) -> Self {
+        let cube = layouts.cube().then(|| (CUBE_SIZE, LevelMap::resolution_matched(CUBE_SIZE, CUBE_LEVELS, CUBE_S_MAX)));
+        let volume = layouts.volume().then(|| (VOLUME_SIZE, RadiusMap { kind: VOLUME_RADIUS, s_max: VOLUME_S_MAX, rho_min: VOLUME_RHO_MIN }));
+        Plan { quality: Quality::Default, format: Format::Rgba16f, cube_eval: CUBE_EVAL, volume_eval: VOLUME_EVAL, cube, volume, device: Device::Cpu }
+    }
+
+    /// The defaults at a quality; `Draft` also shrinks the maps (the
+    /// viewer's interactive re-bakes: [`DRAFT_CUBE_SIZE`], [`DRAFT_VOLUME_SIZE`]).
+    pub fn at_quality(layouts: Layouts, quality: Quality) -> Self {
+        let mut plan = Plan::defaults(layouts);
+        plan.quality = quality;
+        if quality == Quality::Draft {
+            plan.cube = plan.cube.map(|_| (DRAFT_CUBE_SIZE, LevelMap::resolution_matched(DRAFT_CUBE_SIZE, CUBE_LEVELS, CUBE_S_MAX)));
+            plan.volume = plan.volume.map(|(_, m)| (DRAFT_VOLUME_SIZE, m));
+        }
+        plan
+    }
+
+    /// The plan baked on the GPU, which evaluates at texel centres only.
+    pub fn on_gpu(mut self) -> Self {
+        self.device = Device::Gpu;
+        self.cube_eval = Evaluation::TexelCentres;
+        self.volume_eval = Evaluation::TexelCentres;
+        self
+    }
+
+    /// Resolves options against the defaults; every bad value is an error
+    /// naming its option.
+    pub fn from_options(a: &BakeOptions) -> Result<Self> {
+        if a.layouts == Layouts::Both && a.size.is_some() {
+            invalid!("--size is ambiguous with --layout both: use --cube-size and --volume-size");
+        }
+        let cube = if a.layouts.cube() {
+            let size = a.cube_size.or(a.size).unwrap_or(CUBE_SIZE);
+            if !(1..=16384).contains(&size) {
+                invalid!("cube size {size}: must be 1 to 16384");
+            }
+            let levels = a.levels.unwrap_or(CUBE_LEVELS.min(size.ilog2() as usize + 1));
+            Some((size, level_map(size, levels, a.shininess_max.unwrap_or(CUBE_S_MAX))?))
+        } else {
+            None
+        };
+        let volume = if a.layouts.volume() {
+            let size = a.volume_size.or(a.size).unwrap_or(VOLUME_SIZE);
+            if !(2..=512).contains(&size) {
+                invalid!("volume size {size}: must be 2 to 512");
+            }
+            Some((size, radius_map(a.radius, a.shininess_max.unwrap_or(VOLUME_S_MAX), a.rho_min)?))
+        } else {
+            None
+        };
+        let (cube_eval, volume_eval) = match a.device {
+            Device::Cpu => evaluations(a.eval),
+            Device::Gpu => {
+                if let Some(e) = a.eval.filter(|&e| e != Evaluation::TexelCentres) {
+                    invalid!("--device gpu evaluates at texel centres; --eval {} is CPU-only", e.name());
+                }
+                (Evaluation::TexelCentres, Evaluation::TexelCentres)
+            }
+        };
+        Ok(Plan { quality: a.quality, format: a.format, cube_eval, volume_eval, cube, volume, device: a.device })
+    }
+}
+
+/// The cube's shininess schedule for `levels` levels of a `size`² chain.
+pub fn level_map(size: usize, levels: usize, s_max: f64) -> Result<LevelMap> {
+    if levels == 0 || levels > (size.max(1).ilog2() as usize + 1) {
+        invalid!("--levels {levels}: a {size}² cube has 1 to {} mip levels", size.max(1).ilog2() + 1);
+    }
+    check_s_max(s_max)?;
+    Ok(LevelMap::resolution_matched(size, levels, s_max))
+}
+
+/// The volume's shininess ↔ radius mapping.
+pub fn radius_map(kind: RadiusKind, s_max: f64, rho_min: f64) -> Result<RadiusMap> {
+    check_s_max(s_max)?;
+    if !(0.0..0.9).contains(&rho_min) {
+        invalid!("--rho-min {rho_min}: must be in [0, 0.9)");
+    }
+    Ok(RadiusMap { kind, s_max, rho_min })
+}
+
+fn check_s_max(s_max: f64) -> Result<()> {
+    if !(s_max.is_finite() && s_max > 1.0 && s_max <= 1e7) {
+        invalid!("--shininess-max {s_max}: must be in (1, 1e7]");
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_resolve_to_the_defaults_and_bad_values_are_named() {
+        let p = Plan::from_options(&BakeOptions::default()).unwrap();
+        let d = Plan::defaults(Layouts::Both);
+        assert_eq!((p.cube, p.volume, p.cube_eval, p.volume_eval), (d.cube, d.volume, d.cube_eval, d.volume_eval));
+        let bad = |o: BakeOptions, what: &str| {
+            let e = Plan::from_options(&o).unwrap_err().to_string();
+            assert!(e.contains(what), "{e}");
+        };
+        bad(BakeOptions { size: Some(64), ..Default::default() }, "--size is ambiguous");
+        bad(BakeOptions { layouts: Layouts::Cube, levels: Some(20), ..Default::default() }, "--levels 20");
+        bad(BakeOptions { shininess_max: Some(0.5), ..Default::default() }, "--shininess-max");
+        bad(BakeOptions { rho_min: 0.95, ..Default::default() }, "--rho-min");
+        bad(BakeOptions { device: Device::Gpu, eval: Some(Evaluation::RowKernels), ..Default::default() }, "--eval rows is CPU-only");
+        // The draft quality is the viewer's: smaller maps, the draft filter.
+        let q = Plan::at_quality(Layouts::Both, Quality::Draft);
+        assert_eq!((q.cube.unwrap().0, q.volume.unwrap().0), (DRAFT_CUBE_SIZE, DRAFT_VOLUME_SIZE));
+    }
+}

@@ -1,0 +1,106 @@
+//! A scene with its environment ready to shade: the scene file read, the
+//! camera overridden where asked, the panorama loaded and baked into the
+//! requested layout, or a baked map read from its file.
+
+use crate::bake::{Bars, with_bar};
+use crate::error::{Result, invalid};
+use crate::plan::{Layouts, Plan, evaluations};
+use msenv_core::env::Environment;
+use msenv_core::filter::{Evaluation, Filter};
+use msenv_core::image::Image;
+use msenv_core::layout::{CubeChain, Map, Volume};
+use msenv_core::render::scene::Scene;
+use msenv_core::render::shade::Background;
+use std::path::{Path, PathBuf};
+
+/// What a caller may override in a scene file.
+#[derive(Clone, Debug, Default)]
+pub struct SceneOverrides {
+    pub width: Option<usize>,
+    pub height: Option<usize>,
+    /// Display exposure (default: the scene's, else automatic).
+    pub exposure: Option<f64>,
+}
+
+pub struct LoadedScene {
+    pub scene: Scene,
+    pub env_path: PathBuf,
+    /// The panorama, when the scene names one (not for a baked map).
+    pub env: Option<Environment>,
+    pub exposure: f64,
+    /// What the loaders repaired or ignored (repaired normals, NaN texels, …).
+    pub warnings: Vec<String>,
+}
+
+/// Reads a scene file and its environment.
+pub fn load_scene(path: &Path, o: &SceneOverrides) -> Result<LoadedScene> {
+    let ls = msenv_io::scene::load_scene(path)?;
+    let mut warnings = ls.warnings;
+    let mut scene = ls.scene;
+    if let Some(w) = o.width {
+        scene.camera.width = w;
+    }
+    if let Some(h) = o.height {
+        scene.camera.height = h;
+    }
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    if w == 0 || h == 0 || w > msenv_io::scene::MAX_SIDE || h > msenv_io::scene::MAX_SIDE {
+        invalid!("image size {w}×{h}: must be 1…{} on each side", msenv_io::scene::MAX_SIDE);
+    }
+    let is_map = ls.environment.extension().is_some_and(|e| e.eq_ignore_ascii_case("ktx2"));
+    let env = if is_map {
+        None
+    } else {
+        let loaded = msenv_io::load::load_environment(std::slice::from_ref(&ls.environment), &Default::default())?;
+        warnings.extend(loaded.warnings);
+        Some(loaded.env)
+    };
+    let exposure = match (o.exposure, ls.exposure, &env) {
+        (Some(e), _, _) | (None, Some(e), _) => e,
+        (None, None, Some(env)) => msenv_core::metrics::auto_exposure(env),
+        (None, None, None) => 1.0,
+    };
+    if !(exposure > 0.0 && exposure.is_finite()) {
+        invalid!("--exposure {exposure}: must be positive");
+    }
+    scene.exposure = exposure;
+    Ok(LoadedScene { scene, env_path: ls.environment, env, exposure, warnings })
+}
+
+/// The map to shade with: baked now from the panorama with the default plan
+/// for `layout` (the volume for `Both`) and `eval` (`None`: the defaults),
+/// or read from the scene's .ktx2 (which must hold `layout` unless `Both`).
+pub fn map_for(l: &LoadedScene, layout: Layouts, eval: Option<Evaluation>, bars: &dyn Bars) -> Result<Map> {
+    match &l.env {
+        None => {
+            let m = crate::map::read(&l.env_path)?.0;
+            let want = if layout == Layouts::Cube { "cube" } else { "volume" };
+            if layout != Layouts::Both && m.name() != want {
+                invalid!("{}: holds a {} map, not the requested --layout {want}", l.env_path.display(), m.name());
+            }
+            Ok(m)
+        }
+        Some(env) => {
+            let layout = if layout == Layouts::Both { Layouts::Volume } else { layout };
+            let mut plan = Plan::defaults(layout);
+            (plan.cube_eval, plan.volume_eval) = evaluations(eval);
+            let ll = env.to_latlong();
+            let filter = Filter::new(&ll, plan.quality.params());
+            Ok(if let Some((size, map)) = plan.volume {
+                Map::Volume(with_bar(bars, Volume::work_units(size), "volume", |p| Volume::bake(&filter, size, map, plan.volume_eval, p)).0)
+            } else {
+                let (size, map) = plan.cube.expect("a cube or a volume plan");
+                Map::Cube(with_bar(bars, CubeChain::work_units(size, map.levels), "cube", |p| CubeChain::bake(&filter, size, map, plan.cube_eval, p)).0)
+            })
+        }
+    }
+}
+
+/// What shows where no object is: the panorama (`ll`, its lat-long form)
+/// when the scene has one, else the map at its sharpest.
+pub fn background<'a>(l: &'a LoadedScene, ll: Option<&'a Image>, map: &'a Map) -> Background<'a> {
+    match (&l.env, ll) {
+        (Some(_), Some(im)) => Background::LatLong(im),
+        _ => Background::Map(map, map.s_max()),
+    }
+}
