@@ -12,9 +12,7 @@ struct U {
 
 @vertex
 fn vs(@builtin(vertex_index) k: u32) -> @builtin(position) vec4<f32> {
-    let x = f32((k << 1u) & 2u) * 2.0 - 1.0;
-    let y = f32(k & 2u) * 2.0 - 1.0;
-    return vec4<f32>(x, y, 0.0, 1.0);
+    return msenv_fullscreen(k, 0.0);
 }
 
 @fragment

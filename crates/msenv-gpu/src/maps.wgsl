@@ -128,3 +128,11 @@ fn msenv_srgb_oetf(x: f32) -> f32 {
     }
     return 1.055 * pow(x, 1.0 / 2.4) - 0.055;
 }
+
+// The clip-space corner k (0, 1, 2) of one triangle that covers the whole
+// viewport, at depth z: the full-screen passes (background, display) draw it.
+fn msenv_fullscreen(k: u32, z: f32) -> vec4<f32> {
+    let x = f32((k << 1u) & 2u) * 2.0 - 1.0;
+    let y = f32(k & 2u) * 2.0 - 1.0;
+    return vec4<f32>(x, y, z, 1.0);
+}

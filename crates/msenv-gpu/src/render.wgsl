@@ -145,10 +145,7 @@ fn fs_object(i: VsOut) -> @location(0) vec4<f32> {
 
 @vertex
 fn vs_background(@builtin(vertex_index) k: u32) -> @builtin(position) vec4<f32> {
-    // One triangle covering the viewport.
-    let x = f32((k << 1u) & 2u) * 2.0 - 1.0;
-    let y = f32(k & 2u) * 2.0 - 1.0;
-    return vec4<f32>(x, y, 1.0, 1.0);
+    return msenv_fullscreen(k, 1.0);
 }
 
 @fragment

@@ -43,12 +43,13 @@ pub enum BackgroundRef<'a> {
 /// The map's textures: (volume view, cube view, layout code, map params, radius kind).
 pub(crate) fn map_textures(gpu: &Gpu, map: MapRef) -> (wgpu::TextureView, wgpu::TextureView, u32, [f32; 4], u32) {
     let dev = &gpu.device;
-    let dummy3 = |dev: &wgpu::Device| {
+    // An f16 RGBA 3-D texture of n³ voxels.
+    let volume_tex = |dev: &wgpu::Device, n: u32, data: &[[f32; 3]], label: &str| {
         dev.create_texture_with_data(
             &gpu.queue,
             &wgpu::TextureDescriptor {
-                label: Some("map: unused volume"),
-                size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
+                label: Some(label),
+                size: wgpu::Extent3d { width: n, height: n, depth_or_array_layers: n },
                 mip_level_count: 1,
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D3,
@@ -57,7 +58,7 @@ pub(crate) fn map_textures(gpu: &Gpu, map: MapRef) -> (wgpu::TextureView, wgpu::
                 view_formats: &[],
             },
             wgpu::util::TextureDataOrder::LayerMajor,
-            &f16_rgba(&[[0.0; 3]]),
+            &f16_rgba(data),
         )
     };
     let cube_tex = |dev: &wgpu::Device, size: u32, levels: &[Vec<[f32; 3]>], label: &str| {
@@ -87,29 +88,14 @@ pub(crate) fn map_textures(gpu: &Gpu, map: MapRef) -> (wgpu::TextureView, wgpu::
     };
     match map {
         MapRef::Volume(v) => {
-            let n = v.size as u32;
-            let t = dev.create_texture_with_data(
-                &gpu.queue,
-                &wgpu::TextureDescriptor {
-                    label: Some("map: volume"),
-                    size: wgpu::Extent3d { width: n, height: n, depth_or_array_layers: n },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D3,
-                    format: wgpu::TextureFormat::Rgba16Float,
-                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                    view_formats: &[],
-                },
-                wgpu::util::TextureDataOrder::LayerMajor,
-                &f16_rgba(&v.data),
-            );
+            let t = volume_tex(dev, v.size as u32, &v.data, "map: volume");
             let c = cube_tex(dev, 1, &[vec![[0.0; 3]; 6]], "map: unused cube");
             let kind = v.map.kind.code();
             (t.create_view(&Default::default()), cube_view(&c), shader::LAYOUT_VOLUME, [v.map.s_max as f32, v.map.rho_min as f32, 0.0, 0.0], kind)
         }
         MapRef::Cube(c) => {
             let t = cube_tex(dev, c.size as u32, &c.levels, "map: cube chain");
-            let d = dummy3(dev);
+            let d = volume_tex(dev, 1, &[[0.0; 3]], "map: unused volume");
             (d.create_view(&Default::default()), cube_view(&t), shader::LAYOUT_CUBE, [c.map.s_max as f32, c.map.ratio as f32, c.map.levels as f32, 0.0], 0)
         }
     }

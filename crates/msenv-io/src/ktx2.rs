@@ -6,6 +6,16 @@
 //! Reader: every offset and length is checked against the file before use,
 //! so a truncated or hostile file is an error, never a panic or a huge
 //! allocation.
+//!
+//! Why both are hand-written: no crate writes KTX2 with a DFD for msenv's
+//! four formats and arbitrary key/value data (the `ktx2` crate reads only).
+//! The `ktx2` crate's reader was weighed for reading (issue 10) and kept as
+//! the cross-check instead (the tests read every file msenv writes with it):
+//! it validates ranges too, but its errors (`UnexpectedEnd`, `BadMagic`) do
+//! not say which part of the file is wrong, and it does not check a level's
+//! byte length against its size and format, a levelCount against the
+//! texture's dimensions, or byteLength against uncompressedByteLength —
+//! which msenv's errors name, with offsets.
 
 use crate::error::{Error, Result};
 use crate::meta::{self, MapMeta};

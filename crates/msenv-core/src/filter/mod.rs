@@ -1,0 +1,142 @@
+//! The bake's filter core: `S(d, s)` from the pyramid, over the truncated
+//! lobe, with vectorised weights (DESIGN §1.3–1.4, §2).
+//!
+//! For a lat-long level, a texel of row r, column c has direction
+//! `ω = (sin θr sin φc, cos θr, −sin θr cos φc)`, so
+//!
+//! ```text
+//! d·ω = cos θd cos θr + sin θd sin θr cos(φc − φd)
+//!     = A_r + B_r cos φd · cos φc + B_r sin φd · sin φc
+//! ```
+//!
+//! Per row the cap `d·ω ≥ x_min` is one azimuth interval (two at the seam),
+//! found in closed form; per texel the weight costs two multiply-adds plus
+//! `x^s` (see `lobe::fast_pow`), and the row's solid angle multiplies the
+//! row's sum once. The kept weights are renormalised (`Σ w ΔΩ`), so a constant
+//! environment gives exactly that constant (white furnace) at every level.
+//!
+//! Two evaluators, one file each: `texel` (S at one direction, the
+//! reference evaluator, vectorised per row span) and `rows` (S on a whole
+//! lat-long grid by tabulated row kernels, portable and register-blocked
+//! AVX2). Domes are `crate::dome`.
+
+use crate::image::Image;
+use crate::lobe;
+use crate::pyramid::Pyramid;
+use glam::DVec3;
+use std::f64::consts::PI;
+
+mod rows;
+mod texel;
+
+pub use rows::LatLongMap;
+pub use texel::eval_level;
+
+/// How hard the filter works; the defaults come from measurement
+/// (docs/PERFORMANCE.md).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilterParams {
+    /// Source texels per lobe standard deviation `σ = 1/√s`: the pyramid
+    /// level read for shininess s is the coarsest with `π/H ≤ σ/k`.
+    pub texels_per_sigma: f64,
+    /// Relative error budget for truncation; ε = tolerance·L_median/L_max.
+    pub truncation_tolerance: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quality {
+    Draft,
+    Default,
+    High,
+}
+
+impl Quality {
+    pub fn params(self) -> FilterParams {
+        match self {
+            Quality::Draft => FilterParams { texels_per_sigma: 1.5, truncation_tolerance: 1e-2 },
+            Quality::Default => FilterParams { texels_per_sigma: 2.5, truncation_tolerance: 1e-2 },
+            Quality::High => FilterParams { texels_per_sigma: 4.0, truncation_tolerance: 1e-3 },
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Quality::Draft => "draft",
+            Quality::Default => "default",
+            Quality::High => "high",
+        }
+    }
+}
+
+/// The pyramid level read for shininess s, given the levels' heights
+/// (finest first): the coarsest whose row spacing π/H is at most
+/// σ(s)/k, k = `texels_per_sigma` — the lobe spans at least k texels.
+pub fn level_for(heights: impl IntoIterator<Item = usize>, texels_per_sigma: f64, s: f64) -> usize {
+    let h_max = lobe::sigma(s) / texels_per_sigma;
+    let mut best = 0;
+    for (i, h) in heights.into_iter().enumerate() {
+        if PI / h as f64 <= h_max {
+            best = i;
+        }
+    }
+    best
+}
+
+/// Evaluates `S(d, s)` for any direction and shininess.
+pub struct Filter {
+    pub pyramid: Pyramid,
+    pub params: FilterParams,
+    /// Energy fraction ε dropped by truncation (chosen from the environment).
+    pub energy_dropped: f64,
+}
+
+/// Where the filter evaluates `S`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Evaluation {
+    /// Directly at every output texel / voxel centre (power-centroid pyramid).
+    TexelCentres,
+    /// On the lat-long grid of the chosen pyramid level by tabulated row
+    /// kernels, then resampled (Catmull-Rom) into the layout.
+    RowKernels,
+    /// At the vertices of a geodesic dome per level (vertex spacing σ/k),
+    /// then interpolated linearly over the dome's triangles.
+    Domes,
+}
+
+impl Evaluation {
+    pub fn name(self) -> &'static str {
+        match self {
+            Evaluation::TexelCentres => "texel",
+            Evaluation::RowKernels => "rows",
+            Evaluation::Domes => "domes",
+        }
+    }
+}
+
+impl Filter {
+    pub fn new(im: &Image, params: FilterParams) -> Self {
+        Self { pyramid: Pyramid::new(im), params, energy_dropped: Self::energy_dropped_for(im, params) }
+    }
+
+    /// The truncation's dropped energy fraction ε for this environment
+    /// (from its median and peak luminance), as `new` chooses it.
+    pub fn energy_dropped_for(im: &Image, params: FilterParams) -> f64 {
+        let mut lum: Vec<f32> = im.data.iter().map(|&c| crate::image::luminance(c)).collect();
+        let l_max = lum.iter().cloned().fold(0.0f32, f32::max) as f64;
+        let mid = lum.len() / 2;
+        let l_median = if lum.is_empty() { 0.0 } else { *lum.select_nth_unstable_by(mid, f32::total_cmp).1 as f64 };
+        lobe::energy_bound_for(params.truncation_tolerance, l_median, l_max)
+    }
+
+    /// The pyramid level read for shininess s.
+    pub fn level_for(&self, s: f64) -> usize {
+        level_for(self.pyramid.levels.iter().map(|l| l.height), self.params.texels_per_sigma, s)
+    }
+
+    /// `S(d, s)`; `d` need not be unit.
+    pub fn eval(&self, d: DVec3, s: f64) -> [f32; 3] {
+        let level = &self.pyramid.levels[self.level_for(s)];
+        let x_min = lobe::truncation_cos(s, self.energy_dropped);
+        eval_level(level, d.normalize(), s, x_min)
+    }
+}
+
