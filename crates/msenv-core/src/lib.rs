@@ -20,6 +20,7 @@ pub mod image;
 pub mod layout;
 pub mod lobe;
 pub mod metrics;
+pub mod microfacet;
 pub mod pixel;
 pub mod progress;
 pub mod pyramid;
