@@ -24,13 +24,15 @@
 //! [`PerceptualRoughness`] `r` (glTF's `roughnessFactor`), the lobes take its
 //! one conversion [`PerceptualRoughness::alpha`], `α = r²`.
 //!
-//! Modules: [`ggx`], [`charlie`], [`lambert`] (the lobes), [`quad`]
+//! Modules: [`ggx`], [`charlie`], [`lambert`] (the lobes), [`sh`] (SH9
+//! irradiance, EXT_lights_image_based's convention), [`quad`]
 //! (Gauss–Legendre nodes).
 
 pub mod charlie;
 pub mod ggx;
 pub mod lambert;
 pub mod quad;
+pub mod sh;
 
 pub use crate::shininess::{Alpha, PerceptualRoughness};
 pub use charlie::CharlieLobe;
