@@ -25,10 +25,11 @@
 //! one conversion [`PerceptualRoughness::alpha`], `α = r²`.
 //!
 //! Modules: [`ggx`], [`charlie`], [`lambert`] (the lobes), [`sh`] (SH9
-//! irradiance, EXT_lights_image_based's convention), [`quad`]
-//! (Gauss–Legendre nodes).
+//! irradiance, EXT_lights_image_based's convention), [`dfg`] (the split-sum
+//! table), [`quad`] (Gauss–Legendre nodes).
 
 pub mod charlie;
+pub mod dfg;
 pub mod ggx;
 pub mod lambert;
 pub mod quad;
