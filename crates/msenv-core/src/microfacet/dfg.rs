@@ -9,10 +9,13 @@
 //! ```text
 //! ∫ f_r (n·l) dl = F0 · A(μ, r) + B(μ, r)
 //! A = ∫ D V (1 − F_c) (n·l) dl,   B = ∫ D V F_c (n·l) dl
-//! V = 0.5 / (N·L √(μ²(1 − a) + a) + μ √((N·L)²(1 − a) + a))      (Heitz 2014, eq. 99)
+//! V = 0.5 / (N·L √(μ²(1 − a) + a) + μ √((N·L)²(1 − a) + a))
 //! C = ∫ D_Charlie V_N (n·l) dl,    V_N = min(1, 1/(4(N·L + μ − N·L μ)))
 //! ```
 //!
+//! `V` is Heitz 2014's height-correlated `G₂ = 1/(1 + Λ(v) + Λ(l))`
+//! ("Understanding the Masking-Shadowing Function in Microfacet-Based
+//! BRDFs") with GGX's `Λ`, divided by `4 N·V N·L`.
 //! `A + B = ∫ D V (n·l) dl` is the single-scattering directional albedo
 //! (the F0 = 1 white furnace): `1 − (A + B)` is exactly the energy the
 //! single-scattering BRDF loses to multiple scattering. Filament's
@@ -21,15 +24,21 @@
 //! same `F0·A + B = (1 − F0)·DFG₁ + F0·DFG₂` (it assumes `f90 = 1`), and
 //! scales the specular lobe by `1 + F0 (1/DFG₂ − 1)` to restore the lost
 //! energy: [`filament_multiscatter`], [`energy_compensation`]. `V_N` is
-//! Neubelt & Pettineo's 2013 visibility, which Filament calls
-//! `V_Neubelt` and glTF-IBL-Sampler `V_Ashikhmin` (with the same clamp to
-//! [0, 1]); glTF-IBL-Sampler writes `C` into its LUT's third channel and the
-//! glTF Sample Viewer reads it as the sheen scale (`u_CharlieLUT.b`).
-//! *Note on that tool (filter.frag, read 2026-12):* its Charlie LUT loop
-//! samples `h` with the Charlie pdf but weights each sample as if `h` were
-//! uniform over the hemisphere (`8π D V (n·l)(v·h)`), and evaluates `D`
-//! with `α = r` rather than `r²`; the integral its comment states is the `C`
-//! above, which is what msenv computes. Its GGX channels match A and B.
+//! Neubelt & Pettineo's visibility (SIGGRAPH 2013, "Crafting a Next-Gen
+//! Material Pipeline for The Order: 1886"), which Filament calls
+//! `V_Neubelt` (guarding only half-float overflow) and glTF-IBL-Sampler
+//! `V_Ashikhmin` (clamped to [0, 1], as here: the clamp acts only where
+//! `N·L + μ − N·L μ < ¼`, so only for `μ < ¼`). glTF-IBL-Sampler writes
+//! `C` into its LUT's third channel and the glTF Sample Viewer reads it as
+//! the sheen scale (`u_CharlieLUT.b`).
+//!
+//! *Note on that tool (`filter.frag`, read 2026-12):* its Charlie LUT loop
+//! samples `h` with the Charlie pdf (`α = r²`) but weights each sample as
+//! if `h` were uniform over the hemisphere (`8π D V (n·l)(v·h)`), and
+//! evaluates that `D` with `α = r`; what it converges to is therefore
+//! `∫ p_h · 8π D_{α=r} V_N (n·l)(v·h) dω_h`, not the `C` its comments
+//! describe (the test `gltf_ibl_sampler_charlie_estimator_differs` prints
+//! both). msenv computes `C` as defined above. Its GGX channels are A and B.
 //!
 //! **Closed forms used as tests.** At `α = 1`: `D = 1/π`, `V = 0.5/(N·L + μ)`,
 //! so `A + B = ∫_0^1 t/(t + μ) dt = 1 − μ ln((1 + μ)/μ)` (`1 − ln 2` at
@@ -60,9 +69,16 @@
 //! for Charlie, θ itself while `p_h ∝ sin^{k+1}θ cos θ` is mild
 //! (`k + 2 ≤ 16`), else its CDF `s = sin θ = sin θ₂ · t^{1/(k+2)}` with
 //! `t = τ³`, which removes the `t^{1/(k+2)}` endpoint singularity to
-//! `O(τ² ln τ)`. 32 × 32 nodes per band; the errors measured by the tests
-//! (against a 10⁶-sample stratified Monte-Carlo integration, a 4× finer
-//! rule, and the closed forms above) are in the report of issue 12.
+//! `O(τ² ln τ)`. The θ range is further cut wherever the φ-integral is not
+//! analytic (see `theta_nodes`), and each piece graded so its ends are
+//! smooth: the rule then converges geometrically (measured at μ = 0.2,
+//! α = 1: 6·10⁻⁷ with 16 nodes, 3·10⁻¹¹ with 32). [`STANDARD_NODES`]
+//! (20 per θ piece, 16 per φ range) is within 1.1·10⁻⁶ of a 128 × 128 rule
+//! everywhere on the table (test `a_finer_rule_agrees_over_the_table`), and
+//! within 1.1·10⁻⁴ of a 10⁶-sample stratified Monte-Carlo integration at
+//! seven points, as far as that estimate resolves (its standard error;
+//! at grazing, `N·V ≲ 0.06`, its heavy tail makes Monte Carlo the weaker
+//! of the two). f16 storage (a step of 4.9·10⁻⁴ below 1) dominates either.
 //!
 //! **Table layout.** [`dfg_table`]`(size)`: `size²` texels `[A, B, C]`,
 //! texel `(i, j)` at index `j·size + i`, column `i` ↦ `N·V = (i + ½)/size`,
@@ -81,8 +97,8 @@ use std::f64::consts::{FRAC_PI_4, PI};
 use std::sync::OnceLock;
 
 /// Height-correlated Smith visibility `V = G₂/(4 N·V N·L)` for GGX,
-/// `α = r²` (Heitz 2014, "Understanding the Masking-Shadowing Function",
-/// eq. 99; Filament's `V_SmithGGXCorrelated`).
+/// `α = r²` (Heitz 2014, height-correlated form; Filament's
+/// `V_SmithGGXCorrelated`).
 #[inline]
 pub fn v_smith_ggx_correlated(n_dot_v: f64, n_dot_l: f64, alpha: f64) -> f64 {
     let a = alpha * alpha;
@@ -92,7 +108,8 @@ pub fn v_smith_ggx_correlated(n_dot_v: f64, n_dot_l: f64, alpha: f64) -> f64 {
 }
 
 /// Neubelt & Pettineo 2013 visibility for cloth, `1/(4(N·L + N·V − N·L N·V))`
-/// clamped to [0, 1] (Filament `V_Neubelt`, glTF-IBL-Sampler `V_Ashikhmin`).
+/// clamped to [0, 1] as glTF-IBL-Sampler's `V_Ashikhmin` does (Filament's
+/// `V_Neubelt` is the same function without the clamp at 1).
 #[inline]
 pub fn v_neubelt(n_dot_v: f64, n_dot_l: f64) -> f64 {
     (1.0 / (4.0 * (n_dot_l + n_dot_v - n_dot_l * n_dot_v))).clamp(0.0, 1.0)
@@ -142,7 +159,7 @@ impl DfgQuadrature {
         Self { theta: gauss_legendre_01(n_theta), phi: gauss_legendre_01(n_phi), cos_mid }
     }
 
-    /// The rule the table uses: 32 × 32 per band.
+    /// The rule the table uses, [`STANDARD_NODES`].
     pub fn standard() -> &'static Self {
         static Q: OnceLock<DfgQuadrature> = OnceLock::new();
         Q.get_or_init(|| DfgQuadrature::new(STANDARD_NODES.0, STANDARD_NODES.1))
@@ -223,7 +240,7 @@ impl DfgQuadrature {
             let partial = lo >= t1 - 1e-13;
             let (va, vb) = (v_of(lo), v_of(hi));
             let (v0, v1) = if va <= vb { (va, vb) } else { (vb, va) };
-            if !(v1 > v0) {
+            if v0.is_nan() || v1 <= v0 {
                 continue;
             }
             for (x, wt) in xs.iter().zip(ws) {
@@ -490,8 +507,8 @@ mod tests {
 
     #[test]
     fn a_finer_rule_agrees_over_the_table() {
-        // The standard rule against one with 4× the nodes in every band,
-        // on a 16 × 16 grid of texel centres plus the corners of a 128² table.
+        // The standard rule against a 128 × 128 one, on a 16 × 16 grid of
+        // texel centres plus the corners and edges of a 128² table.
         let fine = DfgQuadrature::new(128, 128);
         let std = DfgQuadrature::standard();
         let mut pts: Vec<(f64, f64)> = Vec::new();
@@ -510,10 +527,10 @@ mod tests {
             let (c0, c1) = (std.charlie_dg(mu, al).unwrap(), fine.charlie_dg(mu, al).unwrap());
             for (k, d) in [(a0 - a1).abs(), (b0 - b1).abs(), (c0 - c1).abs()].into_iter().enumerate() {
                 worst[k] = worst[k].max(d);
-                assert!(d < 2e-5, "channel {k} at μ={mu}, r={r}: {d:.2e}");
+                assert!(d < 5e-6, "channel {k} at μ={mu}, r={r}: {d:.2e}");
             }
         }
-        eprintln!("DFG standard vs 4× rule: worst |Δ| A {:.1e} B {:.1e} C {:.1e}", worst[0], worst[1], worst[2]);
+        eprintln!("DFG standard vs 128 × 128 rule: worst |Δ| A {:.1e} B {:.1e} C {:.1e}", worst[0], worst[1], worst[2]);
     }
 
     #[test]
@@ -573,6 +590,24 @@ mod tests {
         }
         let (a, b) = ggx_dfg(1.0, alpha_of(1e-3)).unwrap();
         assert!(a + b > 1.0 - 1e-9 && a + b <= 1.0 + 1e-9 && b < 1e-12, "{a} {b}");
+    }
+
+    #[test]
+    fn gltf_ibl_sampler_charlie_estimator_differs() {
+        // What glTF-IBL-Sampler's Charlie LUT loop converges to, as read
+        // (see the module comment): h ~ D_{r²}(h)(n·h), weight
+        // 8π D_r(h) V_N (n·l)(v·h). Printed beside msenv's C.
+        let q = DfgQuadrature::standard();
+        let mut nodes = Vec::new();
+        for (mu, r) in [(0.9, 0.3), (0.5, 0.5), (0.2, 0.8), (0.5, 1.0)] {
+            let c = charlie_dg(mu, alpha_of(r)).unwrap();
+            let kink = (mu < 0.25).then(|| (0.25 - mu) / (1.0 - mu));
+            let [theirs] = q.integrate(mu, HalfVector::Charlie(1.0 / (r * r)), &mut nodes, kink, |nl, vh, nh| {
+                [8.0 * PI * d_charlie(nh, r) * v_neubelt(mu, nl) * nl * vh]
+            });
+            eprintln!("  Charlie DG at N·V={mu}, r={r}: msenv C = {c:.4}, glTF-IBL-Sampler's estimator → {theirs:.4}");
+            assert!((theirs - c).abs() > 0.1 * c, "N·V={mu}, r={r}: {theirs} vs {c}");
+        }
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! The GGX prefilter lobe as a radial kernel, with its closed-form
 //! normalisation and energy distribution.
 //!
-//! GGX (Trowbridge–Reitz; Walter et al. 2007, eq. 33), `a = α²`:
+//! GGX (Trowbridge–Reitz; Walter et al. 2007), `a = α²`:
 //!
 //! ```text
 //! D(h) = a / (π ((n·h)²(a − 1) + 1)²),      ∫_{hemisphere} D(h) (n·h) dω_h = 1.

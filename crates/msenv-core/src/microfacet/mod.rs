@@ -64,7 +64,7 @@ pub trait RadialLobe {
     /// about 55 when `x_min` is near 1, more when it is near 0, as Charlie's
     /// is). It returns a point where the bound holds, never one just past it.
     fn truncation_cos(&self, energy_dropped: f64) -> f64 {
-        if !(energy_dropped > 0.0) {
+        if energy_dropped.is_nan() || energy_dropped <= 0.0 {
             return 0.0;
         }
         if energy_dropped >= 1.0 {

@@ -31,7 +31,7 @@
 //! `L_lm = ∫ L(ω) Y_lm(ω) dω`; the extension stores the *irradiance*
 //! coefficients `E_lm = Â_l L_lm` with the clamped-cosine kernel's band
 //! constants `Â₀ = π, Â₁ = 2π/3, Â₂ = π/4` (Ramamoorthi & Hanrahan 2001,
-//! eq. 8), so that `E(n) = Σ E_lm Y_lm(n) ≈ ∫ L(ω) max(0, n·ω) dω`, the
+//! "An Efficient Representation for Irradiance Environment Maps"), so that `E(n) = Σ E_lm Y_lm(n) ≈ ∫ L(ω) max(0, n·ω) dω`, the
 //! irradiance (Babylon's loader scales them by the light's intensity and by
 //! 1/π to get Lambertian radiance). `Â_l = 4π/(2l + 1) · a_l`, with
 //! `a_l` the Legendre coefficients of `max(0, t)`: `a₀ = ¼, a₁ = ½, a₂ = 5/16`.
@@ -160,9 +160,9 @@ impl Sh9Radiance {
     /// environment (each band is an irreducible representation of SO(3)).
     pub fn band_energy(&self) -> [[f64; 3]; 3] {
         let mut e = [[0.0; 3]; 3];
-        for i in 0..9 {
-            for ch in 0..3 {
-                e[BAND[i]][ch] += self.0[i][ch] * self.0[i][ch];
+        for (c, &band) in self.0.iter().zip(&BAND) {
+            for (acc, v) in e[band].iter_mut().zip(c) {
+                *acc += v * v;
             }
         }
         e
@@ -228,9 +228,9 @@ mod tests {
             let dw = dir::latlong_texel_solid_angle(y, w, h);
             for x in 0..w {
                 let b = basis(dir::latlong_texel_dir(x, y, w, h));
-                for i in 0..9 {
-                    for j in 0..9 {
-                        g[i][j] += b[i] * b[j] * dw;
+                for (row, bi) in g.iter_mut().zip(&b) {
+                    for (gij, bj) in row.iter_mut().zip(&b) {
+                        *gij += bi * bj * dw;
                     }
                 }
             }
@@ -307,10 +307,9 @@ mod tests {
             // is 1/16 at t = ±1 and −0.04 at |t| = 8/15.
             assert!(worst_trunc <= 3.0 / 32.0 + 1e-12 && worst_trunc > 0.03, "{worst_trunc}");
             // Band energies of a point: (L0 ΔΩ)² (2l+1)/(4π), wherever it is.
-            let be = rad.band_energy();
-            for l in 0..3 {
+            for (l, be) in rad.band_energy().iter().enumerate() {
                 let want = l0_dw * l0_dw * (2 * l + 1) as f64 / (4.0 * PI);
-                assert!((be[l][0] / want - 1.0).abs() < 1e-12, "band {l}");
+                assert!((be[0] / want - 1.0).abs() < 1e-12, "band {l}");
             }
         }
     }
