@@ -235,10 +235,10 @@ mod tests {
                 }
             }
         }
-        for i in 0..9 {
-            for j in 0..9 {
+        for (i, row) in g.iter().enumerate() {
+            for (j, gij) in row.iter().enumerate() {
                 let want = if i == j { 1.0 } else { 0.0 };
-                assert!((g[i][j] - want).abs() < 2e-5, "<Y{i},Y{j}> = {}", g[i][j]);
+                assert!((gij - want).abs() < 2e-5, "<Y{i},Y{j}> = {gij}");
             }
         }
     }
