@@ -25,7 +25,19 @@
 //! is looked up in — for msenv, the world frame (+Y up, DESIGN §2), in which
 //! msenv's cube faces follow the Vulkan / KTX2 (= OpenGL) face table, as
 //! Babylon's cube-to-SH code does. (So the band-2 "zonal" axis is `z`, not
-//! msenv's up axis `y`; that is the convention, not a choice.)
+//! msenv's up axis `y`; that is the convention, not a choice.) *Caveat:*
+//! Babylon renders right-handed glTF content in a left-handed world through
+//! a root transform, and the extension asks for every cube image to be
+//! flipped about its vertical axis; if a file's cube is therefore looked up
+//! mirrored in `x`, its coefficients are this frame's mirrored in `x`
+//! ([`Sh9Irradiance::mirrored_x`]: `E₃, E₄, E₇`, the terms odd in `x`,
+//! change sign). Check one round trip through Babylon before promising
+//! bit-compatibility; nothing in the extension's text settles it.
+//!
+//! Babylon's loader multiplies these coefficients by the light's
+//! intensity and by 1/π, and its SH shading path then evaluates
+//! `Σ h_lm Y_lm(n)` (`preScaleForRendering`): `E(n)/π`, the Lambertian
+//! radiance — consistent with the coefficients being irradiance.
 //!
 //! **What the coefficients are.** The radiance coefficients
 //! `L_lm = ∫ L(ω) Y_lm(ω) dω`; the extension stores the *irradiance*
@@ -195,6 +207,17 @@ impl Sh9Irradiance {
 
     pub fn from_ext_lights_image_based(c: &[[f32; 3]; 9]) -> Self {
         Self(c.map(|c| c.map(|v| v as f64)))
+    }
+
+    /// The coefficients of the environment mirrored in `x`
+    /// (`(x, y, z) → (−x, y, z)`): the three terms odd in `x`
+    /// (`Y₃ ∝ x`, `Y₄ ∝ xy`, `Y₇ ∝ xz`) change sign.
+    pub fn mirrored_x(&self) -> Self {
+        let mut c = self.0;
+        for i in [3, 4, 7] {
+            c[i] = c[i].map(|v| -v);
+        }
+        Self(c)
     }
 }
 
@@ -387,6 +410,13 @@ mod tests {
         let scale = a.0[0][0].abs();
         for i in 0..9 {
             assert!((a.0[i][0] - b.0[i][0]).abs() < 1e-4 * scale, "coefficient {i}: {} vs {}", a.0[i][0], b.0[i][0]);
+        }
+        // Mirroring the panorama in x (column x ↔ W−1−x, φ → −φ) mirrors
+        // the coefficients.
+        let flipped = Image::from_fn(w, h, |x, y| ll.get(w - 1 - x, y));
+        let (m, want) = (Sh9Radiance::project_latlong(&flipped).irradiance(), a.irradiance().mirrored_x());
+        for i in 0..9 {
+            assert!((m.0[i][0] - want.0[i][0]).abs() < 1e-9 * scale, "mirrored coefficient {i}");
         }
         let ext = a.irradiance().to_ext_lights_image_based();
         let back = Sh9Irradiance::from_ext_lights_image_based(&ext);
