@@ -20,30 +20,37 @@ const TYPES = {
   '.txt': 'text/plain; charset=utf-8',
 };
 
-/** Serves `dir`; resolves to { server, url, requests } once listening. */
+/**
+ * Serves `dir` (or several folders, the first that has a path wins);
+ * resolves to { server, url, requests } once listening.
+ */
 export function serve(dir, port = 0) {
-  const root = resolve(dir);
+  const roots = (Array.isArray(dir) ? dir : [dir]).map((d) => resolve(d));
   const requests = [];
   const server = createServer(async (req, res) => {
     const path = decodeURIComponent(new URL(req.url, 'http://x').pathname);
-    const file = normalize(join(root, path.endsWith('/') ? `${path}index.html` : path));
     const entry = { method: req.method, path, status: 0 };
     requests.push(entry);
-    if (file !== root && !file.startsWith(root + sep)) {
-      entry.status = 403;
-      res.writeHead(403).end('forbidden');
-      return;
-    }
-    try {
-      if (!(await stat(file)).isFile()) throw new Error('not a file');
+    for (const root of roots) {
+      const file = normalize(join(root, path.endsWith('/') ? `${path}index.html` : path));
+      if (file !== root && !file.startsWith(root + sep)) {
+        entry.status = 403;
+        res.writeHead(403).end('forbidden');
+        return;
+      }
+      try {
+        if (!(await stat(file)).isFile()) continue;
+      } catch {
+        continue;
+      }
       const body = await readFile(file);
       entry.status = 200;
       res.writeHead(200, { 'content-type': TYPES[extname(file).toLowerCase()] ?? 'application/octet-stream', 'cache-control': 'no-store' });
       res.end(body);
-    } catch {
-      entry.status = 404;
-      res.writeHead(404, { 'content-type': 'text/plain' }).end('not found');
+      return;
     }
+    entry.status = 404;
+    res.writeHead(404, { 'content-type': 'text/plain' }).end('not found');
   });
   return new Promise((ok, fail) => {
     server.once('error', fail);
@@ -52,7 +59,7 @@ export function serve(dir, port = 0) {
 }
 
 if (process.argv[1] === fileURLToPath(import.meta.url)) {
-  const dir = process.argv[2] ?? 'dist/viewer';
+  const dir = [process.argv[2] ?? '.', 'dist/viewer'];
   const { url } = await serve(dir, Number(process.argv[3] ?? 8080));
-  console.log(`serving ${dir} at ${url}`);
+  console.log(`serving ${dir.join(' + ')} at ${url}`);
 }

@@ -4,6 +4,8 @@
 
 import {
   Box3,
+  DoubleSide,
+  MeshBasicMaterial,
   Group,
   Mesh,
   NoToneMapping,
@@ -230,6 +232,21 @@ class Viewer {
     return { width: w, height: h, rgba: btoa(bin) };
   }
 
+  /** Coverage: objects white on black (the background hidden), as pixels(). */
+  mask(): { width: number; height: number; rgba: string } {
+    const bg = this.scene.children.find((c) => c.name === 'msenv background');
+    if (bg) bg.visible = false;
+    this.scene.overrideMaterial = new MeshBasicMaterial({ color: 0xffffff, side: DoubleSide });
+    try {
+      return this.pixels();
+    } finally {
+      this.scene.overrideMaterial.dispose();
+      this.scene.overrideMaterial = null;
+      if (bg) bg.visible = true;
+      this.render();
+    }
+  }
+
   /** Renders n frames, each waited for (1-pixel read-back), and returns ms per frame. */
   bench(n: number): { median: number; mean: number; frames: number[] } {
     const gl = this.renderer.getContext();
@@ -414,6 +431,7 @@ async function main(): Promise<void> {
       v.render();
     },
     pixels: () => v.pixels(),
+    mask: () => v.mask(),
     bench: (n: number) => v.bench(n),
     info: () => ({
       layout: v.layout,
