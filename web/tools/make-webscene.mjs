@@ -6,6 +6,7 @@
 // reference/mask.exr from its G-buffer.
 //
 //   MSENV_BIN=… node tools/make-webscene.mjs OUT_DIR [--cube-size 128] [--volume-size 64]
+//   MSENV_BIN=… node tools/make-webscene.mjs OUT_DIR --bunny      (assets/scenes/bunny.toml)
 //
 // The mesh is a UV sphere written by tools/glb.mjs (msenv reads glTF, so the
 // TOML names the same .glb).
@@ -15,6 +16,7 @@ import { copyFileSync, mkdirSync, writeFileSync } from 'node:fs';
 import { join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { uvSphere, writeGlb } from './glb.mjs';
+import { objToMesh } from './obj-to-glb.mjs';
 
 const REPO = resolve(fileURLToPath(import.meta.url), '../../..');
 
@@ -69,6 +71,42 @@ shininess_map = { file = "shininess_waves.png", min = 1, max = 1024 }
   return out;
 }
 
+/**
+ * The issue's scene, assets/scenes/bunny.toml, as `msenv web` will write it:
+ * its maps baked with the bake defaults (what `msenv render` bakes for it),
+ * the bunny prepared as msenv prepares it (tools/obj-to-glb.mjs), and the
+ * references rendered from bunny.toml itself. The exposure is the automatic
+ * one `msenv info` prints for the panorama, given to both sides.
+ */
+export function makeBunnyScene(out, { bin = process.env.MSENV_BIN } = {}) {
+  if (!bin) throw new Error('MSENV_BIN is not set');
+  const run = (args) => execFileSync(bin, args, { encoding: 'utf8', env: { ...process.env, MSENV_NO_PROGRESS: '1' }, stdio: ['ignore', 'pipe', 'pipe'] });
+  mkdirSync(join(out, 'reference'), { recursive: true });
+  const pano = join(REPO, 'assets/sunset.hdr');
+  const m = /auto exposure[^\n]*?([0-9.]+)\s*$/m.exec(run(['info', pano]));
+  if (!m) throw new Error('msenv info printed no auto exposure');
+  const exposure = Number(m[1]);
+  run(['bake', pano, '--layout', 'cube', '-o', join(out, 'sunset.cube.ktx2')]);
+  run(['bake', pano, '--layout', 'volume', '-o', join(out, 'sunset.volume.ktx2')]);
+  // assets/scenes/bunny.toml: scale 0.1, no rotation or translation.
+  writeFileSync(join(out, 'bunny.glb'), writeGlb(objToMesh(join(REPO, 'assets/bunny.obj'), { scale: [0.1, 0.1, 0.1] })));
+  copyFileSync(join(REPO, 'assets/shininess_waves.png'), join(out, 'shininess_waves.png'));
+  const scene = {
+    msenv_web: 1,
+    camera: { kind: 'perspective', position: [0.0, 0.62, 2.2], target: [0.0, 0.42, 0.0], up: [0, 1, 0], fov_y_deg: 30, width: 640, height: 480 },
+    environment: { cube: 'sunset.cube.ktx2', volume: 'sunset.volume.ktx2', layout: 'volume', rotation_deg: 200, exposure },
+    objects: [{ mesh: 'bunny.glb', material: { kd: [0.04, 0.04, 0.04], ks: [0.85, 0.85, 0.85], shininess_map: { file: 'shininess_waves.png', min: 1, max: 1024 } } }],
+  };
+  writeFileSync(join(out, 'scene.json'), `${JSON.stringify(scene, null, 2)}\n`);
+  const toml = join(REPO, 'assets/scenes/bunny.toml');
+  for (const layout of ['volume', 'cube']) {
+    const args = ['render', toml, '-o', join(out, 'reference', `${layout}.exr`), '--device', 'cpu', '--samples', '1', '--layout', layout, '--exposure', String(exposure)];
+    if (layout === 'volume') args.push('--gbuffer', join(out, 'reference', 'gbuffer'));
+    run(args);
+  }
+  return out;
+}
+
 if (process.argv[1] === fileURLToPath(import.meta.url)) {
   const out = process.argv[2];
   if (!out) throw new Error('usage: make-webscene.mjs OUT_DIR [--cube-size N] [--volume-size N]');
@@ -76,6 +114,7 @@ if (process.argv[1] === fileURLToPath(import.meta.url)) {
     const i = process.argv.indexOf(name);
     return i > 0 ? Number(process.argv[i + 1]) : def;
   };
-  makeWebScene(resolve(out), { cubeSize: opt('--cube-size', 128), volumeSize: opt('--volume-size', 64) });
+  if (process.argv.includes('--bunny')) makeBunnyScene(resolve(out));
+  else makeWebScene(resolve(out), { cubeSize: opt('--cube-size', 128), volumeSize: opt('--volume-size', 64) });
   console.log(`wrote ${out}`);
 }

@@ -81,6 +81,8 @@ class Viewer {
   rotationDeg: number;
   useShininessMap = true;
   dirty = true;
+  /** Counts models added (scene objects and dropped .glb files). */
+  modelsLoaded = 0;
   frameMs: number[] = [];
   lastFrame = 0;
 
@@ -181,6 +183,7 @@ class Viewer {
     });
     this.scene.add(root);
     this.objects.push({ root, material });
+    this.modelsLoaded++;
   }
 
   clearObjects(): void {
@@ -437,6 +440,7 @@ async function main(): Promise<void> {
       layout: v.layout,
       maps: Object.fromEntries(Object.entries(v.maps).map(([k, m]) => [k, m && { width: m.file.width, levels: m.file.levels.length, format: m.file.format }])),
       objects: v.objects.length,
+      modelsLoaded: v.modelsLoaded,
       floatLinear,
       renderer: v.renderer.getContext().getParameter(v.renderer.getContext().VERSION),
     }),
