@@ -12,3 +12,5 @@ export { MSENV_FORMULAS_GLSL, MSENV_DISPLAY_GLSL, cubeUniformValues, volumeUnifo
 export { MsenvMaterial, MsenvBackgroundMaterial, createMsenvBackground } from './material.js';
 export type { MsenvMaterialParameters, OutputMode, Rgb } from './material.js';
 export { shininessTexture, decodeShininessImage, loadShininessTexture } from './shininess.js';
+export { parseWebScene, SCENE_FORMAT_VERSION } from './scene.js';
+export type { WebScene, SceneCamera, SceneEnvironment, SceneObject, SceneMaterial, SceneShininessMap } from './scene.js';

@@ -316,3 +316,24 @@ test('frame time of the viewer at 640×480 (SwiftShader)', { timeout: 120_000 },
   assert.deepEqual(problems, []);
   await page.close();
 });
+
+test('material output "three" composes with three\'s colour management and tone mapping', T, async () => {
+  const { page, problems } = await openPage(browser.context, `${viewerSrv.url}index.html?fixed=1`);
+  await waitReady(page);
+  const msenvMode = (await pixels(page)).rgba;
+  await page.evaluate(() => {
+    const v = window.__msenv.viewer;
+    for (const o of v.objects) o.material.output = 'three';
+  });
+  const threeMode = (await pixels(page)).rgba;
+  // Same display transform (three's sRGB curve uses 1/2.4 ≈ 0.41666): at most a rounding apart.
+  const d = meanAbsDiff(msenvMode, threeMode);
+  assert.ok(d < 0.05, `output "three" with NoToneMapping + sRGB differs from "msenv" by ${d}`);
+  await page.evaluate(() => {
+    window.__msenv.viewer.renderer.toneMapping = 4; // ACESFilmicToneMapping
+  });
+  const aces = (await pixels(page)).rgba;
+  assert.ok(meanAbsDiff(threeMode, aces) > 1, 'the renderer\'s tone mapping applies to output "three"');
+  assert.deepEqual(problems, []);
+  await page.close();
+});

@@ -6,7 +6,8 @@
 // `msenv web` writes it, plus reference/{volume,cube}.png and
 // reference/gbuffer/mask.exr), else two made now by tools/make-webscene.mjs
 // with $MSENV_BIN: assets/scenes/bunny.toml (the issue's scene; the bunny
-// prepared as msenv prepares meshes) and a UV sphere with small maps.
+// prepared as msenv prepares meshes) and a UV sphere with small maps, seen
+// through a perspective and an orthographic camera.
 
 import { test, after } from 'node:test';
 import assert from 'node:assert/strict';
@@ -22,7 +23,11 @@ mkdirSync(OUT, { recursive: true });
 
 const scenes = process.env.MSENV_WEB_SCENE_DIR
   ? { given: process.env.MSENV_WEB_SCENE_DIR }
-  : { bunny: makeBunnyScene(tempDir('bunny'), { bin: msenvBin() }), sphere: makeWebScene(tempDir('webscene'), { bin: msenvBin() }) };
+  : {
+      bunny: makeBunnyScene(tempDir('bunny'), { bin: msenvBin() }),
+      sphere: makeWebScene(tempDir('webscene'), { bin: msenvBin() }),
+      'sphere-ortho': makeWebScene(tempDir('webscene-ortho'), { bin: msenvBin(), orthographic: true }),
+    };
 const browser = await launch();
 const servers = [];
 after(async () => {

@@ -5,7 +5,7 @@
 // `msenv render --device cpu --samples 1` of the equivalent scene TOML and
 // reference/mask.exr from its G-buffer.
 //
-//   MSENV_BIN=… node tools/make-webscene.mjs OUT_DIR [--cube-size 128] [--volume-size 64]
+//   MSENV_BIN=… node tools/make-webscene.mjs OUT_DIR [--cube-size 128] [--volume-size 64] [--orthographic]
 //   MSENV_BIN=… node tools/make-webscene.mjs OUT_DIR --bunny      (assets/scenes/bunny.toml)
 //
 // The mesh is a UV sphere written by tools/glb.mjs (msenv reads glTF, so the
@@ -20,7 +20,7 @@ import { objToMesh } from './obj-to-glb.mjs';
 
 const REPO = resolve(fileURLToPath(import.meta.url), '../../..');
 
-export function makeWebScene(out, { bin = process.env.MSENV_BIN, cubeSize = 128, volumeSize = 64, width = 640, height = 480 } = {}) {
+export function makeWebScene(out, { bin = process.env.MSENV_BIN, cubeSize = 128, volumeSize = 64, width = 640, height = 480, orthographic = false } = {}) {
   if (!bin) throw new Error('MSENV_BIN is not set');
   const run = (args) => execFileSync(bin, args, { encoding: 'utf8', env: { ...process.env, MSENV_NO_PROGRESS: '1' }, stdio: ['ignore', 'pipe', 'pipe'] });
   mkdirSync(join(out, 'reference'), { recursive: true });
@@ -29,7 +29,10 @@ export function makeWebScene(out, { bin = process.env.MSENV_BIN, cubeSize = 128,
   run(['bake', pano, '--layout', 'volume', '--size', String(volumeSize), '-o', join(out, 'sunset.volume.ktx2')]);
   writeFileSync(join(out, 'sphere.glb'), writeGlb(uvSphere({ segments: 128, rings: 64 })));
   copyFileSync(join(REPO, 'assets/shininess_waves.png'), join(out, 'shininess_waves.png'));
-  const camera = { kind: 'perspective', position: [0.3, 0.5, 3.6], target: [0, 0, 0], up: [0, 1, 0], fov_y_deg: 40, width, height };
+  const camera = orthographic
+    ? { kind: 'orthographic', position: [0.3, 0.5, 3.6], target: [0, 0, 0], up: [0, 1, 0], view_height: 2.6, width, height }
+    : { kind: 'perspective', position: [0.3, 0.5, 3.6], target: [0, 0, 0], up: [0, 1, 0], fov_y_deg: 40, width, height };
+  const lens = orthographic ? `view_height = ${camera.view_height}` : `fov_y_deg = ${camera.fov_y_deg}`;
   const env = { rotation_deg: 200, exposure: 0.7 };
   const material = { kd: [0.04, 0.04, 0.04], ks: [0.85, 0.85, 0.85], shininess_map: { file: 'shininess_waves.png', min: 1, max: 1024 } };
   const scene = {
@@ -43,11 +46,11 @@ export function makeWebScene(out, { bin = process.env.MSENV_BIN, cubeSize = 128,
   for (const layout of ['volume', 'cube']) {
     const toml = `# The scene of scene.json for \`msenv render\` (the ${layout} map).
 [camera]
-kind = "perspective"
+kind = "${camera.kind}"
 position = ${v(camera.position)}
 target = ${v(camera.target)}
 up = ${v(camera.up)}
-fov_y_deg = ${camera.fov_y_deg}
+${lens}
 width = ${width}
 height = ${height}
 
@@ -115,6 +118,6 @@ if (process.argv[1] === fileURLToPath(import.meta.url)) {
     return i > 0 ? Number(process.argv[i + 1]) : def;
   };
   if (process.argv.includes('--bunny')) makeBunnyScene(resolve(out));
-  else makeWebScene(resolve(out), { cubeSize: opt('--cube-size', 128), volumeSize: opt('--volume-size', 64) });
+  else makeWebScene(resolve(out), { cubeSize: opt('--cube-size', 128), volumeSize: opt('--volume-size', 64), orthographic: process.argv.includes('--orthographic') });
   console.log(`wrote ${out}`);
 }
