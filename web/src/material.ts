@@ -53,6 +53,11 @@ export interface MsenvMaterialParameters {
   envRotationDeg?: number;
   /** Multiplies the radiance before display. Default 1. */
   exposure?: number;
+  /**
+   * "prefiltered" (default): ks·S(R,s). "modified": ks·(s+2)/(s+1)·max(0,N·V)·S(R,s),
+   * the free correction towards the energy-normalised Phong model (msenv render --model modified).
+   */
+  model?: 'prefiltered' | 'modified';
   /** "three" (default): compose with three's tone mapping and output colour space. "msenv": msenv's display transform. */
   output?: OutputMode;
 }
@@ -137,7 +142,11 @@ void main() {
     s = msenvShininessMin * pow(msenvShininessMax / msenvShininessMin, g);
 #endif
     vec3 r = 2.0 * dot(n, v) * n - v;
-    vec3 radiance = msenvKd * msenv_lookup(n, 1.0) + msenvKs * msenv_lookup(r, s);
+    float f = 1.0;
+#ifdef MSENV_MODIFIED
+    f = (s + 2.0) / (s + 1.0) * max(dot(n, v), 0.0);
+#endif
+    vec3 radiance = msenvKd * msenv_lookup(n, 1.0) + msenvKs * f * msenv_lookup(r, s);
 ${OUTPUT_GLSL}
 }
 `;
@@ -206,6 +215,7 @@ export class MsenvMaterial extends ShaderMaterial {
     this.side = DoubleSide;
     this._useShininessMap = p.useShininessMap ?? true;
     this.output = p.output ?? 'three';
+    this.model = p.model ?? 'prefiltered';
     this.exposure = p.exposure ?? 1;
     this.envRotationDeg = p.envRotationDeg ?? 0;
     this.map = p.map ?? null;
@@ -243,6 +253,16 @@ export class MsenvMaterial extends ShaderMaterial {
     if (o === 'msenv') this.defines.MSENV_DISPLAY = '';
     else delete this.defines.MSENV_DISPLAY;
     this.toneMapped = o !== 'msenv';
+    this.needsUpdate = true;
+  }
+
+  get model(): 'prefiltered' | 'modified' {
+    return 'MSENV_MODIFIED' in this.defines ? 'modified' : 'prefiltered';
+  }
+  set model(m: 'prefiltered' | 'modified') {
+    if (m === this.model) return;
+    if (m === 'modified') this.defines.MSENV_MODIFIED = '';
+    else delete this.defines.MSENV_MODIFIED;
     this.needsUpdate = true;
   }
 

@@ -51,14 +51,19 @@ for (const [name, sceneDir] of Object.entries(scenes)) {
   const maskCh = maskExr.channels.R ?? maskExr.channels.Y ?? Object.values(maskExr.channels)[0];
   const mask = Uint8Array.from(maskCh, (v) => (v > 0.5 ? 1 : 0));
   const url = urls[name];
-  for (const layout of ['volume', 'cube']) {
-    test(`${name}: fixed view matches msenv render --device cpu --samples 1 (${layout})`, { timeout: 120_000 }, async () => {
-      const tag = `${name}-${layout}`;
+  const variants = [['volume', 'prefiltered'], ['cube', 'prefiltered']];
+  if (existsSync(join(sceneDir, 'reference/volume-modified.png'))) variants.push(['volume', 'modified']);
+  for (const [layout, model] of variants) {
+    test(`${name}: fixed view${model === 'modified' ? ' (model modified)' : ''} matches msenv render --device cpu --samples 1 (${layout})`, { timeout: 120_000 }, async () => {
+      const tag = `${name}-${layout}${model === 'modified' ? '-modified' : ''}`;
       const { page, problems } = await openPage(browser.context, `${url}index.html?fixed=1`);
       await waitReady(page);
-      await page.evaluate((l) => window.__msenv.setLayout(l), layout);
+      await page.evaluate(([l, m]) => {
+        for (const o of window.__msenv.viewer.objects) o.material.model = m;
+        window.__msenv.setLayout(l);
+      }, [layout, model]);
       const got = await pixels(page);
-      const ref = decodePng(readFileSync(join(sceneDir, 'reference', `${layout}.png`)));
+      const ref = decodePng(readFileSync(join(sceneDir, 'reference', `${layout}${model === 'modified' ? '-modified' : ''}.png`)));
       assert.equal(got.width, ref.width);
       assert.equal(got.height, ref.height);
       assert.equal(mask.length, got.width * got.height);

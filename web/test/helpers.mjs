@@ -1,7 +1,7 @@
 // Shared test helpers: the msenv binary, map fixtures, PNG and EXR I/O.
 
 import { execFileSync } from 'node:child_process';
-import { existsSync, mkdtempSync, readFileSync, statSync } from 'node:fs';
+import { existsSync, mkdtempSync, readFileSync, rmSync, statSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { dirname, join } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -22,8 +22,17 @@ export function msenv(args, opts = {}) {
   return execFileSync(msenvBin(), args, { encoding: 'utf8', env: { ...process.env, MSENV_NO_PROGRESS: '1' }, stdio: ['ignore', 'pipe', 'pipe'], ...opts });
 }
 
+const temps = [];
+process.on('exit', () => {
+  if (process.env.MSENV_KEEP_TEMP) return;
+  for (const d of temps) rmSync(d, { recursive: true, force: true });
+});
+
+/** A fresh temporary folder, removed when the process exits (unless MSENV_KEEP_TEMP is set). */
 export function tempDir(tag) {
-  return mkdtempSync(join(tmpdir(), `msenv-three-${tag}-`));
+  const d = mkdtempSync(join(tmpdir(), `msenv-three-${tag}-`));
+  temps.push(d);
+  return d;
 }
 
 export const FORMATS = ['rgba16f', 'rgba32f', 'rgb9e5', 'b10g11r11'];

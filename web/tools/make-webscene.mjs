@@ -71,6 +71,8 @@ shininess_map = { file = "shininess_waves.png", min = 1, max = 1024 }
     if (layout === 'volume') args.push('--gbuffer', join(out, 'reference', 'gbuffer'));
     run(args);
   }
+  // The modified model's correction, on the volume.
+  run(['render', join(out, 'scene.volume.toml'), '-o', join(out, 'reference', 'volume-modified.exr'), '--device', 'cpu', '--samples', '1', '--layout', 'volume', '--model', 'modified']);
   return out;
 }
 
