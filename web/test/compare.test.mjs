@@ -78,6 +78,8 @@ for (const [name, sceneDir] of Object.entries(scenes)) {
         if (!mask[i] && v) onlyViewer++;
       }
       const all = diffStats(got.rgba, ref.rgba, new Uint8Array(mask.length).fill(1));
+      // Where both rasterisers cover the pixel centre (the silhouette disagreements left out).
+      const both = diffStats(got.rgba, ref.rgba, mask.map((v, i) => (v && m[4 * i] > 127 ? 1 : 0)));
       // Heat map of |difference| (max over channels ×16) for the record.
       const heat = Buffer.alloc(got.rgba.length);
       for (let i = 0; i < mask.length; i++) {
@@ -89,11 +91,12 @@ for (const [name, sceneDir] of Object.entries(scenes)) {
       }
       writeFileSync(join(OUT, `compare-${tag}-viewer.png`), encodePng(got.width, got.height, got.rgba));
       writeFileSync(join(OUT, `compare-${tag}-diff.png`), encodePng(got.width, got.height, heat));
-      results[tag] = { object: stats, wholeImage: all, objectPixels: stats[0].n, coverage: { onlyMsenv, onlyViewer } };
+      results[tag] = { object: stats, bothCovered: both, wholeImage: all, objectPixels: stats[0].n, coverage: { onlyMsenv, onlyViewer } };
       writeFileSync(join(OUT, 'compare.json'), `${JSON.stringify(results, null, 2)}\n`);
       const line = stats.map((s, c) => `${'RGB'[c]} mean ${s.mean.toFixed(3)} p99 ${s.p99} p99.9 ${s.p999} max ${s.max}`).join('; ');
       console.log(`# ${tag}: ${stats[0].n} object pixels: ${line}`);
       console.log(`# ${tag}: coverage differs at ${onlyMsenv} pixels covered only in msenv's mask, ${onlyViewer} only in the viewer's`);
+      console.log(`# ${tag}: where both cover: mean ${both.map((s) => s.mean.toFixed(3)).join(' ')}, p99.9 ${both.map((s) => s.p999).join(' ')}, max ${both.map((s) => s.max).join(' ')}`);
       console.log(`# ${tag}: whole image mean ${all.map((s) => s.mean.toFixed(3)).join(' ')}, p99.9 ${all.map((s) => s.p999).join(' ')}`);
       assert.deepEqual(problems, []);
       for (const [c, s] of stats.entries()) {
