@@ -300,6 +300,16 @@ export class MsenvMaterial extends ShaderMaterial {
     this.updateShininessDefine();
   }
 
+  /** Copies the settings; textures and the map are shared, not duplicated. */
+  copy(source: MsenvMaterial): this {
+    super.copy(source);
+    for (const k of ['msenvCube', 'msenvVolume', 'msenvShininessMap']) this.uniforms[k].value = source.uniforms[k].value;
+    this._map = source._map;
+    this._rotation = source._rotation;
+    this._useShininessMap = source._useShininessMap;
+    return this;
+  }
+
   private updateShininessDefine(): void {
     const want = this._useShininessMap && !!this.uniforms.msenvShininessMap.value;
     if (want === 'MSENV_SHININESS_MAP' in this.defines) return;

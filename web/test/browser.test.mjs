@@ -196,6 +196,17 @@ test('viewer: drag orbits, wheel zooms, layout / exposure / rotation / shininess
   const b = await frame();
   const orbit = meanAbsDiff(a, b);
   assert.ok(orbit > 2, `orbit changed the image by only ${orbit}`);
+  await page.keyboard.press('r');
+  const reset = meanAbsDiff(a, await frame());
+  assert.ok(reset < 0.05, `R (reset view) brings back the scene camera (differs by ${reset})`);
+  await page.keyboard.press('l');
+  assert.equal((await page.evaluate(() => window.__msenv.info())).layout, 'cube', 'L switches the layout');
+  await page.keyboard.press('l');
+  assert.equal((await page.evaluate(() => window.__msenv.info())).layout, 'volume');
+  await page.mouse.move(cx, cy);
+  await page.mouse.down();
+  for (let k = 1; k <= 10; k++) await page.mouse.move(cx + 12 * k, cy + 3 * k);
+  await page.mouse.up();
   await page.mouse.move(cx, cy);
   await page.mouse.wheel(0, -400);
   await page.waitForTimeout(300);
@@ -256,6 +267,12 @@ test('viewer: a dropped .ktx2 map and a dropped .glb model are loaded and shown'
   await drop(page, 'small.glb', writeGlb(uvSphere({ radius: 0.5, segments: 48, rings: 24 })));
   await page.waitForFunction(() => window.__msenv.info().modelsLoaded === 2, null, { timeout: 20_000 });
   assert.equal((await page.evaluate(() => window.__msenv.info())).objects, 1);
+  const kept = await page.evaluate(() => {
+    const v = window.__msenv.viewer;
+    const m = v.objects[0].material;
+    return { map: m.map === v.map, shininessMap: !!m.shininessMap && m.useShininessMap, ks: m.ks.x, output: m.output };
+  });
+  assert.deepEqual(kept, { map: true, shininessMap: true, ks: 0.85, output: 'msenv' }, 'the dropped model keeps the material');
   const after2 = (await pixels(page)).rgba;
   assert.ok(meanAbsDiff(after1, after2) > 2, 'the dropped model replaced the sphere');
   writeFileSync(join(OUT, 'viewer-dropped.png'), encodePng(640, 480, after2));

@@ -1,7 +1,7 @@
 #!/usr/bin/env node
 // Builds the package and the viewer.
 //   node tools/build.mjs            lib/ (tsc: JS + .d.ts), dist/viewer/, build/example/
-//   node tools/build.mjs --lib      lib/ only (what the unit tests import)
+//   node tools/build.mjs --lib      type-check all sources, lib/ only (what the unit tests import)
 //   node tools/build.mjs --check    rebuilds the viewer into a temporary folder and
 //                                   fails if dist/viewer differs from it by a byte
 // The viewer bundle is deterministic: esbuild with fixed options, no source
@@ -21,7 +21,10 @@ const root = join(dirname(fileURLToPath(import.meta.url)), '..');
 const args = new Set(process.argv.slice(2));
 
 function tsc() {
-  execFileSync(process.execPath, [join(root, 'node_modules/typescript/bin/tsc'), '-p', join(root, 'tsconfig.json')], { stdio: 'inherit' });
+  const bin = join(root, 'node_modules/typescript/bin/tsc');
+  // Type-check everything (esbuild does not), then emit lib/ with .d.ts.
+  execFileSync(process.execPath, [bin, '-p', join(root, 'tsconfig.check.json')], { stdio: 'inherit' });
+  execFileSync(process.execPath, [bin, '-p', join(root, 'tsconfig.json')], { stdio: 'inherit' });
 }
 
 const common = {

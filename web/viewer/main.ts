@@ -58,7 +58,7 @@ const gltfLoader = new GLTFLoader();
 
 function parseGlb(buf: ArrayBuffer, name: string): Promise<Group> {
   return new Promise((resolve, reject) =>
-    gltfLoader.parse(buf, '', (g) => resolve(g.scene), (e) => reject(new Error(`${name}: ${(e as Error).message ?? e}`))),
+    gltfLoader.parse(buf, '', (g) => resolve(g.scene), (e: unknown) => reject(new Error(`${name}: ${(e as { message?: string }).message ?? String(e)}`))),
   );
 }
 
@@ -130,6 +130,21 @@ class Viewer {
       Object.assign(this.camera, { left: -hh * aspect, right: hh * aspect, top: hh, bottom: -hh });
     }
     this.camera.updateProjectionMatrix();
+    this.requestRender();
+  }
+
+  /** Back to the scene's camera. */
+  resetView(): void {
+    const cam = this.def.camera;
+    this.camera.position.set(...cam.position);
+    this.camera.up.set(...cam.up);
+    this.camera.zoom = 1;
+    this.camera.lookAt(new Vector3(...cam.target));
+    this.camera.updateProjectionMatrix();
+    if (this.controls) {
+      this.controls.target.set(...cam.target);
+      this.controls.update();
+    }
     this.requestRender();
   }
 
@@ -341,6 +356,34 @@ function setupUi(v: Viewer): void {
     v.requestRender();
   });
 
+  const s0 = v.objects[0]?.material.shininess ?? 200;
+  shininess.value = String(Math.min(1, Math.max(0, Math.log(Math.max(s0, 1)) / Math.log(sMax()))));
+
+  // Keys, as in `msenv view`: L layout, T texture, R reset view, +/− exposure, [ ] rotate.
+  window.addEventListener('keydown', (e) => {
+    if (e.target instanceof HTMLInputElement || e.target instanceof HTMLSelectElement) return;
+    const input = (el: HTMLInputElement, value: number) => {
+      el.value = String(value);
+      el.dispatchEvent(new Event('input'));
+    };
+    if (e.key === 'l' || e.key === 'L') {
+      const other = v.layout === 'cube' ? 'volume' : 'cube';
+      if (v.maps[other]) {
+        v.setLayout(other);
+        layout.value = other;
+        updateStatus(v);
+      }
+    } else if (e.key === 't' || e.key === 'T') {
+      shinmap.checked = !shinmap.checked;
+      shinmap.dispatchEvent(new Event('change'));
+    } else if (e.key === 'r' || e.key === 'R') {
+      v.resetView();
+    } else if (e.key === '+' || e.key === '=') input(exposure, Number(exposure.value) + 0.5);
+    else if (e.key === '-') input(exposure, Number(exposure.value) - 0.5);
+    else if (e.key === ']') input(rotation, (Number(rotation.value) + 10) % 360);
+    else if (e.key === '[') input(rotation, (Number(rotation.value) + 350) % 360);
+  });
+
   // Drop a .ktx2 (map) or a .glb (model) anywhere on the page.
   const body = document.body;
   body.addEventListener('dragover', (e) => {
@@ -374,12 +417,6 @@ async function dropFile(v: Viewer, f: File): Promise<void> {
     const root = await parseGlb(await f.arrayBuffer(), f.name);
     const keep = v.objects[0]?.material;
     const material = keep ? (keep.clone() as MsenvMaterial) : new MsenvMaterial({ output: 'msenv' });
-    if (keep) {
-      material.map = keep.map;
-      material.shininessMap = keep.shininessMap;
-      material.envRotationDeg = keep.envRotationDeg;
-      material.useShininessMap = keep.useShininessMap;
-    }
     v.clearObjects();
     v.addObject(root, material);
     v.applyEnvironment();
