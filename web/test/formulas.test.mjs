@@ -4,9 +4,9 @@
 
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { readFileSync } from 'node:fs';
+import { readFileSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
-import { MSENV_FORMULAS_GLSL, cubeUniformValues, volumeUniformValues, parseMsenvMap, shininessFromGrey } from '../lib/index.js';
+import { MSENV_FORMULAS_GLSL, cubeUniformValues, volumeUniformValues, parseMsenvMap, shininessFromGrey, decodeLevel } from '../lib/index.js';
 import { REPO, msenv, tempDir } from './helpers.mjs';
 
 const T = { timeout: 60_000 };
@@ -59,6 +59,17 @@ const files = {
 msenv(['bake', '--layout', 'cube', '--size', '32', '--levels', '6', '--quality', 'draft', '-o', files.cube]);
 msenv(['bake', '--layout', 'volume', '--size', '16', '--quality', 'draft', '-o', files.volume]);
 msenv(['bake', '--layout', 'volume', '--size', '16', '--quality', 'draft', '--radius', 'sqrt', '--rho-min', '0.2', '-o', files.volumeSqrt]);
+const files32 = { cube: join(dir, 'c32.ktx2'), volume: join(dir, 'v32.ktx2') };
+msenv(['bake', '--layout', 'cube', '--size', '16', '--levels', '5', '--format', 'rgba32f', '--quality', 'draft', '-o', files32.cube]);
+msenv(['bake', '--layout', 'volume', '--size', '16', '--format', 'rgba32f', '--quality', 'draft', '-o', files32.volume]);
+
+/** `msenv probe` at each [d, s]: the Rust CPU sampler's value. */
+function probe(path, rows) {
+  const q = join(dir, 'q.csv');
+  writeFileSync(q, rows.map((r) => r.join(',')).join('\n') + '\n');
+  const out = msenv(['probe', path, '--queries', q]);
+  return out.trim().split('\n').filter((l) => /^[-0-9]/.test(l)).map((l) => l.split(',').map(Number).slice(4, 7));
+}
 
 const logSweep = (lo, hi, n) => Array.from({ length: n }, (_, i) => lo * (hi / lo) ** (i / (n - 1)));
 
@@ -113,4 +124,66 @@ test('the material GLSL uses the formula module, not a copy', () => {
   const src = readFileSync(join(REPO, 'web/src/material.ts'), 'utf8');
   assert.ok(src.includes('MSENV_FORMULAS_GLSL'));
   assert.ok(!/float\s+msenv_cube_lod|float\s+msenv_rho/.test(src), 'material.ts must not define the formulas itself');
+});
+
+test('the GLSL lod, applied to the file by hand, predicts `msenv probe` (cube, direction +X)', T, () => {
+  // At d = +X every level's bilinear fetch is the mean of face +X's four
+  // central texels (or its one texel), so S(d, s) = mix(S_k, S_k+1, t) with
+  // lod = k + t from the GLSL: compared with the Rust CPU sampler.
+  const map = parseMsenvMap(readFileSync(files32.cube));
+  const f = make(cubeUniformValues(map.meta.shininess));
+  const centre = map.file.levels.map((l, k) => {
+    const rgb = decodeLevel(map.file, k);
+    const F = l.width;
+    const ids = F === 1 ? [0] : [[F / 2 - 1, F / 2 - 1], [F / 2, F / 2 - 1], [F / 2 - 1, F / 2], [F / 2, F / 2]].map(([i, j]) => j * F + i);
+    return [0, 1, 2].map((c) => ids.reduce((a, i) => a + rgb[3 * i + c], 0) / ids.length);
+  });
+  const ss = logSweep(0.01, 4 * map.meta.shininess.sMax, 41);
+  const got = probe(files32.cube, ss.map((s) => [1, 0, 0, s]));
+  ss.forEach((s, i) => {
+    const lod = f.msenv_cube_lod(s);
+    const k = Math.floor(lod);
+    const t = lod - k;
+    const k1 = Math.min(k + 1, centre.length - 1);
+    for (let c = 0; c < 3; c++) {
+      const want = (1 - t) * centre[k][c] + t * centre[k1][c];
+      assert.ok(Math.abs(got[i][c] - want) <= 1e-5 * Math.max(1, want), `s=${s} lod=${lod} c=${c}: probe ${got[i][c]} vs ${want}`);
+    }
+  });
+});
+
+test('the GLSL radius, applied to the file by hand, predicts `msenv probe` (volume)', T, () => {
+  // t = 0.5 + 0.5·ρ(s)·d, then trilinear with clamp to edge over the voxels.
+  const map = parseMsenvMap(readFileSync(files32.volume));
+  const f = make(volumeUniformValues(map.meta.shininess));
+  const N = map.file.width;
+  const vox = decodeLevel(map.file, 0);
+  const at = (i, j, k, c) => vox[3 * ((Math.min(N - 1, Math.max(0, k)) * N + Math.min(N - 1, Math.max(0, j))) * N + Math.min(N - 1, Math.max(0, i))) + c];
+  const sample = (t) => {
+    const u = t.map((x) => x * N - 0.5);
+    const i0 = u.map(Math.floor);
+    const w = u.map((x, a) => x - i0[a]);
+    return [0, 1, 2].map((c) => {
+      let v = 0;
+      for (let dz = 0; dz < 2; dz++) for (let dy = 0; dy < 2; dy++) for (let dx = 0; dx < 2; dx++) {
+        const wt = (dx ? w[0] : 1 - w[0]) * (dy ? w[1] : 1 - w[1]) * (dz ? w[2] : 1 - w[2]);
+        v += wt * at(i0[0] + dx, i0[1] + dy, i0[2] + dz, c);
+      }
+      return v;
+    });
+  };
+  const rows = [];
+  let seed = 7;
+  const rnd = () => ((seed = (seed * 1103515245 + 12345) >>> 0) / 2 ** 32);
+  for (let n = 0; n < 60; n++) {
+    const d = [rnd() * 2 - 1, rnd() * 2 - 1, rnd() * 2 - 1];
+    const l = Math.hypot(...d);
+    rows.push([...d.map((x) => x / l), 0.5 * (2 * map.meta.shininess.sMax) ** rnd()]);
+  }
+  const got = probe(files32.volume, rows);
+  rows.forEach((r, i) => {
+    const rho = f.msenv_rho(r[3]);
+    const want = sample([0, 1, 2].map((a) => 0.5 + 0.5 * rho * r[a]));
+    for (let c = 0; c < 3; c++) assert.ok(Math.abs(got[i][c] - want[c]) <= 1e-4 * Math.max(1, want[c]), `row ${r}: probe ${got[i]} vs ${want}`);
+  });
 });
