@@ -9,7 +9,7 @@ import { existsSync, readFileSync, readdirSync } from 'node:fs';
 import { join } from 'node:path';
 import { CubeTexture, Data3DTexture, FloatType, HalfFloatType, UnsignedInt101111Type, UnsignedInt5999Type } from 'three';
 import { Ktx2Error, decodeLevel, parseKtx2, parseMsenvMap, createCubeTexture } from '../lib/index.js';
-import { bakeFixtures, msenv, tempDir, FORMATS } from './helpers.mjs';
+import { REPO, bakeFixtures, msenv, tempDir, FORMATS } from './helpers.mjs';
 
 const T = { timeout: 60_000 };
 const dir = tempDir('ktx2');
@@ -95,7 +95,8 @@ test('decoded texels match msenv probe at texel centres of the cube level 0', T,
   for (let c = 0; c < 3; c++) assert.ok(Math.abs(probed[c] - rgb[at + c]) <= 1e-5 * Math.max(1, rgb[at + c]), `channel ${c}: probe ${probed[c]} vs file ${rgb[at + c]} (${out.trim()})`);
 });
 
-const shared = '/work/shared/data/ktx2';
+// The team's shared test data beside the repository (../shared/data), or $MSENV_SHARED_DATA.
+const shared = join(process.env.MSENV_SHARED_DATA ?? join(REPO, '../shared/data'), 'ktx2');
 const foreign = existsSync(shared) ? readdirSync(shared).filter((f) => f.endsWith('.ktx2')) : [];
 test('the foreign KTX2 files (libktx, glTF-IBL-Sampler) parse', { ...T, skip: foreign.length ? false : `${shared} is not here` }, () => {
   assert.equal(foreign.length, 2);
