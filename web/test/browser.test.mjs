@@ -306,6 +306,19 @@ test('viewer: a missing map is an error that names it', T, async () => {
   await page.close();
 });
 
+test('viewer: a map under the wrong layout key is an error that says so', T, async () => {
+  const dir = tempDir('badlayout');
+  const scene = JSON.parse(readFileSync(join(sceneDir, 'scene.json'), 'utf8'));
+  scene.environment.cube = 'sunset.volume.ktx2';
+  writeFileSync(join(dir, 'scene.json'), JSON.stringify(scene));
+  const srv = await serve([join(WEB, 'dist/viewer'), dir, sceneDir]);
+  const { page, problems } = await openPage(browser.context, `${srv.url}index.html?fixed=1`, { allow: [/holds a volume map/] });
+  await assert.rejects(waitReady(page), /environment\.cube names sunset\.volume\.ktx2, which holds a volume map/);
+  srv.server.close();
+  assert.deepEqual(problems, []);
+  await page.close();
+});
+
 test('the example page renders a sphere without errors', T, async () => {
   const { page, problems } = await openPage(browser.context, `${exampleSrv.url}index.html`);
   await waitReady(page);

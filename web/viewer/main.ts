@@ -400,7 +400,6 @@ function setupUi(v: Viewer): void {
       refreshLayouts();
     })().catch(showError);
   });
-  (v as unknown as { refreshLayouts: () => void }).refreshLayouts = refreshLayouts;
 }
 
 async function dropFile(v: Viewer, f: File): Promise<void> {
@@ -443,22 +442,24 @@ async function main(): Promise<void> {
   const v = new Viewer(def);
   const floatLinear = v.renderer.extensions.has('OES_texture_float_linear');
   const env = def.environment;
-  const loadMap = async (file: string | null) => {
+  const loadMap = async (file: string | null, want: 'cube' | 'volume') => {
     if (!file) return;
     const url = new URL(file, sceneUrl);
+    let map: MsenvMap;
     try {
-      const map = parseMsenvMap(await fetchBytes(url), { floatLinear });
-      v.maps[map.layout] = map;
+      map = parseMsenvMap(await fetchBytes(url), { floatLinear });
     } catch (e) {
       throw new Error(`${file}: ${(e as Error).message}`);
     }
+    if (map.layout !== want) throw new Error(`scene.json: environment.${want} names ${file}, which holds a ${map.layout} map`);
+    v.maps[want] = map;
   };
   const loadObject = async (i: number) => {
     const o = def.objects[i];
     const [root, material] = await Promise.all([parseGlb(await fetchBytes(new URL(o.mesh, sceneUrl)), o.mesh), v.makeMaterial(o.material, sceneUrl)]);
     return { root, material };
   };
-  const [, , loaded] = await Promise.all([loadMap(env.cube), loadMap(env.volume), Promise.all(def.objects.map((_, i) => loadObject(i)))]);
+  const [, , loaded] = await Promise.all([loadMap(env.cube, 'cube'), loadMap(env.volume, 'volume'), Promise.all(def.objects.map((_, i) => loadObject(i)))]);
   for (const { root, material } of loaded) v.addObject(root, material);
   if (!v.maps[v.layout]) v.layout = v.maps.volume ? 'volume' : 'cube';
   v.applyEnvironment();
