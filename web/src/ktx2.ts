@@ -55,7 +55,11 @@ export interface Ktx2Level {
   height: number;
   /** 0 for a 2-D (cube) level. */
   depth: number;
-  /** All faces (cube: +X, −X, +Y, −Y, +Z, −Z, face-major) or all slices. */
+  /**
+   * All faces (cube: +X, −X, +Y, −Y, +Z, −Z, face-major) or all slices: a
+   * view into the input, 4-byte aligned in its buffer (copied when the
+   * input's own alignment would not allow typed-array views).
+   */
   data: Uint8Array;
 }
 
@@ -206,13 +210,18 @@ export function parseKtx2(data: ArrayBuffer | ArrayBufferView): ParsedKtx2 {
       text[key] = decoder.decode(value.subarray(0, end));
     }
   }
-  const levels: Ktx2Level[] = container.levels.map((l, k) => ({
-    width: Math.max(1, container.pixelWidth >>> k),
-    height: Math.max(1, container.pixelHeight >>> k),
-    depth: container.pixelDepth === 0 ? 0 : Math.max(1, container.pixelDepth >>> k),
-    // A copy: aligned for any typed-array view, and it does not keep the file alive.
-    data: l.levelData.slice(),
-  }));
+  const levels: Ktx2Level[] = container.levels.map((l, k) => {
+    // Offsets are validated to be multiples of the texel size within the
+    // file; the input may itself sit at any offset of its buffer.
+    const data = l.levelData.byteOffset % 4 === 0 ? l.levelData : l.levelData.slice();
+    l.levelData = data;
+    return {
+      width: Math.max(1, container.pixelWidth >>> k),
+      height: Math.max(1, container.pixelHeight >>> k),
+      depth: container.pixelDepth === 0 ? 0 : Math.max(1, container.pixelDepth >>> k),
+      data,
+    };
+  });
   const meta = text.msenv === undefined ? null : parseMsenvMeta(text.msenv, (m) => new Ktx2Error(m));
   const parsed: ParsedKtx2 = {
     vkFormat: container.vkFormat,

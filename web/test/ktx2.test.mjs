@@ -224,3 +224,16 @@ test('non-buffers are rejected', T, () => {
   assert.throws(() => parseKtx2('hello'), Ktx2Error);
   assert.throws(() => parseKtx2(new ArrayBuffer(0)), /not a KTX2 file/);
 });
+
+test('a file at any offset of a larger buffer parses, its texels viewable as typed arrays', T, () => {
+  const b = readFileSync(join(dir, 'cube-rgba32f.ktx2'));
+  const ref = decodeLevel(parseKtx2(b), 1);
+  for (const shift of [1, 2, 3, 4, 8]) {
+    const big = new Uint8Array(b.length + 16);
+    big.set(b, shift);
+    const map = parseMsenvMap(big.subarray(shift, shift + b.length));
+    assert.equal(map.file.levels[1].data.byteOffset % 4, 0);
+    assert.deepEqual(decodeLevel(map.file, 1), ref);
+    assert.ok(map.texture.mipmaps[0].image[0].image.data instanceof Float32Array);
+  }
+});
