@@ -338,9 +338,10 @@ test('frame time of the viewer at 640×480 (SwiftShader)', { timeout: 120_000 },
     await page.evaluate((l) => window.__msenv.setLayout(l), layout);
     result[layout] = await page.evaluate(() => window.__msenv.bench(20));
     delete result[layout].frames;
-    console.log(`# ${layout}: ${result[layout].median.toFixed(1)} ms/frame median, ${result[layout].mean.toFixed(1)} mean (640×480, 16 k triangles, SwiftShader)`);
+    console.log(`# ${layout}: ${result[layout].median.toFixed(1)} ms/frame median, ${result[layout].min.toFixed(1)} min, ${result[layout].mean.toFixed(1)} mean (640×480, 16 k triangles, SwiftShader)`);
   }
   result.renderer = (await page.evaluate(() => window.__msenv.info())).renderer;
+  result.loadavg = (await import('node:os')).loadavg();
   writeFileSync(join(OUT, 'frame-time.json'), `${JSON.stringify(result, null, 2)}\n`);
   assert.ok(result.volume.median > 0 && result.cube.median > 0);
   assert.deepEqual(problems, []);

@@ -266,7 +266,7 @@ class Viewer {
   }
 
   /** Renders n frames, each waited for (1-pixel read-back), and returns ms per frame. */
-  bench(n: number): { median: number; mean: number; frames: number[] } {
+  bench(n: number): { min: number; median: number; mean: number; frames: number[] } {
     const gl = this.renderer.getContext();
     const px = new Uint8Array(4);
     const times: number[] = [];
@@ -281,7 +281,7 @@ class Viewer {
       times.push(performance.now() - t0);
     }
     const sorted = [...times].sort((a, b) => a - b);
-    return { median: sorted[Math.floor(n / 2)], mean: times.reduce((a, b) => a + b, 0) / n, frames: times };
+    return { min: sorted[0], median: sorted[Math.floor(n / 2)], mean: times.reduce((a, b) => a + b, 0) / n, frames: times };
   }
 
   loop(): void {
