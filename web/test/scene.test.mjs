@@ -5,7 +5,7 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { execFileSync, spawnSync } from 'node:child_process';
-import { readFileSync } from 'node:fs';
+import { readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { HalfFloatType } from 'three';
 import { createVolumeTexture, parseKtx2, floatToHalf, halfToFloat } from '../lib/index.js';
@@ -79,6 +79,20 @@ test('float32 maps fall back to half floats where float textures cannot be filte
 
 test('web/dist/viewer is what the sources build to (npm run check-dist)', { timeout: 60_000 }, () => {
   execFileSync(process.execPath, [join(WEB, 'tools/build.mjs'), '--check'], { stdio: 'pipe' });
+});
+
+test('a stale or incomplete dist/viewer fails check-dist, naming the file', { timeout: 60_000 }, () => {
+  const stale = tempDir('stale');
+  for (const f of ['index.html', 'viewer.js']) writeFileSync(join(stale, f), readFileSync(join(WEB, 'dist/viewer', f)));
+  const js = readFileSync(join(stale, 'viewer.js'));
+  js[100] ^= 1;
+  writeFileSync(join(stale, 'viewer.js'), js);
+  const r = spawnSync(process.execPath, [join(WEB, 'tools/build.mjs'), '--check', '--dist', stale], { encoding: 'utf8' });
+  assert.notEqual(r.status, 0);
+  assert.match(r.stderr, /viewer\.js differs from a fresh build/);
+  rmSync(join(stale, 'index.html'));
+  const r2 = spawnSync(process.execPath, [join(WEB, 'tools/build.mjs'), '--check', '--dist', stale], { encoding: 'utf8' });
+  assert.match(r2.stderr, /index\.html is missing/);
 });
 
 test('the fixtures fail loudly without MSENV_BIN', { timeout: 30_000 }, () => {

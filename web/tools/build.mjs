@@ -4,6 +4,7 @@
 //   node tools/build.mjs --lib      type-check all sources, lib/ only (what the unit tests import)
 //   node tools/build.mjs --check    rebuilds the viewer into a temporary folder and
 //                                   fails if dist/viewer differs from it by a byte
+//                                   (--dist DIR checks another folder)
 // The viewer bundle is deterministic: esbuild with fixed options, no source
 // maps, no absolute paths, no timestamps; the same sources and lockfile give
 // the same bytes (checked by --check, which CI runs).
@@ -66,7 +67,8 @@ if (args.has('--check')) {
   const tmp = mkdtempSync(join(tmpdir(), 'msenv-dist-'));
   try {
     await buildViewer(tmp);
-    const dist = join(root, 'dist/viewer');
+    const at = process.argv.indexOf('--dist');
+    const dist = at > 0 ? process.argv[at + 1] : join(root, 'dist/viewer');
     const want = files(tmp);
     let have = [];
     try {
