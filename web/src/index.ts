@@ -14,3 +14,4 @@ export type { MsenvMaterialParameters, OutputMode, Rgb } from './material.js';
 export { shininessTexture, decodeShininessImage, loadShininessTexture } from './shininess.js';
 export { parseWebScene, SCENE_FORMAT_VERSION } from './scene.js';
 export type { WebScene, SceneCamera, SceneEnvironment, SceneObject, SceneMaterial, SceneShininessMap } from './scene.js';
+export { parseRadianceHdr, decodeRadianceHdr } from './panorama.js';

@@ -333,6 +333,38 @@ uniform mat4 msenvProjectionInverse;
 uniform float msenvExposure;
 varying vec2 vMsenvNdc;
 ${LOOKUP_GLSL}
+#ifdef MSENV_LATLONG
+uniform highp sampler2D msenvPanorama;
+// The panorama in world direction d: msenv's lat-long convention
+// (u = ½ + atan2(x, −z)/2π, v = acos(y)/π), bilinear by hand with texel
+// centres at (i+½)/W, u wrapping, v clamped (render.wgsl's bilinear).
+vec3 msenv_latlong(vec3 d) {
+    vec3 de = normalize(msenvEnvFromWorld * d);
+    float u = 0.5 + atan(de.x, -de.z) / (2.0 * 3.14159265358979);
+    float v = acos(clamp(de.y, -1.0, 1.0)) / 3.14159265358979;
+    u = u - floor(u);
+    ivec2 size = textureSize(msenvPanorama, 0);
+    float x = u * float(size.x) - 0.5;
+    float y = v * float(size.y) - 0.5;
+    float x0 = floor(x);
+    float y0 = floor(y);
+    float fx = x - x0;
+    float fy = y - y0;
+    int xa = int(x0);
+    int xb = xa + 1;
+    if (xa < 0) { xa += size.x; }
+    if (xb >= size.x) { xb -= size.x; }
+    int ya = clamp(int(y0), 0, size.y - 1);
+    int yb = clamp(int(y0) + 1, 0, size.y - 1);
+    vec3 a = texelFetch(msenvPanorama, ivec2(xa, ya), 0).rgb;
+    vec3 b = texelFetch(msenvPanorama, ivec2(xb, ya), 0).rgb;
+    vec3 c = texelFetch(msenvPanorama, ivec2(xa, yb), 0).rgb;
+    vec3 e = texelFetch(msenvPanorama, ivec2(xb, yb), 0).rgb;
+    vec3 top = a + fx * (b - a);
+    vec3 bot = c + fx * (e - c);
+    return top + fy * (bot - top);
+}
+#endif
 void main() {
     vec3 d;
     if (isOrthographic) {
@@ -342,20 +374,41 @@ void main() {
         d = mat3(msenvCameraWorld) * (p.xyz / p.w);
     }
     d = normalize(d);
+#ifdef MSENV_LATLONG
+    vec3 radiance = msenv_latlong(d);
+#else
     // The map at its sharpest (msenv's background for a baked map).
     vec3 radiance = msenv_lookup(d, msenvSMax);
+#endif
 ${OUTPUT_GLSL}
 }
 `;
 
-/** The map itself behind everything, read at s_max, as `msenv render` shows a baked map. */
+/**
+ * What `msenv render` shows behind the objects: the source panorama when
+ * one is set (`panorama`, e.g. from parseRadianceHdr), else the map itself
+ * read at s_max (as for a baked-map environment).
+ */
 export class MsenvBackgroundMaterial extends ShaderMaterial {
   private _map: MsenvMap | null = null;
   private _rotation = 0;
 
+  /** A lat-long RGBA32F panorama (nearest, sampled by hand) or null. */
+  get panorama(): Texture | null {
+    return this.uniforms.msenvPanorama.value;
+  }
+  set panorama(t: Texture | null) {
+    this.uniforms.msenvPanorama.value = t;
+    const want = !!t;
+    if (want === 'MSENV_LATLONG' in this.defines) return;
+    if (want) this.defines.MSENV_LATLONG = '';
+    else delete this.defines.MSENV_LATLONG;
+    this.needsUpdate = true;
+  }
+
   constructor(p: Pick<MsenvMaterialParameters, 'map' | 'envRotationDeg' | 'exposure' | 'output'> = {}) {
     super({
-      uniforms: { ...baseUniforms(), msenvCameraWorld: { value: new Matrix4() }, msenvProjectionInverse: { value: new Matrix4() } },
+      uniforms: { ...baseUniforms(), msenvCameraWorld: { value: new Matrix4() }, msenvProjectionInverse: { value: new Matrix4() }, msenvPanorama: { value: null } },
       vertexShader: BG_VERTEX,
       fragmentShader: BG_FRAGMENT,
       depthTest: false,

@@ -35,6 +35,8 @@ export interface SceneObject {
 export interface SceneEnvironment {
   cube: string | null;
   volume: string | null;
+  /** The source panorama (Radiance .hdr, lat-long) shown behind the objects, or null (the map at s_max). */
+  background: string | null;
   /** The layout shown first. */
   layout: 'cube' | 'volume';
   rotationDeg: number;
@@ -89,7 +91,7 @@ function str(o: Obj, key: string, path: string): string {
 const KNOWN: Record<string, string[]> = {
   '': ['msenv_web', 'camera', 'environment', 'objects'],
   camera: ['kind', 'position', 'target', 'up', 'fov_y_deg', 'view_height', 'width', 'height'],
-  environment: ['cube', 'volume', 'layout', 'rotation_deg', 'exposure'],
+  environment: ['cube', 'volume', 'background', 'layout', 'rotation_deg', 'exposure'],
   object: ['mesh', 'material'],
   material: ['kd', 'ks', 'shininess', 'shininess_map'],
   shininess_map: ['file', 'min', 'max'],
@@ -139,7 +141,9 @@ export function parseWebScene(json: unknown): WebScene {
   if (!(layout === 'cube' ? cube : volume)) throw new SceneError(`environment.layout is "${layout}" but no ${layout} map is given`);
   const exposure = num(e, 'exposure', 'environment', 1);
   if (!(exposure > 0)) throw new SceneError('environment.exposure must be positive');
-  const environment: SceneEnvironment = { cube, volume, layout, rotationDeg: num(e, 'rotation_deg', 'environment', 0), exposure };
+  const background = file('background');
+  if (background && !/\.hdr$/i.test(background)) throw new SceneError('environment.background must be a Radiance .hdr lat-long panorama');
+  const environment: SceneEnvironment = { cube, volume, background, layout, rotationDeg: num(e, 'rotation_deg', 'environment', 0), exposure };
 
   if (!Array.isArray(root.objects)) throw new SceneError('objects must be an array');
   const objects = root.objects.map((raw, i): SceneObject => {

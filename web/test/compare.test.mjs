@@ -103,6 +103,15 @@ for (const [name, sceneDir] of Object.entries(scenes)) {
         assert.ok(s.mean <= 0.5, `${tag} ${'RGB'[c]}: mean difference ${s.mean.toFixed(3)} > 0.5`);
         assert.ok(s.p999 <= 8, `${tag} ${'RGB'[c]}: p99.9 ${s.p999} > 8`);
       }
+      // The whole image too, background included, when the viewer has what
+      // msenv shows there (a baked-map environment, or the panorama).
+      const scene = JSON.parse(readFileSync(join(sceneDir, 'scene.json'), 'utf8'));
+      const tomlEnvIsPanorama = name === 'bunny' || name === 'given';
+      if (!tomlEnvIsPanorama || scene.environment.background) {
+        for (const [c, s] of all.entries()) {
+          assert.ok(s.mean <= 0.5 && s.p999 <= 8, `${tag} ${'RGB'[c]} whole image: mean ${s.mean.toFixed(3)}, p99.9 ${s.p999}`);
+        }
+      }
       await page.close();
     });
   }

@@ -5,12 +5,12 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { execFileSync, spawnSync } from 'node:child_process';
-import { readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { existsSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { HalfFloatType } from 'three';
-import { createVolumeTexture, parseKtx2, floatToHalf, halfToFloat } from '../lib/index.js';
+import { createVolumeTexture, parseKtx2, floatToHalf, halfToFloat, parseRadianceHdr } from '../lib/index.js';
 import { parseWebScene } from '../lib/index.js';
-import { WEB, msenv, tempDir } from './helpers.mjs';
+import { REPO, WEB, msenv, tempDir } from './helpers.mjs';
 
 const good = () => ({
   msenv_web: 1,
@@ -104,4 +104,32 @@ test('the fixtures fail loudly without MSENV_BIN', { timeout: 30_000 }, () => {
   const r2 = spawnSync(process.execPath, ['--input-type=module', '-e', `import { bakeFixtures } from ${JSON.stringify(join(WEB, 'test/helpers.mjs'))}; bakeFixtures('/tmp');`], { env: { ...env, MSENV_BIN: '/nonexistent/msenv' }, encoding: 'utf8' });
   assert.notEqual(r2.status, 0);
   assert.match(r2.stderr, /does not exist/);
+});
+
+test('the panorama background decodes as msenv reads it (mean radiance = msenv info)', { timeout: 60_000 }, () => {
+  const pano = join(REPO, 'assets/sunset.hdr');
+  const b = readFileSync(pano);
+  const t = parseRadianceHdr(b);
+  const { width: W, height: H, data } = t.image;
+  assert.equal(W, 1024);
+  assert.equal(H, 512);
+  // Solid-angle weighted mean, as `msenv info` prints it.
+  const sum = [0, 0, 0];
+  for (let y = 0; y < H; y++) {
+    const w = ((2 * Math.PI) / W) * (Math.cos((Math.PI * y) / H) - Math.cos((Math.PI * (y + 1)) / H));
+    for (let x = 0; x < W; x++) for (let c = 0; c < 3; c++) sum[c] += w * data[4 * (y * W + x) + c];
+  }
+  const mean = sum.map((s) => s / (4 * Math.PI));
+  const m = /mean radiance[^\n]*?([0-9.]+) ([0-9.]+) ([0-9.]+)/.exec(msenv(['info', pano]));
+  assert.ok(m, 'msenv info prints the mean radiance');
+  for (let c = 0; c < 3; c++) assert.ok(Math.abs(mean[c] - Number(m[c + 1])) < 6e-5, `channel ${c}: ${mean[c]} vs msenv ${m[c + 1]}`);
+  // Broken files are errors that say what is wrong, never a hang or a partial image.
+  for (const n of [0, 10, 40, 80, 5000, 100_000, b.length - 1]) assert.throws(() => parseRadianceHdr(b.subarray(0, n)), /Radiance HDR: (header is cut short|not a Radiance|truncated at scanline|only the standard)/, `cut at ${n}`);
+  assert.throws(() => parseRadianceHdr(new TextEncoder().encode('not an image\n')), /not a Radiance file/);
+  const shared = join(process.env.MSENV_SHARED_DATA ?? join(REPO, '../shared/data'), 'bad');
+  if (existsSync(shared)) {
+    assert.throws(() => parseRadianceHdr(readFileSync(join(shared, 'truncated.hdr'))), /truncated at scanline/);
+    assert.throws(() => parseRadianceHdr(readFileSync(join(shared, 'huge_dims.hdr'))), /too large/);
+    assert.throws(() => parseRadianceHdr(readFileSync(join(shared, 'not_an_image.hdr'))), /not a Radiance file/);
+  }
 });

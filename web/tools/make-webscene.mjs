@@ -96,10 +96,11 @@ export function makeBunnyScene(out, { bin = process.env.MSENV_BIN } = {}) {
   // assets/scenes/bunny.toml: scale 0.1, no rotation or translation.
   writeFileSync(join(out, 'bunny.glb'), writeGlb(objToMesh(join(REPO, 'assets/bunny.obj'), { scale: [0.1, 0.1, 0.1] })));
   copyFileSync(join(REPO, 'assets/shininess_waves.png'), join(out, 'shininess_waves.png'));
+  copyFileSync(pano, join(out, 'sunset.hdr'));
   const scene = {
     msenv_web: 1,
     camera: { kind: 'perspective', position: [0.0, 0.62, 2.2], target: [0.0, 0.42, 0.0], up: [0, 1, 0], fov_y_deg: 30, width: 640, height: 480 },
-    environment: { cube: 'sunset.cube.ktx2', volume: 'sunset.volume.ktx2', layout: 'volume', rotation_deg: 200, exposure },
+    environment: { cube: 'sunset.cube.ktx2', volume: 'sunset.volume.ktx2', background: 'sunset.hdr', layout: 'volume', rotation_deg: 200, exposure },
     objects: [{ mesh: 'bunny.glb', material: { kd: [0.04, 0.04, 0.04], ks: [0.85, 0.85, 0.85], shininess_map: { file: 'shininess_waves.png', min: 1, max: 1024 } } }],
   };
   writeFileSync(join(out, 'scene.json'), `${JSON.stringify(scene, null, 2)}\n`);

@@ -26,6 +26,7 @@ import { createMsenvBackground, MsenvBackgroundMaterial, MsenvMaterial } from '.
 import { parseMsenvMap, type MsenvMap } from '../src/loader.js';
 import { decodeShininessImage, loadShininessTexture } from '../src/shininess.js';
 import { parseWebScene, type SceneMaterial, type WebScene } from '../src/scene.js';
+import { parseRadianceHdr } from '../src/panorama.js';
 
 declare global {
   interface Window {
@@ -459,7 +460,15 @@ async function main(): Promise<void> {
     const [root, material] = await Promise.all([parseGlb(await fetchBytes(new URL(o.mesh, sceneUrl)), o.mesh), v.makeMaterial(o.material, sceneUrl)]);
     return { root, material };
   };
-  const [, , loaded] = await Promise.all([loadMap(env.cube, 'cube'), loadMap(env.volume, 'volume'), Promise.all(def.objects.map((_, i) => loadObject(i)))]);
+  const loadBackground = async (file: string | null) => {
+    if (!file) return;
+    try {
+      v.background.panorama = parseRadianceHdr(await fetchBytes(new URL(file, sceneUrl)));
+    } catch (e) {
+      throw new Error(`${file}: ${(e as Error).message}`);
+    }
+  };
+  const [, , , loaded] = await Promise.all([loadBackground(env.background), loadMap(env.cube, 'cube'), loadMap(env.volume, 'volume'), Promise.all(def.objects.map((_, i) => loadObject(i)))]);
   for (const { root, material } of loaded) v.addObject(root, material);
   if (!v.maps[v.layout]) v.layout = v.maps.volume ? 'volume' : 'cube';
   v.applyEnvironment();
