@@ -12,6 +12,7 @@ mod render;
 mod scene_env;
 mod seq;
 mod view;
+mod web;
 
 use clap::{Parser, Subcommand};
 
@@ -36,6 +37,8 @@ enum Cmd {
     SynthSeq(seq::SynthSeqArgs),
     /// The real-time viewer: orbit, environment, material, layout and quality controls; sequences.
     View(view::Args),
+    /// A static browser viewer of a scene (three.js, WebGL2): writes it to a folder, --serve serves it.
+    Web(web::Args),
     /// Evaluate a map (or the exact reference) for given directions and shininess.
     Probe(probe::Args),
     /// Describe an environment image or a KTX2 map.
@@ -68,6 +71,7 @@ fn main() {
         Cmd::BakeSeq(a) => seq::run_bake_seq(a),
         Cmd::SynthSeq(a) => seq::run_synth_seq(a),
         Cmd::View(a) => view::run(a),
+        Cmd::Web(a) => web::run(a),
         Cmd::Probe(a) => probe::run(a),
         Cmd::Info(a) => info::run(a),
         Cmd::Bench(a) => bench::run(a),

@@ -278,3 +278,60 @@ fn bad_models_and_scenes_get_clear_errors() {
         assert!(e.contains(what) && e.contains("scene.toml"), "{extra}: {e}");
     }
 }
+
+/// `msenv web`: the viewer, the maps, one world-space .glb per object (read
+/// back to the scene's own triangles), the shininess texture and scene.json;
+/// `--serve` answers GET for those files and nothing outside the folder.
+#[test]
+fn web_writes_a_static_viewer_and_serves_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = write_scene(tmp.path(), "torus", "rotate_deg = [60, 0, 0]\n[object.material]\nks = 0.8\nshininess = 300\n");
+    let out = tmp.path().join("site");
+    let o = msenv(&["web", out.to_str().unwrap(), scene.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["index.html", "viewer.js", "scene.json", "object0.glb"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("scene.json")).unwrap()).unwrap();
+    assert_eq!(v["msenv_web"], 1);
+    assert_eq!(v["objects"][0]["material"]["shininess"], 300.0);
+    for layout in ["cube", "volume"] {
+        let name = v["environment"][layout].as_str().unwrap();
+        let o = msenv(&["info", out.join(name).to_str().unwrap()]);
+        assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains(layout), "{layout}: {}", stderr(&o));
+    }
+    // The .glb holds the scene's mesh as msenv renders it (transform applied).
+    let glb = msenv_io::mesh::load_model(&out.join("object0.glb")).unwrap();
+    let l = msenv_io::scene::load_scene(&scene).unwrap();
+    assert_eq!(glb.mesh.indices, l.scene.objects[0].mesh.indices);
+    assert_eq!(glb.mesh.positions, l.scene.objects[0].mesh.positions);
+    // Bad input: a sequence, a missing file.
+    let o = msenv(&["web", out.to_str().unwrap(), tmp.path().join("nope.hdr").to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("no such file"), "{}", stderr(&o));
+
+    // --serve on a free port: the files, 404 outside, 405 for POST.
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_msenv"))
+        .args(["web", out.to_str().unwrap(), "--serve", "--no-write", "--port", "0"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    std::io::BufRead::read_line(&mut err, &mut line).unwrap();
+    let port: u16 = line.split("http://127.0.0.1:").nth(1).and_then(|s| s.split('/').next()).and_then(|p| p.parse().ok()).unwrap_or_else(|| panic!("{line}"));
+    let get = |req: &str| -> String {
+        use std::io::{Read, Write};
+        let mut s = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
+        s.write_all(req.as_bytes()).unwrap();
+        let mut r = vec![];
+        s.read_to_end(&mut r).unwrap();
+        String::from_utf8_lossy(&r).into_owned()
+    };
+    let r = get("GET /scene.json HTTP/1.0\r\n\r\n");
+    assert!(r.starts_with("HTTP/1.") && r.contains(" 200 ") && r.contains("application/json") && r.contains("\"msenv_web\""), "{r}");
+    assert!(get("GET / HTTP/1.0\r\n\r\n").contains("<html"));
+    assert!(get("GET /../../etc/passwd HTTP/1.0\r\n\r\n").contains(" 404 "));
+    assert!(get("POST /scene.json HTTP/1.0\r\nContent-Length: 0\r\n\r\n").contains(" 405 "));
+    let _ = child.kill();
+    let _ = child.wait();
+}

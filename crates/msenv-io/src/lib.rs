@@ -10,6 +10,7 @@
 //! - `save`: EXR and PNG output, always through a temporary file and a rename.
 
 pub mod error;
+pub mod glb;
 pub mod ktx2;
 pub mod load;
 pub mod manifest;

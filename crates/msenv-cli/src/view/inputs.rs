@@ -5,16 +5,16 @@ use msenv_core::render::scene::{Object, Scene};
 use std::path::{Path, PathBuf};
 
 /// The inputs, sorted out.
-pub(super) struct Inputs {
-    pub(super) scene: PathBuf,
+pub(crate) struct Inputs {
+    pub(crate) scene: PathBuf,
     /// The embedded demo assets written for this run (removed at exit).
-    pub(super) temp: Option<PathBuf>,
-    pub(super) panorama: Option<PathBuf>,
-    pub(super) sequence: Option<msenv_io::seq::Sequence>,
-    pub(super) model: Option<PathBuf>,
+    pub(crate) temp: Option<PathBuf>,
+    pub(crate) panorama: Option<PathBuf>,
+    pub(crate) sequence: Option<msenv_io::seq::Sequence>,
+    pub(crate) model: Option<PathBuf>,
 }
 
-pub(super) fn classify(inputs: &[PathBuf]) -> Result<Inputs> {
+pub(crate) fn classify(inputs: &[PathBuf]) -> Result<Inputs> {
     let mut out = Inputs { scene: PathBuf::new(), temp: None, panorama: None, sequence: None, model: None };
     let mut scene = None;
     for p in inputs {
@@ -47,7 +47,7 @@ pub(super) fn classify(inputs: &[PathBuf]) -> Result<Inputs> {
 }
 
 /// Replaces the scene's objects with one model, framed by the camera.
-pub(super) fn put_model(scene: &mut Scene, path: &Path) -> Result<()> {
+pub(crate) fn put_model(scene: &mut Scene, path: &Path) -> Result<()> {
     let m = msenv_io::mesh::load_model(path)?;
     for w in &m.warnings {
         eprintln!("msenv: warning: {w}");

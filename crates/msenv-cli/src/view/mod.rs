@@ -8,7 +8,7 @@
 //! window's thread), `orbit` (the camera), `viewer` (the state, frames,
 //! polling), `panel` (the egui panel and keys).
 
-mod inputs;
+pub(crate) mod inputs;
 mod orbit;
 mod panel;
 mod viewer;
