@@ -6,6 +6,7 @@ mod common;
 mod compare;
 mod demo;
 mod info;
+mod opts;
 mod probe;
 mod reference;
 mod render;

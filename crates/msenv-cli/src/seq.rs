@@ -2,7 +2,7 @@
 //! resumable manifest and shards) and `msenv synth-seq` (a dynamic test
 //! sequence from a still panorama).
 
-use crate::bake::BakeOpts;
+use crate::opts::BakeOpts;
 use crate::common::{self, Bar, InputArgs};
 use msenv::{Device, NoBars, Plan, bake_latlong};
 use anyhow::{Context, Result, anyhow, bail};

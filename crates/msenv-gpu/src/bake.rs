@@ -42,8 +42,7 @@ struct Params {
     _pad: [u32; 2],
 }
 
-/// `LevelInfo::cen` of a level without power centroids (level 0).
-pub(crate) const NO_CEN: u32 = u32::MAX;
+use crate::shader::NO_CEN;
 const WORKGROUP: u32 = 64;
 
 /// One timed pass.

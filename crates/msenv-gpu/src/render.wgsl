@@ -150,7 +150,7 @@ fn vs_background(@builtin(vertex_index) k: u32) -> @builtin(position) vec4<f32> 
 
 @fragment
 fn fs_background(@builtin(position) p: vec4<f32>) -> @location(0) vec4<f32> {
-    // camera.rs Camera::ray_dir at the pixel centre p.xy.
+    // render::scene::Camera::ray_dir at the pixel centre p.xy.
     var d: vec3<f32>;
     if g.eye.w > 0.5 {
         d = g.forward.xyz;

@@ -18,6 +18,9 @@ pub const LAYOUT_CUBE: u32 = 1;
 pub const BACKGROUND_LATLONG: u32 = 0;
 pub const BACKGROUND_MAP: u32 = 1;
 
+/// `LevelInfo::cen` of a bake pyramid level without power centroids (level 0).
+pub const NO_CEN: u32 = u32::MAX;
+
 /// The shared mappings (see the module notes).
 pub const MAPS_WGSL: &str = include_str!("maps.wgsl");
 
@@ -48,7 +51,7 @@ pub fn prelude() -> String {
         f("LUMA_R", luma[0]),
         f("LUMA_G", luma[1]),
         f("LUMA_B", luma[2]),
-        u("NO_CEN", crate::bake::NO_CEN),
+        u("NO_CEN", NO_CEN),
     ]
     .concat()
 }

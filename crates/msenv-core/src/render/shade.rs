@@ -1,5 +1,5 @@
 //! The fast path: the prefilterable model `kd·S(N,1) + ks·S(R,s)` shaded
-//! from a baked map, exactly as `shade.wgsl` does it on the GPU.
+//! from a baked map, exactly as msenv-gpu's `render.wgsl` does it on the GPU.
 
 use super::material::SurfaceParams;
 use super::raster::{self, GBuffer};
