@@ -90,7 +90,7 @@ fn check(name: &str, inputs: &[[f32; 4]], gpu: &[[f32; 4]], rust: impl Fn([f64; 
         for (c, w) in want.iter().enumerate() {
             let diff = (g[c] as f64 - w).abs();
             let err = if diff == 0.0 { 0.0 } else { diff / (abs + rel * w.abs()) };
-            if !(err <= 1.0) {
+            if err.is_nan() || err > 1.0 {
                 panic!("{name}: input {x:?}: GPU {g:?}, Rust {want:?} (component {c}, {:.2}× the tolerance)", err);
             }
             if err > worst.0 {

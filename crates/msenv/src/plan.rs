@@ -96,7 +96,7 @@ impl Plan {
     /// The measured defaults for these layouts.
     pub fn defaults(layouts: Layouts) -> Self {
         let cube = layouts.cube().then(|| (CUBE_SIZE, LevelMap::resolution_matched(CUBE_SIZE, CUBE_LEVELS, CUBE_S_MAX)));
-        let volume = layouts.volume().then(|| (VOLUME_SIZE, RadiusMap { kind: VOLUME_RADIUS, s_max: VOLUME_S_MAX, rho_min: VOLUME_RHO_MIN }));
+        let volume = layouts.volume().then_some((VOLUME_SIZE, RadiusMap { kind: VOLUME_RADIUS, s_max: VOLUME_S_MAX, rho_min: VOLUME_RHO_MIN }));
         Plan { quality: Quality::Default, format: Format::Rgba16f, cube_eval: CUBE_EVAL, volume_eval: VOLUME_EVAL, cube, volume, device: Device::Cpu }
     }
 
