@@ -6,6 +6,7 @@ mod common;
 mod compare;
 mod demo;
 mod info;
+mod lut;
 mod opts;
 mod probe;
 mod reference;
@@ -40,6 +41,8 @@ enum Cmd {
     View(view::Args),
     /// A static browser viewer of a scene (three.js, WebGL2): writes it to a folder, --serve serves it.
     Web(web::Args),
+    /// The split-sum DFG table (GGX scale and bias, Charlie sheen) as KTX2 or 16-bit PNG.
+    Lut(lut::Args),
     /// Evaluate a map (or the exact reference) for given directions and shininess.
     Probe(probe::Args),
     /// Describe an environment image or a KTX2 map.
@@ -73,6 +76,7 @@ fn main() {
         Cmd::SynthSeq(a) => seq::run_synth_seq(a),
         Cmd::View(a) => view::run(a),
         Cmd::Web(a) => web::run(a),
+        Cmd::Lut(a) => lut::run(a),
         Cmd::Probe(a) => probe::run(a),
         Cmd::Info(a) => info::run(a),
         Cmd::Bench(a) => bench::run(a),

@@ -335,3 +335,42 @@ fn web_writes_a_static_viewer_and_serves_it() {
     let _ = child.kill();
     let _ = child.wait();
 }
+
+/// `msenv lut`: the DFG table as KTX2 (one 2-D level, the table's texels
+/// within f16 of the library's, its conventions in the metadata) and as a
+/// 16-bit PNG; bad sizes and extensions are named.
+#[test]
+fn lut_writes_the_dfg_table() {
+    let tmp = tempfile::tempdir().unwrap();
+    let k = tmp.path().join("dfg.ktx2");
+    let o = msenv(&["lut", "-o", k.to_str().unwrap(), "--size", "16"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let f = msenv_io::ktx2::Ktx2::read_file(&k).unwrap();
+    assert_eq!((f.width, f.height, f.depth, f.faces, f.levels.len()), (16, 16, 0, 1, 1));
+    let want = msenv_core::microfacet::dfg::dfg_table(16);
+    let got = f.decode_level(0).unwrap();
+    for (g, w) in got.iter().zip(&want) {
+        for c in 0..3 {
+            assert!((g[c] - w[c]).abs() <= 1e-3 * w[c].abs().max(1e-2), "{g:?} vs {w:?}");
+        }
+    }
+    let meta: serde_json::Value = serde_json::from_slice(f.value("msenv").unwrap()).unwrap();
+    assert_eq!(meta["table"], "dfg");
+    // Smooth and head-on: A + B is the whole specular albedo (≈ 1).
+    let (a, b) = (got[15][0], got[15][1]);
+    assert!((a + b - 1.0).abs() < 0.02, "A + B at N·V ≈ 1, r ≈ 0: {}", a + b);
+    let p = tmp.path().join("dfg.png");
+    assert!(msenv(&["lut", "-o", p.to_str().unwrap(), "--size", "8"]).status.success());
+    let png = std::fs::read(&p).unwrap();
+    // IHDR: width, height, bit depth 16, colour type 2 (RGB).
+    assert_eq!((&png[16..24], png[24], png[25]), (&[0, 0, 0, 8, 0, 0, 0, 8][..], 16, 2));
+    for (args, what) in [(vec!["--size", "1"], "--size 1"), (vec!["-o", "x.txt"], ".ktx2 or .png")] {
+        let mut a = vec!["lut"];
+        if !args.contains(&"-o") {
+            a.extend(["-o", "y.ktx2"]);
+        }
+        a.extend(args);
+        let o = msenv(&a);
+        assert!(!o.status.success() && stderr(&o).contains(what), "{}", stderr(&o));
+    }
+}

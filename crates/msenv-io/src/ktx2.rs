@@ -184,6 +184,14 @@ pub fn volume_bytes(vol: &Volume, format: Format, meta: &MapMeta) -> Vec<u8> {
     build(format, n, n, n, 1, "rdi", &json, &[encode(format, &vol.data)])
 }
 
+/// A 2-D table (the split-sum DFG table of `msenv lut`): one level of
+/// `width × height` RGB texels, row 0 first (texture coordinate t = 0),
+/// with its own JSON under the `msenv` key.
+pub fn table_bytes(width: usize, height: usize, texels: &[[f32; 3]], format: Format, meta_json: &str) -> Vec<u8> {
+    assert_eq!(texels.len(), width * height, "a {width}×{height} table");
+    build(format, width as u32, height as u32, 0, 1, "rd", meta_json, &[encode(format, texels)])
+}
+
 struct Cursor<'a> {
     b: &'a [u8],
 }

@@ -59,6 +59,16 @@ pub fn write_png_rgb8(path: &Path, width: usize, height: usize, rgb: &[u8]) -> R
     })
 }
 
+/// 16-bit RGB PNG (values as given, big-endian in the file as PNG requires;
+/// the encoder takes native-endian samples).
+pub fn write_png_rgb16(path: &Path, width: usize, height: usize, rgb: &[u16]) -> Result<()> {
+    let bytes: Vec<u8> = rgb.iter().flat_map(|v| v.to_ne_bytes()).collect();
+    atomic_with(path, |tmp| {
+        image::save_buffer_with_format(tmp, &bytes, width as u32, height as u32, image::ExtendedColorType::Rgb16, image::ImageFormat::Png)
+            .map_err(|e| Error::file(path, format!("cannot write PNG: {e}")))
+    })
+}
+
 /// Linear RGB as a Radiance HDR (RGBE) file.
 pub fn write_hdr(path: &Path, im: &Image) -> Result<()> {
     atomic_with(path, |tmp| {
