@@ -27,8 +27,44 @@ pub struct Args {
     /// Also write every level as EXR and a contact sheet PNG here.
     #[arg(long)]
     pub dump: Option<PathBuf>,
+    /// Also write the 9 spherical-harmonic irradiance coefficients (bands
+    /// 0–2, RGB; EXT_lights_image_based's `irradianceCoefficients`) as
+    /// NAME.sh.json.
+    #[arg(long)]
+    pub sh: bool,
     #[command(flatten)]
     pub input: InputArgs,
+}
+
+/// `NAME.sh.json` beside the maps: the output name without `.ktx2`.
+fn sh_output(a: &Args, source_stem: &str) -> PathBuf {
+    let base = a.out.clone().unwrap_or_else(|| PathBuf::from(source_stem));
+    let mut s = if base.extension().is_some_and(|e| e == "ktx2") { base.with_extension("") } else { base }.into_os_string();
+    s.push(".sh.json");
+    PathBuf::from(s)
+}
+
+/// The SH9 irradiance of an environment as JSON: the coefficients in
+/// EXT_lights_image_based's order and normalisation
+/// (`msenv_core::microfacet::sh` states both), and E at the six axes.
+fn sh_json(env: &Environment, source: &str) -> serde_json::Value {
+    use msenv_core::microfacet::sh::Sh9Radiance;
+    let radiance = match env {
+        Environment::LatLong(im) => Sh9Radiance::project_latlong(im),
+        Environment::Cube(f) => Sh9Radiance::project_cube(f),
+    };
+    let e = radiance.irradiance();
+    let axes: serde_json::Map<String, serde_json::Value> = [("+X", msenv_core::DVec3::X), ("-X", msenv_core::DVec3::NEG_X), ("+Y", msenv_core::DVec3::Y), ("-Y", msenv_core::DVec3::NEG_Y), ("+Z", msenv_core::DVec3::Z), ("-Z", msenv_core::DVec3::NEG_Z)]
+        .into_iter()
+        .map(|(k, d)| (k.to_string(), serde_json::json!(e.eval(d))))
+        .collect();
+    serde_json::json!({
+        "msenv": env!("CARGO_PKG_VERSION"),
+        "source": source,
+        "irradianceCoefficients": e.to_ext_lights_image_based(),
+        "convention": "EXT_lights_image_based irradianceCoefficients: irradiance E(n) = sum_i c_i Y_i(n), real orthonormal SH with the Condon-Shortley phase, order (0,0) (1,-1) (1,0) (1,1) (2,-2) (2,-1) (2,0) (2,1) (2,2), directions in msenv's world frame (+Y up); Lambertian radiance is kd * E / pi",
+        "irradiance_at_axes": axes,
+    })
 }
 
 fn outputs(a: &Args, source_stem: &str) -> (Option<PathBuf>, Option<PathBuf>) {
@@ -51,8 +87,8 @@ fn outputs(a: &Args, source_stem: &str) -> (Option<PathBuf>, Option<PathBuf>) {
 pub fn run(a: Args) -> Result<()> {
     // A sequence (pattern, glob, directory) is baked as `bake-seq` bakes it.
     if a.inputs.len() == 1 && !a.inputs[0].is_file() && msenv_io::seq::is_sequence(&a.inputs[0]) {
-        if a.dump.is_some() {
-            bail!("--dump is for one environment; {} is a sequence", a.inputs[0].display());
+        if a.dump.is_some() || a.sh {
+            bail!("--dump and --sh are for one environment; {} is a sequence", a.inputs[0].display());
         }
         let out = a.out.clone().ok_or_else(|| anyhow::anyhow!("{} is a sequence: give an output directory with -o", a.inputs[0].display()))?;
         return crate::seq::run_bake_seq(crate::seq::BakeSeqArgs {
@@ -143,6 +179,13 @@ pub fn run(a: Args) -> Result<()> {
     let volume = baked.volume.map(|v| v.volume);
     if let Some(dir) = &a.dump {
         dump(dir, &loaded.env, &filter, cube.as_ref(), volume.as_ref())?;
+    }
+    if a.sh {
+        let path = sh_output(&a, &stem);
+        common::check_not_input(&path, &a.inputs)?;
+        let json = serde_json::to_string_pretty(&sh_json(&loaded.env, &loaded.source))?;
+        msenv_io::save::atomic_write(&path, json.as_bytes())?;
+        eprintln!("msenv: SH9 irradiance → {}", path.display());
     }
     if let Some(peak) = common::peak_rss() {
         let input = loaded.env.bytes() as u64;

@@ -374,3 +374,34 @@ fn lut_writes_the_dfg_table() {
         assert!(!o.status.success() && stderr(&o).contains(what), "{}", stderr(&o));
     }
 }
+
+/// `bake --sh`: NAME.sh.json holds 9×3 coefficients whose irradiance, for an
+/// environment inside bands 0–1 (L = a + b·y, no truncation), matches π ×
+/// the exact reference S(n, 1) = E(n)/π from `probe --exact`, at every axis.
+#[test]
+fn bake_sh_writes_irradiance_coefficients_that_match_the_exact_reference() {
+    let tmp = tempfile::tempdir().unwrap();
+    let env = tmp.path().join("sky.hdr");
+    let (w, h) = (128, 64);
+    let im = msenv_core::image::Image::from_fn(w, h, |x, y| {
+        let d = msenv_core::dir::latlong_texel_dir(x, y, w, h);
+        [(1.0 + 0.5 * d.y) as f32, (2.0 + 0.8 * d.y) as f32, (1.5 - 0.4 * d.y + 0.3 * d.x) as f32]
+    });
+    msenv_io::save::write_hdr(&env, &im).unwrap();
+    let out = tmp.path().join("sky");
+    let o = msenv(&["bake", env.to_str().unwrap(), "--layout", "cube", "--size", "8", "--levels", "3", "--sh", "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(tmp.path().join("sky.sh.json")).unwrap()).unwrap();
+    assert_eq!(v["irradianceCoefficients"].as_array().unwrap().len(), 9);
+    for (axis, d) in [("+X", "1,0,0"), ("-X", "-1,0,0"), ("+Y", "0,1,0"), ("-Y", "0,-1,0"), ("+Z", "0,0,1"), ("-Z", "0,0,-1")] {
+        let o = msenv(&["probe", "--exact", env.to_str().unwrap(), "--dir", d, "--shininess", "1"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let line = String::from_utf8_lossy(&o.stdout).lines().last().unwrap().to_string();
+        let rgb: Vec<f64> = line.split(',').skip(4).map(|t| t.trim().parse().unwrap()).collect();
+        for c in 0..3 {
+            let e_sh = v["irradiance_at_axes"][axis][c].as_f64().unwrap();
+            let e_exact = std::f64::consts::PI * rgb[c];
+            assert!((e_sh - e_exact).abs() <= 2e-3 * e_exact, "{axis} channel {c}: SH9 {e_sh}, exact {e_exact}");
+        }
+    }
+}
