@@ -98,6 +98,7 @@ pub fn run(a: Args) -> Result<()> {
             shard: None,
             jobs: None,
             force: false,
+            wait: false,
             input: a.input,
         });
     }

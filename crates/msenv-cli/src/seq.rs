@@ -37,6 +37,9 @@ pub struct BakeSeqArgs {
     /// Re-bake every frame, even those the manifest verifies.
     #[arg(long)]
     pub force: bool,
+    /// If another bake-seq holds this output and shard, wait for it (default: refuse).
+    #[arg(long)]
+    pub wait: bool,
     #[command(flatten)]
     pub input: InputArgs,
 }
@@ -72,6 +75,68 @@ fn frame_name(number: u64, digits: usize, layout: &str) -> String {
     format!("{number:0digits$}.{layout}.ktx2")
 }
 
+/// Takes the output folder's lock for one journal (see `run_bake_seq`);
+/// refuses, naming the holder, when another process has it, or waits.
+fn lock_output(out: &Path, journal_name: &str, wait: bool) -> Result<std::fs::File> {
+    use std::io::{Read, Seek, Write};
+    let path = out.join(format!("{journal_name}.lock"));
+    let mut f = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+        .with_context(|| format!("{}: cannot open the lock file", path.display()))?;
+    match f.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => {
+            let mut holder = String::new();
+            let _ = f.read_to_string(&mut holder);
+            let holder = holder.trim();
+            let who = if holder.is_empty() { String::new() } else { format!(" (pid {holder})") };
+            if !wait {
+                bail!(
+                    "{}: another msenv bake-seq{who} is baking this output folder and shard (lock {}); wait for it to end, or pass --wait",
+                    out.display(),
+                    path.display()
+                );
+            }
+            eprintln!("msenv: waiting for the other bake-seq{who} on {} to end", out.display());
+            f.lock().with_context(|| format!("{}: cannot lock", path.display()))?;
+        }
+        Err(std::fs::TryLockError::Error(e)) => return Err(anyhow!("{}: cannot lock: {e}", path.display())),
+    }
+    f.set_len(0)?;
+    f.rewind()?;
+    write!(f, "{}", std::process::id())?;
+    f.flush()?;
+    Ok(f)
+}
+
+/// The signal that asked the run to stop (0: none yet). The first SIGTERM
+/// or SIGINT sets it; a second one exits at once (status 128 + signal).
+#[cfg(unix)]
+fn stop_on_signals() -> Result<std::sync::Arc<AtomicUsize>> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    use std::sync::Arc;
+    use std::sync::atomic::AtomicBool;
+    let which = Arc::new(AtomicUsize::new(0));
+    let seen = Arc::new(AtomicBool::new(false));
+    for sig in [SIGTERM, SIGINT] {
+        // Handlers run in the order registered: the exit only once a
+        // signal has been seen, then the flags.
+        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&seen)).context("cannot install a signal handler")?;
+        signal_hook::flag::register_usize(sig, Arc::clone(&which), sig as usize).context("cannot install a signal handler")?;
+        signal_hook::flag::register(sig, Arc::clone(&seen)).context("cannot install a signal handler")?;
+    }
+    Ok(which)
+}
+
+#[cfg(not(unix))]
+fn stop_on_signals() -> Result<std::sync::Arc<AtomicUsize>> {
+    Ok(std::sync::Arc::new(AtomicUsize::new(0)))
+}
+
 /// Makes a rename durable (the directory entry), where the OS allows it.
 fn sync_dir(dir: &Path) {
     if let Ok(f) = std::fs::File::open(dir) {
@@ -97,7 +162,20 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out).with_context(|| format!("{}: cannot create the output directory", a.out.display()))?;
     let text = options_text(&plan, &a.input);
     let fingerprint = manifest::sha256_hex(text.as_bytes())[..16].to_string();
-    let journal = Journal::open(&a.out.join(manifest::journal_name(shard)))?;
+    // One process per output folder and shard: an advisory lock (flock,
+    // released when the process ends, however it ends) on the journal's lock
+    // file. Local file systems honour it; on NFS it rests on the server's
+    // lock manager (NFSv4, or NLM for v3). Overlapping shardings of one
+    // folder (say `--shard 0/2` beside an unsharded run) are not guarded:
+    // their frames would be written twice, identically.
+    let journal_name = manifest::journal_name(shard);
+    let _lock = lock_output(&a.out, &journal_name, a.wait)?;
+    let journal = Journal::open(&a.out.join(&journal_name))?;
+    // SIGTERM / SIGINT: frames in flight finish and are journaled, the
+    // others are not started, the exit status is 128 + the signal; a second
+    // signal ends the process at once (the journal is append-only and
+    // fsynced per frame, so it stays consistent either way).
+    let stop = stop_on_signals()?;
     let (known, torn) = manifest::read_journals(&a.out);
     if torn > 0 {
         eprintln!("msenv: {torn} unreadable manifest line(s) ignored (an interrupted run); those frames are re-checked");
@@ -129,6 +207,7 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
     let good: Mutex<std::collections::HashSet<u64>> = Mutex::new(Default::default());
     let (baked, verified) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let t0 = Instant::now();
+    let not_started = AtomicUsize::new(0);
     let bake_one = |f: &Frame| -> Result<Outcome> {
         let (source_bytes, source_sha256) = manifest::sha256_file(&f.path)?;
         let files: Vec<String> = layouts.iter().map(|l| frame_name(f.number, sequence.digits, l)).collect();
@@ -173,6 +252,11 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().context("cannot start worker threads")?;
     pool.install(|| {
         frames.par_iter().with_max_len(1).for_each(|f| {
+            if stop.load(Ordering::SeqCst) != 0 {
+                not_started.fetch_add(1, Ordering::Relaxed);
+                bar.0.inc(1);
+                return;
+            }
             match bake_one(f) {
                 Ok(outcome) => {
                     let counter = if matches!(outcome, Outcome::Baked) { &baked } else { &verified };
@@ -219,6 +303,15 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
     )?;
     if done_count < total {
         eprintln!("msenv: {done_count} of {total} frames of the sequence are done (other shards may still be running)");
+    }
+    let signal = stop.load(Ordering::SeqCst);
+    if signal != 0 {
+        eprintln!(
+            "msenv: stopped by signal {signal}: {} frame(s) not started; every frame baked is journaled — run the same command again to resume",
+            not_started.load(Ordering::Relaxed)
+        );
+        drop(_lock);
+        std::process::exit(128 + signal as i32);
     }
     let failures = failures.into_inner().unwrap();
     if !failures.is_empty() {

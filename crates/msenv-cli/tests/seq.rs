@@ -238,3 +238,83 @@ fn bake_and_info_take_a_sequence_too() {
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains(&format!("sequence of {FRAMES} frame(s), numbers 0 … {}", FRAMES - 1)) && text.contains("256×128"), "{text}");
 }
+
+/// Starts bake-seq and waits until it has journalled `frames` frames.
+fn started(pattern: &Path, out: &Path, frames: usize) -> std::process::Child {
+    let mut child = bake_seq(pattern, out, &[]).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
+    let t0 = Instant::now();
+    while journal_lines(out) < frames {
+        assert!(t0.elapsed() < Duration::from_secs(60), "bake-seq journalled nothing");
+        assert!(child.try_wait().unwrap().is_none(), "bake-seq ended before journalling {frames} frame(s)");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child
+}
+
+/// Two bake-seq on one output folder and shard: the second refuses, naming
+/// the first (its pid), while the first runs on; with --wait it waits and
+/// then finds every frame done. Nothing is written twice.
+#[test]
+fn a_second_bake_seq_on_the_same_output_and_shard_refuses_or_waits() {
+    let tmp = tempfile::tempdir().unwrap();
+    let pattern = synth(tmp.path());
+    let out = tmp.path().join("out");
+    let mut first = started(&pattern, &out, 1);
+    let o = bake_seq(&pattern, &out, &[]).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("another msenv bake-seq") && stderr(&o).contains(&format!("pid {}", first.id())), "{}", stderr(&o));
+    // With --wait (started while the first has most frames to go) it waits.
+    let waiter = bake_seq(&pattern, &out, &["--wait"]).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
+    // Another shard of the same folder is not blocked by it.
+    let o = bake_seq(&pattern, &out, &["--shard", "1/2"]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(first.wait().unwrap().success());
+    let waited = waiter.wait_with_output().unwrap();
+    assert!(waited.status.success(), "{}", stderr(&waited));
+    assert!(stderr(&waited).contains("waiting for the other bake-seq"), "{}", stderr(&waited));
+    assert!(stderr(&waited).contains("0 frame(s) baked in"), "{}", stderr(&waited));
+    // One journal line per frame: no frame of the unsharded journal was baked twice.
+    assert_eq!(journal_lines(&out), FRAMES);
+}
+
+/// SIGTERM (and SIGINT): the frames in flight finish and are journalled, no
+/// new frame starts, the exit status is 128 + the signal; the next run
+/// resumes to the bytes of an uninterrupted one. A second signal ends the
+/// process at once.
+#[cfg(unix)]
+#[test]
+fn sigterm_stops_bake_seq_cleanly_and_the_run_resumes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let pattern = synth(tmp.path());
+    let reference = tmp.path().join("ref");
+    assert!(bake_seq(&pattern, &reference, &[]).output().unwrap().status.success());
+    let want = maps(&reference);
+    for (sig, name) in [(libc::SIGTERM, "TERM"), (libc::SIGINT, "INT")] {
+        let run = tmp.path().join(format!("run-{name}"));
+        let child = started(&pattern, &run, 2);
+        // SAFETY: signalling our own child process.
+        unsafe { libc::kill(child.id() as i32, sig) };
+        let o = child.wait_with_output().unwrap();
+        assert_eq!(o.status.code(), Some(128 + sig), "SIG{name}: {}", stderr(&o));
+        assert!(stderr(&o).contains("not started") && stderr(&o).contains("run the same command again"), "{}", stderr(&o));
+        let done = journal_lines(&run);
+        assert!((2..FRAMES).contains(&done), "SIG{name}: {done} frames journalled");
+        let leftovers: Vec<_> = std::fs::read_dir(&run).unwrap().flatten().filter(|e| e.file_name().to_string_lossy().ends_with(".tmp")).collect();
+        assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+        let o = bake_seq(&pattern, &run, &[]).output().unwrap();
+        assert!(o.status.success() && stderr(&o).contains(&format!("{done} already done and verified")), "{}", stderr(&o));
+        assert_eq!(maps(&run), want, "SIG{name}: resumed outputs differ");
+    }
+    // Two signals: the second ends the process at once.
+    let run = tmp.path().join("run-twice");
+    let child = started(&pattern, &run, 1);
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGTERM);
+        libc::kill(child.id() as i32, libc::SIGTERM);
+    }
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(128 + libc::SIGTERM), "{}", stderr(&o));
+    let o = bake_seq(&pattern, &run, &[]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(maps(&run), want);
+}
