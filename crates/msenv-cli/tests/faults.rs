@@ -107,3 +107,59 @@ fn a_full_disk_fails_clearly_leaves_nothing_and_bake_seq_resumes() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(maps(&seq_out), want, "resumed outputs differ");
 }
+
+/// An output path that is a directory, and a read-only output folder (a
+/// read-only tmpfs): clear errors naming the path, nothing written, and the
+/// directory left as it was.
+#[test]
+fn outputs_that_cannot_be_written_are_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir_out = tmp.path().join("a.ktx2");
+    std::fs::create_dir(&dir_out).unwrap();
+    let o = msenv(&["bake", "-o", dir_out.to_str().unwrap(), "--layout", "cube", "--size", "16", "--levels", "3"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("a.ktx2") && stderr(&o).to_lowercase().contains("directory"), "{}", stderr(&o));
+    assert!(dir_out.is_dir() && files(&dir_out).is_empty());
+    let ro = tmp.path().join("ro");
+    std::fs::create_dir_all(&ro).unwrap();
+    let ok = Command::new("mount").args(["-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", ro.to_str().unwrap()]).output().map(|o| o.status.success()).unwrap_or(false);
+    if !ok {
+        assert!(!std::env::var("MSENV_REQUIRE_TMPFS").is_ok_and(|v| v == "1"), "MSENV_REQUIRE_TMPFS=1 but a tmpfs cannot be mounted");
+        eprintln!("SKIPPED: cannot mount a read-only tmpfs here (not root?)");
+        return;
+    }
+    let _guard = Tmpfs(ro.clone());
+    let o = msenv(&["bake", "-o", ro.join("m.ktx2").to_str().unwrap(), "--layout", "cube", "--size", "16", "--levels", "3"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("m.ktx2") && stderr(&o).contains("Read-only"), "{}", stderr(&o));
+    let pattern = tmp.path().join("in/%04d.exr");
+    assert!(msenv(&["synth-seq", "--size", "64x32", "--frames", "2", "-o", pattern.to_str().unwrap()]).status.success());
+    let o = msenv(&["bake-seq", pattern.to_str().unwrap(), "-o", ro.join("maps").to_str().unwrap(), "--cube-size", "16", "--levels", "3", "--volume-size", "8"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("maps") && stderr(&o).contains("Read-only"), "{}", stderr(&o));
+}
+
+/// A journal line damaged in the middle of the journal (not only a torn last
+/// line): it is counted and ignored, the frames the other lines record stay
+/// verified, and only the frame whose line was lost is re-baked.
+#[test]
+fn a_corrupt_journal_line_in_the_middle_loses_one_frame_at_most() {
+    let tmp = tempfile::tempdir().unwrap();
+    let pattern = tmp.path().join("in/%04d.exr");
+    assert!(msenv(&["synth-seq", "--size", "64x32", "--frames", "5", "-o", pattern.to_str().unwrap()]).status.success());
+    let out = tmp.path().join("maps");
+    let args = ["bake-seq", pattern.to_str().unwrap(), "-o", out.to_str().unwrap(), "--cube-size", "16", "--levels", "3", "--volume-size", "8", "--jobs", "1"];
+    assert!(msenv(&args).status.success());
+    let want = maps(&out);
+    let journal = out.join("manifest.jsonl");
+    let text = std::fs::read_to_string(&journal).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    assert_eq!(lines.len(), 5);
+    lines[2] = lines[2][..lines[2].len() / 2].to_string() + "\u{0}garbage";
+    std::fs::write(&journal, lines.join("\n") + "\n").unwrap();
+    let o = msenv(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("1 unreadable manifest line"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("1 frame(s) baked") && stderr(&o).contains("4 already done and verified"), "{}", stderr(&o));
+    assert_eq!(maps(&out), want);
+}
