@@ -1,0 +1,96 @@
+"""Type stubs of the msenv extension module (re-exported by ``msenv``)."""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Dict, List, Literal, Optional, Sequence, Tuple, Union, overload
+
+import numpy as np
+import numpy.typing as npt
+
+from . import Maps
+from .scene import Scene
+
+PathLike = Union[str, "os.PathLike[str]"]
+#: A path, six face paths (+X -X +Y -Y +Z -Z), an environment array, or None (the embedded sunset).
+Source = Union[PathLike, Sequence[PathLike], npt.ArrayLike, None]
+Floats = npt.NDArray[np.float32]
+Layout = Literal["both", "cube", "volume"]
+Quality = Literal["draft", "default", "high"]
+Format = Literal["rgba16f", "rgba32f", "rgb9e5", "b10g11r11"]
+Eval = Literal["auto", "texel", "rows", "domes"]
+Projection = Literal["latlong", "hcross", "vcross", "faces"]
+
+__version__: str
+DEFAULTS: Dict[str, Any]
+DEFAULT_ENV_NAME: str
+
+class Map:
+    """A multi-scale environment map (cube mip chain or volume), immutable."""
+
+    @property
+    def layout(self) -> Literal["cube", "volume"]: ...
+    @property
+    def size(self) -> int: ...
+    @property
+    def format(self) -> Format: ...
+    @property
+    def s_max(self) -> float: ...
+    @property
+    def level_shininess(self) -> List[float]:
+        """Cube only: the shininess of each level."""
+    @property
+    def levels(self) -> List[Floats]:
+        """Cube only: read-only (6, n, n, 3) views, [face, row, column]."""
+    @property
+    def voxels(self) -> Floats:
+        """Volume only: a read-only (N, N, N, 3) view, [k, j, i]."""
+    @property
+    def metadata(self) -> Dict[str, Any]: ...
+    def coordinate(self, shininess: Union[float, npt.ArrayLike]) -> Union[float, npt.NDArray[np.float64]]:
+        """Volume: the radius rho(s); cube: the mip level lod(s)."""
+    def sample(self, dirs: npt.ArrayLike, shininess: Union[float, npt.ArrayLike], *, threads: Optional[int] = None) -> Floats:
+        """S(d, s) as a GPU reads this map: dirs (N, 3), shininess (N,) or a number → (N, 3) float32."""
+    def save(self, path: PathLike, format: Optional[Format] = None) -> None: ...
+    def to_bytes(self, format: Optional[Format] = None) -> bytes: ...
+
+@overload
+def bake(
+    source: Source = None, *, layout: Literal["both"] = "both", size: Optional[int] = None, cube_size: Optional[int] = None,
+    volume_size: Optional[int] = None, levels: Optional[int] = None, shininess_max: Optional[float] = None,
+    quality: Quality = "default", format: Format = "rgba16f", eval: Eval = "auto", device: Literal["cpu", "gpu"] = "cpu",
+    radius: Literal["log", "sqrt"] = "log", rho_min: float = 0.15, projection: Optional[Projection] = None,
+    max_pixels: int = 134217728, out: Optional[PathLike] = None, dump: None = None, threads: Optional[int] = None,
+) -> Maps: ...
+@overload
+def bake(
+    source: Source = None, *, layout: Literal["cube", "volume"], size: Optional[int] = None, cube_size: Optional[int] = None,
+    volume_size: Optional[int] = None, levels: Optional[int] = None, shininess_max: Optional[float] = None,
+    quality: Quality = "default", format: Format = "rgba16f", eval: Eval = "auto", device: Literal["cpu", "gpu"] = "cpu",
+    radius: Literal["log", "sqrt"] = "log", rho_min: float = 0.15, projection: Optional[Projection] = None,
+    max_pixels: int = 134217728, out: Optional[PathLike] = None, dump: None = None, threads: Optional[int] = None,
+) -> Map: ...
+def open(path: PathLike, *, s_max: Optional[float] = None, ratio: Optional[float] = None) -> Map: ...
+def exact(
+    source: Source, dirs: npt.ArrayLike, shininess: Union[float, npt.ArrayLike], *, projection: Optional[Projection] = None,
+    max_pixels: int = 134217728, threads: Optional[int] = None,
+) -> npt.NDArray[np.float64]: ...
+def read_image(path: PathLike, *, max_pixels: int = 134217728) -> Floats: ...
+def read_environment(source: Source, *, projection: Optional[Projection] = None, max_pixels: int = 134217728) -> Floats: ...
+def write_image(path: PathLike, image: npt.ArrayLike, *, exposure: float = 1.0) -> None: ...
+def auto_exposure(source: Source, *, projection: Optional[Projection] = None) -> float: ...
+def latlong_dirs(width: int, height: int) -> npt.NDArray[np.float64]: ...
+def load_mesh(path: PathLike) -> Dict[str, Any]: ...
+def render(
+    scene: Union[PathLike, Scene], *, layout: Literal["volume", "cube"] = "volume", eval: Eval = "auto", samples: Literal[1, 4] = 4,
+    model: Literal["prefiltered", "modified"] = "prefiltered", width: Optional[int] = None, height: Optional[int] = None,
+    exposure: Optional[float] = None, gbuffer: bool = False, threads: Optional[int] = None,
+) -> Union[Floats, Tuple[Floats, Dict[str, Floats]]]: ...
+def reference(
+    scene: Union[PathLike, Scene], *, model: Literal["exact", "phong", "modified"] = "exact", width: Optional[int] = None,
+    height: Optional[int] = None, gbuffer: bool = False, threads: Optional[int] = None,
+) -> Union[Floats, Tuple[Floats, Dict[str, Floats]]]: ...
+def compare(
+    a: Union[PathLike, npt.ArrayLike], b: Union[PathLike, npt.ArrayLike], *, mask: Union[PathLike, npt.ArrayLike, None] = None,
+    exposure: float = 1.0, heatmap: Union[PathLike, bool, None] = None, heat_scale: float = 8.0,
+) -> Dict[str, Any]: ...

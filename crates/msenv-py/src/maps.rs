@@ -1,0 +1,601 @@
+//! The map object, the bake and the exact reference.
+
+use crate::arrays::{self, Slice, check_shape, floats};
+use crate::run::{err, io_err, run, value_err};
+use msenv::bake::{Engine, bake_maps};
+use msenv::{BakeOptions, Device, Layouts, Plan};
+use msenv_core::DVec3;
+use msenv_core::filter::{Evaluation, Filter, Quality};
+use msenv_core::layout::{CubeChain, LevelMap, Map, RadiusKind};
+use msenv_core::pixel::Format;
+use msenv_io::meta::MapMeta;
+use numpy::ndarray::{ArrayView, Array2, IxDyn};
+use numpy::{PyArray2, PyArrayDyn};
+use pyo3::exceptions::PyAttributeError;
+use pyo3::prelude::*;
+use pyo3::types::PyList;
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// A multi-scale environment map (cube mip chain or volume): S(d, s) for any
+/// direction d and shininess s, sampled exactly as a GPU samples the file.
+///
+/// Its texels are the values its file holds (quantised to `format`), so
+/// `sample` predicts what a shader reads from `save`'s output. Made by
+/// `msenv.bake` or read by `msenv.open`; immutable.
+#[pyclass(frozen, module = "msenv", name = "Map")]
+pub struct PyMap {
+    pub map: Map,
+    pub meta: MapMeta,
+    pub format: Format,
+    /// The KTX2 file of exactly this map and metadata, when known (a bake's
+    /// bytes, or an msenv file as read): `save` writes it as it is.
+    pub bytes: Option<Vec<u8>>,
+}
+
+fn format_of(name: &str) -> PyResult<Format> {
+    Format::from_name(name).ok_or_else(|| value_err(format!("format={name:?}: must be 'rgba16f', 'rgba32f', 'rgb9e5' or 'b10g11r11'")))
+}
+
+/// Directions (N, 3) and shininess (N,) or a scalar, checked.
+pub struct Queries<'a> {
+    pub dirs: Slice<'a>,
+    pub s: Result<f64, Slice<'a>>,
+    pub n: usize,
+}
+
+impl Queries<'_> {
+    #[inline]
+    pub fn get(&self, i: usize) -> (DVec3, f64) {
+        let d = DVec3::new(self.dirs.get(3 * i), self.dirs.get(3 * i + 1), self.dirs.get(3 * i + 2));
+        (d, match self.s {
+            Ok(s) => s,
+            Err(s) => s.get(i),
+        })
+    }
+}
+
+/// Holds the borrowed arrays of a query.
+pub struct QueryArrays<'py> {
+    dirs: arrays::Floats<'py>,
+    s: Result<f64, arrays::Floats<'py>>,
+    n: usize,
+}
+
+impl<'py> QueryArrays<'py> {
+    pub fn new(dirs: &Bound<'py, PyAny>, shininess: &Bound<'py, PyAny>) -> PyResult<Self> {
+        let d = floats(dirs, "dirs")?;
+        let mut sh = d.shape();
+        if sh.len() == 1 {
+            sh.insert(0, 1);
+        }
+        check_shape("dirs", &sh, &[None, Some(3)], "(N, 3) directions")?;
+        let n = sh[0];
+        let s = match shininess.extract::<f64>() {
+            Ok(v) => Ok(v),
+            Err(_) => {
+                let s = floats(shininess, "shininess")?;
+                let ss = s.shape();
+                if !(ss.len() == 1 && ss[0] == n) {
+                    return Err(value_err(format!("shininess: shape {ss:?}, expected ({n},) (one per direction) or a number")));
+                }
+                Err(s)
+            }
+        };
+        Ok(QueryArrays { dirs: d, s, n })
+    }
+
+    /// Checks every query (finite non-zero directions, finite s ≥ 0, as
+    /// `msenv probe` requires).
+    pub fn queries(&self) -> PyResult<Queries<'_>> {
+        let q = Queries {
+            dirs: self.dirs.slice(),
+            s: match &self.s {
+                Ok(v) => Ok(*v),
+                Err(a) => Err(a.slice()),
+            },
+            n: self.n,
+        };
+        let bad = (0..q.n).into_par_iter().find_first(|&i| {
+            let (d, s) = q.get(i);
+            !(d.is_finite() && d.length() > 0.0) || !(s.is_finite() && s >= 0.0)
+        });
+        if let Some(i) = bad {
+            let (d, s) = q.get(i);
+            return Err(if !(d.is_finite() && d.length() > 0.0) {
+                value_err(format!("dirs: row {i} is {:?}: directions must be finite and non-zero", d.to_array()))
+            } else {
+                value_err(format!("shininess: {s} at index {i}: must be finite and ≥ 0"))
+            });
+        }
+        Ok(q)
+    }
+}
+
+/// Evaluates `f` for every query into an (N, 3) float32 array, in chunks
+/// (a cancel is seen between chunks).
+pub fn eval_queries<'py>(py: Python<'py>, q: &Queries, threads: Option<usize>, f: impl Fn(DVec3, f64) -> [f32; 3] + Sync) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    let n = q.n;
+    let out = run(py, threads, |w| {
+        let mut out = vec![[0.0f32; 3]; n];
+        out.par_chunks_mut(4096).enumerate().for_each(|(c, chunk)| {
+            w.check();
+            for (k, o) in chunk.iter_mut().enumerate() {
+                let (d, s) = q.get(c * 4096 + k);
+                *o = f(d.normalize(), s);
+            }
+        });
+        out
+    })?;
+    let flat: Vec<f32> = out.into_flattened();
+    Ok(PyArray2::from_owned_array(py, Array2::from_shape_vec((n, 3), flat).expect("n × 3")))
+}
+
+#[pymethods]
+impl PyMap {
+    /// "cube" or "volume".
+    #[getter]
+    fn layout(&self) -> &'static str {
+        self.map.name()
+    }
+
+    /// Cube face size of level 0, or the volume's side N.
+    #[getter]
+    fn size(&self) -> usize {
+        match &self.map {
+            Map::Cube(c) => c.size,
+            Map::Volume(v) => v.size,
+        }
+    }
+
+    /// Texel format of the file ("rgba16f", …); the texels are quantised to it.
+    #[getter]
+    fn format(&self) -> &'static str {
+        self.format.name()
+    }
+
+    /// The sharpest shininess stored.
+    #[getter]
+    fn s_max(&self) -> f64 {
+        self.map.s_max()
+    }
+
+    /// Cube: the shininess of each level (level k holds S(·, s_k)).
+    #[getter]
+    fn level_shininess(&self) -> PyResult<Vec<f64>> {
+        match &self.map {
+            Map::Cube(c) => Ok((0..c.map.levels).map(|k| c.map.shininess(k)).collect()),
+            Map::Volume(_) => Err(PyAttributeError::new_err("a volume map has no levels (see voxels and rho())")),
+        }
+    }
+
+    /// Cube: the mip levels as read-only (6, n, n, 3) float32 arrays, faces
+    /// +X -X +Y -Y +Z -Z, [face, row j, column i]; views of the map's own
+    /// memory (no copy; `.copy()` one to modify it).
+    #[getter]
+    fn levels<'py>(slf: Bound<'py, Self>) -> PyResult<Bound<'py, PyList>> {
+        let py = slf.py();
+        let me = slf.get();
+        let Map::Cube(c) = &me.map else {
+            return Err(PyAttributeError::new_err("a volume map has voxels, not levels"));
+        };
+        let mut out = vec![];
+        for (k, level) in c.levels.iter().enumerate() {
+            let n = c.level_size(k);
+            out.push(view(&slf, &[6, n, n, 3], level)?);
+        }
+        PyList::new(py, out)
+    }
+
+    /// Volume: the N³ voxels as a read-only (N, N, N, 3) float32 array indexed
+    /// [k, j, i] (voxel (i, j, k) has its centre at p = 2·((i,j,k)+½)/N − 1 and
+    /// holds S(p/|p|, ρ⁻¹(|p|))); a view of the map's memory (no copy).
+    #[getter]
+    fn voxels<'py>(slf: Bound<'py, Self>) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+        let me = slf.get();
+        let Map::Volume(v) = &me.map else {
+            return Err(PyAttributeError::new_err("a cube map has levels, not voxels"));
+        };
+        let n = v.size;
+        view(&slf, &[n, n, n, 3], &v.data)
+    }
+
+    /// Volume: the radius ρ(s) at which shininess s is stored; cube: the
+    /// fractional mip level lod(s). Vectorised over a numpy array.
+    fn coordinate<'py>(&self, py: Python<'py>, shininess: &Bound<'py, PyAny>) -> PyResult<Py<PyAny>> {
+        let f = |s: f64| match &self.map {
+            Map::Volume(v) => v.map.rho(s),
+            Map::Cube(c) => c.map.lod(s),
+        };
+        if let Ok(s) = shininess.extract::<f64>() {
+            return Ok(f(s).into_pyobject(py)?.into_any().unbind());
+        }
+        let a = floats(shininess, "shininess")?;
+        let s = a.slice();
+        let v: Vec<f64> = (0..s.len()).map(|i| f(s.get(i))).collect();
+        let sh = a.shape();
+        Ok(PyArrayDyn::from_owned_array(py, numpy::ndarray::Array::from_shape_vec(IxDyn(&sh), v).expect("shape")).into_any().unbind())
+    }
+
+    /// The file's "msenv" metadata as a dict (layout, the shininess mapping
+    /// and its parameters, source, format, quality, …).
+    #[getter]
+    fn metadata<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let s = serde_json::to_string(&self.meta).map_err(|e| value_err(e.to_string()))?;
+        py.import("json")?.call_method1("loads", (s,))
+    }
+
+    /// sample(dirs, shininess, *, threads=None) -> (N, 3) float32
+    ///
+    /// S(d, s) as a GPU reads it from this map's file (trilinear clamped
+    /// volume fetch, or seamless trilinear cube fetch at lod(s)), for every
+    /// row: `dirs` (N, 3) float32/float64 (normalised for you; finite and
+    /// non-zero), `shininess` (N,) or one number (finite, ≥ 0). The same
+    /// numbers `msenv probe MAP --queries` prints. All cores, GIL released.
+    #[pyo3(signature = (dirs, shininess, *, threads=None))]
+    fn sample<'py>(&self, py: Python<'py>, dirs: &Bound<'py, PyAny>, shininess: &Bound<'py, PyAny>, threads: Option<usize>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let qa = QueryArrays::new(dirs, shininess)?;
+        let q = qa.queries()?;
+        let map = &self.map;
+        eval_queries(py, &q, threads, |d, s| map.sample(d, s))
+    }
+
+    /// save(path, format=None)
+    ///
+    /// Writes the map as KTX2 with its metadata, atomically. `format`
+    /// (default: the map's own) re-quantises the texels: 'rgba16f',
+    /// 'rgba32f', 'rgb9e5' or 'b10g11r11'. A bake saved in its own format is
+    /// byte-identical to `msenv bake`'s file.
+    #[pyo3(signature = (path, format=None))]
+    fn save(&self, py: Python<'_>, path: PathBuf, format: Option<&str>) -> PyResult<()> {
+        let f = format.map(format_of).transpose()?.unwrap_or(self.format);
+        let bytes = match (&self.bytes, f == self.format) {
+            (Some(b), true) => b.clone(),
+            _ => {
+                let mut meta = self.meta.clone();
+                meta.format = f.name().into();
+                msenv::map::to_ktx2(&self.map, f, &meta)
+            }
+        };
+        run(py, None, |_| msenv_io::save::atomic_write(&path, &bytes))?.map_err(io_err)
+    }
+
+    /// The KTX2 bytes `save` would write.
+    #[pyo3(signature = (format=None))]
+    fn to_bytes<'py>(&self, py: Python<'py>, format: Option<&str>) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
+        let f = format.map(format_of).transpose()?.unwrap_or(self.format);
+        let b = match (&self.bytes, f == self.format) {
+            (Some(b), true) => b.clone(),
+            _ => {
+                let mut meta = self.meta.clone();
+                meta.format = f.name().into();
+                msenv::map::to_ktx2(&self.map, f, &meta)
+            }
+        };
+        Ok(pyo3::types::PyBytes::new(py, &b))
+    }
+
+    fn __repr__(&self) -> String {
+        match &self.map {
+            Map::Cube(c) => format!("<msenv.Map cube {}² × {} levels, s = {} … {:.4}, {}>", c.size, c.map.levels, c.map.s_max, c.map.shininess(c.map.levels - 1), self.format.name()),
+            Map::Volume(v) => format!("<msenv.Map volume {}³, s = 1 … {}, rho {} (rho_min {}), {}>", v.size, v.map.s_max, v.map.kind.name(), v.map.rho_min, self.format.name()),
+        }
+    }
+}
+
+/// A read-only numpy view of texels owned by the map object `owner`.
+fn view<'py>(owner: &Bound<'py, PyMap>, shape: &[usize], data: &[[f32; 3]]) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+    let flat: &[f32] = data.as_flattened();
+    let v = ArrayView::from_shape(IxDyn(shape), flat).map_err(|e| value_err(e.to_string()))?;
+    // SAFETY: the map is frozen (never mutated, never reallocated) and lives
+    // as long as `owner`, which becomes the array's base object.
+    let a = unsafe { PyArrayDyn::borrow_from_array(&v, owner.clone().into_any()) };
+    a.getattr("flags")?.setattr("writeable", false)?;
+    Ok(a)
+}
+
+fn quality_of(s: &str) -> PyResult<Quality> {
+    match s {
+        "draft" => Ok(Quality::Draft),
+        "default" => Ok(Quality::Default),
+        "high" => Ok(Quality::High),
+        _ => Err(value_err(format!("quality={s:?}: must be 'draft', 'default' or 'high'"))),
+    }
+}
+
+pub fn eval_of(s: &str) -> PyResult<Option<Evaluation>> {
+    match s {
+        "auto" => Ok(None),
+        "texel" => Ok(Some(Evaluation::TexelCentres)),
+        "rows" => Ok(Some(Evaluation::RowKernels)),
+        "domes" => Ok(Some(Evaluation::Domes)),
+        _ => Err(value_err(format!("eval={s:?}: must be 'auto', 'texel', 'rows' or 'domes'"))),
+    }
+}
+
+pub fn layouts_of(s: &str) -> PyResult<Layouts> {
+    match s {
+        "both" => Ok(Layouts::Both),
+        "cube" => Ok(Layouts::Cube),
+        "volume" => Ok(Layouts::Volume),
+        _ => Err(value_err(format!("layout={s:?}: must be 'both', 'cube' or 'volume'"))),
+    }
+}
+
+/// The PyMap of a baked layout: texels quantised as the file holds them.
+fn baked_map(map: Map, bytes: Vec<u8>, meta: MapMeta, format: Format) -> PyMap {
+    let map = match map {
+        Map::Cube(mut c) => {
+            for l in &mut c.levels {
+                l.par_iter_mut().for_each(|t| *t = format.round_trip(*t));
+            }
+            Map::Cube(c)
+        }
+        Map::Volume(mut v) => {
+            v.data.par_iter_mut().for_each(|t| *t = format.round_trip(*t));
+            Map::Volume(v)
+        }
+    };
+    PyMap { map, meta, format, bytes: Some(bytes) }
+}
+
+/// Output names as `msenv bake -o` makes them.
+fn outputs(out: &Path, layouts: Layouts) -> (Option<PathBuf>, Option<PathBuf>) {
+    let strip = if out.extension().is_some_and(|e| e == "ktx2") { out.with_extension("") } else { out.to_path_buf() };
+    let with = |suffix: &str| {
+        let mut s = strip.clone().into_os_string();
+        s.push(suffix);
+        PathBuf::from(s)
+    };
+    match layouts {
+        Layouts::Cube => (Some(out.to_path_buf()), None),
+        Layouts::Volume => (None, Some(out.to_path_buf())),
+        Layouts::Both => (Some(with(".cube.ktx2")), Some(with(".volume.ktx2"))),
+    }
+}
+
+/// bake(source=None, *, layout='both', size=None, cube_size=None, volume_size=None, levels=None, shininess_max=None, quality='default', format='rgba16f', eval='auto', device='cpu', radius='log', rho_min=0.15, projection=None, max_pixels=134217728, out=None, dump=None, threads=None)
+/// --
+///
+/// Prefilters an environment into multi-scale map(s), as `msenv bake` does
+/// (the same options, defaults and bytes).
+///
+/// Arguments:
+///   source: the environment. None: the embedded CC0 sunset. A path (str or
+///     os.PathLike) to a lat-long panorama or cube cross (.hdr, .exr, .png,
+///     .jpg); a list of six face paths +X -X +Y -Y +Z -Z; or a float array:
+///     (H, W, 3) lat-long (2:1) or cross (4:3 horizontal, 3:4 vertical),
+///     or (6, n, n, 3) faces, linear radiance, finite and ≥ 0.
+///   layout: 'both' (default: returns Maps(cube, volume)), 'cube' or
+///     'volume' (returns that one Map).
+///   size: cube face size or volume side for a single layout (ambiguous
+///     with layout='both': use cube_size / volume_size).
+///   cube_size: cube face size of level 0 (default 256).
+///   volume_size: side N of the N³ volume (default 128).
+///   levels: cube mip levels (default 8, at most log2(size)+1).
+///   shininess_max: sharpest shininess stored (cube level 0 / the volume's
+///     outer shell); default 2048 for the cube, 1024 for the volume.
+///   quality: filter effort, 'draft' | 'default' | 'high' (source texels per
+///     lobe width 1.5 / 2.5 / 4, truncation tolerance 1e-2 / 1e-2 / 1e-3).
+///   format: texel format of the file, 'rgba16f' | 'rgba32f' | 'rgb9e5' |
+///     'b10g11r11'; the returned maps hold the texels quantised to it.
+///   eval: where the filter evaluates: 'auto' (rows for the cube, texel for
+///     the volume), 'texel', 'rows' or 'domes'.
+///   device: 'cpu' (all cores) or 'gpu' (WGSL compute; texel evaluation).
+///   radius: the volume's shininess-to-radius function, 'log' or 'sqrt'.
+///   rho_min: the volume radius of s = 1 (the centre is singular).
+///   projection: how to read the source: 'latlong', 'hcross', 'vcross' or
+///     'faces' (default: from its shape).
+///   max_pixels: refuse files whose header claims more pixels (2**27).
+///   out: also write the file(s) as `msenv bake -o OUT` names them
+///     (OUT.cube.ktx2 and OUT.volume.ktx2 for layout='both').
+///   dump: not supported from Python yet (use msenv.sample_latlong or the
+///     msenv CLI's --dump); must be None.
+///   threads: worker threads (default: all cores).
+///
+/// Returns a Map, or for layout='both' a Maps(cube, volume) named tuple.
+/// Raises ValueError for bad options (naming them), OSError for files.
+/// The GIL is released; Ctrl-C interrupts the bake (KeyboardInterrupt).
+#[pyfunction]
+#[pyo3(signature = (source=None, *, layout="both", size=None, cube_size=None, volume_size=None, levels=None, shininess_max=None, quality="default", format="rgba16f", eval="auto", device="cpu", radius="log", rho_min=msenv::defaults::VOLUME_RHO_MIN, projection=None, max_pixels=msenv_io::load::DEFAULT_MAX_PIXELS, out=None, dump=None, threads=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn bake<'py>(
+    py: Python<'py>,
+    source: Option<&Bound<'py, PyAny>>,
+    layout: &str,
+    size: Option<usize>,
+    cube_size: Option<usize>,
+    volume_size: Option<usize>,
+    levels: Option<usize>,
+    shininess_max: Option<f64>,
+    quality: &str,
+    format: &str,
+    eval: &str,
+    device: &str,
+    radius: &str,
+    rho_min: f64,
+    projection: Option<&str>,
+    max_pixels: u64,
+    out: Option<PathBuf>,
+    dump: Option<&Bound<'py, PyAny>>,
+    threads: Option<usize>,
+) -> PyResult<Py<PyAny>> {
+    if dump.is_some_and(|d| !d.is_none()) {
+        return Err(value_err("dump: not supported from Python yet; use the msenv CLI's `bake --dump DIR`"));
+    }
+    let layouts = layouts_of(layout)?;
+    let device = match device {
+        "cpu" => Device::Cpu,
+        "gpu" => Device::Gpu,
+        _ => return Err(value_err(format!("device={device:?}: must be 'cpu' or 'gpu'"))),
+    };
+    let radius = RadiusKind::from_name(radius).ok_or_else(|| value_err(format!("radius={radius:?}: must be 'log' or 'sqrt'")))?;
+    let opts = BakeOptions {
+        layouts,
+        size,
+        cube_size,
+        volume_size,
+        levels,
+        shininess_max,
+        quality: quality_of(quality)?,
+        format: format_of(format)?,
+        eval: eval_of(eval)?,
+        device,
+        radius,
+        rho_min,
+    };
+    let plan = Plan::from_options(&opts).map_err(err)?;
+    let src = arrays::source(py, source, "source", projection, max_pixels)?;
+    let (cube_out, vol_out) = match &out {
+        Some(o) => outputs(o, layouts),
+        None => (None, None),
+    };
+    for o in cube_out.iter().chain(vol_out.iter()) {
+        let canon = |p: &Path| std::fs::canonicalize(p).ok();
+        if let Some(c) = canon(o)
+            && src.paths.iter().any(|i| canon(i).as_ref() == Some(&c))
+        {
+            return Err(value_err(format!("out: {} would overwrite an input file", o.display())));
+        }
+    }
+    let baked = run(py, threads, |w| -> msenv::Result<msenv::Baked> {
+        let ll = src.env.to_latlong();
+        let filter = Filter::new(&ll, plan.quality.params());
+        let gpu = match plan.device {
+            Device::Gpu => Some(msenv_gpu::Gpu::new()?),
+            Device::Cpu => None,
+        };
+        let baker = gpu.as_ref().map(msenv_gpu::bake::GpuBaker::new).transpose()?;
+        let engine = match &baker {
+            Some(b) => Engine::Gpu(b, &ll),
+            None => Engine::Cpu(&filter),
+        };
+        bake_maps(&engine, filter.energy_dropped, &plan, &src.source, src.file_size, &crate::run::WatchBars(w))
+    })?
+    .map_err(err)?;
+    let meta_of = |bytes: &[u8]| -> PyResult<MapMeta> {
+        msenv_io::ktx2::Ktx2::parse(bytes).ok().and_then(|k| k.meta()).and_then(|m| m.ok()).ok_or_else(|| value_err("internal: a bake without metadata"))
+    };
+    let f = plan.format;
+    let cube = match baked.cube {
+        Some(c) => {
+            if let Some(p) = &cube_out {
+                run(py, None, |_| msenv_io::save::atomic_write(p, &c.bytes))?.map_err(io_err)?;
+            }
+            let meta = meta_of(&c.bytes)?;
+            Some(Py::new(py, run(py, threads, |_| baked_map(Map::Cube(c.chain), c.bytes, meta, f))?)?)
+        }
+        None => None,
+    };
+    let volume = match baked.volume {
+        Some(v) => {
+            if let Some(p) = &vol_out {
+                run(py, None, |_| msenv_io::save::atomic_write(p, &v.bytes))?.map_err(io_err)?;
+            }
+            let meta = meta_of(&v.bytes)?;
+            Some(Py::new(py, run(py, threads, |_| baked_map(Map::Volume(v.volume), v.bytes, meta, f))?)?)
+        }
+        None => None,
+    };
+    match (cube, volume) {
+        (Some(c), Some(v)) => {
+            let maps = py.import("msenv")?.getattr("Maps")?;
+            Ok(maps.call1((c, v))?.unbind())
+        }
+        (Some(c), None) => Ok(c.into_any()),
+        (None, Some(v)) => Ok(v.into_any()),
+        (None, None) => Err(value_err("layout: the bake made no map")),
+    }
+}
+
+/// open(path, *, s_max=None, ratio=None) -> Map
+/// --
+///
+/// Reads a .ktx2 map. Files msenv wrote carry their shininess mapping in
+/// their "msenv" metadata. A cube map another tool wrote (libktx,
+/// glTF-IBL-Sampler, …) has none: give the schedule its levels follow,
+/// level k holding s_max / ratio**k (ValueError otherwise: without it the
+/// map cannot be sampled by shininess). Raises OSError for unreadable or
+/// malformed files, naming the file.
+#[pyfunction]
+#[pyo3(name = "open", signature = (path, *, s_max=None, ratio=None))]
+pub fn open_map(py: Python<'_>, path: PathBuf, s_max: Option<f64>, ratio: Option<f64>) -> PyResult<PyMap> {
+    let k = run(py, None, |_| msenv_io::ktx2::Ktx2::read_file(&path))?.map_err(io_err)?;
+    let bytes = std::fs::read(&path).map_err(|e| pyo3::exceptions::PyOSError::new_err(format!("{}: cannot read: {e}", path.display())))?;
+    let format = k.format().ok_or_else(|| pyo3::exceptions::PyOSError::new_err(format!("{}: vkFormat {} is not one msenv decodes (rgba16f, rgba32f, rgb9e5, b10g11r11)", path.display(), k.vk_format)))?;
+    if k.meta().is_some() {
+        if s_max.is_some() || ratio.is_some() {
+            return Err(value_err(format!("s_max/ratio: {} carries msenv metadata, which gives its mapping", path.display())));
+        }
+        let (map, meta) = run(py, None, |_| msenv::map::read(&path))?.map_err(err)?;
+        return Ok(PyMap { map, meta, format, bytes: Some(bytes) });
+    }
+    let (Some(s_max), Some(ratio)) = (s_max, ratio) else {
+        return Err(value_err(format!(
+            "{}: KTX2 file has no msenv metadata, so its shininess mapping is unknown; for a cube map \
+             another tool wrote, pass s_max= and ratio= (level k holds s_max/ratio**k)",
+            path.display()
+        )));
+    };
+    if k.faces != 6 {
+        return Err(value_err(format!("{}: not a cube map (faceCount {}): only cube maps can be opened without msenv metadata", path.display(), k.faces)));
+    }
+    if !(s_max.is_finite() && s_max > 0.0 && ratio.is_finite() && ratio > 1.0) {
+        return Err(value_err(format!("s_max={s_max}, ratio={ratio}: need s_max > 0 and ratio > 1")));
+    }
+    let lm = LevelMap { s_max, ratio, levels: k.levels.len() };
+    let levels = (0..k.levels.len())
+        .map(|i| k.decode_level(i))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|m| pyo3::exceptions::PyOSError::new_err(format!("{}: {m}", path.display())))?;
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let meta = MapMeta {
+        msenv: env!("CARGO_PKG_VERSION").into(),
+        layout: "cube".into(),
+        quantity: "as the tool that wrote the file defines it (no msenv metadata); shininess schedule given to msenv.open".into(),
+        directions: msenv_io::meta::DIRECTIONS.into(),
+        shininess: msenv_io::meta::ShininessMeta::cube(&lm),
+        source: name,
+        source_size: [k.width as usize, k.height as usize],
+        format: format.name().into(),
+        quality: "unknown".into(),
+        energy_dropped: 0.0,
+        texels_per_sigma: 0.0,
+        evaluation: "unknown".into(),
+    };
+    Ok(PyMap { map: Map::Cube(CubeChain { size: k.width as usize, map: lm, levels }), meta, format, bytes: None })
+}
+
+/// exact(source, dirs, shininess, *, projection=None, max_pixels=134217728, threads=None) -> (N, 3) float64
+/// --
+///
+/// The exact reference S(d, s) = (s+1)/(2π) Σ_j L_j ΔΩ_j max(0, d·ω_j)^s
+/// over every texel of `source` (a path, six face paths, or an array, as
+/// for bake), in f64, nothing truncated: what `msenv probe --exact`
+/// prints. `dirs` (N, 3) (normalised for you), `shininess` (N,) or one
+/// number ≥ 0. All cores, GIL released, Ctrl-C interrupts.
+#[pyfunction]
+#[pyo3(signature = (source, dirs, shininess, *, projection=None, max_pixels=msenv_io::load::DEFAULT_MAX_PIXELS, threads=None))]
+pub fn exact<'py>(
+    py: Python<'py>,
+    source: &Bound<'py, PyAny>,
+    dirs: &Bound<'py, PyAny>,
+    shininess: &Bound<'py, PyAny>,
+    projection: Option<&str>,
+    max_pixels: u64,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let qa = QueryArrays::new(dirs, shininess)?;
+    let q = qa.queries()?;
+    let src = arrays::source(py, Some(source), "source", projection, max_pixels)?;
+    let n = q.n;
+    let out = run(py, threads, |w| {
+        let r = msenv_core::reference::ExactReference::new(&src.env);
+        let queries: Vec<(DVec3, f64)> = (0..n).map(|i| {
+            let (d, s) = q.get(i);
+            (d.normalize(), s)
+        }).collect();
+        r.eval_many(&queries, w)
+    })?;
+    Ok(PyArray2::from_owned_array(py, Array2::from_shape_vec((n, 3), out.into_flattened()).expect("n × 3")))
+}
