@@ -479,7 +479,7 @@ pub fn compare<'py>(
     d.set_item("mean_8bit", diff.mean.to_vec())?;
     d.set_item("p99_8bit", diff.p99.to_vec())?;
     d.set_item("p999_8bit", diff.p999.to_vec())?;
-    d.set_item("max_8bit", diff.max.to_vec())?;
+    d.set_item("max_8bit", diff.max.iter().map(|&v| v as u32).collect::<Vec<u32>>())?;
     if diff.psnr.is_finite() {
         d.set_item("psnr_db", diff.psnr)?;
     } else {
