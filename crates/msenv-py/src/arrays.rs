@@ -181,7 +181,7 @@ pub struct Source {
 }
 
 fn projection_of(p: Option<&str>) -> PyResult<Option<msenv_io::load::Projection>> {
-    p.map(|s| msenv_io::load::Projection::from_name(s).ok_or_else(|| value_err(format!("projection={s:?}: must be 'latlong', 'hcross', 'vcross' or 'faces'"))))
+    p.map(|s| msenv_io::load::Projection::from_name(s).ok_or_else(|| value_err(format!("projection='{s}': must be 'latlong', 'hcross', 'vcross' or 'faces'"))))
         .transpose()
 }
 

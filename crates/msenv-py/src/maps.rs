@@ -34,7 +34,7 @@ pub struct PyMap {
 }
 
 fn format_of(name: &str) -> PyResult<Format> {
-    Format::from_name(name).ok_or_else(|| value_err(format!("format={name:?}: must be 'rgba16f', 'rgba32f', 'rgb9e5' or 'b10g11r11'")))
+    Format::from_name(name).ok_or_else(|| value_err(format!("format='{name}': must be 'rgba16f', 'rgba32f', 'rgb9e5' or 'b10g11r11'")))
 }
 
 /// Directions (N, 3) and shininess (N,) or a scalar, checked.
@@ -299,7 +299,7 @@ fn quality_of(s: &str) -> PyResult<Quality> {
         "draft" => Ok(Quality::Draft),
         "default" => Ok(Quality::Default),
         "high" => Ok(Quality::High),
-        _ => Err(value_err(format!("quality={s:?}: must be 'draft', 'default' or 'high'"))),
+        _ => Err(value_err(format!("quality='{s}': must be 'draft', 'default' or 'high'"))),
     }
 }
 
@@ -309,7 +309,7 @@ pub fn eval_of(s: &str) -> PyResult<Option<Evaluation>> {
         "texel" => Ok(Some(Evaluation::TexelCentres)),
         "rows" => Ok(Some(Evaluation::RowKernels)),
         "domes" => Ok(Some(Evaluation::Domes)),
-        _ => Err(value_err(format!("eval={s:?}: must be 'auto', 'texel', 'rows' or 'domes'"))),
+        _ => Err(value_err(format!("eval='{s}': must be 'auto', 'texel', 'rows' or 'domes'"))),
     }
 }
 
@@ -318,7 +318,7 @@ pub fn layouts_of(s: &str) -> PyResult<Layouts> {
         "both" => Ok(Layouts::Both),
         "cube" => Ok(Layouts::Cube),
         "volume" => Ok(Layouts::Volume),
-        _ => Err(value_err(format!("layout={s:?}: must be 'both', 'cube' or 'volume'"))),
+        _ => Err(value_err(format!("layout='{s}': must be 'both', 'cube' or 'volume'"))),
     }
 }
 
@@ -427,9 +427,9 @@ pub fn bake<'py>(
     let device = match device {
         "cpu" => Device::Cpu,
         "gpu" => Device::Gpu,
-        _ => return Err(value_err(format!("device={device:?}: must be 'cpu' or 'gpu'"))),
+        _ => return Err(value_err(format!("device='{device}': must be 'cpu' or 'gpu'"))),
     };
-    let radius = RadiusKind::from_name(radius).ok_or_else(|| value_err(format!("radius={radius:?}: must be 'log' or 'sqrt'")))?;
+    let radius = RadiusKind::from_name(radius).ok_or_else(|| value_err(format!("radius='{radius}': must be 'log' or 'sqrt'")))?;
     let opts = BakeOptions {
         layouts,
         size,
@@ -595,7 +595,15 @@ pub fn exact<'py>(
             let (d, s) = q.get(i);
             (d.normalize(), s)
         }).collect();
-        r.eval_many(&queries, w)
+        // The reference's own `eval_many` reports after each query; checking
+        // before each one stops within one query per thread on Ctrl-C.
+        queries
+            .par_iter()
+            .map(|&(d, s)| {
+                w.check();
+                r.eval(d, s)
+            })
+            .collect::<Vec<_>>()
     })?;
     Ok(PyArray2::from_owned_array(py, Array2::from_shape_vec((n, 3), out.into_flattened()).expect("n × 3")))
 }

@@ -8,7 +8,8 @@ use glam::{Vec2, Vec3};
 use msenv::scene::{LoadedScene, SceneOverrides};
 use msenv_core::image::Image;
 use msenv_core::layout::Map;
-use msenv_core::render::brute::{Model, Reference, render_reference};
+use msenv_core::render::brute::{Model, Reference};
+use rayon::prelude::*;
 use msenv_core::render::material::{Colour, Material, ShininessSource};
 use msenv_core::render::mesh::{Mesh, model_matrix};
 use msenv_core::render::raster::GBuffer;
@@ -343,7 +344,7 @@ pub fn render(
     let model = match model {
         "prefiltered" => FastModel::Prefiltered,
         "modified" => FastModel::Modified,
-        _ => return Err(value_err(format!("model={model:?}: must be 'prefiltered' or 'modified'"))),
+        _ => return Err(value_err(format!("model='{model}': must be 'prefiltered' or 'modified'"))),
     };
     let layouts = layouts_of(layout)?;
     let eval = eval_of(eval)?;
@@ -384,7 +385,7 @@ pub fn render(
 #[pyfunction]
 #[pyo3(signature = (scene, *, model="exact", width=None, height=None, gbuffer=false, threads=None))]
 pub fn reference(py: Python<'_>, scene: &Bound<'_, PyAny>, model: &str, width: Option<usize>, height: Option<usize>, gbuffer: bool, threads: Option<usize>) -> PyResult<Py<PyAny>> {
-    let model = Model::from_name(model).ok_or_else(|| value_err(format!("model={model:?}: must be 'exact', 'phong' or 'modified'")))?;
+    let model = Model::from_name(model).ok_or_else(|| value_err(format!("model='{model}': must be 'exact', 'phong' or 'modified'")))?;
     let r = ready(py, scene, &SceneOverrides { width, height, exposure: None })?;
     let Some(env) = &r.l.env else {
         return Err(value_err(format!(
@@ -397,7 +398,7 @@ pub fn reference(py: Python<'_>, scene: &Bound<'_, PyAny>, model: &str, width: O
         let reference = Reference::new(env);
         let ll = env.to_latlong();
         let bg = |d: msenv_core::DVec3| sample_latlong_bilinear(&ll, d);
-        let img = render_reference(&r.l.scene, &g, &reference, model, &bg, w);
+        let img = reference_image(&r.l.scene, &g, &reference, model, &bg, w);
         (img, g)
     })?;
     with_gbuffer(py, &img, gbuffer.then_some(g))
@@ -498,4 +499,37 @@ pub fn compare<'py>(
         }
     }
     Ok(d)
+}
+
+/// `msenv_core::render::brute::render_reference`, with the cancel checked
+/// before each row rather than after it (a row of a reference can take a
+/// second; the library's version finishes every row rayon has started).
+/// The arithmetic is the library's: `Reference::point` per pixel, in the
+/// environment's frame, `kd·D + ks·P` in f64. Belongs in msenv-core as a
+/// `Progress` that can stop work.
+fn reference_image(
+    scene: &Scene,
+    g: &GBuffer,
+    reference: &Reference,
+    model: Model,
+    background: &(dyn Fn(msenv_core::DVec3) -> [f32; 3] + Sync),
+    w: &crate::run::Watch,
+) -> Image {
+    let rot = scene.env_from_world();
+    let mut data = vec![[0.0f32; 3]; g.width * g.height];
+    data.par_chunks_mut(g.width).enumerate().for_each(|(y, row)| {
+        w.check();
+        for (x, px) in row.iter_mut().enumerate() {
+            let i = y * g.width + x;
+            *px = if g.mask[i] > 0.5 {
+                let (n, v, p) = g.point(i);
+                let (d, sp) = reference.point(model, rot * n, rot * v, p.s);
+                std::array::from_fn(|c| (p.kd[c] as f64 * d[c] + p.ks[c] as f64 * sp[c]) as f32)
+            } else {
+                let r = g.ray[i];
+                background(rot * msenv_core::DVec3::new(r[0] as f64, r[1] as f64, r[2] as f64))
+            };
+        }
+    });
+    Image { width: g.width, height: g.height, data }
 }

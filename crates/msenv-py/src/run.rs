@@ -127,14 +127,35 @@ const FLAGS: [(&str, &str); 12] = [
     ("--eval", "eval="),
 ];
 
-/// The library's message with its CLI flags written as keyword arguments
-/// (`--levels 20: …` → `levels=20: …`).
+/// The library's message with its CLI flags written as keyword arguments:
+/// `--levels 20: …` → `levels=20: …`, `--size is ambiguous` → `size is ambiguous`.
 pub fn pythonize(msg: &str) -> String {
-    let mut s = msg.to_string();
-    for (flag, kw) in FLAGS {
-        s = s.replace(&format!("{flag} "), kw).replace(flag, kw.trim_end_matches('='));
+    const WORDS: [&str; 13] = ["both", "cube", "volume", "cpu", "gpu", "auto", "texel", "rows", "domes", "log", "sqrt", "latlong", "faces"];
+    let is_value = |t: &str| {
+        let t = t.trim_end_matches([':', ';', ',', '.']);
+        t.starts_with(|c: char| c.is_ascii_digit() || c == '-' || c == '.' || c == '"') || WORDS.contains(&t) || t == "inf" || t == "NaN"
+    };
+    let tokens: Vec<&str> = msg.split(' ').collect();
+    let mut out: Vec<String> = vec![];
+    let mut i = 0;
+    while i < tokens.len() {
+        let t = tokens[i];
+        let flag = FLAGS.iter().find(|(f, _)| t.starts_with(f) && t[f.len()..].chars().all(|c| ":;,.".contains(c)));
+        match flag {
+            Some((f, kw)) => {
+                let name = kw.trim_end_matches('=');
+                if t.len() == f.len() && i + 1 < tokens.len() && is_value(tokens[i + 1]) {
+                    out.push(format!("{name}={}", tokens[i + 1]));
+                    i += 1;
+                } else {
+                    out.push(format!("{name}{}", &t[f.len()..]));
+                }
+            }
+            None => out.push(t.to_string()),
+        }
+        i += 1;
     }
-    s
+    out.join(" ")
 }
 
 /// msenv's errors as Python exceptions: bad arguments → ValueError, files →
