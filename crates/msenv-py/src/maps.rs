@@ -85,30 +85,44 @@ impl<'py> QueryArrays<'py> {
         Ok(QueryArrays { dirs: d, s, n })
     }
 
-    /// Checks every query (finite non-zero directions, finite s ≥ 0, as
-    /// `msenv probe` requires).
-    pub fn queries(&self) -> PyResult<Queries<'_>> {
-        let q = Queries {
+    /// The queries, unchecked (see [`Queries::bad`]).
+    pub fn queries(&self) -> Queries<'_> {
+        Queries {
             dirs: self.dirs.slice(),
             s: match &self.s {
                 Ok(v) => Ok(*v),
                 Err(a) => Err(a.slice()),
             },
             n: self.n,
-        };
-        let bad = (0..q.n).into_par_iter().find_first(|&i| {
-            let (d, s) = q.get(i);
-            !(d.is_finite() && d.length() > 0.0) || !(s.is_finite() && s >= 0.0)
-        });
-        if let Some(i) = bad {
-            let (d, s) = q.get(i);
-            return Err(if !(d.is_finite() && d.length() > 0.0) {
-                value_err(format!("dirs: row {i} is {:?}: directions must be finite and non-zero", d.to_array()))
-            } else {
-                value_err(format!("shininess: {s} at index {i}: must be finite and ≥ 0"))
-            });
         }
-        Ok(q)
+    }
+}
+
+impl Queries<'_> {
+    /// Whether query i is invalid (a non-finite or zero direction, or a
+    /// shininess not finite and ≥ 0: what `msenv probe` refuses).
+    #[inline]
+    pub fn is_bad(&self, i: usize) -> bool {
+        let (d, s) = self.get(i);
+        !(d.is_finite() && d.length_squared() > 0.0) || !(s.is_finite() && s >= 0.0)
+    }
+
+    /// The error for bad query i, naming the argument.
+    pub fn error(&self, i: usize) -> PyErr {
+        let (d, s) = self.get(i);
+        if !(d.is_finite() && d.length_squared() > 0.0) {
+            value_err(format!("dirs: row {i} is {:?}: directions must be finite and non-zero", d.to_array()))
+        } else {
+            value_err(format!("shininess: {s} at index {i}: must be finite and ≥ 0"))
+        }
+    }
+
+    /// Checks every query (for callers that do not check as they go).
+    pub fn check(&self) -> PyResult<()> {
+        match (0..self.n).into_par_iter().find_first(|&i| self.is_bad(i)) {
+            Some(i) => Err(self.error(i)),
+            None => Ok(()),
+        }
     }
 }
 
@@ -116,17 +130,29 @@ impl<'py> QueryArrays<'py> {
 /// (a cancel is seen between chunks).
 pub fn eval_queries<'py>(py: Python<'py>, q: &Queries, threads: Option<usize>, f: impl Fn(DVec3, f64) -> [f32; 3] + Sync) -> PyResult<Bound<'py, PyArray2<f32>>> {
     let n = q.n;
+    // Checked as they are sampled (one pass over the data, not two); the
+    // first bad row is reported.
+    let first_bad = std::sync::atomic::AtomicUsize::new(usize::MAX);
     let out = run(py, threads, |w| {
         let mut out = vec![[0.0f32; 3]; n];
         out.par_chunks_mut(4096).enumerate().for_each(|(c, chunk)| {
             w.check();
             for (k, o) in chunk.iter_mut().enumerate() {
-                let (d, s) = q.get(c * 4096 + k);
+                let i = c * 4096 + k;
+                if q.is_bad(i) {
+                    first_bad.fetch_min(i, std::sync::atomic::Ordering::Relaxed);
+                    continue;
+                }
+                let (d, s) = q.get(i);
                 *o = f(d.normalize(), s);
             }
         });
         out
     })?;
+    let bad = first_bad.into_inner();
+    if bad != usize::MAX {
+        return Err(q.error(bad));
+    }
     let flat: Vec<f32> = out.into_flattened();
     Ok(PyArray2::from_owned_array(py, Array2::from_shape_vec((n, 3), flat).expect("n × 3")))
 }
@@ -235,7 +261,7 @@ impl PyMap {
     #[pyo3(signature = (dirs, shininess, *, threads=None))]
     fn sample<'py>(&self, py: Python<'py>, dirs: &Bound<'py, PyAny>, shininess: &Bound<'py, PyAny>, threads: Option<usize>) -> PyResult<Bound<'py, PyArray2<f32>>> {
         let qa = QueryArrays::new(dirs, shininess)?;
-        let q = qa.queries()?;
+        let q = qa.queries();
         let map = &self.map;
         eval_queries(py, &q, threads, |d, s| map.sample(d, s))
     }
@@ -586,7 +612,8 @@ pub fn exact<'py>(
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let qa = QueryArrays::new(dirs, shininess)?;
-    let q = qa.queries()?;
+    let q = qa.queries();
+    q.check()?;
     let src = arrays::source(py, Some(source), "source", projection, max_pixels)?;
     let n = q.n;
     let out = run(py, threads, |w| {

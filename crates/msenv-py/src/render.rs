@@ -462,15 +462,24 @@ pub fn compare<'py>(
     let mask = match mask.filter(|m| !m.is_none()) {
         None => None,
         Some(m) => {
-            let im = if let Some(p) = arrays::path_of(m).filter(|_| m.cast::<PyUntypedArray>().is_err()) {
-                run(py, None, |_| msenv_io::load::load_image(&p, 1 << 28))?.map_err(io_err)?
+            let (w, h, first): (usize, usize, Vec<f32>) = if let Some(p) = arrays::path_of(m).filter(|_| m.cast::<PyUntypedArray>().is_err()) {
+                let im = run(py, None, |_| msenv_io::load::load_image(&p, 1 << 28))?.map_err(io_err)?;
+                (im.width, im.height, im.data.iter().map(|c| c[0]).collect())
             } else {
-                arrays::image(&py.import("numpy")?.call_method1("asarray", (m, py.import("numpy")?.getattr("float32")?))?, "mask", false)?
+                let np = py.import("numpy")?;
+                let a = arrays::floats(&np.call_method1("asarray", (m, np.getattr("float32")?))?, "mask")?;
+                let sh = a.shape();
+                if !(sh.len() == 2 || sh.len() == 3) {
+                    return Err(value_err(format!("mask: shape {sh:?}, expected (H, W) or (H, W, C)")));
+                }
+                let c = if sh.len() == 3 { sh[2] } else { 1 };
+                let v = a.to_f32();
+                (sh[1], sh[0], v.iter().step_by(c.max(1)).copied().collect())
             };
-            if (im.width, im.height) != (wa, ha) {
-                return Err(value_err(format!("mask: is {}×{}, images are {wa}×{ha}", im.width, im.height)));
+            if (w, h) != (wa, ha) {
+                return Err(value_err(format!("mask: is {w}×{h}, images are {wa}×{ha}")));
             }
-            Some(im.data.iter().map(|c| c[0] > 0.5).collect::<Vec<bool>>())
+            Some(first.iter().map(|&v| v > 0.5).collect::<Vec<bool>>())
         }
     };
     let c = run(py, None, |_| crate::compare::compare_8bit(wa, ha, a8, b8, mask))?;
