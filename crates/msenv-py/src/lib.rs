@@ -2,6 +2,9 @@
 //! public package is `python/msenv/__init__.py`, which re-exports these.
 //! Every long call releases the GIL, runs on all cores (or `threads=`) and
 //! can be interrupted with Ctrl-C (`run::run`); no panic reaches Python.
+//! Built with the `python` feature (maturin turns it on); without it the
+//! crate is empty, so `cargo test --workspace` needs no Python.
+#![cfg(feature = "python")]
 
 mod arrays;
 mod compare;
