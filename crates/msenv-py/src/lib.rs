@@ -18,24 +18,18 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
 
-/// read_image(path, *, max_pixels=134217728) -> (H, W, 3) float32
-/// --
-///
 /// Decodes an image file (.hdr, .exr, .png, .jpg) to linear RGB, as msenv
 /// reads an environment: PNG/JPEG are sRGB-decoded, and a header claiming
 /// more than `max_pixels` is refused before anything is allocated. Raises
 /// OSError naming the file (missing, empty, truncated, not an image, DWAA/
 /// DWAB EXR, …).
 #[pyfunction]
-#[pyo3(signature = (path, *, max_pixels=msenv_io::load::DEFAULT_MAX_PIXELS))]
+#[pyo3(signature = (path, *, max_pixels=134217728))]
 fn read_image<'py>(py: Python<'py>, path: PathBuf, max_pixels: u64) -> PyResult<Bound<'py, numpy::PyArrayDyn<f32>>> {
     let im = run(py, None, |_| msenv_io::load::load_image(&path, max_pixels))?.map_err(io_err)?;
     Ok(arrays::image_array(py, &im))
 }
 
-/// read_environment(source, *, projection=None, max_pixels=134217728) -> array
-/// --
-///
 /// Reads an environment as `msenv bake` does: a lat-long panorama (2:1) →
 /// (H, W, 3); a cube cross (4:3 or 3:4) or six face files (+X -X +Y -Y +Z
 /// -Z, a list of paths) → (6, n, n, 3) faces in Vulkan order and
@@ -45,15 +39,12 @@ fn read_image<'py>(py: Python<'py>, path: PathBuf, max_pixels: u64) -> PyResult<
 /// files (the same messages as the CLI), ValueError for a shape that fits
 /// no layout.
 #[pyfunction]
-#[pyo3(signature = (source, *, projection=None, max_pixels=msenv_io::load::DEFAULT_MAX_PIXELS))]
+#[pyo3(signature = (source, *, projection=None, max_pixels=134217728))]
 fn read_environment<'py>(py: Python<'py>, source: &Bound<'py, PyAny>, projection: Option<&str>, max_pixels: u64) -> PyResult<Bound<'py, numpy::PyArrayDyn<f32>>> {
     let s = arrays::source(py, Some(source), "source", projection, max_pixels)?;
     Ok(arrays::env_array(py, &s.env))
 }
 
-/// write_image(path, image, *, exposure=1.0)
-/// --
-///
 /// Writes an (H, W, 3) float image: .exr (linear, 32-bit float), .hdr
 /// (Radiance), or .png (8-bit: `exposure` × radiance through the sRGB
 /// curve, as msenv's display PNGs). Written atomically (temporary file,
@@ -68,9 +59,6 @@ fn write_image(py: Python<'_>, path: PathBuf, image: &Bound<'_, PyAny>, exposure
     run(py, None, |_| arrays::write(&path, &im, exposure))?
 }
 
-/// auto_exposure(source, *, projection=None) -> float
-/// --
-///
 /// The display exposure msenv chooses for an environment (its log-average
 /// luminance mapped to 0.18), as `render` uses when the scene gives none.
 #[pyfunction]
@@ -80,9 +68,6 @@ fn auto_exposure(py: Python<'_>, source: &Bound<'_, PyAny>, projection: Option<&
     Ok(msenv_core::metrics::auto_exposure(&s.env))
 }
 
-/// latlong_dirs(width, height) -> (height, width, 3) float64
-/// --
-///
 /// The unit direction of every texel centre of a width×height lat-long
 /// image (README convention: +Y up, the centre looks towards −Z): feed it
 /// to Map.sample to unwrap a map into a panorama.
@@ -101,9 +86,6 @@ fn latlong_dirs(py: Python<'_>, width: usize, height: usize) -> PyResult<Bound<'
     Ok(numpy::PyArrayDyn::from_owned_array(py, a))
 }
 
-/// load_mesh(path) -> dict
-/// --
-///
 /// Reads a mesh file (.obj, .gltf, .glb) as the scene loader does (normals
 /// computed or repaired, with warnings): {'positions': (V, 3) float32,
 /// 'normals': (V, 3) float32, 'uvs': (V, 2) float32 or None, 'indices':

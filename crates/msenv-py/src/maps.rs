@@ -380,9 +380,6 @@ fn outputs(out: &Path, layouts: Layouts) -> (Option<PathBuf>, Option<PathBuf>) {
     }
 }
 
-/// bake(source=None, *, layout='both', size=None, cube_size=None, volume_size=None, levels=None, shininess_max=None, quality='default', format='rgba16f', eval='auto', device='cpu', radius='log', rho_min=0.15, projection=None, max_pixels=134217728, out=None, dump=None, threads=None)
-/// --
-///
 /// Prefilters an environment into multi-scale map(s), as `msenv bake` does
 /// (the same options, defaults and bytes).
 ///
@@ -423,7 +420,7 @@ fn outputs(out: &Path, layouts: Layouts) -> (Option<PathBuf>, Option<PathBuf>) {
 /// Raises ValueError for bad options (naming them), OSError for files.
 /// The GIL is released; Ctrl-C interrupts the bake (KeyboardInterrupt).
 #[pyfunction]
-#[pyo3(signature = (source=None, *, layout="both", size=None, cube_size=None, volume_size=None, levels=None, shininess_max=None, quality="default", format="rgba16f", eval="auto", device="cpu", radius="log", rho_min=msenv::defaults::VOLUME_RHO_MIN, projection=None, max_pixels=msenv_io::load::DEFAULT_MAX_PIXELS, out=None, dump=None, threads=None))]
+#[pyo3(signature = (source=None, *, layout="both", size=None, cube_size=None, volume_size=None, levels=None, shininess_max=None, quality="default", format="rgba16f", eval="auto", device="cpu", radius="log", rho_min=0.15, projection=None, max_pixels=134217728, out=None, dump=None, threads=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn bake<'py>(
     py: Python<'py>,
@@ -534,9 +531,6 @@ pub fn bake<'py>(
     }
 }
 
-/// open(path, *, s_max=None, ratio=None) -> Map
-/// --
-///
 /// Reads a .ktx2 map. Files msenv wrote carry their shininess mapping in
 /// their "msenv" metadata. A cube map another tool wrote (libktx,
 /// glTF-IBL-Sampler, …) has none: give the schedule its levels follow,
@@ -592,16 +586,13 @@ pub fn open_map(py: Python<'_>, path: PathBuf, s_max: Option<f64>, ratio: Option
     Ok(PyMap { map: Map::Cube(CubeChain { size: k.width as usize, map: lm, levels }), meta, format, bytes: None })
 }
 
-/// exact(source, dirs, shininess, *, projection=None, max_pixels=134217728, threads=None) -> (N, 3) float64
-/// --
-///
 /// The exact reference S(d, s) = (s+1)/(2π) Σ_j L_j ΔΩ_j max(0, d·ω_j)^s
 /// over every texel of `source` (a path, six face paths, or an array, as
 /// for bake), in f64, nothing truncated: what `msenv probe --exact`
 /// prints. `dirs` (N, 3) (normalised for you), `shininess` (N,) or one
 /// number ≥ 0. All cores, GIL released, Ctrl-C interrupts.
 #[pyfunction]
-#[pyo3(signature = (source, dirs, shininess, *, projection=None, max_pixels=msenv_io::load::DEFAULT_MAX_PIXELS, threads=None))]
+#[pyo3(signature = (source, dirs, shininess, *, projection=None, max_pixels=134217728, threads=None))]
 pub fn exact<'py>(
     py: Python<'py>,
     source: &Bound<'py, PyAny>,

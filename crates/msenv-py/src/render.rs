@@ -298,9 +298,6 @@ fn with_gbuffer<'py>(py: Python<'py>, im: &Image, g: Option<GBuffer>) -> PyResul
     })
 }
 
-/// render(scene, *, layout='volume', eval='auto', samples=4, model='prefiltered', width=None, height=None, exposure=None, gbuffer=False, threads=None)
-/// --
-///
 /// Renders a scene with the fast path on the CPU, exactly as
 /// `msenv render --device cpu` does (the same pixels).
 ///
@@ -371,9 +368,6 @@ pub fn render(
     with_gbuffer(py, &img, g)
 }
 
-/// reference(scene, *, model='exact', width=None, height=None, gbuffer=False, threads=None)
-/// --
-///
 /// The brute-force reference image of a scene, as `msenv reference` renders
 /// it: every G-buffer pixel integrated over every texel of the panorama in
 /// f64. `model`: 'exact' (the prefilterable model integrated exactly: it
@@ -427,9 +421,6 @@ fn display(py: Python<'_>, o: &Bound<'_, PyAny>, name: &str, exposure: f64) -> P
     Ok((im.width, im.height, msenv_core::metrics::to_rgb8_pixels(&im.data, exposure)))
 }
 
-/// compare(a, b, *, mask=None, exposure=1.0, heatmap=None, heat_scale=8.0) -> dict
-/// --
-///
 /// How far apart two images are, as `msenv compare A B --json` reports it:
 /// {'pixels', 'mean_8bit', 'p99_8bit', 'p999_8bit', 'max_8bit' (per
 /// channel), 'psnr_db' (a number or 'inf'), 'flip_mean'}. `a` (test) and

@@ -197,7 +197,8 @@ def test_a_second_python_thread_runs_during_a_bake():
     t.start()
     time.sleep(0.05)
     t0 = time.perf_counter()
-    msenv.bake(env, layout="volume", size=48, eval="texel")
+    while time.perf_counter() - t0 < 0.5:  # bakes for at least half a second
+        msenv.bake(env, layout="volume", size=48, eval="texel")
     t1 = time.perf_counter()
     stop.set()
     t.join()
@@ -286,3 +287,12 @@ def test_help_explains_every_bake_argument():
     for f in (msenv.exact, msenv.render, msenv.reference, msenv.compare, msenv.open, msenv.read_image,
               msenv.read_environment, msenv.write_image, msenv.Map.sample, msenv.Map.save):
         assert f.__doc__ and len(f.__doc__) > 80, f
+
+
+def test_keyword_defaults_are_the_measured_defaults():
+    import inspect
+
+    sig = inspect.signature(msenv.bake).parameters
+    assert sig["rho_min"].default == msenv.DEFAULTS["volume_rho_min"]
+    assert sig["max_pixels"].default == msenv.DEFAULTS["max_pixels"]
+    assert sig["layout"].default == "both" and sig["format"].default == "rgba16f" and sig["quality"].default == "default"
