@@ -8,6 +8,7 @@
 
 mod arrays;
 mod compare;
+mod dump;
 mod maps;
 mod render;
 mod run;

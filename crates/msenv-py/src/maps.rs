@@ -412,8 +412,9 @@ fn outputs(out: &Path, layouts: Layouts) -> (Option<PathBuf>, Option<PathBuf>) {
 ///   max_pixels: refuse files whose header claims more pixels (2**27).
 ///   out: also write the file(s) as `msenv bake -o OUT` names them
 ///     (OUT.cube.ktx2 and OUT.volume.ktx2 for layout='both').
-///   dump: not supported from Python yet (use msenv.sample_latlong or the
-///     msenv CLI's --dump); must be None.
+///   dump: a directory: also write every level as EXR and a contact sheet
+///     PNG there (the source and its pyramid, the cube levels, the volume at
+///     the same shininess values), as `msenv bake --dump DIR` does.
 ///   threads: worker threads (default: all cores).
 ///
 /// Returns a Map, or for layout='both' a Maps(cube, volume) named tuple.
@@ -443,9 +444,10 @@ pub fn bake<'py>(
     dump: Option<&Bound<'py, PyAny>>,
     threads: Option<usize>,
 ) -> PyResult<Py<PyAny>> {
-    if dump.is_some_and(|d| !d.is_none()) {
-        return Err(value_err("dump: not supported from Python yet; use the msenv CLI's `bake --dump DIR`"));
-    }
+    let dump = match dump.filter(|d| !d.is_none()) {
+        Some(d) => Some(arrays::path_of(d).ok_or_else(|| value_err("dump: a directory path"))?),
+        None => None,
+    };
     let layouts = layouts_of(layout)?;
     let device = match device {
         "cpu" => Device::Cpu,
@@ -493,7 +495,12 @@ pub fn bake<'py>(
             Some(b) => Engine::Gpu(b, &ll),
             None => Engine::Cpu(&filter),
         };
-        bake_maps(&engine, filter.energy_dropped, &plan, &src.source, src.file_size, &crate::run::WatchBars(w))
+        let baked = bake_maps(&engine, filter.energy_dropped, &plan, &src.source, src.file_size, &crate::run::WatchBars(w))?;
+        if let Some(dir) = &dump {
+            let (c, v) = (baked.cube.as_ref().map(|c| &c.chain), baked.volume.as_ref().map(|v| &v.volume));
+            crate::dump::dump(dir, &src.env, &filter, c, v)?;
+        }
+        Ok(baked)
     })?
     .map_err(err)?;
     let meta_of = |bytes: &[u8]| -> PyResult<MapMeta> {

@@ -20,7 +20,12 @@ def cli(msenv_bin, *args, cwd=None):
 def test_bake_is_byte_identical_to_the_cli(msenv_bin, data, tmp_path):
     pano = data / "env" / "sunset.hdr"
     cli(msenv_bin, "bake", pano, *SMALL, "-o", tmp_path / "cli")
-    maps = msenv.bake(pano, cube_size=64, volume_size=32, levels=6, out=tmp_path / "out")
+    cli(msenv_bin, "bake", pano, *SMALL, "-o", tmp_path / "cli2", "--dump", tmp_path / "dump_cli")
+    maps = msenv.bake(pano, cube_size=64, volume_size=32, levels=6, out=tmp_path / "out", dump=tmp_path / "dump_py")
+    names = sorted(p.name for p in (tmp_path / "dump_cli").iterdir())
+    assert names == sorted(p.name for p in (tmp_path / "dump_py").iterdir()) and "contact_sheet.png" in names
+    for n in names:
+        assert (tmp_path / "dump_py" / n).read_bytes() == (tmp_path / "dump_cli" / n).read_bytes(), n
     for m in maps:
         want = (tmp_path / f"cli.{m.layout}.ktx2").read_bytes()
         m.save(tmp_path / f"py.{m.layout}.ktx2")

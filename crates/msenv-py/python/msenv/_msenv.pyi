@@ -60,7 +60,7 @@ def bake(
     volume_size: Optional[int] = None, levels: Optional[int] = None, shininess_max: Optional[float] = None,
     quality: Quality = "default", format: Format = "rgba16f", eval: Eval = "auto", device: Literal["cpu", "gpu"] = "cpu",
     radius: Literal["log", "sqrt"] = "log", rho_min: float = 0.15, projection: Optional[Projection] = None,
-    max_pixels: int = 134217728, out: Optional[PathLike] = None, dump: None = None, threads: Optional[int] = None,
+    max_pixels: int = 134217728, out: Optional[PathLike] = None, dump: Optional[PathLike] = None, threads: Optional[int] = None,
 ) -> Maps: ...
 @overload
 def bake(
@@ -68,7 +68,7 @@ def bake(
     volume_size: Optional[int] = None, levels: Optional[int] = None, shininess_max: Optional[float] = None,
     quality: Quality = "default", format: Format = "rgba16f", eval: Eval = "auto", device: Literal["cpu", "gpu"] = "cpu",
     radius: Literal["log", "sqrt"] = "log", rho_min: float = 0.15, projection: Optional[Projection] = None,
-    max_pixels: int = 134217728, out: Optional[PathLike] = None, dump: None = None, threads: Optional[int] = None,
+    max_pixels: int = 134217728, out: Optional[PathLike] = None, dump: Optional[PathLike] = None, threads: Optional[int] = None,
 ) -> Map: ...
 def open(path: PathLike, *, s_max: Optional[float] = None, ratio: Optional[float] = None) -> Map: ...
 def exact(
