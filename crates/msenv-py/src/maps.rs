@@ -348,21 +348,33 @@ pub fn layouts_of(s: &str) -> PyResult<Layouts> {
     }
 }
 
-/// The PyMap of a baked layout: texels quantised as the file holds them.
-fn baked_map(map: Map, bytes: Vec<u8>, meta: MapMeta, format: Format) -> PyMap {
+/// The PyMap of a baked layout, its texels replaced by what its file holds
+/// (decoded from the KTX2 bytes, in parallel, into the bake's own buffers:
+/// `msenv::map::read` of the file gives the same values).
+fn baked_map(map: Map, bytes: Vec<u8>, format: Format) -> Result<PyMap, String> {
+    let k = msenv_io::ktx2::Ktx2::parse(&bytes)?;
+    let meta = k.meta().ok_or("a bake without metadata")??;
+    let tb = format.texel_bytes();
+    let decode = |dst: &mut Vec<[f32; 3]>, src: &[u8]| -> Result<(), String> {
+        if src.len() != dst.len() * tb {
+            return Err(format!("level of {} bytes for {} texels", src.len(), dst.len()));
+        }
+        dst.par_iter_mut().zip(src.par_chunks_exact(tb)).for_each(|(t, b)| *t = format.decode(b));
+        Ok(())
+    };
     let map = match map {
         Map::Cube(mut c) => {
-            for l in &mut c.levels {
-                l.par_iter_mut().for_each(|t| *t = format.round_trip(*t));
+            for (dst, src) in c.levels.iter_mut().zip(&k.levels) {
+                decode(dst, src)?;
             }
             Map::Cube(c)
         }
         Map::Volume(mut v) => {
-            v.data.par_iter_mut().for_each(|t| *t = format.round_trip(*t));
+            decode(&mut v.data, &k.levels[0])?;
             Map::Volume(v)
         }
     };
-    PyMap { map, meta, format, bytes: Some(bytes) }
+    Ok(PyMap { map, meta, format, bytes: Some(bytes) })
 }
 
 /// Output names as `msenv bake -o` makes them.
@@ -503,17 +515,14 @@ pub fn bake<'py>(
         Ok(baked)
     })?
     .map_err(err)?;
-    let meta_of = |bytes: &[u8]| -> PyResult<MapMeta> {
-        msenv_io::ktx2::Ktx2::parse(bytes).ok().and_then(|k| k.meta()).and_then(|m| m.ok()).ok_or_else(|| value_err("internal: a bake without metadata"))
-    };
     let f = plan.format;
     let cube = match baked.cube {
         Some(c) => {
             if let Some(p) = &cube_out {
                 run(py, None, |_| msenv_io::save::atomic_write(p, &c.bytes))?.map_err(io_err)?;
             }
-            let meta = meta_of(&c.bytes)?;
-            Some(Py::new(py, run(py, threads, |_| baked_map(Map::Cube(c.chain), c.bytes, meta, f))?)?)
+            let m = run(py, threads, |_| baked_map(Map::Cube(c.chain), c.bytes, f))?.map_err(|e| value_err(format!("internal: {e}")))?;
+            Some(Py::new(py, m)?)
         }
         None => None,
     };
@@ -522,8 +531,8 @@ pub fn bake<'py>(
             if let Some(p) = &vol_out {
                 run(py, None, |_| msenv_io::save::atomic_write(p, &v.bytes))?.map_err(io_err)?;
             }
-            let meta = meta_of(&v.bytes)?;
-            Some(Py::new(py, run(py, threads, |_| baked_map(Map::Volume(v.volume), v.bytes, meta, f))?)?)
+            let m = run(py, threads, |_| baked_map(Map::Volume(v.volume), v.bytes, f))?.map_err(|e| value_err(format!("internal: {e}")))?;
+            Some(Py::new(py, m)?)
         }
         None => None,
     };
