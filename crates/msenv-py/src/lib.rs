@@ -7,8 +7,6 @@
 #![cfg(feature = "python")]
 
 mod arrays;
-mod compare;
-mod dump;
 mod maps;
 mod render;
 mod run;

@@ -510,7 +510,7 @@ pub fn bake<'py>(
         let baked = bake_maps(&engine, filter.energy_dropped, &plan, &src.source, src.file_size, &crate::run::WatchBars(w))?;
         if let Some(dir) = &dump {
             let (c, v) = (baked.cube.as_ref().map(|c| &c.chain), baked.volume.as_ref().map(|v| &v.volume));
-            crate::dump::dump(dir, &src.env, &filter, c, v)?;
+            msenv::dump::dump(dir, &src.env, &filter, c, v)?;
         }
         Ok(baked)
     })?

@@ -473,7 +473,7 @@ pub fn compare<'py>(
             Some(first.iter().map(|&v| v > 0.5).collect::<Vec<bool>>())
         }
     };
-    let c = run(py, None, |_| crate::compare::compare_8bit(wa, ha, a8, b8, mask))?;
+    let c = run(py, None, |_| msenv::compare::compare_8bit(wa, ha, a8, b8, mask))?;
     let d = PyDict::new(py);
     let diff = &c.diff;
     d.set_item("pixels", diff.pixels)?;
@@ -488,7 +488,7 @@ pub fn compare<'py>(
     }
     d.set_item("flip_mean", c.flip_mean)?;
     if let Some(h) = heatmap.filter(|h| !h.is_none()) {
-        let rgb = crate::compare::heatmap(&c, heat_scale);
+        let rgb = msenv::compare::heatmap(&c, heat_scale);
         if h.extract::<bool>().ok() == Some(true) {
             let a = numpy::PyArray1::from_vec(py, rgb).reshape([ha, wa, 3])?;
             d.set_item("heatmap", a)?;

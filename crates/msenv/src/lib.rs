@@ -6,7 +6,9 @@
 //! `msenv_io`, the GPU in `msenv_gpu`.
 
 pub mod bake;
+pub mod compare;
 pub mod defaults;
+pub mod dump;
 pub mod error;
 pub mod map;
 pub mod plan;

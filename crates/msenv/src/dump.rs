@@ -1,7 +1,6 @@
-//! `bake(dump=DIR)`: every level as EXR and the contact sheet PNG, as
-//! `msenv bake --dump DIR` writes them (the same files). The CLI's
-//! `bake::dump` is in the msenv-cli crate; it belongs in the library
-//! (`msenv::dump`), where both would call it.
+//! A bake's levels as pictures: every pyramid level, cube level and volume
+//! shell as EXR, and a contact sheet PNG (the paper's Figure 1) — what
+//! `msenv bake --dump DIR` and the Python `bake(dump=DIR)` write.
 
 use msenv_core::dir;
 use msenv_core::env::Environment;
@@ -24,7 +23,7 @@ fn unwrap(w: usize, h: usize, f: impl Fn(msenv_core::DVec3) -> [f32; 3] + Sync) 
 /// Row 1 the source and its pyramid, row 2 the cube levels, row 3 the
 /// volume at the same shininess values, all unwrapped to lat-long at one
 /// exposure; every level also as EXR.
-pub fn dump(dir: &Path, env: &Environment, filter: &Filter, cube: Option<&CubeChain>, vol: Option<&Volume>) -> msenv_io::Result<()> {
+pub fn dump(dir: &Path, env: &Environment, filter: &Filter, cube: Option<&CubeChain>, vol: Option<&Volume>) -> crate::Result<()> {
     let exposure = msenv_core::metrics::auto_exposure(env);
     let ll = env.to_latlong();
     msenv_io::save::write_exr(&dir.join("source.exr"), &ll)?;
@@ -77,5 +76,5 @@ pub fn dump(dir: &Path, env: &Environment, filter: &Filter, cube: Option<&CubeCh
             }
         }
     }
-    msenv_io::save::write_png_rgb8(&dir.join("contact_sheet.png"), sw, sh, &sheet)
+    Ok(msenv_io::save::write_png_rgb8(&dir.join("contact_sheet.png"), sw, sh, &sheet)?)
 }
