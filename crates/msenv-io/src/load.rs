@@ -145,22 +145,26 @@ fn load_faces(paths: &[PathBuf], opts: &LoadOptions) -> Result<Loaded> {
 /// with `−Z` below `−Y`, turned 180°. With Vulkan face orientation the
 /// unfolded faces meet without flips.
 fn cross_to_faces(path: &Path, im: &Image, proj: Projection) -> Result<CubeFaces> {
-    let (n, cells): (usize, [(usize, usize, bool); 6]) = match proj {
-        Projection::HCross => {
-            if 3 * im.width != 4 * im.height {
-                return Err(Error::file(path, format!("is {}×{}: a horizontal cross is 4:3", im.width, im.height)));
-            }
-            (im.width / 4, msenv_core::image::HCROSS_CELLS.map(|(x, y)| (x, y, false)))
+    cross_faces(im, proj == Projection::HCross).map_err(|m| Error::file(path, m))
+}
+
+/// A cube cross cut into its six faces (horizontal 4:3 or vertical 3:4, the
+/// layouts above), for images from files and from memory alike; the error
+/// says what is wrong with the shape.
+pub fn cross_faces(im: &Image, horizontal: bool) -> std::result::Result<CubeFaces, String> {
+    let (n, cells): (usize, [(usize, usize, bool); 6]) = if horizontal {
+        if 3 * im.width != 4 * im.height {
+            return Err(format!("is {}×{}: a horizontal cross is 4:3", im.width, im.height));
         }
-        _ => {
-            if 4 * im.width != 3 * im.height {
-                return Err(Error::file(path, format!("is {}×{}: a vertical cross is 3:4", im.width, im.height)));
-            }
-            (im.width / 3, [(2, 1, false), (0, 1, false), (1, 0, false), (1, 2, false), (1, 1, false), (1, 3, true)])
+        (im.width / 4, msenv_core::image::HCROSS_CELLS.map(|(x, y)| (x, y, false)))
+    } else {
+        if 4 * im.width != 3 * im.height {
+            return Err(format!("is {}×{}: a vertical cross is 3:4", im.width, im.height));
         }
+        (im.width / 3, [(2, 1, false), (0, 1, false), (1, 0, false), (1, 2, false), (1, 1, false), (1, 3, true)])
     };
     if n == 0 {
-        return Err(Error::file(path, "is too small for a cube cross"));
+        return Err("is too small for a cube cross".into());
     }
     let mut cube = CubeFaces::new(n);
     for (f, &(cx, cy, rotated)) in cells.iter().enumerate() {

@@ -247,34 +247,9 @@ pub fn source(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str, projec
     Ok(Source { env, source: "array".into(), file_size: (w, h), paths: vec![] })
 }
 
-/// A cross image cut into faces, as msenv-io cuts a cross file (its
-/// `cross_to_faces` is private; this should move there as a public function).
+/// A cross image cut into faces, as msenv-io cuts a cross file.
 fn cross_to_faces(name: &str, im: &Image, horizontal: bool) -> PyResult<CubeFaces> {
-    let (n, cells): (usize, [(usize, usize, bool); 6]) = if horizontal {
-        if 3 * im.width != 4 * im.height {
-            return Err(value_err(format!("{name}: is {}×{}: a horizontal cross is 4:3", im.width, im.height)));
-        }
-        (im.width / 4, msenv_core::image::HCROSS_CELLS.map(|(x, y)| (x, y, false)))
-    } else {
-        if 4 * im.width != 3 * im.height {
-            return Err(value_err(format!("{name}: is {}×{}: a vertical cross is 3:4", im.width, im.height)));
-        }
-        (im.width / 3, [(2, 1, false), (0, 1, false), (1, 0, false), (1, 2, false), (1, 1, false), (1, 3, true)])
-    };
-    if n == 0 {
-        return Err(value_err(format!("{name}: is too small for a cube cross")));
-    }
-    let mut cube = CubeFaces::new(n);
-    for (f, &(cx, cy, rotated)) in cells.iter().enumerate() {
-        let face = cube.face_mut(f);
-        for j in 0..n {
-            for i in 0..n {
-                let (si, sj) = if rotated { (n - 1 - i, n - 1 - j) } else { (i, j) };
-                face[j * n + i] = im.get(cx * n + si, cy * n + sj);
-            }
-        }
-    }
-    Ok(cube)
+    msenv_io::load::cross_faces(im, horizontal).map_err(|m| value_err(format!("{name}: {m}")))
 }
 
 /// The environment as an array: (H, W, 3) lat-long or (6, n, n, 3) faces.
