@@ -16,6 +16,7 @@ pub mod dir;
 pub mod dome;
 pub mod env;
 pub mod filter;
+pub mod ibl;
 pub mod image;
 pub mod layout;
 pub mod lobe;

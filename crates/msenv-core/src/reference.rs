@@ -5,11 +5,13 @@
 //! S(d, s) = (s+1)/(2π) Σⱼ Lⱼ ΔΩⱼ max(0, d·ωⱼ)^s
 //! ```
 //!
-//! accumulated in f64, nothing truncated, no pyramid. Rows whose every texel
+//! accumulated in f64, nothing truncated, no pyramid — and the same sum for
+//! any other kernel (`eval_kernel`: GGX, Charlie, Lambert). Rows whose every texel
 //! has `d·ω ≤ 0` contribute exactly zero and are skipped; nothing else is.
 
 use crate::dir;
 use crate::env::Environment;
+use crate::filter::Kernel;
 use crate::lobe;
 use crate::progress::Progress;
 use glam::DVec3;
@@ -49,6 +51,18 @@ impl<'a> ExactReference<'a> {
 
     /// `S(d, s)`, exactly; `d` need not be unit.
     pub fn eval(&self, d: DVec3, s: f64) -> [f64; 3] {
+        let k = lobe::normalization(s);
+        self.sum(d, |x| x.powf(s)).map(|v| v * k)
+    }
+
+    /// `P(d) = Σⱼ Lⱼ ΔΩⱼ K(d·ωⱼ)` for any kernel (its normalised
+    /// `Kernel::kernel`, every texel above the horizon, nothing truncated).
+    pub fn eval_kernel(&self, d: DVec3, kernel: &Kernel) -> [f64; 3] {
+        self.sum(d, |x| kernel.kernel(x))
+    }
+
+    /// `Σⱼ Lⱼ ΔΩⱼ w(d·ωⱼ)` over the texels with `d·ωⱼ > 0`.
+    fn sum(&self, d: DVec3, weight: impl Fn(f64) -> f64) -> [f64; 3] {
         let d = d.normalize();
         let mut acc = [0.0f64; 3];
         match &self.inner {
@@ -68,7 +82,7 @@ impl<'a> ExactReference<'a> {
                     for (l, &(cp, sp)) in row.iter().zip(cols) {
                         let x = a + bc * cp + bs * sp;
                         if x > 0.0 {
-                            let w = x.powf(s);
+                            let w = weight(x);
                             racc[0] += w * l[0] as f64;
                             racc[1] += w * l[1] as f64;
                             racc[2] += w * l[2] as f64;
@@ -83,7 +97,7 @@ impl<'a> ExactReference<'a> {
                 for (w, l) in t {
                     let x = d.dot(*w);
                     if x > 0.0 {
-                        let p = x.powf(s);
+                        let p = weight(x);
                         for c in 0..3 {
                             acc[c] += p * l[c];
                         }
@@ -91,8 +105,7 @@ impl<'a> ExactReference<'a> {
                 }
             }
         }
-        let k = lobe::normalization(s);
-        acc.map(|v| v * k)
+        acc
     }
 
     /// Many queries `(d, s)`, all cores.

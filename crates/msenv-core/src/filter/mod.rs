@@ -26,11 +26,13 @@ use crate::pyramid::Pyramid;
 use glam::DVec3;
 use std::f64::consts::PI;
 
+mod kernel;
 mod rows;
 mod texel;
 
+pub use kernel::{Kernel, RING_TEXELS_PER_K};
 pub use rows::LatLongMap;
-pub use texel::eval_level;
+pub use texel::{eval_level, level_sums, normalise, Window};
 
 /// How hard the filter works; the defaults come from measurement
 /// (docs/PERFORMANCE.md).
@@ -71,7 +73,13 @@ impl Quality {
 /// (finest first): the coarsest whose row spacing π/H is at most
 /// σ(s)/k, k = `texels_per_sigma` — the lobe spans at least k texels.
 pub fn level_for(heights: impl IntoIterator<Item = usize>, texels_per_sigma: f64, s: f64) -> usize {
-    let h_max = lobe::sigma(s) / texels_per_sigma;
+    level_for_sigma(heights, texels_per_sigma, lobe::sigma(s))
+}
+
+/// The pyramid level read for a lobe of angular width `sigma`
+/// ([`Kernel::sigma`]): the coarsest whose row spacing is at most σ/k.
+pub fn level_for_sigma(heights: impl IntoIterator<Item = usize>, texels_per_sigma: f64, sigma: f64) -> usize {
+    let h_max = sigma / texels_per_sigma;
     let mut best = 0;
     for (i, h) in heights.into_iter().enumerate() {
         if PI / h as f64 <= h_max {
@@ -138,5 +146,51 @@ impl Filter {
         let x_min = lobe::truncation_cos(s, self.energy_dropped);
         eval_level(level, d.normalize(), s, x_min)
     }
-}
 
+    /// `P(d) = ∫ L(ω) K(d·ω) dω` for any [`Kernel`] (Phong's is `S(d, s)`,
+    /// and gives the same bits as [`Filter::eval`]); `d` need not be unit.
+    ///
+    /// A kernel without a long tail is read from one level over its
+    /// truncation cap. GGX is read whole (no truncation) as a disk at the
+    /// level its width asks for and rings of doubling radius at ever
+    /// coarser levels ([`Kernel::ring_texels`]), the levels' shares a soft
+    /// partition of the kernel ([`Window`]: linear ramps in `1 − d·ω`, so
+    /// a coarse texel straddling a ring's edge is weighted smoothly, not
+    /// counted whole or dropped); the weights of every ring are summed
+    /// before the one normalisation, so a constant environment stays exact.
+    pub fn eval_kernel(&self, d: DVec3, kernel: &Kernel) -> [f32; 3] {
+        let d = d.normalize();
+        let levels = &self.pyramid.levels;
+        let k = self.params.texels_per_sigma;
+        let x_min = kernel.truncation_cos(self.energy_dropped);
+        let l0 = level_for_sigma(levels.iter().map(|l| l.height), k, kernel.sigma());
+        let Some(reach) = kernel.ring_texels(k) else {
+            return texel::normalise(&levels[l0], d, level_sums(&levels[l0], d, kernel, x_min, &Window::WHOLE));
+        };
+        // Level l reads out to T_l = reach·π/H_l; its share falls to 0 over
+        // [T_l/2, T_l], where the next (twice coarser) level's rises to 1.
+        let theta_c = x_min.clamp(-1.0, 1.0).acos();
+        let broad_h = kernel::BROAD_SIGMA / k;
+        let q_of = |theta: f64| 1.0 - theta.min(PI).cos();
+        let mut acc = [0.0f64; 4];
+        let mut rise = None;
+        for (l, level) in levels.iter().enumerate().skip(l0) {
+            let t = reach * PI / level.height as f64;
+            // Rings stop coarsening at the level a broad lobe reads
+            // (`kernel::BROAD_SIGMA`): coarser texels straddle the horizon's
+            // kink in the weight.
+            let coarsest = l + 1 == levels.len() || PI / levels[l + 1].height as f64 > broad_h;
+            let last = coarsest || 0.5 * t >= theta_c;
+            let fall = (!last).then(|| (q_of(0.5 * t), q_of(t)));
+            let part = level_sums(level, d, kernel, x_min, &Window { rise, fall });
+            for (a, p) in acc.iter_mut().zip(part) {
+                *a += p;
+            }
+            if last {
+                break;
+            }
+            rise = fall;
+        }
+        texel::normalise(&levels[l0], d, acc)
+    }
+}

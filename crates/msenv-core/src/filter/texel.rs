@@ -2,6 +2,7 @@
 //! form, per texel two multiply-adds and `x^s`, 8 lanes (AVX2 where the CPU
 //! has it, chosen at run time). The reference evaluator of the bake.
 
+use super::kernel::{Kernel, Weight};
 use crate::lobe;
 use crate::pyramid::Level;
 use glam::DVec3;
@@ -29,22 +30,108 @@ pub(super) fn widen_to_lanes((c0, c1): (usize, usize), w: usize) -> (usize, usiz
     (c0n, c1n)
 }
 
-/// Sums `w·L` and `w` over one contiguous run of columns, `w = x^s` where
-/// `x = d·ω ≥ x_min`, else 0. At level 0 (`CENTROID = false`) `ω` is the
-/// texel centre and `1 − x = a − bc·cos φ − bs·sin φ` (`a` = 1 − A); at
-/// coarser levels `ω` is the texel's power centroid and `1 − x = 1 − d·ω`.
-/// `NEAR` (the cap has `1 − x ≤ 0.1`) takes `ln x` from its series in
-/// `1 − x`; otherwise the general `fast_ln`. Written as fixed-width lanes so
-/// the compiler vectorises it.
+/// A kernel's weight `w(q)`, `q = 1 − x`, `x = d·ω` (constant factors
+/// dropped: the sums are normalised by the kept weights).
+pub(super) trait RowWeight: Copy {
+    fn w(self, q: f32) -> f32;
+}
+
+/// Phong `x^s` with `ln x` from its series in `q` (`q ≤ 0.1`).
+#[derive(Clone, Copy)]
+struct PhongNear(f32);
+/// Phong `x^s` with the general `fast_ln`.
+#[derive(Clone, Copy)]
+struct PhongFar(f32);
+/// GGX: `x/τ²`, `τ = q + a(2 − q)` (`a = α²`), no cancellation at the peak.
+#[derive(Clone, Copy)]
+struct GgxW(f32);
+/// Charlie: `x q^m`, `m = 1/(2α)`.
+#[derive(Clone, Copy)]
+struct CharlieW(f32);
+/// Lambert: `x`.
+#[derive(Clone, Copy)]
+struct LambertW;
+
+impl RowWeight for PhongNear {
+    #[inline(always)]
+    fn w(self, q: f32) -> f32 {
+        lobe::fast_exp_neg(self.0 * lobe::ln_one_minus(q))
+    }
+}
+impl RowWeight for PhongFar {
+    #[inline(always)]
+    fn w(self, q: f32) -> f32 {
+        lobe::fast_exp_neg(self.0 * lobe::fast_ln(1.0 - q))
+    }
+}
+impl RowWeight for GgxW {
+    #[inline(always)]
+    fn w(self, q: f32) -> f32 {
+        let q = q.max(0.0);
+        let t = q + self.0 * (2.0 - q);
+        (1.0 - q) / (t * t)
+    }
+}
+impl RowWeight for CharlieW {
+    #[inline(always)]
+    fn w(self, q: f32) -> f32 {
+        let q = q.max(1e-30);
+        (1.0 - q) * lobe::fast_exp_neg(self.0 * lobe::fast_ln(q))
+    }
+}
+impl RowWeight for LambertW {
+    #[inline(always)]
+    fn w(self, q: f32) -> f32 {
+        1.0 - q
+    }
+}
+
+/// A soft partition of a kernel between pyramid levels (see
+/// `Filter::eval_kernel`): a texel's weight is multiplied by `rise(q)·fall(q)`,
+/// each a linear ramp in `q = 1 − d·ω` clamped to [0, 1], so the levels'
+/// shares sum to the kernel everywhere and no texel boundary decides
+/// which level counts a direction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Window {
+    /// From 0 at `q = rise.0` to 1 at `rise.1` (`None`: 1 everywhere).
+    pub rise: Option<(f64, f64)>,
+    /// From 1 at `q = fall.0` to 0 at `fall.1` (`None`: 1 everywhere).
+    pub fall: Option<(f64, f64)>,
+}
+
+impl Window {
+    pub const WHOLE: Window = Window { rise: None, fall: None };
+
+    /// `(slope, offset)` pairs of the two ramps, `clamp(q·slope + offset, 0, 1)`.
+    fn ramps(&self) -> [(f32, f32); 2] {
+        let rise = self.rise.map_or((0.0, 1.0), |(a, b)| {
+            let k = 1.0 / (b - a);
+            (k as f32, (-a * k) as f32)
+        });
+        let fall = self.fall.map_or((0.0, 1.0), |(a, b)| {
+            let k = 1.0 / (b - a);
+            (-k as f32, (b * k) as f32)
+        });
+        [rise, fall]
+    }
+}
+
+/// Sums `w·L` and `w` over one contiguous run of columns, `w = w(q)` where
+/// `q = 1 − d·ω < q_max`, else 0; times the window's ramps where `WINDOW`. At level 0 (`CENTROID = false`)
+/// `ω` is the texel centre and `1 − x = a − bc·cos φ − bs·sin φ` (`a` = 1 −
+/// A); at coarser levels `ω` is the texel's power centroid and `1 − x = 1 −
+/// d·ω`. Written as fixed-width lanes so the compiler vectorises it.
 #[inline(always)]
-fn row_span<const CENTROID: bool, const NEAR: bool>(
+#[allow(clippy::too_many_arguments)]
+fn row_span<const CENTROID: bool, const WINDOW: bool, W: RowWeight>(
     level: &Level,
     start: usize,
     (c0, c1): (usize, usize),
     (a, bc, bs): (f32, f32, f32),
     d: [f32; 3],
-    s: f32,
+    wf: W,
     q_max: f32,
+    [(rs, ro), (fs, fo)]: [(f32, f32); 2],
 ) -> [f32; 4] {
     let (cp, sp) = if CENTROID {
         (&level.wx[start + c0..start + c1], &level.wy[start + c0..start + c1])
@@ -59,8 +146,10 @@ fn row_span<const CENTROID: bool, const NEAR: bool>(
         if CENTROID { 1.0 - (d[0] * p + d[1] * q + d[2] * z) } else { a - bc * p - bs * q }
     };
     let weight = |q: f32| {
-        let ln = if NEAR { lobe::ln_one_minus(q) } else { lobe::fast_ln(1.0 - q) };
-        let w = lobe::fast_exp_neg(s * ln);
+        let mut w = wf.w(q);
+        if WINDOW {
+            w *= (q * rs + ro).clamp(0.0, 1.0) * (q * fs + fo).clamp(0.0, 1.0);
+        }
         if q < q_max { w } else { 0.0 }
     };
     let mut acc = [[0.0f32; LANES]; 4];
@@ -94,35 +183,67 @@ fn row_span<const CENTROID: bool, const NEAR: bool>(
 /// kept weights. `d` must be unit. Runs the AVX2 build of the loop where the
 /// CPU has it (same arithmetic, no FMA contraction, so the same result).
 pub fn eval_level(level: &Level, d: DVec3, s: f64, x_min: f64) -> [f32; 3] {
+    let sums = level_sums(level, d, &Kernel::phong(s), x_min, &Window::WHOLE);
+    normalise(level, d, sums)
+}
+
+/// `Σ w·L·ΔΩ` (RGB) and `Σ w·ΔΩ` over the texels of one level with
+/// `d·ω ≥ x_min`, for any kernel, weighted by `window`. `d` must be unit.
+pub fn level_sums(level: &Level, d: DVec3, kernel: &Kernel, x_min: f64, window: &Window) -> [f64; 4] {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { eval_level_avx2(level, d, s, x_min) };
+            return unsafe { level_sums_avx2(level, d, kernel, x_min, window) };
         }
     }
-    eval_level_impl(level, d, s, x_min)
+    level_sums_impl(level, d, kernel, x_min, window)
+}
+
+/// The normalised value from `level_sums`; where the cap held no texel
+/// centre (a lobe far sharper than this level), the nearest texel, the
+/// limit value.
+pub fn normalise(level: &Level, d: DVec3, acc: [f64; 4]) -> [f32; 3] {
+    if acc[3] <= 0.0 {
+        let (w, h) = (level.width, level.height);
+        let (u, v) = crate::dir::latlong_uv(d);
+        let x = ((u * w as f64) as usize).min(w - 1);
+        let y = ((v * h as f64) as usize).min(h - 1);
+        let i = y * w + x;
+        return [level.r[i], level.g[i], level.b[i]];
+    }
+    let inv = 1.0 / acc[3];
+    [(acc[0] * inv) as f32, (acc[1] * inv) as f32, (acc[2] * inv) as f32]
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn eval_level_avx2(level: &Level, d: DVec3, s: f64, x_min: f64) -> [f32; 3] {
-    eval_level_impl(level, d, s, x_min)
+unsafe fn level_sums_avx2(level: &Level, d: DVec3, kernel: &Kernel, x_min: f64, window: &Window) -> [f64; 4] {
+    level_sums_impl(level, d, kernel, x_min, window)
 }
 
 #[inline(always)]
-fn eval_level_impl(level: &Level, d: DVec3, s: f64, x_min: f64) -> [f32; 3] {
+fn level_sums_impl(level: &Level, d: DVec3, kernel: &Kernel, x_min: f64, window: &Window) -> [f64; 4] {
     let (w, h) = (level.width, level.height);
     let ct = d.y.clamp(-1.0, 1.0);
     let st = (1.0 - ct * ct).max(0.0).sqrt();
     let (cpd, spd) = if st > 1e-12 { (-d.z / st, d.x / st) } else { (1.0, 0.0) };
     let phi_d = spd.atan2(cpd);
     let theta_d = ct.acos();
+    // Past the fall ramp's end every weight is 0: visit only the texels before it.
+    let x_min = match window.fall {
+        Some((_, q1)) => x_min.max(1.0 - q1),
+        None => x_min,
+    };
     let theta_c = x_min.clamp(-1.0, 1.0).acos();
     let (r0, r1) = cap_rows(theta_d, theta_c, h);
     let centroid = !level.wx.is_empty();
     let q_max = 1.0 - x_min;
     let near = q_max <= 0.1;
+    let qm = q_max as f32;
+    let ramps = window.ramps();
+    let win = *window != Window::WHOLE;
+    let weight = kernel.weight();
     let df = [d.x as f32, d.y as f32, d.z as f32];
     let mut acc = [0.0f64; 4];
     for row in r0..=r1 {
@@ -182,12 +303,18 @@ fn eval_level_impl(level: &Level, d: DVec3, s: f64, x_min: f64) -> [f32; 3] {
         let mut row_acc = [0.0f32; 4];
         for &span in &spans[..nspans] {
             let abc = ((1.0 - a) as f32, bc, bs);
-            let (sf, qm) = (s as f32, q_max as f32);
-            let part = match (centroid, near) {
-                (true, true) => row_span::<true, true>(level, row * w, span, abc, df, sf, qm),
-                (true, false) => row_span::<true, false>(level, row * w, span, abc, df, sf, qm),
-                (false, true) => row_span::<false, true>(level, row * w, span, abc, df, sf, qm),
-                (false, false) => row_span::<false, false>(level, row * w, span, abc, df, sf, qm),
+            let start = row * w;
+            let part = match (centroid, weight) {
+                (true, Weight::Phong(s)) if near => row_span::<true, false, _>(level, start, span, abc, df, PhongNear(s), qm, ramps),
+                (true, Weight::Phong(s)) => row_span::<true, false, _>(level, start, span, abc, df, PhongFar(s), qm, ramps),
+                (false, Weight::Phong(s)) if near => row_span::<false, false, _>(level, start, span, abc, df, PhongNear(s), qm, ramps),
+                (false, Weight::Phong(s)) => row_span::<false, false, _>(level, start, span, abc, df, PhongFar(s), qm, ramps),
+                (true, Weight::Ggx(a)) => if win { row_span::<true, true, _>(level, start, span, abc, df, GgxW(a), qm, ramps) } else { row_span::<true, false, _>(level, start, span, abc, df, GgxW(a), qm, ramps) },
+                (false, Weight::Ggx(a)) => if win { row_span::<false, true, _>(level, start, span, abc, df, GgxW(a), qm, ramps) } else { row_span::<false, false, _>(level, start, span, abc, df, GgxW(a), qm, ramps) },
+                (true, Weight::Charlie(m)) => if win { row_span::<true, true, _>(level, start, span, abc, df, CharlieW(m), qm, ramps) } else { row_span::<true, false, _>(level, start, span, abc, df, CharlieW(m), qm, ramps) },
+                (false, Weight::Charlie(m)) => if win { row_span::<false, true, _>(level, start, span, abc, df, CharlieW(m), qm, ramps) } else { row_span::<false, false, _>(level, start, span, abc, df, CharlieW(m), qm, ramps) },
+                (true, Weight::Lambert) => if win { row_span::<true, true, _>(level, start, span, abc, df, LambertW, qm, ramps) } else { row_span::<true, false, _>(level, start, span, abc, df, LambertW, qm, ramps) },
+                (false, Weight::Lambert) => if win { row_span::<false, true, _>(level, start, span, abc, df, LambertW, qm, ramps) } else { row_span::<false, false, _>(level, start, span, abc, df, LambertW, qm, ramps) },
             };
             for k in 0..4 {
                 row_acc[k] += part[k];
@@ -198,16 +325,5 @@ fn eval_level_impl(level: &Level, d: DVec3, s: f64, x_min: f64) -> [f32; 3] {
             acc[k] += row_acc[k] as f64 * da;
         }
     }
-    if acc[3] <= 0.0 {
-        // The cap holds no texel centre (a lobe far sharper than this level):
-        // the nearest texel is the limit value.
-        let (u, v) = crate::dir::latlong_uv(d);
-        let x = ((u * w as f64) as usize).min(w - 1);
-        let y = ((v * h as f64) as usize).min(h - 1);
-        let i = y * w + x;
-        return [level.r[i], level.g[i], level.b[i]];
-    }
-    let inv = 1.0 / acc[3];
-    [(acc[0] * inv) as f32, (acc[1] * inv) as f32, (acc[2] * inv) as f32]
+    acc
 }
-

@@ -1,0 +1,312 @@
+//! The maps of microfacet image-based lighting (issue 12): a cube mip chain
+//! whose level k holds the environment prefiltered with a GGX or Charlie
+//! lobe at a perceptual roughness `r_k`, or the Lambertian irradiance cube
+//! (one level). What engines shading glTF materials with the split sum read
+//! (glTF Sample Viewer, three.js, Filament, Bevy, …).
+//!
+//! **What a texel holds.** `P(d, r) = ∫ L(ω) K_r(d·ω) dω` with the lobe's
+//! normalised kernel (`filter::Kernel`, derived in `microfacet`): GGX
+//! `K ∝ D_GGX(h)·max(0, d·ω)`, `h = (d + ω)/|d + ω|`, `α = r²` — the integral
+//! glTF-IBL-Sampler's importance-sampled estimate converges to; Charlie the
+//! same with `D_Charlie`; Lambertian `K = max(0, d·ω)/π`, so the irradiance
+//! cube holds `E(d)/π` (what the glTF Sample Viewer multiplies by the
+//! diffuse colour). Level 0 of a chain is `r = 0`, the mirror: the source
+//! itself, sampled bilinearly at the texel centres.
+//!
+//! **Roughness ↔ level** ([`RoughnessMapping`]), with `L` levels and
+//! `m = L − 1`:
+//! - `Gltf`: `r_k = k/m`, `lod(r) = r·m` (glTF-IBL-Sampler, the glTF Sample
+//!   Viewer; three.js's KTX2 path reads it the same way).
+//! - `Filament`: `lod(r) = m·r·(2 − r)` (Filament's
+//!   `perceptualRoughnessToLod` with `iblRoughnessOneLevel = m`), so
+//!   `r_k = 1 − √(1 − k/m)`.
+//!
+//! A shader reads `textureLod(cube, R, lod(r))`: trilinear, linear between
+//! levels, as [`IblChain::sample`] does on the CPU.
+
+use crate::dir;
+use crate::filter::{Filter, Kernel};
+use crate::microfacet::{LobeError, PerceptualRoughness};
+use crate::progress::Progress;
+use crate::sample::{sample_cube_level, sample_latlong};
+use glam::DVec3;
+use rayon::prelude::*;
+use std::fmt;
+
+/// The lobe a microfacet map is prefiltered with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IblLobe {
+    Ggx,
+    Charlie,
+    Lambertian,
+}
+
+impl IblLobe {
+    pub fn name(self) -> &'static str {
+        match self {
+            IblLobe::Ggx => "ggx",
+            IblLobe::Charlie => "charlie",
+            IblLobe::Lambertian => "lambertian",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "ggx" => Some(IblLobe::Ggx),
+            "charlie" => Some(IblLobe::Charlie),
+            "lambertian" | "lambert" => Some(IblLobe::Lambertian),
+            _ => None,
+        }
+    }
+
+    /// The kernel at perceptual roughness `r` (in (0, 1]; Lambertian
+    /// ignores it).
+    pub fn kernel(self, r: PerceptualRoughness) -> Result<Kernel, LobeError> {
+        match self {
+            IblLobe::Ggx => Kernel::ggx(r.alpha()),
+            IblLobe::Charlie => Kernel::charlie(r.alpha()),
+            IblLobe::Lambertian => Ok(Kernel::Lambert),
+        }
+    }
+
+    /// The definition a map's metadata states.
+    pub fn quantity(self) -> &'static str {
+        match self {
+            IblLobe::Ggx => {
+                "P(d,r) = integral of L(w) K(d.w) dw, K = D_GGX(h) max(0,d.w) / N(alpha), h = normalize(d+w), \
+                 alpha = r^2, D_GGX = alpha^2/(pi((n.h)^2(alpha^2-1)+1)^2), N normalises K over the sphere: linear \
+                 radiance, the split sum's prefiltered term with N=V=R (glTF-IBL-Sampler's GGX output); level 0 (r=0) \
+                 is the source"
+            }
+            IblLobe::Charlie => {
+                "P(d,r) = integral of L(w) K(d.w) dw, K = D_Charlie(h) max(0,d.w) / N(alpha), h = normalize(d+w), \
+                 alpha = r^2, D_Charlie = (2+1/alpha) sin(theta_h)^(1/alpha)/(2pi): linear radiance, the sheen \
+                 prefilter (KHR_materials_sheen, glTF-IBL-Sampler's Charlie output); level 0 (r=0) is the source"
+            }
+            IblLobe::Lambertian => {
+                "E(d)/pi = integral of L(w) max(0,d.w)/pi dw: linear radiance, the Lambertian irradiance over pi \
+                 (multiply by the diffuse colour)"
+            }
+        }
+    }
+}
+
+/// Perceptual roughness ↔ mip level of a chain (see the module notes).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RoughnessMapping {
+    Gltf,
+    Filament,
+}
+
+impl RoughnessMapping {
+    pub fn name(self) -> &'static str {
+        match self {
+            RoughnessMapping::Gltf => "gltf",
+            RoughnessMapping::Filament => "filament",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "gltf" => Some(RoughnessMapping::Gltf),
+            "filament" => Some(RoughnessMapping::Filament),
+            _ => None,
+        }
+    }
+
+    /// The formula a map's metadata states.
+    pub fn formula(self) -> &'static str {
+        match self {
+            RoughnessMapping::Gltf => "lod = r * (levels - 1)",
+            RoughnessMapping::Filament => "lod = (levels - 1) * r * (2 - r)",
+        }
+    }
+
+    /// The fractional level a shader reads for roughness `r` (clamped to
+    /// [0, 1]) in a chain of `levels` levels.
+    pub fn lod(self, r: f64, levels: usize) -> f64 {
+        let m = levels.saturating_sub(1) as f64;
+        let r = if r.is_nan() { 0.0 } else { r.clamp(0.0, 1.0) };
+        match self {
+            RoughnessMapping::Gltf => r * m,
+            RoughnessMapping::Filament => m * r * (2.0 - r),
+        }
+    }
+
+    /// The roughness level k holds (the inverse of `lod`).
+    pub fn roughness(self, k: usize, levels: usize) -> f64 {
+        if levels <= 1 {
+            return 0.0;
+        }
+        let t = (k as f64 / (levels - 1) as f64).clamp(0.0, 1.0);
+        match self {
+            RoughnessMapping::Gltf => t,
+            RoughnessMapping::Filament => 1.0 - (1.0 - t).sqrt(),
+        }
+    }
+}
+
+/// A cube mip chain for microfacet IBL: level k, faces `max(1, size >> k)`,
+/// holds `P(·, r_k)` (`Lambertian`: one level, `E/π`).
+#[derive(Clone, Debug)]
+pub struct IblChain {
+    pub size: usize,
+    pub lobe: IblLobe,
+    pub mapping: RoughnessMapping,
+    /// Per level, `6·n²` texels (face-major, row-major).
+    pub levels: Vec<Vec<[f32; 3]>>,
+}
+
+/// A chain a lobe cannot have.
+#[derive(Clone, Debug, PartialEq)]
+pub enum IblError {
+    /// Levels must be 1 to `log2(size) + 1`.
+    Levels { size: usize, levels: usize },
+    /// The irradiance cube has one level.
+    LambertianLevels(usize),
+    Size(usize),
+}
+
+impl fmt::Display for IblError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            IblError::Levels { size, levels } => {
+                write!(f, "--levels {levels}: a {size}² cube has 1 to {} mip levels", (*size).max(1).ilog2() + 1)
+            }
+            IblError::LambertianLevels(l) => write!(f, "--levels {l}: the Lambertian irradiance cube has one level"),
+            IblError::Size(s) => write!(f, "cube size {s}: must be 1 to 16384"),
+        }
+    }
+}
+
+impl std::error::Error for IblError {}
+
+impl IblChain {
+    pub fn level_size(&self, k: usize) -> usize {
+        (self.size >> k).max(1)
+    }
+
+    /// The roughness level k holds.
+    pub fn roughness(&self, k: usize) -> f64 {
+        self.mapping.roughness(k, self.levels.len())
+    }
+
+    /// Checks a chain's shape before anything is baked.
+    pub fn check(size: usize, lobe: IblLobe, levels: usize) -> Result<(), IblError> {
+        if !(1..=16384).contains(&size) {
+            return Err(IblError::Size(size));
+        }
+        if lobe == IblLobe::Lambertian && levels != 1 {
+            return Err(IblError::LambertianLevels(levels));
+        }
+        if levels == 0 || levels > size.ilog2() as usize + 1 {
+            return Err(IblError::Levels { size, levels });
+        }
+        Ok(())
+    }
+
+    /// Bakes every level with the filter (all cores): level 0 of a GGX or
+    /// Charlie chain is the source (`source`, the filter's lat-long,
+    /// bilinear at the texel centres), the others the lobe at `r_k`, each
+    /// texel evaluated at its centre.
+    pub fn bake(
+        filter: &Filter,
+        source: &crate::image::Image,
+        size: usize,
+        lobe: IblLobe,
+        mapping: RoughnessMapping,
+        levels: usize,
+        progress: &dyn Progress,
+    ) -> Result<Self, IblError> {
+        Self::check(size, lobe, levels)?;
+        let out = (0..levels)
+            .map(|k| {
+                let n = (size >> k).max(1);
+                let r = mapping.roughness(k, levels);
+                let kernel = if lobe == IblLobe::Lambertian {
+                    Some(Kernel::Lambert)
+                } else if r > 0.0 {
+                    // r in (0, 1]: every lobe accepts it.
+                    Some(lobe.kernel(PerceptualRoughness(r)).expect("roughness in (0, 1]"))
+                } else {
+                    None
+                };
+                let mut data = vec![[0.0f32; 3]; 6 * n * n];
+                data.par_chunks_mut(n).enumerate().for_each(|(row, px)| {
+                    let (f, j) = (row / n, row % n);
+                    for (i, p) in px.iter_mut().enumerate() {
+                        let d = dir::cube_texel_dir(f, i, j, n);
+                        *p = match &kernel {
+                            Some(kr) => filter.eval_kernel(d, kr),
+                            None => sample_latlong(source, d),
+                        };
+                    }
+                    progress.inc(n as u64);
+                });
+                data
+            })
+            .collect();
+        Ok(IblChain { size, lobe, mapping, levels: out })
+    }
+
+    /// Units of work `bake` reports (texels).
+    pub fn work_units(size: usize, levels: usize) -> u64 {
+        crate::layout::CubeChain::work_units(size, levels)
+    }
+
+    /// What a GPU reads: `textureLod(cube, d, lod(r))`, seamless bilinear
+    /// within a level, linear between levels.
+    pub fn sample(&self, d: DVec3, r: f64) -> [f32; 3] {
+        let lod = self.mapping.lod(r, self.levels.len());
+        let l0 = (lod.floor() as usize).min(self.levels.len() - 1);
+        let t = (lod - l0 as f64) as f32;
+        let a = sample_cube_level(&self.levels[l0], self.level_size(l0), d);
+        if t == 0.0 || l0 + 1 >= self.levels.len() {
+            return a;
+        }
+        let b = sample_cube_level(&self.levels[l0 + 1], self.level_size(l0 + 1), d);
+        [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])]
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.levels.iter().map(|l| l.len() * 12).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mappings_round_trip_and_hit_the_ends() {
+        for m in [RoughnessMapping::Gltf, RoughnessMapping::Filament] {
+            for levels in [2usize, 5, 8, 11] {
+                assert_eq!(m.roughness(0, levels), 0.0);
+                assert!((m.roughness(levels - 1, levels) - 1.0).abs() < 1e-15);
+                for k in 0..levels {
+                    let r = m.roughness(k, levels);
+                    assert!((m.lod(r, levels) - k as f64).abs() < 1e-12, "{m:?} {levels} {k}");
+                }
+                // lod is monotone in r.
+                let mut last = -1.0;
+                for i in 0..=100 {
+                    let l = m.lod(i as f64 / 100.0, levels);
+                    assert!(l > last || (i == 0 && l == 0.0));
+                    last = l;
+                }
+            }
+        }
+        // Filament's published values: lod = 4·r(2 − r) for a 5-level chain.
+        assert!((RoughnessMapping::Filament.lod(0.5, 5) - 3.0).abs() < 1e-15);
+        assert!((RoughnessMapping::Gltf.lod(0.5, 5) - 2.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn bad_shapes_are_named() {
+        assert_eq!(IblChain::check(256, IblLobe::Ggx, 10), Err(IblError::Levels { size: 256, levels: 10 }));
+        assert!(IblChain::check(256, IblLobe::Ggx, 10).unwrap_err().to_string().contains("1 to 9 mip levels"));
+        assert_eq!(IblChain::check(32, IblLobe::Lambertian, 3), Err(IblError::LambertianLevels(3)));
+        assert_eq!(IblChain::check(0, IblLobe::Ggx, 1), Err(IblError::Size(0)));
+        assert!(IblChain::check(256, IblLobe::Charlie, 9).is_ok());
+    }
+}

@@ -1,0 +1,173 @@
+//! Analytic truths for the microfacet bake: the filter's GGX, Charlie and
+//! Lambert kernels against the closed forms and the exact prefilter
+//! integral, and the roughness-indexed chain.
+
+mod common;
+use common::sky;
+use msenv_core::dir;
+use msenv_core::env::Environment;
+use msenv_core::filter::{Filter, Kernel, Quality};
+use msenv_core::ibl::{IblChain, IblLobe, RoughnessMapping};
+use msenv_core::image::Image;
+use msenv_core::metrics::{quantile, relative_error};
+use msenv_core::microfacet::ggx::{d_ggx, normalization};
+use msenv_core::microfacet::{PerceptualRoughness, RadialLobe};
+use msenv_core::progress::NoProgress;
+use msenv_core::reference::ExactReference;
+use msenv_core::rng::SplitMix64;
+use msenv_core::sample::sample_latlong;
+use msenv_core::DVec3;
+
+fn kernels() -> Vec<(String, Kernel)> {
+    let mut v = vec![("lambert".to_string(), Kernel::Lambert)];
+    for r in [0.1, 1.0 / 7.0, 0.3, 0.5, 0.8, 1.0] {
+        let a = PerceptualRoughness(r).alpha();
+        v.push((format!("ggx r={r:.3}"), Kernel::ggx(a).unwrap()));
+        v.push((format!("charlie r={r:.3}"), Kernel::charlie(a).unwrap()));
+    }
+    v
+}
+
+#[test]
+fn white_furnace_for_every_kernel_and_chain() {
+    let c = [0.7f32, 1.3, 2.9];
+    let im = Image::filled(256, 128, c);
+    let f = Filter::new(&im, Quality::Default.params());
+    let mut rng = SplitMix64(3);
+    for (name, k) in kernels() {
+        for _ in 0..40 {
+            let d = rng.unit_vector();
+            let v = f.eval_kernel(d, &k);
+            for ch in 0..3 {
+                assert!((v[ch] / c[ch] - 1.0).abs() < 2e-5, "{name} at {d:?}: {v:?}");
+            }
+        }
+    }
+    for (lobe, levels) in [(IblLobe::Ggx, 5), (IblLobe::Charlie, 5), (IblLobe::Lambertian, 1)] {
+        let chain = IblChain::bake(&f, &im, 16, lobe, RoughnessMapping::Gltf, levels, &NoProgress).unwrap();
+        for (k, level) in chain.levels.iter().enumerate() {
+            for px in level {
+                for ch in 0..3 {
+                    assert!((px[ch] / c[ch] - 1.0).abs() < 2e-5, "{lobe:?} level {k}: {px:?}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn phong_through_the_kernel_path_is_the_same_bits() {
+    let im = sky(256, 128, 2000.0);
+    let f = Filter::new(&im, Quality::Default.params());
+    let mut rng = SplitMix64(11);
+    for _ in 0..200 {
+        let d = rng.unit_vector();
+        let s = rng.log_uniform(0.5, 4000.0);
+        assert_eq!(f.eval(d, s), f.eval_kernel(d, &Kernel::phong(s)));
+    }
+}
+
+/// One bright texel: the exact reference is `L ΔΩ K(d·ω)`, and K is GGX's
+/// closed form `D(h)·x/N(α)` (written out here from `d_ggx` and the
+/// closed-form normalisation, not through the kernel under test).
+#[test]
+fn single_texel_exact_reference_is_the_closed_form_kernel() {
+    let (w, h) = (64, 32);
+    let (tx, ty) = (20, 9);
+    let mut im = Image::filled(w, h, [0.0; 3]);
+    im.data[ty * w + tx] = [5.0, 5.0, 5.0];
+    let omega = dir::latlong_texel_dir(tx, ty, w, h);
+    let da = dir::latlong_texel_solid_angle(ty, w, h);
+    let env = Environment::LatLong(im);
+    let r = ExactReference::new(&env);
+    let mut rng = SplitMix64(5);
+    for rough in [0.2, 0.5, 0.9] {
+        let alpha = PerceptualRoughness(rough).alpha();
+        let k = Kernel::ggx(alpha).unwrap();
+        let n = normalization(alpha).unwrap();
+        for _ in 0..50 {
+            let d = (omega + 0.8 * rng.unit_vector()).normalize();
+            let x = d.dot(omega);
+            let want = if x > 0.0 { 5.0 * da * d_ggx(((1.0 + x) / 2.0).sqrt(), alpha.0) * x / n } else { 0.0 };
+            let got = r.eval_kernel(d, &k)[0];
+            assert!((got - want).abs() <= 1e-12 * want.max(1e-30), "r={rough} x={x}: {got} vs {want}");
+        }
+    }
+}
+
+/// The exact reference of a constant environment is that constant: the
+/// kernels are normalised over the sphere (up to the Riemann sum of the
+/// lobe over 512×256 texels, tiny for these widths).
+#[test]
+fn exact_reference_of_a_constant_is_the_constant() {
+    let env = Environment::LatLong(Image::filled(512, 256, [1.0; 3]));
+    let r = ExactReference::new(&env);
+    for (name, k) in kernels() {
+        if name.contains("r=0.100") {
+            continue; // α = 0.01: ~1.2 texels per σ, the Riemann sum is off by more
+        }
+        let v = r.eval_kernel(DVec3::new(0.3, 0.5, -0.8), &k)[0];
+        assert!((v - 1.0).abs() < 2e-3, "{name}: {v}");
+    }
+}
+
+/// The filter against the exact prefilter integral on a sky with a sun
+/// (dynamic range 2000:1): the accuracy bar, median ≤ 0.2 %,
+/// p99 ≤ 2 %, at every roughness of an 8-level chain.
+#[test]
+fn filter_matches_the_exact_prefilter_integral() {
+    let im = sky(512, 256, 2000.0);
+    let env = Environment::LatLong(im.clone());
+    let f = Filter::new(&im, Quality::Default.params());
+    let r = ExactReference::new(&env);
+    let mut rng = SplitMix64(21);
+    for (lobe, ks) in [(IblLobe::Ggx, 1..8), (IblLobe::Charlie, 2..8), (IblLobe::Lambertian, 0..1)] {
+        for k in ks {
+            let rough = RoughnessMapping::Gltf.roughness(k, 8);
+            let kernel = lobe.kernel(PerceptualRoughness(rough.max(1e-3))).unwrap();
+            let errs: Vec<f64> = (0..120)
+                .map(|_| {
+                    let d = rng.unit_vector();
+                    relative_error(f.eval_kernel(d, &kernel).map(|v| v as f64), r.eval_kernel(d, &kernel))
+                })
+                .collect();
+            let (med, p99) = (quantile(&errs, 0.5), quantile(&errs, 0.99));
+            eprintln!("{lobe:?} r={rough:.3}: median {:.4} % p99 {:.3} %", 100.0 * med, 100.0 * p99);
+            assert!(med <= 2e-3 && p99 <= 2e-2, "{lobe:?} r={rough}: median {med} p99 {p99}");
+        }
+    }
+}
+
+#[test]
+fn chain_levels_hold_their_roughness_and_level_zero_is_the_source() {
+    let im = sky(128, 64, 50.0);
+    let f = Filter::new(&im, Quality::Default.params());
+    for mapping in [RoughnessMapping::Gltf, RoughnessMapping::Filament] {
+        let chain = IblChain::bake(&f, &im, 16, IblLobe::Ggx, mapping, 5, &NoProgress).unwrap();
+        assert_eq!(chain.levels.len(), 5);
+        for k in 0..5 {
+            let n = chain.level_size(k);
+            assert_eq!(chain.levels[k].len(), 6 * n * n);
+            let rk = chain.roughness(k);
+            let kernel = (k > 0).then(|| IblLobe::Ggx.kernel(PerceptualRoughness(rk)).unwrap());
+            for (t, px) in chain.levels[k].iter().enumerate().step_by(7) {
+                let (face, j, i) = (t / (n * n), (t / n) % n, t % n);
+                let d = dir::cube_texel_dir(face, i, j, n);
+                let want = match &kernel {
+                    Some(kr) => f.eval_kernel(d, kr),
+                    None => sample_latlong(&im, d),
+                };
+                assert_eq!(*px, want, "{mapping:?} level {k} texel {t}");
+                // The sampler at the level's own roughness reads the level
+                // (bilinear at a texel centre is the texel).
+                let got = chain.sample(d, rk);
+                for c in 0..3 {
+                    assert!((got[c] - px[c]).abs() <= 1e-5 * px[c].abs().max(1e-3), "{mapping:?} k={k}: {got:?} {px:?}");
+                }
+            }
+        }
+    }
+    // The truncation bound the chain's Charlie levels use is the lobe's own.
+    let c = msenv_core::microfacet::CharlieLobe::new(PerceptualRoughness(0.5).alpha()).unwrap();
+    assert_eq!(Kernel::Charlie(c).truncation_cos(1e-4), c.truncation_cos(1e-4));
+}
