@@ -1,7 +1,7 @@
 //! `msenv bake`: environment → multi-scale map(s) on disk.
 
-use crate::common::{self, InputArgs, LayoutArg, TermBars};
-use crate::opts::BakeOpts;
+use crate::common::{self, InputArgs, TermBars};
+use crate::opts::{BakeLayout, BakeOpts};
 use anyhow::{Result, bail};
 use msenv::bake::{Engine, bake_maps};
 use msenv::Device;
@@ -65,7 +65,8 @@ fn sh_json(env: &Environment, source: &str) -> serde_json::Value {
     })
 }
 
-fn outputs(a: &Args, source_stem: &str) -> (Option<PathBuf>, Option<PathBuf>) {
+/// (cube, volume, microfacet chain) output paths.
+fn outputs(a: &Args, source_stem: &str, plan: &msenv::Plan) -> (Option<PathBuf>, Option<PathBuf>, Option<PathBuf>) {
     let base = a.out.clone().unwrap_or_else(|| PathBuf::from(source_stem));
     let strip = |p: &Path| -> PathBuf {
         if p.extension().is_some_and(|e| e == "ktx2") { p.with_extension("") } else { p.to_path_buf() }
@@ -75,10 +76,14 @@ fn outputs(a: &Args, source_stem: &str) -> (Option<PathBuf>, Option<PathBuf>) {
         s.push(suffix);
         PathBuf::from(s)
     };
+    let one = |suffix: &str| if a.out.is_some() { base.clone() } else { with(&base, suffix) };
+    if let Some(ibl) = plan.ibl {
+        return (None, None, Some(one(&format!(".{}.ktx2", ibl.layout_name()))));
+    }
     match a.opts.layout {
-        LayoutArg::Cube => (Some(if a.out.is_some() { base.clone() } else { with(&base, ".cube.ktx2") }), None),
-        LayoutArg::Volume => (None, Some(if a.out.is_some() { base.clone() } else { with(&base, ".volume.ktx2") })),
-        LayoutArg::Both => (Some(with(&base, ".cube.ktx2")), Some(with(&base, ".volume.ktx2"))),
+        BakeLayout::Cube | BakeLayout::Irradiance => (Some(one(".cube.ktx2")), None, None),
+        BakeLayout::Volume => (None, Some(one(".volume.ktx2")), None),
+        BakeLayout::Both => (Some(with(&base, ".cube.ktx2")), Some(with(&base, ".volume.ktx2")), None),
     }
 }
 
@@ -110,8 +115,11 @@ pub fn run(a: Args) -> Result<()> {
         .and_then(|p| p.file_stem())
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "sunset".into());
-    let (cube_out, vol_out) = outputs(&a, &stem);
-    for o in cube_out.iter().chain(vol_out.iter()) {
+    if plan.ibl.is_some() && a.dump.is_some() {
+        bail!("--dump writes the Phong maps' levels; with --lobe {} use `msenv info` on the map", plan.ibl.map_or("", |i| i.lobe.name()));
+    }
+    let (cube_out, vol_out, ibl_out) = outputs(&a, &stem, &plan);
+    for o in cube_out.iter().chain(vol_out.iter()).chain(ibl_out.iter()) {
         common::check_not_input(o, &a.inputs)?;
     }
     let t1 = Instant::now();
@@ -174,6 +182,23 @@ pub fn run(a: Args) -> Result<()> {
             common::mib(v.bytes.len() as u64)
         );
     }
+    if let (Some(m), Some(path)) = (&baked.ibl, ibl_out.as_ref()) {
+        msenv_io::save::atomic_write(path, &m.bytes)?;
+        let c = &m.chain;
+        let rough: Vec<String> = (0..c.levels.len()).map(|k| format!("{:.3}", c.roughness(k))).collect();
+        eprintln!(
+            "msenv: {} cube {}² × {} level(s) ({} mapping, r = {}) filtered in {:.3} s → {} ({:.1} MiB)",
+            c.lobe.name(),
+            c.size,
+            c.levels.len(),
+            c.mapping.name(),
+            rough.join(" "),
+            m.seconds,
+            path.display(),
+            common::mib(m.bytes.len() as u64)
+        );
+    }
+    let ibl_bytes = baked.ibl.as_ref().map_or(0, |m| m.chain.bytes());
     let cube = baked.cube.map(|c| c.chain);
     let volume = baked.volume.map(|v| v.volume);
     if let Some(dir) = &a.dump {
@@ -188,7 +213,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     if let Some(peak) = common::peak_rss() {
         let input = loaded.env.bytes() as u64;
-        let output = cube.as_ref().map_or(0, |c| c.bytes()) + volume.as_ref().map_or(0, |v| v.bytes());
+        let output = cube.as_ref().map_or(0, |c| c.bytes()) + volume.as_ref().map_or(0, |v| v.bytes()) + ibl_bytes;
         eprintln!(
             "msenv: peak memory {:.1} MiB = {:.2} × (decoded input {:.1} MiB + output {:.1} MiB)",
             common::mib(peak),

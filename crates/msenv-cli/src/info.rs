@@ -54,7 +54,13 @@ fn ktx2(a: &Args) -> Result<()> {
         let range = k.decode_level(i).ok().map(|t| {
             t.iter().flatten().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)))
         });
-        let s = meta.as_ref().and_then(|m| m.shininess.level_map()).map(|m| format!(", s = {:.4}", m.shininess(i))).unwrap_or_default();
+        let s = match meta.as_ref().map(|m| (&m.shininess, m.shininess.level_map())) {
+            Some((_, Some(m))) => format!(", s = {:.4}", m.shininess(i)),
+            Some((msenv_io::meta::ShininessMeta::RoughnessLevels { lobe, level_roughness, .. }, None)) => {
+                level_roughness.get(i).map(|r| format!(", {lobe} roughness r = {r:.4}")).unwrap_or_default()
+            }
+            _ => String::new(),
+        };
         match range {
             Some((lo, hi)) => println!("  level {i}: {}×{}, {} bytes, values {lo} … {hi}{s}", dim(k.width), dim(k.height), bytes.len()),
             None => println!("  level {i}: {}×{}, {} bytes{s}", dim(k.width), dim(k.height), bytes.len()),

@@ -2,16 +2,30 @@
 //! `bake`, `bake-seq` and the commands that bake on the way; resolved into
 //! the library's `BakeOptions` and `Plan`.
 
-use crate::common::{EvalArg, FormatArg, LayoutArg, QualityArg, RadiusArg};
-use anyhow::Result;
-use msenv::{BakeOptions, Device, Plan};
+use crate::common::{EvalArg, FormatArg, QualityArg, RadiusArg};
+use anyhow::{Result, bail};
+use msenv::{BakeOptions, Device, Layouts, Plan};
+use msenv_core::ibl::{IblLobe, RoughnessMapping};
 
 /// The options of a bake that change its output (shared by `bake` and `bake-seq`).
 #[derive(clap::Args, Clone, Debug)]
 pub struct BakeOpts {
-    /// Which maps to write: the 3-D volume, the cube mip chain, or both.
+    /// Which maps to write: the 3-D volume, the cube mip chain, or both
+    /// (Phong); irradiance is `--lobe lambertian` (a 32² cube of E/π). With
+    /// --lobe ggx or charlie, the cube chain.
     #[arg(long, value_enum, default_value = "both")]
-    pub layout: LayoutArg,
+    pub layout: BakeLayout,
+    /// The lobe the maps are prefiltered with: phong (the paper's maps,
+    /// indexed by shininess), or a cube chain for glTF's split sum, indexed
+    /// by perceptual roughness: ggx (specular), charlie (sheen), lambertian
+    /// (the irradiance cube). README: "Microfacet maps".
+    #[arg(long, value_enum, default_value = "phong")]
+    pub lobe: LobeArg,
+    /// Roughness ↔ mip level of a ggx / charlie chain: gltf, lod = r·(levels−1)
+    /// (glTF-IBL-Sampler, the glTF Sample Viewer), or filament,
+    /// lod = (levels−1)·r·(2−r). Recorded in the file.
+    #[arg(long, value_enum, default_value = "gltf")]
+    pub roughness_mapping: MappingArg,
     /// Cube face size (default 256) or volume side (default 128); with
     /// --layout both, use --cube-size / --volume-size.
     #[arg(long)]
@@ -54,6 +68,29 @@ pub struct BakeOpts {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BakeLayout {
+    Volume,
+    Cube,
+    Both,
+    /// The Lambertian irradiance cube (the same as --lobe lambertian).
+    Irradiance,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum LobeArg {
+    Phong,
+    Ggx,
+    Charlie,
+    Lambertian,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum MappingArg {
+    Gltf,
+    Filament,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum BakeDevice {
     Cpu,
     Gpu,
@@ -69,10 +106,35 @@ impl BakeDevice {
 }
 
 impl BakeOpts {
+    /// The microfacet lobe asked for (`None`: Phong), from --lobe and
+    /// --layout irradiance.
+    pub fn ibl_lobe(&self) -> Result<Option<IblLobe>> {
+        let lobe = match self.lobe {
+            LobeArg::Phong => None,
+            LobeArg::Ggx => Some(IblLobe::Ggx),
+            LobeArg::Charlie => Some(IblLobe::Charlie),
+            LobeArg::Lambertian => Some(IblLobe::Lambertian),
+        };
+        if self.layout == BakeLayout::Irradiance {
+            match lobe {
+                None | Some(IblLobe::Lambertian) => return Ok(Some(IblLobe::Lambertian)),
+                Some(l) => bail!("--layout irradiance is the Lambertian cube; it cannot hold --lobe {}", l.name()),
+            }
+        }
+        if lobe == Some(IblLobe::Lambertian) && self.layout == BakeLayout::Volume {
+            bail!("--lobe lambertian makes the irradiance cube; it has no volume layout");
+        }
+        Ok(lobe)
+    }
+
     /// The library's options for these flags.
-    pub fn options(&self) -> BakeOptions {
-        BakeOptions {
-            layouts: self.layout.layouts(),
+    pub fn options(&self) -> Result<BakeOptions> {
+        Ok(BakeOptions {
+            layouts: match self.layout {
+                BakeLayout::Volume => Layouts::Volume,
+                BakeLayout::Cube | BakeLayout::Irradiance => Layouts::Cube,
+                BakeLayout::Both => Layouts::Both,
+            },
             size: self.size,
             cube_size: self.cube_size,
             volume_size: self.volume_size,
@@ -84,11 +146,16 @@ impl BakeOpts {
             device: self.device.device(),
             radius: self.radius.kind(),
             rho_min: self.rho_min,
-        }
+            lobe: self.ibl_lobe()?,
+            roughness_mapping: match self.roughness_mapping {
+                MappingArg::Gltf => RoughnessMapping::Gltf,
+                MappingArg::Filament => RoughnessMapping::Filament,
+            },
+        })
     }
 
     /// The plan these flags ask for.
     pub fn plan(&self) -> Result<Plan> {
-        Ok(Plan::from_options(&self.options())?)
+        Ok(Plan::from_options(&self.options()?)?)
     }
 }

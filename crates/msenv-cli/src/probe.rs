@@ -6,6 +6,9 @@ use anyhow::{Context, Result, bail};
 use msenv_core::DVec3;
 use msenv_core::env::Environment;
 use msenv_core::reference::ExactReference;
+use crate::opts::LobeArg;
+use msenv_core::ibl::IblLobe;
+use msenv_core::microfacet::PerceptualRoughness;
 use msenv_io::ktx2::Map;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -18,12 +21,20 @@ pub struct Args {
     #[arg(long, value_name = "ENV", conflicts_with = "map")]
     pub exact: Option<PathBuf>,
     /// Direction x,y,z (normalised for you).
-    #[arg(long, allow_hyphen_values = true, requires = "shininess")]
+    #[arg(long, allow_hyphen_values = true)]
     pub dir: Option<String>,
-    /// Phong shininess s.
-    #[arg(long, requires = "dir")]
+    /// Phong shininess s (a Phong map, or --exact with the Phong lobe).
+    #[arg(long, requires = "dir", conflicts_with = "roughness")]
     pub shininess: Option<f64>,
-    /// CSV of queries, rows `dx,dy,dz,s` (an optional header line; `#` comments).
+    /// Perceptual roughness r in [0, 1] (a GGX / Charlie / irradiance map
+    /// from `bake --lobe`, or --exact with --lobe).
+    #[arg(long, requires = "dir")]
+    pub roughness: Option<f64>,
+    /// With --exact: the lobe of the exact integral (default phong).
+    #[arg(long, value_enum, requires = "exact")]
+    pub lobe: Option<crate::opts::LobeArg>,
+    /// CSV of queries, rows `dx,dy,dz,p` with p the shininess (Phong) or the
+    /// roughness (a microfacet map or lobe); an optional header line, `#` comments.
     #[arg(long, conflicts_with = "dir")]
     pub queries: Option<PathBuf>,
     /// Write the CSV here instead of standard output.
@@ -56,7 +67,7 @@ pub fn read_queries(path: &Path) -> Result<Vec<(DVec3, f64)>> {
             bail!("{}:{}: direction must be finite and non-zero", path.display(), i + 1);
         }
         if !(nums[3].is_finite() && nums[3] >= 0.0) {
-            bail!("{}:{}: shininess must be finite and ≥ 0, got {}", path.display(), i + 1, nums[3]);
+            bail!("{}:{}: the shininess or roughness must be finite and ≥ 0, got {}", path.display(), i + 1, nums[3]);
         }
         out.push((d.normalize(), nums[3]));
     }
@@ -66,18 +77,76 @@ pub fn read_queries(path: &Path) -> Result<Vec<(DVec3, f64)>> {
     Ok(out)
 }
 
+/// The microfacet lobe a probe asks for: the map's own (a microfacet file)
+/// or --lobe with --exact; `None`: Phong.
+fn probe_lobe(a: &Args) -> Result<Option<IblLobe>> {
+    if let Some(path) = &a.map {
+        let k = msenv_io::ktx2::Ktx2::read_file(path)?;
+        return Ok(k.meta().and_then(|m| m.ok()).and_then(|m| m.shininess.ibl()).map(|(l, ..)| l));
+    }
+    Ok(match a.lobe {
+        None | Some(LobeArg::Phong) => None,
+        Some(LobeArg::Ggx) => Some(IblLobe::Ggx),
+        Some(LobeArg::Charlie) => Some(IblLobe::Charlie),
+        Some(LobeArg::Lambertian) => Some(IblLobe::Lambertian),
+    })
+}
+
 pub fn run(a: Args) -> Result<()> {
-    let queries = match (&a.dir, a.shininess, &a.queries) {
-        (Some(d), Some(s), None) => {
+    let lobe = probe_lobe(&a)?;
+    let queries = match (&a.dir, a.shininess, a.roughness, &a.queries) {
+        (Some(d), Some(s), None, None) => {
+            if lobe.is_some() {
+                bail!("this probe is indexed by roughness: give --roughness r, not --shininess");
+            }
             if !(s.is_finite() && s >= 0.0) {
                 bail!("--shininess {s}: must be finite and ≥ 0");
             }
             vec![(common::parse_vec3(d)?, s)]
         }
-        (None, None, Some(q)) => read_queries(q)?,
-        _ => bail!("give --dir x,y,z --shininess s, or --queries FILE"),
+        (Some(d), None, Some(r), None) => {
+            if lobe.is_none() {
+                bail!("--roughness is for a map from `bake --lobe ggx|charlie|lambertian` or --exact with --lobe; this probe is Phong: give --shininess s");
+            }
+            vec![(common::parse_vec3(d)?, r)]
+        }
+        (None, None, None, Some(q)) => read_queries(q)?,
+        _ => bail!("give --dir x,y,z with --shininess s (or --roughness r), or --queries FILE"),
     };
+    if lobe.is_some() {
+        for &(_, r) in &queries {
+            if !(0.0..=1.0).contains(&r) {
+                bail!("roughness {r}: must be in [0, 1]");
+            }
+            if a.exact.is_some() && r == 0.0 && lobe != Some(IblLobe::Lambertian) {
+                bail!("roughness 0 is the mirror: the exact prefilter there is the source itself (give r > 0)");
+            }
+        }
+    }
     let values: Vec<[f64; 3]> = match (&a.map, &a.exact) {
+        (Some(map), None) if lobe.is_some() => {
+            let (chain, _) = msenv_io::ktx2::read_ibl(map)?;
+            queries.iter().map(|&(d, r)| chain.sample(d, r).map(|x| x as f64)).collect()
+        }
+        (None, Some(env)) if lobe.is_some() => {
+            let loaded = common::load(std::slice::from_ref(env), &a.input)?;
+            let lobe = lobe.expect("checked");
+            let kernels = queries
+                .iter()
+                .map(|&(_, r)| lobe.kernel(PerceptualRoughness(r)))
+                .collect::<std::result::Result<Vec<_>, _>>()
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            let reference = ExactReference::new(&loaded.env);
+            let bar = Bar::new(queries.len() as u64, "reference");
+            let v = queries.iter().zip(&kernels).map(|(&(d, _), k)| {
+                let v = reference.eval_kernel(d, k);
+                msenv_core::progress::Progress::inc(&bar, 1);
+                v
+            });
+            let v: Vec<_> = v.collect();
+            bar.finish();
+            v
+        }
         (Some(map), None) => {
             let (map, _) = msenv_io::ktx2::read_map(map)?;
             queries
@@ -97,7 +166,7 @@ pub fn run(a: Args) -> Result<()> {
         }
         _ => bail!("give a MAP, or --exact ENV"),
     };
-    let mut csv = String::from("dx,dy,dz,s,r,g,b\n");
+    let mut csv = String::from(if lobe.is_some() { "dx,dy,dz,roughness,r,g,b\n" } else { "dx,dy,dz,s,r,g,b\n" });
     for ((d, s), v) in queries.iter().zip(&values) {
         writeln!(csv, "{},{},{},{},{},{},{}", d.x, d.y, d.z, s, v[0], v[1], v[2]).unwrap();
     }

@@ -182,7 +182,8 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
     }
     let known: std::collections::HashMap<u64, Entry> =
         known.into_iter().filter(|e| e.options == fingerprint).map(|e| (e.frame, e)).collect();
-    let layouts: Vec<&str> = [plan.cube.map(|_| "cube"), plan.volume.map(|_| "volume")].into_iter().flatten().collect();
+    let layouts: Vec<&str> =
+        [plan.cube.map(|_| "cube"), plan.volume.map(|_| "volume"), plan.ibl.map(|i| i.layout_name())].into_iter().flatten().collect();
     eprintln!(
         "msenv: {} — {total} frame(s){}; baking {} into {} ({}; options {fingerprint})",
         sequence.spec,
@@ -231,8 +232,13 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
         // The file name, not the path: a sequence baked from elsewhere gives the same bytes.
         let source = f.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let maps = bake_latlong(&ll, &plan, baker.as_ref(), &source, loaded.file_size, &NoBars)?;
-        let encoded: Vec<&[u8]> =
-            maps.cube.iter().map(|c| c.bytes.as_slice()).chain(maps.volume.iter().map(|v| v.bytes.as_slice())).collect();
+        let encoded: Vec<&[u8]> = maps
+            .cube
+            .iter()
+            .map(|c| c.bytes.as_slice())
+            .chain(maps.volume.iter().map(|v| v.bytes.as_slice()))
+            .chain(maps.ibl.iter().map(|i| i.bytes.as_slice()))
+            .collect();
         let mut outputs = vec![];
         for (file, bytes) in files.iter().zip(encoded) {
             msenv_io::save::atomic_write(&a.out.join(file), bytes)?;

@@ -405,3 +405,90 @@ fn bake_sh_writes_irradiance_coefficients_that_match_the_exact_reference() {
         }
     }
 }
+
+/// `bake --lobe ggx|charlie|lambertian`: the chain's files, `info`'s
+/// roughness per level, `probe --roughness` on the map against
+/// `probe --exact --lobe` (the map at a level's own roughness and at a
+/// texel centre is the filter's value there), and the errors.
+#[test]
+fn microfacet_bake_info_probe_and_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let env = tmp.path().join("sky.hdr");
+    let (w, h) = (128, 64);
+    let im = msenv_core::image::Image::from_fn(w, h, |x, y| {
+        let d = msenv_core::dir::latlong_texel_dir(x, y, w, h);
+        let sun = if d.dot(msenv_core::DVec3::new(0.3, 0.8, -0.5).normalize()) > 0.97 { 30.0 } else { 0.0 };
+        [(1.0 + 0.5 * d.y + sun) as f32, (2.0 + 0.8 * d.y + sun) as f32, (1.5 - 0.4 * d.y + 0.3 * d.x) as f32]
+    });
+    msenv_io::save::write_hdr(&env, &im).unwrap();
+    let e = env.to_str().unwrap();
+    let base = tmp.path().join("sky");
+    let b = base.to_str().unwrap();
+    for (lobe, file, levels) in [("ggx", "sky.ggx.ktx2", 5), ("charlie", "sky.charlie.ktx2", 5), ("lambertian", "sky.irradiance.ktx2", 1)] {
+        let mut args = vec!["bake", e, "--lobe", lobe, "--size", "64", "-o", b];
+        let lv = levels.to_string();
+        if lobe != "lambertian" {
+            args.extend(["--levels", &lv]);
+        }
+        // With -o, that exact path.
+        let out = tmp.path().join(file);
+        args[7] = out.to_str().unwrap();
+        let o = msenv(&args);
+        assert!(o.status.success(), "{lobe}: {}", stderr(&o));
+        let o = msenv(&["info", out.to_str().unwrap()]);
+        let text = String::from_utf8_lossy(&o.stdout).to_string();
+        assert!(text.contains(&format!("{levels} level(s)")), "{text}");
+        assert!(text.contains(&format!("\"lobe\": \"{lobe}\"")), "{text}");
+        if lobe != "lambertian" {
+            assert!(text.contains(&format!("{lobe} roughness r = 0.5000")), "{text}");
+            assert!(text.contains("lod = r * (levels - 1)"), "{text}");
+        }
+        // The map (bilinear within and linear between levels) against the
+        // exact integral, loosely: the tests in msenv-core hold the filter to
+        // the accuracy bar; this one holds the CLI's plumbing (lobe,
+        // roughness, mapping, directions) to the right integral.
+        let r = if lobe == "lambertian" { "0.7" } else { "0.5" };
+        let probe = |args: &[&str]| -> Vec<f64> {
+            let o = msenv(args);
+            assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+            let line = String::from_utf8_lossy(&o.stdout).lines().last().unwrap().to_string();
+            line.split(',').skip(4).map(|t| t.trim().parse().unwrap()).collect()
+        };
+        let m = probe(&["probe", out.to_str().unwrap(), "--dir", "0.2,1,0.1", "--roughness", r]);
+        let x = probe(&["probe", "--exact", e, "--lobe", lobe, "--dir", "0.2,1,0.1", "--roughness", r]);
+        for c in 0..3 {
+            assert!((m[c] - x[c]).abs() <= 0.05 * x[c], "{lobe} channel {c}: map {} exact {}", m[c], x[c]);
+        }
+    }
+    // Without -o: NAME.ggx.ktx2 beside the input's stem, in the working directory.
+    let o = Command::new(env!("CARGO_BIN_EXE_msenv"))
+        .args(["bake", e, "--lobe", "ggx", "--size", "8", "--levels", "3", "--roughness-mapping", "filament"])
+        .current_dir(tmp.path())
+        .env("MSENV_NO_PROGRESS", "1")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = msenv(&["info", tmp.path().join("sky.ggx.ktx2").to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("lod = (levels - 1) * r * (2 - r)"));
+    let bad = |args: &[&str], what: &str| {
+        let o = msenv(args);
+        assert!(!o.status.success(), "{args:?} should fail");
+        assert!(stderr(&o).contains(what), "{args:?}: {}", stderr(&o));
+    };
+    let ggx = tmp.path().join("sky.ggx.ktx2");
+    let g = ggx.to_str().unwrap();
+    bad(&["bake", e, "--lobe", "ggx", "--layout", "volume", "-o", b], "volume indexed by roughness is not built yet");
+    bad(&["bake", e, "--lobe", "ggx", "--device", "gpu", "-o", b], "--device gpu bakes the Phong lobe only");
+    bad(&["bake", e, "--lobe", "ggx", "--shininess-max", "100", "-o", b], "--shininess-max is for the Phong lobe");
+    bad(&["bake", e, "--lobe", "ggx", "--size", "16", "--levels", "9", "-o", b], "1 to 5 mip levels");
+    bad(&["bake", e, "--lobe", "lambertian", "--levels", "3", "-o", b], "one level");
+    bad(&["bake", e, "--layout", "irradiance", "--lobe", "ggx", "-o", b], "cannot hold --lobe ggx");
+    bad(&["probe", g, "--dir", "0,1,0", "--roughness", "1.5"], "must be in [0, 1]");
+    bad(&["probe", g, "--dir", "0,1,0", "--shininess", "10"], "indexed by roughness");
+    bad(&["probe", "--exact", e, "--lobe", "ggx", "--dir", "0,1,0", "--roughness", "0"], "mirror");
+    // The Phong readers refuse a roughness-indexed map by name.
+    let err = msenv_io::ktx2::read_map(&ggx).err().unwrap().to_string();
+    assert!(err.contains("ggx map indexed by roughness"), "{err}");
+    let (chain, _) = msenv_io::ktx2::read_ibl(&ggx).unwrap();
+    assert_eq!((chain.size, chain.levels.len(), chain.mapping), (8, 3, msenv_core::ibl::RoughnessMapping::Filament));
+}

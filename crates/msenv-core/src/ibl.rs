@@ -206,12 +206,11 @@ impl IblChain {
     }
 
     /// Bakes every level with the filter (all cores): level 0 of a GGX or
-    /// Charlie chain is the source (`source`, the filter's lat-long,
-    /// bilinear at the texel centres), the others the lobe at `r_k`, each
-    /// texel evaluated at its centre.
+    /// Charlie chain is the source (the filter's lat-long, bilinear at the
+    /// texel centres), the others the lobe at `r_k`, each texel evaluated
+    /// at its centre.
     pub fn bake(
         filter: &Filter,
-        source: &crate::image::Image,
         size: usize,
         lobe: IblLobe,
         mapping: RoughnessMapping,
@@ -219,6 +218,7 @@ impl IblChain {
         progress: &dyn Progress,
     ) -> Result<Self, IblError> {
         Self::check(size, lobe, levels)?;
+        let source = (lobe != IblLobe::Lambertian).then(|| filter.pyramid.levels[0].to_image());
         let out = (0..levels)
             .map(|k| {
                 let n = (size >> k).max(1);
@@ -238,7 +238,7 @@ impl IblChain {
                         let d = dir::cube_texel_dir(f, i, j, n);
                         *p = match &kernel {
                             Some(kr) => filter.eval_kernel(d, kr),
-                            None => sample_latlong(source, d),
+                            None => sample_latlong(source.as_ref().expect("a GGX or Charlie chain keeps its source"), d),
                         };
                     }
                     progress.inc(n as u64);

@@ -44,7 +44,7 @@ fn white_furnace_for_every_kernel_and_chain() {
         }
     }
     for (lobe, levels) in [(IblLobe::Ggx, 5), (IblLobe::Charlie, 5), (IblLobe::Lambertian, 1)] {
-        let chain = IblChain::bake(&f, &im, 16, lobe, RoughnessMapping::Gltf, levels, &NoProgress).unwrap();
+        let chain = IblChain::bake(&f, 16, lobe, RoughnessMapping::Gltf, levels, &NoProgress).unwrap();
         for (k, level) in chain.levels.iter().enumerate() {
             for px in level {
                 for ch in 0..3 {
@@ -143,7 +143,7 @@ fn chain_levels_hold_their_roughness_and_level_zero_is_the_source() {
     let im = sky(128, 64, 50.0);
     let f = Filter::new(&im, Quality::Default.params());
     for mapping in [RoughnessMapping::Gltf, RoughnessMapping::Filament] {
-        let chain = IblChain::bake(&f, &im, 16, IblLobe::Ggx, mapping, 5, &NoProgress).unwrap();
+        let chain = IblChain::bake(&f, 16, IblLobe::Ggx, mapping, 5, &NoProgress).unwrap();
         assert_eq!(chain.levels.len(), 5);
         for k in 0..5 {
             let n = chain.level_size(k);

@@ -19,6 +19,7 @@
 
 use crate::error::{Error, Result};
 use crate::meta::{self, MapMeta};
+use msenv_core::ibl::IblChain;
 use msenv_core::layout::{CubeChain, Volume};
 use msenv_core::pixel::Format;
 use std::path::Path;
@@ -172,6 +173,15 @@ fn encode(format: Format, texels: &[[f32; 3]]) -> Vec<u8> {
 }
 
 pub fn cube_bytes(chain: &CubeChain, format: Format, meta: &MapMeta) -> Vec<u8> {
+    let levels: Vec<Vec<u8>> = chain.levels.iter().map(|l| encode(format, l)).collect();
+    let json = serde_json::to_string(meta).expect("metadata serialises");
+    let n = chain.size as u32;
+    build(format, n, n, 0, 6, "rd", &json, &levels)
+}
+
+/// A microfacet chain (`msenv_core::ibl::IblChain`): a cube map whose
+/// levels hold the lobe at each level's roughness.
+pub fn ibl_bytes(chain: &IblChain, format: Format, meta: &MapMeta) -> Vec<u8> {
     let levels: Vec<Vec<u8>> = chain.levels.iter().map(|l| encode(format, l)).collect();
     let json = serde_json::to_string(meta).expect("metadata serialises");
     let n = chain.size as u32;
@@ -336,6 +346,23 @@ impl Ktx2 {
 /// The map a file holds: msenv-core's one map type, re-exported where it is read.
 pub use msenv_core::layout::Map;
 
+/// Reads a microfacet chain (`bake --lobe ggx|charlie|lambertian`).
+pub fn read_ibl(path: &Path) -> Result<(IblChain, MapMeta)> {
+    let k = Ktx2::read_file(path)?;
+    let err = |m: String| Error::file(path, m);
+    let meta = k.meta().ok_or_else(|| err("KTX2 file has no msenv metadata, so its roughness mapping is unknown".into()))?.map_err(err)?;
+    let (lobe, mapping, levels) =
+        meta.shininess.ibl().ok_or_else(|| err(format!("a Phong {} map (indexed by shininess), not a microfacet one", meta.layout)))?;
+    if k.faces != 6 {
+        return Err(err("a microfacet map must be a cube map".into()));
+    }
+    if levels != k.levels.len() {
+        return Err(err(format!("metadata says {levels} levels, file has {}", k.levels.len())));
+    }
+    let levels = (0..k.levels.len()).map(|i| k.decode_level(i)).collect::<std::result::Result<_, _>>().map_err(err)?;
+    Ok((IblChain { size: k.width as usize, lobe, mapping, levels }, meta))
+}
+
 /// Reads an msenv map (needs msenv metadata for the shininess mapping).
 pub fn read_map(path: &Path) -> Result<(Map, MapMeta)> {
     let k = Ktx2::read_file(path)?;
@@ -344,6 +371,12 @@ pub fn read_map(path: &Path) -> Result<(Map, MapMeta)> {
         .ok_or_else(|| Error::file(path, "KTX2 file has no msenv metadata, so its shininess mapping is unknown"))?
         .map_err(|m| Error::file(path, m))?;
     let err = |m: String| Error::file(path, m);
+    if let Some((lobe, ..)) = meta.shininess.ibl() {
+        return Err(err(format!(
+            "a {} map indexed by roughness: the Phong renderers and probes read maps indexed by shininess (this one: `msenv info`, `msenv probe --roughness`)",
+            lobe.name()
+        )));
+    }
     let map = if k.faces == 6 {
         let level_map = meta.shininess.level_map().ok_or_else(|| err("cube file with volume metadata".into()))?;
         if level_map.levels != k.levels.len() {

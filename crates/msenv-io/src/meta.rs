@@ -1,6 +1,7 @@
 //! The JSON metadata msenv writes into every map (KTX2 key `msenv`): enough
 //! to sample the map in any shader without msenv.
 
+use msenv_core::ibl::{IblChain, IblLobe, RoughnessMapping};
 use msenv_core::layout::{LevelMap, RadiusKind, RadiusMap};
 use serde::{Deserialize, Serialize};
 
@@ -53,6 +54,11 @@ pub enum ShininessMeta {
         s_max: f64,
         rho_min: f64,
     },
+    /// A microfacet chain (`msenv_core::ibl`): level k holds perceptual
+    /// roughness `level_roughness[k]`; a shader reads `textureLod(cube, R,
+    /// lod(r))` with the stated `lod` formula ("gltf" or "filament").
+    #[serde(rename = "level k holds perceptual roughness level_roughness[k]; lod(r) as stated")]
+    RoughnessLevels { lobe: String, mapping: String, lod: String, levels: usize, level_roughness: Vec<f64> },
 }
 
 impl ShininessMeta {
@@ -67,6 +73,26 @@ impl ShininessMeta {
 
     pub fn volume(map: &RadiusMap) -> Self {
         ShininessMeta::VolumeRadius { g: map.kind.name().into(), s_max: map.s_max, rho_min: map.rho_min }
+    }
+
+    pub fn roughness(chain: &IblChain) -> Self {
+        ShininessMeta::RoughnessLevels {
+            lobe: chain.lobe.name().into(),
+            mapping: chain.mapping.name().into(),
+            lod: chain.mapping.formula().into(),
+            levels: chain.levels.len(),
+            level_roughness: (0..chain.levels.len()).map(|k| chain.roughness(k)).collect(),
+        }
+    }
+
+    /// The lobe and mapping of a microfacet chain.
+    pub fn ibl(&self) -> Option<(IblLobe, RoughnessMapping, usize)> {
+        match self {
+            ShininessMeta::RoughnessLevels { lobe, mapping, levels, .. } => {
+                Some((IblLobe::from_name(lobe)?, RoughnessMapping::from_name(mapping)?, *levels))
+            }
+            _ => None,
+        }
     }
 
     pub fn level_map(&self) -> Option<LevelMap> {

@@ -480,6 +480,7 @@ pub fn bake<'py>(
         device,
         radius,
         rho_min,
+        ..BakeOptions::default()
     };
     let plan = Plan::from_options(&opts).map_err(err)?;
     let src = arrays::source(py, source, "source", projection, max_pixels)?;

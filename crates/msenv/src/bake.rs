@@ -5,6 +5,7 @@
 use crate::error::Result;
 use crate::plan::{Device, Plan};
 use msenv_core::filter::Filter;
+use msenv_core::ibl::{IblChain, IblLobe};
 use msenv_core::image::Image;
 use msenv_core::layout::{CubeChain, Map, Volume};
 use msenv_core::progress::{NoProgress, Progress};
@@ -47,10 +48,18 @@ pub struct BakedVolume {
     pub seconds: f64,
 }
 
+pub struct BakedIbl {
+    pub chain: IblChain,
+    pub bytes: Vec<u8>,
+    pub seconds: f64,
+}
+
 /// The maps of a plan, filtered and encoded as KTX2.
 pub struct Baked {
     pub cube: Option<BakedCube>,
     pub volume: Option<BakedVolume>,
+    /// The microfacet chain of a plan with a microfacet lobe.
+    pub ibl: Option<BakedIbl>,
     /// The GPU's passes and their times (empty on the CPU).
     pub passes: Vec<msenv_gpu::bake::PassTime>,
 }
@@ -77,12 +86,15 @@ pub enum Engine<'a> {
 /// The metadata a map file carries (`msenv info` prints it).
 pub fn meta(layout: &str, shininess: ShininessMeta, source: &str, size: (usize, usize), plan: &Plan, energy_dropped: f64) -> MapMeta {
     let eval = if layout == "cube" { plan.cube_eval } else { plan.volume_eval };
+    let quantity = match shininess.ibl() {
+        Some((lobe, ..)) => lobe.quantity(),
+        None => "S(d,s) = (s+1)/(2pi) * integral over d.w>0 of L(w) (d.w)^s dw: linear radiance, the normalised \
+                 Phong lobe map; S(N,1) is irradiance/pi",
+    };
     MapMeta {
         msenv: env!("CARGO_PKG_VERSION").into(),
         layout: layout.into(),
-        quantity: "S(d,s) = (s+1)/(2pi) * integral over d.w>0 of L(w) (d.w)^s dw: linear radiance, the normalised \
-                   Phong lobe map; S(N,1) is irradiance/pi"
-            .into(),
+        quantity: quantity.into(),
         directions: DIRECTIONS.into(),
         shininess,
         source: source.into(),
@@ -108,6 +120,20 @@ pub fn bake_maps(engine: &Engine, energy_dropped: f64, plan: &Plan, source: &str
         let bytes = msenv_io::ktx2::volume_bytes(&volume, plan.format, &m);
         BakedVolume { volume, bytes, seconds }
     };
+    if let Some(ibl) = plan.ibl {
+        let Engine::Cpu(filter) = engine else {
+            crate::error::invalid!("--lobe {} bakes on the CPU only", ibl.lobe.name());
+        };
+        let (chain, seconds) = with_bar(bars, IblChain::work_units(ibl.size, ibl.levels), ibl.lobe.name(), |p| {
+            IblChain::bake(filter, ibl.size, ibl.lobe, ibl.mapping, ibl.levels, p)
+        });
+        let chain = chain.map_err(|e| crate::Error::Invalid(e.to_string()))?;
+        // GGX is read whole (no truncation); Charlie and Lambert drop ε.
+        let dropped = if ibl.lobe == IblLobe::Ggx { 0.0 } else { energy_dropped };
+        let m = meta("cube", ShininessMeta::roughness(&chain), source, file_size, plan, dropped);
+        let bytes = msenv_io::ktx2::ibl_bytes(&chain, plan.format, &m);
+        return Ok(Baked { cube: None, volume: None, ibl: Some(BakedIbl { chain, bytes, seconds }), passes: vec![] });
+    }
     match engine {
         Engine::Cpu(filter) => {
             let cube = plan.cube.map(|(size, map)| {
@@ -118,13 +144,13 @@ pub fn bake_maps(engine: &Engine, energy_dropped: f64, plan: &Plan, source: &str
                 let (volume, seconds) = with_bar(bars, Volume::work_units(size), "volume", |p| Volume::bake(filter, size, map, plan.volume_eval, p));
                 encode_volume(volume, seconds)
             });
-            Ok(Baked { cube, volume, passes: vec![] })
+            Ok(Baked { cube, volume, ibl: None, passes: vec![] })
         }
         Engine::Gpu(baker, ll) => {
             let g = baker.bake(ll, plan.quality.params(), energy_dropped, plan.cube, plan.volume)?;
             let sum = |prefix: &str| -> f64 { g.passes.iter().filter(|p| p.label.starts_with(prefix)).filter_map(|p| p.gpu_ms).sum::<f64>() * 1e-3 };
             let (cube_s, vol_s) = if g.gpu_s.is_some() { (sum("cube"), sum("volume")) } else { (g.wall_s, g.wall_s) };
-            Ok(Baked { cube: g.cube.map(|c| encode_cube(c, cube_s)), volume: g.volume.map(|v| encode_volume(v, vol_s)), passes: g.passes })
+            Ok(Baked { cube: g.cube.map(|c| encode_cube(c, cube_s)), volume: g.volume.map(|v| encode_volume(v, vol_s)), ibl: None, passes: g.passes })
         }
     }
 }

@@ -13,6 +13,10 @@ pub const DEFAULT_ENV: &[u8] = include_bytes!("../../../assets/sunset.hdr");
 pub const CUBE_SIZE: usize = 256;
 pub const CUBE_LEVELS: usize = 8;
 pub const CUBE_S_MAX: f64 = 2048.0;
+/// The Lambertian irradiance cube's face (`bake --lobe lambertian`): E/π
+/// is a smooth function of the normal, and 32² faces sampled bilinearly
+/// hold it (its error against the exact irradiance: `bench`, docs/PERFORMANCE.md).
+pub const IRRADIANCE_SIZE: usize = 32;
 pub const VOLUME_SIZE: usize = 128;
 pub const VOLUME_S_MAX: f64 = 1024.0;
 pub const VOLUME_RHO_MIN: f64 = 0.15;

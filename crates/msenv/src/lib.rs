@@ -17,7 +17,7 @@ pub mod scene;
 pub use bake::{Bars, Baked, NoBars, bake_latlong, bake_maps};
 pub use error::{Error, Result};
 pub use msenv_core::layout::Map;
-pub use plan::{BakeOptions, Device, Layouts, Plan};
+pub use plan::{BakeOptions, Device, IblPlan, Layouts, Plan};
 
 /// Loads environment files, or the embedded default when there are none.
 pub fn load_environment(paths: &[std::path::PathBuf], options: &msenv_io::load::LoadOptions) -> Result<msenv_io::load::Loaded> {

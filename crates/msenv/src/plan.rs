@@ -4,6 +4,7 @@
 use crate::defaults::*;
 use crate::error::{Result, invalid};
 use msenv_core::filter::{Evaluation, Quality};
+use msenv_core::ibl::{IblLobe, RoughnessMapping};
 use msenv_core::layout::{LevelMap, RadiusKind, RadiusMap};
 use msenv_core::pixel::Format;
 
@@ -51,6 +52,11 @@ pub struct BakeOptions {
     pub device: Device,
     pub radius: RadiusKind,
     pub rho_min: f64,
+    /// `None`: the Phong lobe (the maps above). `Some`: a microfacet chain
+    /// (`msenv_core::ibl`) instead: GGX or Charlie indexed by roughness, or
+    /// the Lambertian irradiance cube.
+    pub lobe: Option<IblLobe>,
+    pub roughness_mapping: RoughnessMapping,
 }
 
 impl Default for BakeOptions {
@@ -68,6 +74,28 @@ impl Default for BakeOptions {
             device: Device::Cpu,
             radius: VOLUME_RADIUS,
             rho_min: VOLUME_RHO_MIN,
+            lobe: None,
+            roughness_mapping: RoughnessMapping::Gltf,
+        }
+    }
+}
+
+/// A microfacet chain to bake (`msenv_core::ibl::IblChain`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IblPlan {
+    pub size: usize,
+    pub lobe: IblLobe,
+    pub mapping: RoughnessMapping,
+    pub levels: usize,
+}
+
+impl IblPlan {
+    /// The name its files take (`NAME.ggx.ktx2`, `NNNN.irradiance.ktx2`).
+    pub fn layout_name(&self) -> &'static str {
+        match self.lobe {
+            IblLobe::Ggx => "ggx",
+            IblLobe::Charlie => "charlie",
+            IblLobe::Lambertian => "irradiance",
         }
     }
 }
@@ -89,6 +117,8 @@ pub struct Plan {
     pub volume_eval: Evaluation,
     pub cube: Option<(usize, LevelMap)>,
     pub volume: Option<(usize, RadiusMap)>,
+    /// A microfacet chain, baked instead of the Phong maps.
+    pub ibl: Option<IblPlan>,
     pub device: Device,
 }
 
@@ -97,7 +127,7 @@ impl Plan {
     pub fn defaults(layouts: Layouts) -> Self {
         let cube = layouts.cube().then(|| (CUBE_SIZE, LevelMap::resolution_matched(CUBE_SIZE, CUBE_LEVELS, CUBE_S_MAX)));
         let volume = layouts.volume().then_some((VOLUME_SIZE, RadiusMap { kind: VOLUME_RADIUS, s_max: VOLUME_S_MAX, rho_min: VOLUME_RHO_MIN }));
-        Plan { quality: Quality::Default, format: Format::Rgba16f, cube_eval: CUBE_EVAL, volume_eval: VOLUME_EVAL, cube, volume, device: Device::Cpu }
+        Plan { quality: Quality::Default, format: Format::Rgba16f, cube_eval: CUBE_EVAL, volume_eval: VOLUME_EVAL, cube, volume, ibl: None, device: Device::Cpu }
     }
 
     /// The defaults at a quality; `Draft` also shrinks the maps (the
@@ -123,6 +153,9 @@ impl Plan {
     /// Resolves options against the defaults; every bad value is an error
     /// naming its option.
     pub fn from_options(a: &BakeOptions) -> Result<Self> {
+        if let Some(lobe) = a.lobe {
+            return Self::microfacet(a, lobe);
+        }
         if a.layouts == Layouts::Both && a.size.is_some() {
             invalid!("--size is ambiguous with --layout both: use --cube-size and --volume-size");
         }
@@ -154,7 +187,43 @@ impl Plan {
                 (Evaluation::TexelCentres, Evaluation::TexelCentres)
             }
         };
-        Ok(Plan { quality: a.quality, format: a.format, cube_eval, volume_eval, cube, volume, device: a.device })
+        Ok(Plan { quality: a.quality, format: a.format, cube_eval, volume_eval, cube, volume, ibl: None, device: a.device })
+    }
+
+    /// A microfacet chain's plan: a cube chain (the volume indexed by
+    /// roughness is not built yet), baked on the CPU at texel centres.
+    fn microfacet(a: &BakeOptions, lobe: IblLobe) -> Result<Self> {
+        let name = lobe.name();
+        if a.layouts == Layouts::Volume {
+            invalid!("--lobe {name} makes a cube chain indexed by roughness; a volume indexed by roughness is not built yet (use --layout cube)");
+        }
+        if a.volume_size.is_some() {
+            invalid!("--volume-size is for the Phong volume; --lobe {name} makes a cube chain (--size / --cube-size)");
+        }
+        if a.shininess_max.is_some() {
+            invalid!("--shininess-max is for the Phong lobe; --lobe {name} is indexed by roughness (--roughness-mapping)");
+        }
+        if a.device == Device::Gpu {
+            invalid!("--device gpu bakes the Phong lobe only; --lobe {name} bakes on the CPU (--device cpu)");
+        }
+        if let Some(e) = a.eval.filter(|&e| e != Evaluation::TexelCentres) {
+            invalid!("--eval {} is for the Phong lobe; --lobe {name} evaluates at texel centres", e.name());
+        }
+        let lambertian = lobe == IblLobe::Lambertian;
+        let size = a.cube_size.or(a.size).unwrap_or(if lambertian { IRRADIANCE_SIZE } else { CUBE_SIZE });
+        let levels = a.levels.unwrap_or(if lambertian { 1 } else { CUBE_LEVELS.min(size.max(1).ilog2() as usize + 1) });
+        msenv_core::ibl::IblChain::check(size, lobe, levels).map_err(|e| crate::Error::Invalid(e.to_string()))?;
+        let ibl = IblPlan { size, lobe, mapping: a.roughness_mapping, levels };
+        Ok(Plan {
+            quality: a.quality,
+            format: a.format,
+            cube_eval: Evaluation::TexelCentres,
+            volume_eval: Evaluation::TexelCentres,
+            cube: None,
+            volume: None,
+            ibl: Some(ibl),
+            device: Device::Cpu,
+        })
     }
 }
 
