@@ -1,7 +1,7 @@
 //! `msenv bake`: environment → multi-scale map(s) on disk.
 
 use crate::common::{self, InputArgs, TermBars};
-use crate::opts::{BakeLayout, BakeOpts};
+use crate::opts::BakeOpts;
 use anyhow::{Result, bail};
 use msenv::bake::{Engine, bake_maps};
 use msenv::Device;
@@ -65,8 +65,13 @@ fn sh_json(env: &Environment, source: &str) -> serde_json::Value {
     })
 }
 
-/// (cube, volume, microfacet chain) output paths.
-fn outputs(a: &Args, source_stem: &str, plan: &msenv::Plan) -> (Option<PathBuf>, Option<PathBuf>, Option<PathBuf>) {
+/// Output paths: the Phong cube and volume, or the microfacet chain and volume.
+struct Outputs {
+    cube: Option<PathBuf>,
+    volume: Option<PathBuf>,
+}
+
+fn outputs(a: &Args, source_stem: &str, plan: &msenv::Plan) -> Outputs {
     let base = a.out.clone().unwrap_or_else(|| PathBuf::from(source_stem));
     let strip = |p: &Path| -> PathBuf {
         if p.extension().is_some_and(|e| e == "ktx2") { p.with_extension("") } else { p.to_path_buf() }
@@ -76,15 +81,16 @@ fn outputs(a: &Args, source_stem: &str, plan: &msenv::Plan) -> (Option<PathBuf>,
         s.push(suffix);
         PathBuf::from(s)
     };
-    let one = |suffix: &str| if a.out.is_some() { base.clone() } else { with(&base, suffix) };
-    if let Some(ibl) = plan.ibl {
-        return (None, None, Some(one(&format!(".{}.ktx2", ibl.layout_name()))));
-    }
-    match a.opts.layout {
-        BakeLayout::Cube | BakeLayout::Irradiance => (Some(one(".cube.ktx2")), None, None),
-        BakeLayout::Volume => (None, Some(one(".volume.ktx2")), None),
-        BakeLayout::Both => (Some(with(&base, ".cube.ktx2")), Some(with(&base, ".volume.ktx2")), None),
-    }
+    let (cube_name, volume_name) = match plan.ibl {
+        Some(ibl) => (ibl.layout_name(), ibl.volume_name()),
+        None => ("cube", "volume"),
+    };
+    let (cube, volume) = match &plan.ibl {
+        Some(i) => (i.cube.is_some(), i.volume.is_some()),
+        None => (plan.cube.is_some(), plan.volume.is_some()),
+    };
+    let one = |name: &str| if a.out.is_some() && !(cube && volume) { base.clone() } else { with(&base, &format!(".{name}.ktx2")) };
+    Outputs { cube: cube.then(|| one(cube_name)), volume: volume.then(|| one(volume_name)) }
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -118,8 +124,9 @@ pub fn run(a: Args) -> Result<()> {
     if plan.ibl.is_some() && a.dump.is_some() {
         bail!("--dump writes the Phong maps' levels; with --lobe {} use `msenv info` on the map", plan.ibl.map_or("", |i| i.lobe.name()));
     }
-    let (cube_out, vol_out, ibl_out) = outputs(&a, &stem, &plan);
-    for o in cube_out.iter().chain(vol_out.iter()).chain(ibl_out.iter()) {
+    let outs = outputs(&a, &stem, &plan);
+    let (cube_out, vol_out) = (outs.cube, outs.volume);
+    for o in cube_out.iter().chain(vol_out.iter()) {
         common::check_not_input(o, &a.inputs)?;
     }
     let t1 = Instant::now();
@@ -182,7 +189,21 @@ pub fn run(a: Args) -> Result<()> {
             common::mib(v.bytes.len() as u64)
         );
     }
-    if let (Some(m), Some(path)) = (&baked.ibl, ibl_out.as_ref()) {
+    if let (Some(v), Some(path)) = (&baked.ibl_volume, vol_out.as_ref()) {
+        msenv_io::save::atomic_write(path, &v.bytes)?;
+        let r = v.volume.radius;
+        eprintln!(
+            "msenv: {} volume {}³ (r = {} … 1, ρ {}) filtered in {:.3} s → {} ({:.1} MiB)",
+            v.volume.lobe.name(),
+            v.volume.size,
+            r.r_min,
+            r.kind.name(),
+            v.seconds,
+            path.display(),
+            common::mib(v.bytes.len() as u64)
+        );
+    }
+    if let (Some(m), Some(path)) = (&baked.ibl, cube_out.as_ref()) {
         msenv_io::save::atomic_write(path, &m.bytes)?;
         let c = &m.chain;
         let rough: Vec<String> = (0..c.levels.len()).map(|k| format!("{:.3}", c.roughness(k))).collect();
@@ -198,7 +219,7 @@ pub fn run(a: Args) -> Result<()> {
             common::mib(m.bytes.len() as u64)
         );
     }
-    let ibl_bytes = baked.ibl.as_ref().map_or(0, |m| m.chain.bytes());
+    let ibl_bytes = baked.ibl.as_ref().map_or(0, |m| m.chain.bytes()) + baked.ibl_volume.as_ref().map_or(0, |v| v.volume.bytes());
     let cube = baked.cube.map(|c| c.chain);
     let volume = baked.volume.map(|v| v.volume);
     if let Some(dir) = &a.dump {

@@ -11,10 +11,10 @@ use msenv_core::ibl::{IblLobe, RoughnessMapping};
 #[derive(clap::Args, Clone, Debug)]
 pub struct BakeOpts {
     /// Which maps to write: the 3-D volume, the cube mip chain, or both
-    /// (Phong); irradiance is `--lobe lambertian` (a 32² cube of E/π). With
-    /// --lobe ggx or charlie, the cube chain.
-    #[arg(long, value_enum, default_value = "both")]
-    pub layout: BakeLayout,
+    /// (default: both for phong, the cube chain for a microfacet lobe);
+    /// irradiance is `--lobe lambertian` (a 32² cube of E/π).
+    #[arg(long, value_enum)]
+    pub layout: Option<BakeLayout>,
     /// The lobe the maps are prefiltered with: phong (the paper's maps,
     /// indexed by shininess), or a cube chain for glTF's split sum, indexed
     /// by perceptual roughness: ggx (specular), charlie (sheen), lambertian
@@ -26,6 +26,10 @@ pub struct BakeOpts {
     /// lod = (levels−1)·r·(2−r). Recorded in the file.
     #[arg(long, value_enum, default_value = "gltf")]
     pub roughness_mapping: MappingArg,
+    /// The GGX volume's smallest roughness, held by its outer shell (rougher
+    /// shells inward); sharper queries read it. Default 0.18.
+    #[arg(long)]
+    pub roughness_min: Option<f64>,
     /// Cube face size (default 256) or volume side (default 128); with
     /// --layout both, use --cube-size / --volume-size.
     #[arg(long)]
@@ -115,22 +119,32 @@ impl BakeOpts {
             LobeArg::Charlie => Some(IblLobe::Charlie),
             LobeArg::Lambertian => Some(IblLobe::Lambertian),
         };
-        if self.layout == BakeLayout::Irradiance {
+        if self.layout == Some(BakeLayout::Irradiance) {
             match lobe {
                 None | Some(IblLobe::Lambertian) => return Ok(Some(IblLobe::Lambertian)),
                 Some(l) => bail!("--layout irradiance is the Lambertian cube; it cannot hold --lobe {}", l.name()),
             }
         }
-        if lobe == Some(IblLobe::Lambertian) && self.layout == BakeLayout::Volume {
+        if lobe == Some(IblLobe::Lambertian) && matches!(self.layout, Some(BakeLayout::Volume | BakeLayout::Both)) {
             bail!("--lobe lambertian makes the irradiance cube; it has no volume layout");
         }
         Ok(lobe)
     }
 
+    /// The layout asked for, or its default for the lobe.
+    pub fn layout(&self) -> BakeLayout {
+        match (self.layout, self.lobe) {
+            (Some(l), _) => l,
+            (None, LobeArg::Phong) => BakeLayout::Both,
+            (None, _) => BakeLayout::Cube,
+        }
+    }
+
     /// The library's options for these flags.
     pub fn options(&self) -> Result<BakeOptions> {
+        let lobe = self.ibl_lobe()?;
         Ok(BakeOptions {
-            layouts: match self.layout {
+            layouts: match self.layout() {
                 BakeLayout::Volume => Layouts::Volume,
                 BakeLayout::Cube | BakeLayout::Irradiance => Layouts::Cube,
                 BakeLayout::Both => Layouts::Both,
@@ -146,7 +160,8 @@ impl BakeOpts {
             device: self.device.device(),
             radius: self.radius.kind(),
             rho_min: self.rho_min,
-            lobe: self.ibl_lobe()?,
+            lobe,
+            roughness_min: self.roughness_min,
             roughness_mapping: match self.roughness_mapping {
                 MappingArg::Gltf => RoughnessMapping::Gltf,
                 MappingArg::Filament => RoughnessMapping::Filament,

@@ -82,7 +82,7 @@ pub fn read_queries(path: &Path) -> Result<Vec<(DVec3, f64)>> {
 fn probe_lobe(a: &Args) -> Result<Option<IblLobe>> {
     if let Some(path) = &a.map {
         let k = msenv_io::ktx2::Ktx2::read_file(path)?;
-        return Ok(k.meta().and_then(|m| m.ok()).and_then(|m| m.shininess.ibl()).map(|(l, ..)| l));
+        return Ok(k.meta().and_then(|m| m.ok()).and_then(|m| m.shininess.is_microfacet().and_then(IblLobe::from_name)));
     }
     Ok(match a.lobe {
         None | Some(LobeArg::Phong) => None,
@@ -125,8 +125,13 @@ pub fn run(a: Args) -> Result<()> {
     }
     let values: Vec<[f64; 3]> = match (&a.map, &a.exact) {
         (Some(map), None) if lobe.is_some() => {
-            let (chain, _) = msenv_io::ktx2::read_ibl(map)?;
-            queries.iter().map(|&(d, r)| chain.sample(d, r).map(|x| x as f64)).collect()
+            if msenv_io::ktx2::Ktx2::read_file(map)?.depth > 0 {
+                let (vol, _) = msenv_io::ktx2::read_ibl_volume(map)?;
+                queries.iter().map(|&(d, r)| vol.sample(d, r).map(|x| x as f64)).collect()
+            } else {
+                let (chain, _) = msenv_io::ktx2::read_ibl(map)?;
+                queries.iter().map(|&(d, r)| chain.sample(d, r).map(|x| x as f64)).collect()
+            }
         }
         (None, Some(env)) if lobe.is_some() => {
             let loaded = common::load(std::slice::from_ref(env), &a.input)?;

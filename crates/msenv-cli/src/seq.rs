@@ -182,8 +182,15 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
     }
     let known: std::collections::HashMap<u64, Entry> =
         known.into_iter().filter(|e| e.options == fingerprint).map(|e| (e.frame, e)).collect();
-    let layouts: Vec<&str> =
-        [plan.cube.map(|_| "cube"), plan.volume.map(|_| "volume"), plan.ibl.map(|i| i.layout_name())].into_iter().flatten().collect();
+    let layouts: Vec<&str> = [
+        plan.cube.map(|_| "cube"),
+        plan.volume.map(|_| "volume"),
+        plan.ibl.filter(|i| i.cube.is_some()).map(|i| i.layout_name()),
+        plan.ibl.filter(|i| i.volume.is_some()).map(|i| i.volume_name()),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
     eprintln!(
         "msenv: {} — {total} frame(s){}; baking {} into {} ({}; options {fingerprint})",
         sequence.spec,
@@ -238,6 +245,7 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
             .map(|c| c.bytes.as_slice())
             .chain(maps.volume.iter().map(|v| v.bytes.as_slice()))
             .chain(maps.ibl.iter().map(|i| i.bytes.as_slice()))
+            .chain(maps.ibl_volume.iter().map(|v| v.bytes.as_slice()))
             .collect();
         let mut outputs = vec![];
         for (file, bytes) in files.iter().zip(encoded) {

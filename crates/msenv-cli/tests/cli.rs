@@ -477,7 +477,9 @@ fn microfacet_bake_info_probe_and_errors() {
     };
     let ggx = tmp.path().join("sky.ggx.ktx2");
     let g = ggx.to_str().unwrap();
-    bad(&["bake", e, "--lobe", "ggx", "--layout", "volume", "-o", b], "volume indexed by roughness is not built yet");
+    bad(&["bake", e, "--lobe", "charlie", "--layout", "volume", "-o", b], "only GGX has a volume");
+    bad(&["bake", e, "--lobe", "ggx", "--layout", "volume", "--roughness-min", "0", "-o", b], "--roughness-min 0");
+    bad(&["bake", e, "--lobe", "ggx", "--roughness-min", "0.2", "-o", b], "--roughness-min is for the GGX volume");
     bad(&["bake", e, "--lobe", "ggx", "--device", "gpu", "-o", b], "--device gpu bakes the Phong lobe only");
     bad(&["bake", e, "--lobe", "ggx", "--shininess-max", "100", "-o", b], "--shininess-max is for the Phong lobe");
     bad(&["bake", e, "--lobe", "ggx", "--size", "16", "--levels", "9", "-o", b], "1 to 5 mip levels");
@@ -486,6 +488,29 @@ fn microfacet_bake_info_probe_and_errors() {
     bad(&["probe", g, "--dir", "0,1,0", "--roughness", "1.5"], "must be in [0, 1]");
     bad(&["probe", g, "--dir", "0,1,0", "--shininess", "10"], "indexed by roughness");
     bad(&["probe", "--exact", e, "--lobe", "ggx", "--dir", "0,1,0", "--roughness", "0"], "mirror");
+    // The GGX volume: NAME.ggx.ktx2 and NAME.ggx-volume.ktx2 with --layout
+    // both; the volume at any roughness against the exact integral.
+    let both = tmp.path().join("both");
+    let o = msenv(&["bake", e, "--lobe", "ggx", "--layout", "both", "--cube-size", "16", "--volume-size", "24", "-o", both.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(tmp.path().join("both.ggx.ktx2").is_file());
+    let vol = tmp.path().join("both.ggx-volume.ktx2");
+    let o = msenv(&["info", vol.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(text.contains("3-D texture, 24×24×24") && text.contains("\"r_min\": 0.18"), "{text}");
+    for r in ["0.3", "0.6", "0.95"] {
+        let one = |args: &[&str]| -> Vec<f64> {
+            let o = msenv(args);
+            assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+            let line = String::from_utf8_lossy(&o.stdout).lines().last().unwrap().to_string();
+            line.split(',').skip(4).map(|t| t.trim().parse().unwrap()).collect()
+        };
+        let m = one(&["probe", vol.to_str().unwrap(), "--dir", "-0.3,0.9,0.2", "--roughness", r]);
+        let x = one(&["probe", "--exact", e, "--lobe", "ggx", "--dir", "-0.3,0.9,0.2", "--roughness", r]);
+        for c in 0..3 {
+            assert!((m[c] - x[c]).abs() <= 0.05 * x[c], "volume r={r} channel {c}: map {} exact {}", m[c], x[c]);
+        }
+    }
     // The Phong readers refuse a roughness-indexed map by name.
     let err = msenv_io::ktx2::read_map(&ggx).err().unwrap().to_string();
     assert!(err.contains("ggx map indexed by roughness"), "{err}");

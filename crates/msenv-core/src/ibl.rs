@@ -75,13 +75,12 @@ impl IblLobe {
             IblLobe::Ggx => {
                 "P(d,r) = integral of L(w) K(d.w) dw, K = D_GGX(h) max(0,d.w) / N(alpha), h = normalize(d+w), \
                  alpha = r^2, D_GGX = alpha^2/(pi((n.h)^2(alpha^2-1)+1)^2), N normalises K over the sphere: linear \
-                 radiance, the split sum's prefiltered term with N=V=R (glTF-IBL-Sampler's GGX output); level 0 (r=0) \
-                 is the source"
+                 radiance, the split sum's prefiltered term with N=V=R (glTF-IBL-Sampler's GGX output)"
             }
             IblLobe::Charlie => {
                 "P(d,r) = integral of L(w) K(d.w) dw, K = D_Charlie(h) max(0,d.w) / N(alpha), h = normalize(d+w), \
                  alpha = r^2, D_Charlie = (2+1/alpha) sin(theta_h)^(1/alpha)/(2pi): linear radiance, the sheen \
-                 prefilter (KHR_materials_sheen, glTF-IBL-Sampler's Charlie output); level 0 (r=0) is the source"
+                 prefilter (KHR_materials_sheen, glTF-IBL-Sampler's Charlie output)"
             }
             IblLobe::Lambertian => {
                 "E(d)/pi = integral of L(w) max(0,d.w)/pi dw: linear radiance, the Lambertian irradiance over pi \
@@ -165,6 +164,12 @@ pub enum IblError {
     /// The irradiance cube has one level.
     LambertianLevels(usize),
     Size(usize),
+    /// Only GGX has a volume.
+    VolumeLobe(IblLobe),
+    VolumeSize(usize),
+    /// `r_min` in (0, 1), `ρ_min` in [0, 0.9).
+    RoughnessMin(f64),
+    RhoMin(f64),
 }
 
 impl fmt::Display for IblError {
@@ -175,6 +180,10 @@ impl fmt::Display for IblError {
             }
             IblError::LambertianLevels(l) => write!(f, "--levels {l}: the Lambertian irradiance cube has one level"),
             IblError::Size(s) => write!(f, "cube size {s}: must be 1 to 16384"),
+            IblError::VolumeLobe(l) => write!(f, "--lobe {}: only GGX has a volume indexed by roughness (use --layout cube)", l.name()),
+            IblError::VolumeSize(s) => write!(f, "volume size {s}: must be 2 to 512"),
+            IblError::RoughnessMin(r) => write!(f, "--roughness-min {r}: must be in (0, 1)"),
+            IblError::RhoMin(r) => write!(f, "--rho-min {r}: must be in [0, 0.9)"),
         }
     }
 }
@@ -273,6 +282,130 @@ impl IblChain {
     }
 }
 
+/// Roughness ↔ radius of the microfacet volume: `ρ(r) = ρ_min + (1 −
+/// ρ_min)·g(r)`, `g(r_min) = 1` (the sharpest lobe on the outer shell, where
+/// the shells have the most voxels), `g(1) = 0`; r is clamped to
+/// `[r_min, 1]` and the shells inside `ρ_min` hold `r = 1`, so the singular
+/// centre is never read.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RoughnessRadius {
+    pub kind: RoughnessRadiusKind,
+    pub r_min: f64,
+    pub rho_min: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RoughnessRadiusKind {
+    /// `g = (1 − r)/(1 − r_min)`: equal roughness steps between shells.
+    Linear,
+    /// `g = ln r / ln r_min`: equal relative steps (GGX's width is `α = r²`,
+    /// so equal relative steps in the lobe width).
+    Log,
+}
+
+impl RoughnessRadiusKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            RoughnessRadiusKind::Linear => "linear",
+            RoughnessRadiusKind::Log => "log",
+        }
+    }
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "linear" => Some(RoughnessRadiusKind::Linear),
+            "log" => Some(RoughnessRadiusKind::Log),
+            _ => None,
+        }
+    }
+    /// The formula a map's metadata states.
+    pub fn formula(self) -> &'static str {
+        match self {
+            RoughnessRadiusKind::Linear => "g = (1 - r)/(1 - r_min)",
+            RoughnessRadiusKind::Log => "g = ln(r)/ln(r_min)",
+        }
+    }
+}
+
+impl RoughnessRadius {
+    fn g(&self, r: f64) -> f64 {
+        let r = if r.is_nan() { 1.0 } else { r.clamp(self.r_min, 1.0) };
+        match self.kind {
+            RoughnessRadiusKind::Linear => (1.0 - r) / (1.0 - self.r_min),
+            RoughnessRadiusKind::Log => r.ln() / self.r_min.ln(),
+        }
+    }
+
+    /// Radius in [ρ_min, 1] for roughness r (clamped to [r_min, 1]).
+    pub fn rho(&self, r: f64) -> f64 {
+        self.rho_min + (1.0 - self.rho_min) * self.g(r)
+    }
+
+    /// Roughness stored at radius ρ (clamped).
+    pub fn roughness(&self, rho: f64) -> f64 {
+        let g = ((rho - self.rho_min) / (1.0 - self.rho_min)).clamp(0.0, 1.0);
+        match self.kind {
+            RoughnessRadiusKind::Linear => 1.0 - g * (1.0 - self.r_min),
+            RoughnessRadiusKind::Log => self.r_min.powf(g),
+        }
+    }
+}
+
+/// The multi-scale volume indexed by roughness (the paper's layout for a
+/// microfacet lobe): `N³` voxels, texture coordinate `t = 0.5 + 0.5·ρ(r)·R`,
+/// trilinear, clamp to edge; voxel centre `p` holds `P(p/|p|, r(|p|))`. A
+/// material with a roughness texture reads its prefiltered radiance in one
+/// fetch, at any roughness, with no blend between mip levels.
+#[derive(Clone, Debug)]
+pub struct IblVolume {
+    pub size: usize,
+    pub lobe: IblLobe,
+    pub radius: RoughnessRadius,
+    pub data: Vec<[f32; 3]>,
+}
+
+impl IblVolume {
+    /// Bakes every voxel within reach of a fetch, at its own centre (all
+    /// cores). GGX only: Charlie's truncation bound costs a bisection per
+    /// voxel, and the Lambertian map has no roughness.
+    pub fn bake(filter: &Filter, size: usize, lobe: IblLobe, radius: RoughnessRadius, progress: &dyn Progress) -> Result<Self, IblError> {
+        if lobe != IblLobe::Ggx {
+            return Err(IblError::VolumeLobe(lobe));
+        }
+        if !(2..=512).contains(&size) {
+            return Err(IblError::VolumeSize(size));
+        }
+        let n = size;
+        let reach = crate::layout::Volume::reach_of(n);
+        let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
+        let mut data = vec![[0.0f32; 3]; n * n * n];
+        data.par_chunks_mut(n).enumerate().for_each(|(row, out)| {
+            let (j, k) = (row % n, row / n);
+            for (i, px) in out.iter_mut().enumerate() {
+                let p = DVec3::new(c(i), c(j), c(k));
+                let len = p.length();
+                if len <= reach {
+                    let d = if len > 1e-12 { p / len } else { DVec3::Y };
+                    let r = radius.roughness(len);
+                    let kernel = lobe.kernel(PerceptualRoughness(r)).expect("r in [r_min, 1]");
+                    *px = filter.eval_kernel(d, &kernel);
+                }
+            }
+            progress.inc(n as u64);
+        });
+        Ok(IblVolume { size, lobe, radius, data })
+    }
+
+    /// What a GPU reads for direction d at roughness r.
+    pub fn sample(&self, d: DVec3, r: f64) -> [f32; 3] {
+        let t = DVec3::splat(0.5) + 0.5 * self.radius.rho(r) * d.normalize();
+        crate::layout::trilinear(&self.data, self.size, t)
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.data.len() * 12
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -299,6 +432,20 @@ mod tests {
         // Filament's published values: lod = 4·r(2 − r) for a 5-level chain.
         assert!((RoughnessMapping::Filament.lod(0.5, 5) - 3.0).abs() < 1e-15);
         assert!((RoughnessMapping::Gltf.lod(0.5, 5) - 2.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn roughness_radius_round_trips_and_clamps() {
+        for kind in [RoughnessRadiusKind::Linear, RoughnessRadiusKind::Log] {
+            let m = RoughnessRadius { kind, r_min: 0.18, rho_min: 0.15 };
+            assert!((m.rho(0.18) - 1.0).abs() < 1e-15 && (m.rho(1.0) - 0.15).abs() < 1e-15);
+            assert_eq!(m.rho(0.01), 1.0); // clamped to r_min
+            assert_eq!(m.roughness(0.05), 1.0); // inside rho_min
+            for i in 0..=50 {
+                let r = 0.18 + 0.82 * i as f64 / 50.0;
+                assert!((m.roughness(m.rho(r)) - r).abs() < 1e-12, "{kind:?} {r}");
+            }
+        }
     }
 
     #[test]

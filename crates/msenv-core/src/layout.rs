@@ -389,28 +389,33 @@ impl Volume {
 
     /// Trilinear fetch at texture coordinate t ∈ [0,1]³, clamp to edge.
     pub fn sample_texcoord(&self, t: DVec3) -> [f32; 3] {
-        let n = self.size;
-        let axis = |x: f64| {
-            let u = x * n as f64 - 0.5;
-            let i0 = u.floor();
-            let f = (u - i0) as f32;
-            let i0 = i0 as i64;
-            let cl = |i: i64| i.clamp(0, n as i64 - 1) as usize;
-            (cl(i0), cl(i0 + 1), f)
-        };
-        let (x0, x1, fx) = axis(t.x);
-        let (y0, y1, fy) = axis(t.y);
-        let (z0, z1, fz) = axis(t.z);
-        let at = |x: usize, y: usize, z: usize| self.data[(z * n + y) * n + x];
-        let lerp = |a: [f32; 3], b: [f32; 3], t: f32| [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])];
-        let c00 = lerp(at(x0, y0, z0), at(x1, y0, z0), fx);
-        let c10 = lerp(at(x0, y1, z0), at(x1, y1, z0), fx);
-        let c01 = lerp(at(x0, y0, z1), at(x1, y0, z1), fx);
-        let c11 = lerp(at(x0, y1, z1), at(x1, y1, z1), fx);
-        lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz)
+        trilinear(&self.data, self.size, t)
     }
 
     pub fn bytes(&self) -> usize {
         self.data.len() * 12
     }
+}
+
+/// A GPU's trilinear fetch of an `n³` texture (x fastest) at texture
+/// coordinate t ∈ [0,1]³, clamp to edge.
+pub fn trilinear(data: &[[f32; 3]], n: usize, t: DVec3) -> [f32; 3] {
+    let axis = |x: f64| {
+        let u = x * n as f64 - 0.5;
+        let i0 = u.floor();
+        let f = (u - i0) as f32;
+        let i0 = i0 as i64;
+        let cl = |i: i64| i.clamp(0, n as i64 - 1) as usize;
+        (cl(i0), cl(i0 + 1), f)
+    };
+    let (x0, x1, fx) = axis(t.x);
+    let (y0, y1, fy) = axis(t.y);
+    let (z0, z1, fz) = axis(t.z);
+    let at = |x: usize, y: usize, z: usize| data[(z * n + y) * n + x];
+    let lerp = |a: [f32; 3], b: [f32; 3], t: f32| [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])];
+    let c00 = lerp(at(x0, y0, z0), at(x1, y0, z0), fx);
+    let c10 = lerp(at(x0, y1, z0), at(x1, y1, z0), fx);
+    let c01 = lerp(at(x0, y0, z1), at(x1, y0, z1), fx);
+    let c11 = lerp(at(x0, y1, z1), at(x1, y1, z1), fx);
+    lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz)
 }

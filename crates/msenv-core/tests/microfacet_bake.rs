@@ -171,3 +171,43 @@ fn chain_levels_hold_their_roughness_and_level_zero_is_the_source() {
     let c = msenv_core::microfacet::CharlieLobe::new(PerceptualRoughness(0.5).alpha()).unwrap();
     assert_eq!(Kernel::Charlie(c).truncation_cos(1e-4), c.truncation_cos(1e-4));
 }
+
+/// The GGX volume: a constant environment everywhere (white furnace, every
+/// radius and roughness), and the volume at a voxel's own direction and
+/// roughness is the filter's value there (the mapping and the texcoord
+/// convention agree).
+#[test]
+fn ggx_volume_white_furnace_and_voxel_values() {
+    use msenv_core::ibl::{IblVolume, RoughnessRadius, RoughnessRadiusKind};
+    let c = [0.7f32, 1.3, 2.9];
+    let flat = Image::filled(128, 64, c);
+    let f = Filter::new(&flat, Quality::Default.params());
+    let radius = RoughnessRadius { kind: RoughnessRadiusKind::Log, r_min: 0.2, rho_min: 0.15 };
+    let v = IblVolume::bake(&f, 10, IblLobe::Ggx, radius, &NoProgress).unwrap();
+    let mut rng = SplitMix64(9);
+    for _ in 0..300 {
+        let d = rng.unit_vector();
+        let r = rng.next_f64();
+        let got = v.sample(d, r);
+        for ch in 0..3 {
+            assert!((got[ch] / c[ch] - 1.0).abs() < 2e-5, "r={r}: {got:?}");
+        }
+    }
+    assert!(IblVolume::bake(&f, 10, IblLobe::Charlie, radius, &NoProgress).is_err());
+    let im = sky(128, 64, 50.0);
+    let f = Filter::new(&im, Quality::Default.params());
+    let n = 12;
+    let v = IblVolume::bake(&f, n, IblLobe::Ggx, radius, &NoProgress).unwrap();
+    for (idx, px) in v.data.iter().enumerate().step_by(13) {
+        let (i, j, k) = (idx % n, (idx / n) % n, idx / (n * n));
+        let p = DVec3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * (2.0 / n as f64) - DVec3::ONE;
+        let len = p.length();
+        if len > 1.0 || len < 0.2 {
+            continue;
+        }
+        let r = radius.roughness(len);
+        assert!((radius.rho(r) - len).abs() < 1e-12);
+        let want = f.eval_kernel(p / len, &IblLobe::Ggx.kernel(PerceptualRoughness(r)).unwrap());
+        assert_eq!(*px, want, "voxel {idx}");
+    }
+}

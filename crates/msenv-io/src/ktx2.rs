@@ -19,7 +19,7 @@
 
 use crate::error::{Error, Result};
 use crate::meta::{self, MapMeta};
-use msenv_core::ibl::IblChain;
+use msenv_core::ibl::{IblChain, IblVolume};
 use msenv_core::layout::{CubeChain, Volume};
 use msenv_core::pixel::Format;
 use std::path::Path;
@@ -188,6 +188,13 @@ pub fn ibl_bytes(chain: &IblChain, format: Format, meta: &MapMeta) -> Vec<u8> {
     build(format, n, n, 0, 6, "rd", &json, &levels)
 }
 
+/// The GGX volume indexed by roughness (`msenv_core::ibl::IblVolume`).
+pub fn ibl_volume_bytes(vol: &IblVolume, format: Format, meta: &MapMeta) -> Vec<u8> {
+    let json = serde_json::to_string(meta).expect("metadata serialises");
+    let n = vol.size as u32;
+    build(format, n, n, n, 1, "rdi", &json, &[encode(format, &vol.data)])
+}
+
 pub fn volume_bytes(vol: &Volume, format: Format, meta: &MapMeta) -> Vec<u8> {
     let json = serde_json::to_string(meta).expect("metadata serialises");
     let n = vol.size as u32;
@@ -351,6 +358,9 @@ pub fn read_ibl(path: &Path) -> Result<(IblChain, MapMeta)> {
     let k = Ktx2::read_file(path)?;
     let err = |m: String| Error::file(path, m);
     let meta = k.meta().ok_or_else(|| err("KTX2 file has no msenv metadata, so its roughness mapping is unknown".into()))?.map_err(err)?;
+    if meta.shininess.ibl_volume().is_some() {
+        return Err(err("a GGX volume indexed by roughness, not a cube chain (read_ibl_volume)".into()));
+    }
     let (lobe, mapping, levels) =
         meta.shininess.ibl().ok_or_else(|| err(format!("a Phong {} map (indexed by shininess), not a microfacet one", meta.layout)))?;
     if k.faces != 6 {
@@ -363,6 +373,18 @@ pub fn read_ibl(path: &Path) -> Result<(IblChain, MapMeta)> {
     Ok((IblChain { size: k.width as usize, lobe, mapping, levels }, meta))
 }
 
+/// Reads the GGX volume indexed by roughness (`bake --lobe ggx --layout volume`).
+pub fn read_ibl_volume(path: &Path) -> Result<(IblVolume, MapMeta)> {
+    let k = Ktx2::read_file(path)?;
+    let err = |m: String| Error::file(path, m);
+    let meta = k.meta().ok_or_else(|| err("KTX2 file has no msenv metadata, so its roughness mapping is unknown".into()))?.map_err(err)?;
+    let (lobe, radius) = meta.shininess.ibl_volume().ok_or_else(|| err("not a volume indexed by roughness".into()))?;
+    if k.depth == 0 || k.width != k.height || k.width != k.depth {
+        return Err(err(format!("a volume must be a cubic 3-D texture, got {}×{}×{}", k.width, k.height, k.depth)));
+    }
+    Ok((IblVolume { size: k.width as usize, lobe, radius, data: k.decode_level(0).map_err(err)? }, meta))
+}
+
 /// Reads an msenv map (needs msenv metadata for the shininess mapping).
 pub fn read_map(path: &Path) -> Result<(Map, MapMeta)> {
     let k = Ktx2::read_file(path)?;
@@ -371,10 +393,9 @@ pub fn read_map(path: &Path) -> Result<(Map, MapMeta)> {
         .ok_or_else(|| Error::file(path, "KTX2 file has no msenv metadata, so its shininess mapping is unknown"))?
         .map_err(|m| Error::file(path, m))?;
     let err = |m: String| Error::file(path, m);
-    if let Some((lobe, ..)) = meta.shininess.ibl() {
+    if let Some(lobe) = meta.shininess.is_microfacet() {
         return Err(err(format!(
-            "a {} map indexed by roughness: the Phong renderers and probes read maps indexed by shininess (this one: `msenv info`, `msenv probe --roughness`)",
-            lobe.name()
+            "a {lobe} map indexed by roughness: the Phong renderers and probes read maps indexed by shininess (this one: `msenv info`, `msenv probe --roughness`)"
         )));
     }
     let map = if k.faces == 6 {

@@ -1,7 +1,7 @@
 //! The JSON metadata msenv writes into every map (KTX2 key `msenv`): enough
 //! to sample the map in any shader without msenv.
 
-use msenv_core::ibl::{IblChain, IblLobe, RoughnessMapping};
+use msenv_core::ibl::{IblChain, IblLobe, IblVolume, RoughnessMapping, RoughnessRadius, RoughnessRadiusKind};
 use msenv_core::layout::{LevelMap, RadiusKind, RadiusMap};
 use serde::{Deserialize, Serialize};
 
@@ -59,6 +59,10 @@ pub enum ShininessMeta {
     /// lod(r))` with the stated `lod` formula ("gltf" or "filament").
     #[serde(rename = "level k holds perceptual roughness level_roughness[k]; lod(r) as stated")]
     RoughnessLevels { lobe: String, mapping: String, lod: String, levels: usize, level_roughness: Vec<f64> },
+    /// The GGX volume indexed by roughness: texcoord `0.5 + 0.5·ρ(r)·R`,
+    /// `ρ(r) = rho_min + (1 − rho_min)·g(clamp(r, r_min, 1))`.
+    #[serde(rename = "rho = rho_min + (1 - rho_min) * g(clamp(r, r_min, 1)); texcoord = 0.5 + 0.5*rho*R")]
+    RoughnessRadius { lobe: String, g: String, formula: String, r_min: f64, rho_min: f64 },
 }
 
 impl ShininessMeta {
@@ -82,6 +86,34 @@ impl ShininessMeta {
             lod: chain.mapping.formula().into(),
             levels: chain.levels.len(),
             level_roughness: (0..chain.levels.len()).map(|k| chain.roughness(k)).collect(),
+        }
+    }
+
+    pub fn roughness_volume(v: &IblVolume) -> Self {
+        ShininessMeta::RoughnessRadius {
+            lobe: v.lobe.name().into(),
+            g: v.radius.kind.name().into(),
+            formula: v.radius.kind.formula().into(),
+            r_min: v.radius.r_min,
+            rho_min: v.radius.rho_min,
+        }
+    }
+
+    /// The lobe and radius mapping of a microfacet volume.
+    pub fn ibl_volume(&self) -> Option<(IblLobe, RoughnessRadius)> {
+        match self {
+            ShininessMeta::RoughnessRadius { lobe, g, r_min, rho_min, .. } => {
+                Some((IblLobe::from_name(lobe)?, RoughnessRadius { kind: RoughnessRadiusKind::from_name(g)?, r_min: *r_min, rho_min: *rho_min }))
+            }
+            _ => None,
+        }
+    }
+
+    /// Whether this map is indexed by roughness (a microfacet chain or volume).
+    pub fn is_microfacet(&self) -> Option<&str> {
+        match self {
+            ShininessMeta::RoughnessLevels { lobe, .. } | ShininessMeta::RoughnessRadius { lobe, .. } => Some(lobe),
+            _ => None,
         }
     }
 

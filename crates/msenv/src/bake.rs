@@ -5,7 +5,7 @@
 use crate::error::Result;
 use crate::plan::{Device, Plan};
 use msenv_core::filter::Filter;
-use msenv_core::ibl::{IblChain, IblLobe};
+use msenv_core::ibl::{IblChain, IblLobe, IblVolume};
 use msenv_core::image::Image;
 use msenv_core::layout::{CubeChain, Map, Volume};
 use msenv_core::progress::{NoProgress, Progress};
@@ -48,6 +48,12 @@ pub struct BakedVolume {
     pub seconds: f64,
 }
 
+pub struct BakedIblVolume {
+    pub volume: IblVolume,
+    pub bytes: Vec<u8>,
+    pub seconds: f64,
+}
+
 pub struct BakedIbl {
     pub chain: IblChain,
     pub bytes: Vec<u8>,
@@ -60,6 +66,8 @@ pub struct Baked {
     pub volume: Option<BakedVolume>,
     /// The microfacet chain of a plan with a microfacet lobe.
     pub ibl: Option<BakedIbl>,
+    /// The GGX volume indexed by roughness.
+    pub ibl_volume: Option<BakedIblVolume>,
     /// The GPU's passes and their times (empty on the CPU).
     pub passes: Vec<msenv_gpu::bake::PassTime>,
 }
@@ -86,15 +94,18 @@ pub enum Engine<'a> {
 /// The metadata a map file carries (`msenv info` prints it).
 pub fn meta(layout: &str, shininess: ShininessMeta, source: &str, size: (usize, usize), plan: &Plan, energy_dropped: f64) -> MapMeta {
     let eval = if layout == "cube" { plan.cube_eval } else { plan.volume_eval };
-    let quantity = match shininess.ibl() {
-        Some((lobe, ..)) => lobe.quantity(),
-        None => "S(d,s) = (s+1)/(2pi) * integral over d.w>0 of L(w) (d.w)^s dw: linear radiance, the normalised \
-                 Phong lobe map; S(N,1) is irradiance/pi",
+    let quantity = match (shininess.is_microfacet().and_then(IblLobe::from_name), layout) {
+        (Some(IblLobe::Lambertian), _) => IblLobe::Lambertian.quantity().to_string(),
+        (Some(lobe), "cube") => format!("{}; level 0 (r=0) is the source, sampled bilinearly", lobe.quantity()),
+        (Some(lobe), _) => format!("{}; r clamped to [r_min, 1]", lobe.quantity()),
+        (None, _) => "S(d,s) = (s+1)/(2pi) * integral over d.w>0 of L(w) (d.w)^s dw: linear radiance, the normalised \
+                      Phong lobe map; S(N,1) is irradiance/pi"
+            .to_string(),
     };
     MapMeta {
         msenv: env!("CARGO_PKG_VERSION").into(),
         layout: layout.into(),
-        quantity: quantity.into(),
+        quantity,
         directions: DIRECTIONS.into(),
         shininess,
         source: source.into(),
@@ -124,15 +135,32 @@ pub fn bake_maps(engine: &Engine, energy_dropped: f64, plan: &Plan, source: &str
         let Engine::Cpu(filter) = engine else {
             crate::error::invalid!("--lobe {} bakes on the CPU only", ibl.lobe.name());
         };
-        let (chain, seconds) = with_bar(bars, IblChain::work_units(ibl.size, ibl.levels), ibl.lobe.name(), |p| {
-            IblChain::bake(filter, ibl.size, ibl.lobe, ibl.mapping, ibl.levels, p)
-        });
-        let chain = chain.map_err(|e| crate::Error::Invalid(e.to_string()))?;
+        let ibl_err = |e: msenv_core::ibl::IblError| crate::Error::Invalid(e.to_string());
         // GGX is read whole (no truncation); Charlie and Lambert drop ε.
         let dropped = if ibl.lobe == IblLobe::Ggx { 0.0 } else { energy_dropped };
-        let m = meta("cube", ShininessMeta::roughness(&chain), source, file_size, plan, dropped);
-        let bytes = msenv_io::ktx2::ibl_bytes(&chain, plan.format, &m);
-        return Ok(Baked { cube: None, volume: None, ibl: Some(BakedIbl { chain, bytes, seconds }), passes: vec![] });
+        let chain = match ibl.cube {
+            Some((size, levels)) => {
+                let (chain, seconds) = with_bar(bars, IblChain::work_units(size, levels), ibl.lobe.name(), |p| {
+                    IblChain::bake(filter, size, ibl.lobe, ibl.mapping, levels, p)
+                });
+                let chain = chain.map_err(ibl_err)?;
+                let m = meta("cube", ShininessMeta::roughness(&chain), source, file_size, plan, dropped);
+                let bytes = msenv_io::ktx2::ibl_bytes(&chain, plan.format, &m);
+                Some(BakedIbl { chain, bytes, seconds })
+            }
+            None => None,
+        };
+        let volume = match ibl.volume {
+            Some((size, radius)) => {
+                let (volume, seconds) = with_bar(bars, Volume::work_units(size), "ggx volume", |p| IblVolume::bake(filter, size, ibl.lobe, radius, p));
+                let volume = volume.map_err(ibl_err)?;
+                let m = meta("volume", ShininessMeta::roughness_volume(&volume), source, file_size, plan, dropped);
+                let bytes = msenv_io::ktx2::ibl_volume_bytes(&volume, plan.format, &m);
+                Some(BakedIblVolume { volume, bytes, seconds })
+            }
+            None => None,
+        };
+        return Ok(Baked { cube: None, volume: None, ibl: chain, ibl_volume: volume, passes: vec![] });
     }
     match engine {
         Engine::Cpu(filter) => {
@@ -144,13 +172,13 @@ pub fn bake_maps(engine: &Engine, energy_dropped: f64, plan: &Plan, source: &str
                 let (volume, seconds) = with_bar(bars, Volume::work_units(size), "volume", |p| Volume::bake(filter, size, map, plan.volume_eval, p));
                 encode_volume(volume, seconds)
             });
-            Ok(Baked { cube, volume, ibl: None, passes: vec![] })
+            Ok(Baked { cube, volume, ibl: None, ibl_volume: None, passes: vec![] })
         }
         Engine::Gpu(baker, ll) => {
             let g = baker.bake(ll, plan.quality.params(), energy_dropped, plan.cube, plan.volume)?;
             let sum = |prefix: &str| -> f64 { g.passes.iter().filter(|p| p.label.starts_with(prefix)).filter_map(|p| p.gpu_ms).sum::<f64>() * 1e-3 };
             let (cube_s, vol_s) = if g.gpu_s.is_some() { (sum("cube"), sum("volume")) } else { (g.wall_s, g.wall_s) };
-            Ok(Baked { cube: g.cube.map(|c| encode_cube(c, cube_s)), volume: g.volume.map(|v| encode_volume(v, vol_s)), ibl: None, passes: g.passes })
+            Ok(Baked { cube: g.cube.map(|c| encode_cube(c, cube_s)), volume: g.volume.map(|v| encode_volume(v, vol_s)), ibl: None, ibl_volume: None, passes: g.passes })
         }
     }
 }

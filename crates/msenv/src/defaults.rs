@@ -18,6 +18,16 @@ pub const CUBE_S_MAX: f64 = 2048.0;
 /// hold it (its error against the exact irradiance: `bench`, docs/PERFORMANCE.md).
 pub const IRRADIANCE_SIZE: usize = 32;
 pub const VOLUME_SIZE: usize = 128;
+/// The GGX volume's outer shell holds r = 0.18 (α = 0.032, the lobe width
+/// of the Phong volume's s_max = 1024: σ ≈ 1/32 rad, two voxels of a 128³
+/// outer shell); sharper queries read it (clamped), as Phong's clamp at s_max.
+pub const GGX_VOLUME_R_MIN: f64 = 0.18;
+/// The GGX volume's roughness ↔ radius function, chosen by measurement
+/// (courtyard, 128³, 300 queries, r uniform in [0.18, 1], against the exact
+/// integral; `cargo run --release -p msenv-io --example ggx_maps`): linear
+/// median 0.038 %, p99 0.59 %, mean 8-bit 0.036; log (`ln r / ln r_min`)
+/// 0.062 %, 0.47 %, 0.048 (docs/PERFORMANCE.md, "GGX volume").
+pub const GGX_VOLUME_RADIUS: msenv_core::ibl::RoughnessRadiusKind = msenv_core::ibl::RoughnessRadiusKind::Linear;
 pub const VOLUME_S_MAX: f64 = 1024.0;
 pub const VOLUME_RHO_MIN: f64 = 0.15;
 pub const VOLUME_RADIUS: RadiusKind = RadiusKind::Log;

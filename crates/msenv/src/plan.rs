@@ -4,7 +4,7 @@
 use crate::defaults::*;
 use crate::error::{Result, invalid};
 use msenv_core::filter::{Evaluation, Quality};
-use msenv_core::ibl::{IblLobe, RoughnessMapping};
+use msenv_core::ibl::{IblLobe, RoughnessMapping, RoughnessRadius};
 use msenv_core::layout::{LevelMap, RadiusKind, RadiusMap};
 use msenv_core::pixel::Format;
 
@@ -57,6 +57,8 @@ pub struct BakeOptions {
     /// the Lambertian irradiance cube.
     pub lobe: Option<IblLobe>,
     pub roughness_mapping: RoughnessMapping,
+    /// The microfacet volume's smallest roughness (its outer shell).
+    pub roughness_min: Option<f64>,
 }
 
 impl Default for BakeOptions {
@@ -76,27 +78,35 @@ impl Default for BakeOptions {
             rho_min: VOLUME_RHO_MIN,
             lobe: None,
             roughness_mapping: RoughnessMapping::Gltf,
+            roughness_min: None,
         }
     }
 }
 
-/// A microfacet chain to bake (`msenv_core::ibl::IblChain`).
+/// Microfacet maps to bake (`msenv_core::ibl`): the chain, the volume, or both.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IblPlan {
-    pub size: usize,
     pub lobe: IblLobe,
     pub mapping: RoughnessMapping,
-    pub levels: usize,
+    /// The cube chain's face size and levels.
+    pub cube: Option<(usize, usize)>,
+    /// The volume's side and roughness ↔ radius mapping (GGX only).
+    pub volume: Option<(usize, RoughnessRadius)>,
 }
 
 impl IblPlan {
-    /// The name its files take (`NAME.ggx.ktx2`, `NNNN.irradiance.ktx2`).
+    /// The name the chain's files take (`NAME.ggx.ktx2`, `NNNN.irradiance.ktx2`).
     pub fn layout_name(&self) -> &'static str {
         match self.lobe {
             IblLobe::Ggx => "ggx",
             IblLobe::Charlie => "charlie",
             IblLobe::Lambertian => "irradiance",
         }
+    }
+
+    /// The name the volume's files take (`NAME.ggx-volume.ktx2`).
+    pub fn volume_name(&self) -> &'static str {
+        "ggx-volume"
     }
 }
 
@@ -190,18 +200,13 @@ impl Plan {
         Ok(Plan { quality: a.quality, format: a.format, cube_eval, volume_eval, cube, volume, ibl: None, device: a.device })
     }
 
-    /// A microfacet chain's plan: a cube chain (the volume indexed by
-    /// roughness is not built yet), baked on the CPU at texel centres.
+    /// A microfacet plan: the chain (`Layouts::Cube`), the GGX volume
+    /// indexed by roughness (`Volume`), or both; baked on the CPU at texel
+    /// centres.
     fn microfacet(a: &BakeOptions, lobe: IblLobe) -> Result<Self> {
         let name = lobe.name();
-        if a.layouts == Layouts::Volume {
-            invalid!("--lobe {name} makes a cube chain indexed by roughness; a volume indexed by roughness is not built yet (use --layout cube)");
-        }
-        if a.volume_size.is_some() {
-            invalid!("--volume-size is for the Phong volume; --lobe {name} makes a cube chain (--size / --cube-size)");
-        }
         if a.shininess_max.is_some() {
-            invalid!("--shininess-max is for the Phong lobe; --lobe {name} is indexed by roughness (--roughness-mapping)");
+            invalid!("--shininess-max is for the Phong lobe; --lobe {name} is indexed by roughness (--roughness-mapping, --roughness-min)");
         }
         if a.device == Device::Gpu {
             invalid!("--device gpu bakes the Phong lobe only; --lobe {name} bakes on the CPU (--device cpu)");
@@ -209,11 +214,45 @@ impl Plan {
         if let Some(e) = a.eval.filter(|&e| e != Evaluation::TexelCentres) {
             invalid!("--eval {} is for the Phong lobe; --lobe {name} evaluates at texel centres", e.name());
         }
+        if a.layouts == Layouts::Both && a.size.is_some() {
+            invalid!("--size is ambiguous with --layout both: use --cube-size and --volume-size");
+        }
+        if a.layouts.volume() && lobe != IblLobe::Ggx {
+            invalid!("--lobe {name}: only GGX has a volume indexed by roughness (use --layout cube)");
+        }
+        let ibl_err = |e: msenv_core::ibl::IblError| crate::Error::Invalid(e.to_string());
         let lambertian = lobe == IblLobe::Lambertian;
-        let size = a.cube_size.or(a.size).unwrap_or(if lambertian { IRRADIANCE_SIZE } else { CUBE_SIZE });
-        let levels = a.levels.unwrap_or(if lambertian { 1 } else { CUBE_LEVELS.min(size.max(1).ilog2() as usize + 1) });
-        msenv_core::ibl::IblChain::check(size, lobe, levels).map_err(|e| crate::Error::Invalid(e.to_string()))?;
-        let ibl = IblPlan { size, lobe, mapping: a.roughness_mapping, levels };
+        let cube = if a.layouts.cube() {
+            let size = a.cube_size.or(a.size).unwrap_or(if lambertian { IRRADIANCE_SIZE } else { CUBE_SIZE });
+            let levels = a.levels.unwrap_or(if lambertian { 1 } else { CUBE_LEVELS.min(size.max(1).ilog2() as usize + 1) });
+            msenv_core::ibl::IblChain::check(size, lobe, levels).map_err(ibl_err)?;
+            Some((size, levels))
+        } else {
+            if a.levels.is_some() {
+                invalid!("--levels is for the cube chain; --layout volume has none");
+            }
+            None
+        };
+        let volume = if a.layouts.volume() {
+            let size = a.volume_size.or(a.size).unwrap_or(VOLUME_SIZE);
+            if !(2..=512).contains(&size) {
+                invalid!("volume size {size}: must be 2 to 512");
+            }
+            let r_min = a.roughness_min.unwrap_or(GGX_VOLUME_R_MIN);
+            if !(r_min.is_finite() && r_min > 0.0 && r_min < 1.0) {
+                invalid!("--roughness-min {r_min}: must be in (0, 1)");
+            }
+            if !(0.0..0.9).contains(&a.rho_min) {
+                invalid!("--rho-min {}: must be in [0, 0.9)", a.rho_min);
+            }
+            Some((size, RoughnessRadius { kind: GGX_VOLUME_RADIUS, r_min, rho_min: a.rho_min }))
+        } else {
+            if a.roughness_min.is_some() {
+                invalid!("--roughness-min is for the GGX volume (--layout volume or both)");
+            }
+            None
+        };
+        let ibl = IblPlan { lobe, mapping: a.roughness_mapping, cube, volume };
         Ok(Plan {
             quality: a.quality,
             format: a.format,

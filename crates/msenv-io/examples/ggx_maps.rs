@@ -1,0 +1,78 @@
+//! The GGX chain and volume against the exact prefilter integral at random
+//! (direction, roughness) queries, with their bake times.
+//! `cargo run --release -p msenv-io --example ggx_maps -- PANORAMA [volume side] [queries] [linear|log] [r_min]`
+use msenv_core::filter::{Filter, Quality};
+use msenv_core::ibl::{IblChain, IblLobe, IblVolume, RoughnessMapping, RoughnessRadius, RoughnessRadiusKind};
+use msenv_core::metrics::{quantile, relative_error};
+use msenv_core::microfacet::PerceptualRoughness;
+use msenv_core::progress::NoProgress;
+use msenv_core::reference::ExactReference;
+use msenv_core::rng::SplitMix64;
+use std::path::PathBuf;
+use std::time::Instant;
+
+fn stats(name: &str, e: &[f64], eight: &[f64]) {
+    let mean8 = eight.iter().sum::<f64>() / eight.len() as f64;
+    println!("  {name:<34} median {:.3}%  p99 {:.2}%  mean 8-bit {:.3}", 100.0 * quantile(e, 0.5), 100.0 * quantile(e, 0.99), mean8);
+}
+
+/// Mean per-channel difference in 8-bit sRGB levels after exposing the exact value to mid grey.
+fn eight_bit(a: [f64; 3], b: [f64; 3], exposure: f64) -> f64 {
+    let srgb = |v: f64| {
+        let v = (v * exposure).clamp(0.0, 1.0);
+        255.0 * if v <= 0.0031308 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 }
+    };
+    (0..3).map(|c| (srgb(a[c]) - srgb(b[c])).abs()).sum::<f64>() / 3.0
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let l = msenv_io::load::load_environment(&[PathBuf::from(&args[1])], &Default::default()).unwrap();
+    let n: usize = args.get(2).map(|s| s.parse().unwrap()).unwrap_or(128);
+    let nq: usize = args.get(3).map(|s| s.parse().unwrap()).unwrap_or(300);
+    let kind = RoughnessRadiusKind::from_name(args.get(4).map(|s| s.as_str()).unwrap_or("log")).unwrap();
+    let r_min: f64 = args.get(5).map(|s| s.parse().unwrap()).unwrap_or(0.18);
+    let ll = l.env.to_latlong();
+    let exposure = msenv_core::metrics::auto_exposure(&l.env);
+    let t = Instant::now();
+    let f = Filter::new(&ll, Quality::Default.params());
+    let t_pyr = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let chain = IblChain::bake(&f, 256, IblLobe::Ggx, RoughnessMapping::Gltf, 8, &NoProgress).unwrap();
+    let t_chain = t.elapsed().as_secs_f64();
+    let radius = RoughnessRadius { kind, r_min, rho_min: 0.15 };
+    let t = Instant::now();
+    let vol = (n > 0).then(|| IblVolume::bake(&f, n, IblLobe::Ggx, radius, &NoProgress).unwrap());
+    let t_vol = t.elapsed().as_secs_f64();
+    println!("{}: pyramid {t_pyr:.3} s, 256²×8 GGX chain {t_chain:.3} s, {n}³ GGX volume ({}, r_min {r_min}) {t_vol:.3} s", l.source, kind.name());
+    let r = ExactReference::new(&l.env);
+    let mut rng = SplitMix64(17);
+    let (mut el, mut e8l, mut eb, mut e8b, mut ev, mut e8v) = (vec![], vec![], vec![], vec![], vec![], vec![]);
+    for i in 0..nq {
+        let d = rng.unit_vector();
+        // At a level's own roughness (levels 1..7), and anywhere in [r_min, 1].
+        let k = 1 + i % 7;
+        let rk = chain.roughness(k);
+        let kr = IblLobe::Ggx.kernel(PerceptualRoughness(rk)).unwrap();
+        let x = r.eval_kernel(d, &kr);
+        let c = chain.sample(d, rk).map(|v| v as f64);
+        el.push(relative_error(c, x));
+        e8l.push(eight_bit(c, x, exposure));
+        let rr = r_min + (1.0 - r_min) * rng.next_f64();
+        let kr = IblLobe::Ggx.kernel(PerceptualRoughness(rr)).unwrap();
+        let x = r.eval_kernel(d, &kr);
+        let c = chain.sample(d, rr).map(|v| v as f64);
+        eb.push(relative_error(c, x));
+        e8b.push(eight_bit(c, x, exposure));
+        if let Some(v) = &vol {
+            let s = v.sample(d, rr).map(|v| v as f64);
+            ev.push(relative_error(s, x));
+            e8v.push(eight_bit(s, x, exposure));
+        }
+    }
+    stats("chain at its levels' roughness", &el, &e8l);
+    stats("chain at any r in [r_min, 1]", &eb, &e8b);
+    if !ev.is_empty() {
+        stats("volume at any r in [r_min, 1]", &ev, &e8v);
+    }
+}
