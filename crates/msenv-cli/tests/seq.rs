@@ -318,3 +318,23 @@ fn sigterm_stops_bake_seq_cleanly_and_the_run_resumes() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(maps(&run), want);
 }
+
+/// `bake-seq --lobe ggx --layout both`: each frame's chain and volume, the
+/// journal's outputs, and a second run that verifies and skips every frame.
+#[test]
+fn bake_seq_bakes_microfacet_maps_resumably() {
+    let tmp = tempfile::tempdir().unwrap();
+    let pattern = synth(tmp.path());
+    let out = tmp.path().join("ggx");
+    let args = ["bake-seq", pattern.to_str().unwrap(), "-o", out.to_str().unwrap(), "--lobe", "ggx", "--layout", "both", "--cube-size", "8", "--levels", "3", "--volume-size", "8"];
+    let o = msenv(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let files = maps(&out);
+    assert_eq!(files.len(), 2 * FRAMES, "{:?}", files.keys().collect::<Vec<_>>());
+    assert!(files.contains_key("0000.ggx.ktx2") && files.contains_key("0000.ggx-volume.ktx2"));
+    let (chain, _) = msenv_io::ktx2::read_ibl(&out.join("0003.ggx.ktx2")).unwrap();
+    assert_eq!((chain.size, chain.levels.len()), (8, 3));
+    let o = msenv(&args);
+    assert!(o.status.success() && stderr(&o).contains(&format!("{FRAMES} already done and verified")), "{}", stderr(&o));
+    assert_eq!(maps(&out), files);
+}

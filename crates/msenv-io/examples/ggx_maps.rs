@@ -30,7 +30,7 @@ fn main() {
     let l = msenv_io::load::load_environment(&[PathBuf::from(&args[1])], &Default::default()).unwrap();
     let n: usize = args.get(2).map(|s| s.parse().unwrap()).unwrap_or(128);
     let nq: usize = args.get(3).map(|s| s.parse().unwrap()).unwrap_or(300);
-    let kind = RoughnessRadiusKind::from_name(args.get(4).map(|s| s.as_str()).unwrap_or("log")).unwrap();
+    let kind = RoughnessRadiusKind::from_name(args.get(4).map(|s| s.as_str()).unwrap_or("linear")).unwrap();
     let r_min: f64 = args.get(5).map(|s| s.parse().unwrap()).unwrap_or(0.18);
     let ll = l.env.to_latlong();
     let exposure = msenv_core::metrics::auto_exposure(&l.env);
@@ -70,6 +70,35 @@ fn main() {
             e8v.push(eight_bit(s, x, exposure));
         }
     }
+    // Per level, at the level's own roughness.
+    let mut rng = SplitMix64(23);
+    for k in 1..8 {
+        let rk = chain.roughness(k);
+        let kr = IblLobe::Ggx.kernel(PerceptualRoughness(rk)).unwrap();
+        let (mut e, mut e8) = (vec![], vec![]);
+        for _ in 0..(nq / 3).max(20) {
+            let d = rng.unit_vector();
+            let x = r.eval_kernel(d, &kr);
+            let c = chain.sample(d, rk).map(|v| v as f64);
+            e.push(relative_error(c, x));
+            e8.push(eight_bit(c, x, exposure));
+        }
+        stats(&format!("chain level {k} (r = {rk:.3}, {}² faces)", chain.level_size(k)), &e, &e8);
+    }
+    // Lambertian: the 32² irradiance cube and SH9, against the exact E/π.
+    let t = Instant::now();
+    let irr = IblChain::bake(&f, 32, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, &NoProgress).unwrap();
+    let t_irr = t.elapsed().as_secs_f64();
+    let sh = msenv_core::microfacet::sh::Sh9Radiance::project_latlong(&ll).irradiance();
+    let (mut ei, mut es) = (vec![], vec![]);
+    for _ in 0..(nq / 3).max(20) {
+        let d = rng.unit_vector();
+        let x = r.eval_kernel(d, &msenv_core::filter::Kernel::Lambert);
+        ei.push(relative_error(irr.sample(d, 0.0).map(|v| v as f64), x));
+        let e = sh.eval(d);
+        es.push(relative_error(e.map(|v| v / std::f64::consts::PI), x));
+    }
+    println!("  irradiance cube 32² ({t_irr:.3} s): median {:.3}%  max {:.3}%;  SH9: median {:.3}%  max {:.3}%", 100.0 * quantile(&ei, 0.5), 100.0 * quantile(&ei, 1.0), 100.0 * quantile(&es, 0.5), 100.0 * quantile(&es, 1.0));
     stats("chain at its levels' roughness", &el, &e8l);
     stats("chain at any r in [r_min, 1]", &eb, &e8b);
     if !ev.is_empty() {
