@@ -33,6 +33,7 @@ pub mod dfg;
 pub mod ggx;
 pub mod lambert;
 pub mod quad;
+pub mod reference;
 pub mod sh;
 
 pub use crate::shininess::{Alpha, PerceptualRoughness};
