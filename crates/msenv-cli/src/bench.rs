@@ -42,6 +42,11 @@ pub struct Args {
     /// Skip the error measurement (timings only).
     #[arg(long)]
     pub no_error: bool,
+    /// phong (the paper's maps) or ggx: the GGX chain and volume and the
+    /// irradiance cube against the exact prefilter integral (README:
+    /// "Microfacet maps").
+    #[arg(long, value_enum, default_value = "phong")]
+    pub lobe: crate::opts::LobeArg,
 }
 
 fn default_envs() -> Vec<PathBuf> {
@@ -95,6 +100,18 @@ pub fn run(a: Args) -> Result<()> {
     for p in &paths {
         let l = common::load(std::slice::from_ref(p), &common::InputArgs { projection: None, max_pixels: msenv_io::load::DEFAULT_MAX_PIXELS })?;
         panos.push(Pano { name: l.source, env: l.env });
+    }
+    if a.lobe != crate::opts::LobeArg::Phong {
+        if a.lobe != crate::opts::LobeArg::Ggx {
+            bail!("bench --lobe: phong or ggx (the ggx bench also measures the irradiance cube)");
+        }
+        let opts = msenv::BakeOptions { lobe: Some(msenv_core::ibl::IblLobe::Ggx), quality: a.quality.quality(), ..Default::default() };
+        let ibl = Plan::from_options(&opts)?.ibl.expect("a microfacet plan");
+        println!("# msenv bench --lobe ggx — {}", machine());
+        println!();
+        let list: Vec<crate::bench_ibl::Pano> = panos.iter().map(|p| crate::bench_ibl::Pano { name: &p.name, env: &p.env }).collect();
+        crate::bench_ibl::run(&list, &ibl, a.quality.quality(), a.queries, a.repeats, a.seed);
+        return Ok(());
     }
     let mut plan = Plan::defaults(a.layout.layouts());
     (plan.cube_eval, plan.volume_eval) = a.eval.evaluations();

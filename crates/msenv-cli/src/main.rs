@@ -2,6 +2,7 @@
 
 mod bake;
 mod bench;
+mod bench_ibl;
 mod common;
 mod compare;
 mod demo;
