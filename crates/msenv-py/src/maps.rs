@@ -607,21 +607,44 @@ pub fn open_map(py: Python<'_>, path: PathBuf, s_max: Option<f64>, ratio: Option
 /// over every texel of `source` (a path, six face paths, or an array, as
 /// for bake), in f64, nothing truncated: what `msenv probe --exact`
 /// prints. `dirs` (N, 3) (normalised for you), `shininess` (N,) or one
-/// number ≥ 0. All cores, GIL released, Ctrl-C interrupts.
+/// number ≥ 0. With `lobe` "ggx", "charlie" or "lambertian" the third
+/// argument is the perceptual roughness r in (0, 1] and the result the
+/// exact prefilter integral Σ_j L_j ΔΩ_j K(d·ω_j) of that lobe (what
+/// `msenv probe --exact --lobe` prints; Lambertian: E/π, r ignored). All
+/// cores, GIL released, Ctrl-C interrupts.
 #[pyfunction]
-#[pyo3(signature = (source, dirs, shininess, *, projection=None, max_pixels=134217728, threads=None))]
+#[pyo3(signature = (source, dirs, shininess, *, lobe="phong", projection=None, max_pixels=134217728, threads=None))]
+#[allow(clippy::too_many_arguments)]
 pub fn exact<'py>(
     py: Python<'py>,
     source: &Bound<'py, PyAny>,
     dirs: &Bound<'py, PyAny>,
     shininess: &Bound<'py, PyAny>,
+    lobe: &str,
     projection: Option<&str>,
     max_pixels: u64,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let ibl = match lobe {
+        "phong" => None,
+        other => Some(
+            msenv_core::ibl::IblLobe::from_name(other)
+                .ok_or_else(|| value_err(format!("lobe='{other}': must be 'phong', 'ggx', 'charlie' or 'lambertian'")))?,
+        ),
+    };
     let qa = QueryArrays::new(dirs, shininess)?;
     let q = qa.queries();
     q.check()?;
+    if let Some(l) = ibl {
+        for i in 0..q.n {
+            let r = q.get(i).1;
+            if l != msenv_core::ibl::IblLobe::Lambertian && !(r > 0.0 && r <= 1.0) {
+                return Err(value_err(format!(
+                    "roughness[{i}] = {r}: must be in (0, 1] for lobe='{lobe}' (0 is the mirror: the source itself)"
+                )));
+            }
+        }
+    }
     let src = arrays::source(py, Some(source), "source", projection, max_pixels)?;
     let n = q.n;
     let out = run(py, threads, |w| {
@@ -636,7 +659,13 @@ pub fn exact<'py>(
             .par_iter()
             .map(|&(d, s)| {
                 w.check();
-                r.eval(d, s)
+                match ibl {
+                    None => r.eval(d, s),
+                    Some(l) => {
+                        let k = l.kernel(msenv_core::microfacet::PerceptualRoughness(s.max(1e-6))).expect("roughness checked");
+                        r.eval_kernel(d, &k)
+                    }
+                }
             })
             .collect::<Vec<_>>()
     })?;

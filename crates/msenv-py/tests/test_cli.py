@@ -4,6 +4,7 @@ the same samples, the same pixels."""
 import subprocess
 
 import numpy as np
+import pytest
 
 import msenv
 
@@ -73,6 +74,25 @@ def test_exact_equals_probe_exact(msenv_bin, data, tmp_path):
     cli(msenv_bin, "probe", "--exact", pano, "--queries", tmp_path / "q.csv", "--out", tmp_path / "e.csv")
     want = read_csv(tmp_path / "e.csv")[:, 4:7]
     np.testing.assert_array_equal(msenv.exact(pano, d, s), want)
+
+
+def test_exact_lobes_equal_probe_exact_lobe(msenv_bin, data, tmp_path):
+    """msenv.exact(..., lobe=...) is `msenv probe --exact --lobe` (the exact
+    prefilter integral of the microfacet lobes), value for value; a
+    roughness outside (0, 1] is a ValueError naming it."""
+    pano = data / "env" / "forest.hdr"
+    rng = np.random.default_rng(10)
+    d = rng.normal(size=(16, 3))
+    r = rng.uniform(0.05, 1.0, size=16)
+    np.savetxt(tmp_path / "q.csv", np.column_stack([d, r]), delimiter=",", fmt="%.17g")
+    for lobe in ("ggx", "charlie", "lambertian"):
+        cli(msenv_bin, "probe", "--exact", pano, "--lobe", lobe, "--queries", tmp_path / "q.csv", "--out", tmp_path / "e.csv")
+        want = read_csv(tmp_path / "e.csv")[:, 4:7]
+        np.testing.assert_array_equal(msenv.exact(pano, d, r, lobe=lobe), want, err_msg=lobe)
+    with pytest.raises(ValueError, match="roughness"):
+        msenv.exact(pano, d[:1], 0.0, lobe="ggx")
+    with pytest.raises(ValueError, match="lobe='blinn'"):
+        msenv.exact(pano, d[:1], 0.5, lobe="blinn")
 
 
 def test_render_is_identical_to_msenv_render(msenv_bin, repo, tmp_path):

@@ -39,6 +39,11 @@ def test_white_furnace_from_python_arrays():
     for s in (0.0, 1.0, 10.0):
         v = msenv.exact(env, [[0.3, -0.5, 0.8]], s)
         np.testing.assert_allclose(v[0], C, rtol=2e-3)
+    # … and so for the microfacet lobes, normalised over the sphere.
+    for lobe in ("ggx", "charlie", "lambertian"):
+        for r in (0.4, 0.7, 1.0):
+            v = msenv.exact(env, [[0.3, -0.5, 0.8]], r, lobe=lobe)
+            np.testing.assert_allclose(v[0], C, rtol=2e-3, err_msg=f"{lobe} r={r}")
 
 
 def latlong_texel(x, y, w, h):
