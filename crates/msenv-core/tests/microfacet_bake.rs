@@ -202,7 +202,7 @@ fn ggx_volume_white_furnace_and_voxel_values() {
         let (i, j, k) = (idx % n, (idx / n) % n, idx / (n * n));
         let p = DVec3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * (2.0 / n as f64) - DVec3::ONE;
         let len = p.length();
-        if len > 1.0 || len < 0.2 {
+        if !(0.2..=1.0).contains(&len) {
             continue;
         }
         let r = radius.roughness(len);

@@ -5,6 +5,7 @@
 //!   sum's own error;
 //! - the GGX chain's P (256² × 8, sampled as a GPU does) in the split sum
 //!   vs the exact split sum — the map's error.
+//!
 //! `cargo run --release -p msenv-io --example split_sum -- PANORAMA [queries per cell]`
 use msenv_core::filter::{Filter, Kernel, Quality};
 use msenv_core::ibl::{IblChain, IblLobe, RoughnessMapping};
