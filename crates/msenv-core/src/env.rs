@@ -3,6 +3,7 @@
 
 use crate::dir;
 use crate::image::{CubeFaces, Image};
+use crate::projection::Projected;
 use crate::sample::sample_cube_level;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -14,6 +15,10 @@ pub enum Environment {
     LatLong(Image),
     /// Six faces, Vulkan order and orientation.
     Cube(CubeFaces),
+    /// A disk projection (angular map, mirror ball, fisheye, dual fisheye)
+    /// with its exact per-pixel solid angles; directions outside its disks
+    /// hold zero radiance (see `projection`).
+    Projected(Projected),
 }
 
 impl Environment {
@@ -21,6 +26,7 @@ impl Environment {
         match self {
             Environment::LatLong(im) => (im.width, im.height),
             Environment::Cube(c) => (c.size, c.size),
+            Environment::Projected(p) => (p.image().width, p.image().height),
         }
     }
 
@@ -28,6 +34,7 @@ impl Environment {
         match self {
             Environment::LatLong(im) => im.data.len(),
             Environment::Cube(c) => c.data.len(),
+            Environment::Projected(p) => p.image().data.len(),
         }
     }
 
@@ -39,6 +46,7 @@ impl Environment {
         match self {
             Environment::LatLong(_) => "latlong",
             Environment::Cube(_) => "cube",
+            Environment::Projected(p) => p.mapping().kind.name(),
         }
     }
 
@@ -47,12 +55,14 @@ impl Environment {
         let data = match self {
             Environment::LatLong(im) => &im.data,
             Environment::Cube(c) => &c.data,
+            Environment::Projected(p) => &p.image().data,
         };
         data.iter().flatten().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)))
     }
 
     /// Calls `f(ω, ΔΩ, L)` for every texel: centre direction, exact solid
-    /// angle, radiance. The ΔΩ sum to 4π.
+    /// angle, radiance. The ΔΩ sum to 4π, or for a projection that covers
+    /// part of the sphere to that part (pixels with ΔΩ = 0 are left out).
     pub fn for_each_texel(&self, mut f: impl FnMut(DVec3, f64, [f32; 3])) {
         match self {
             Environment::LatLong(im) => {
@@ -73,6 +83,7 @@ impl Environment {
                     }
                 }
             }
+            Environment::Projected(p) => p.for_each_texel(f),
         }
     }
 
@@ -93,6 +104,7 @@ impl Environment {
                 let j = (((b + 1.0) / 2.0 * n) as usize).min(c.size - 1);
                 c.get(f, i, j)
             }
+            Environment::Projected(p) => p.radiance_nearest(d),
         }
     }
 
@@ -109,7 +121,9 @@ impl Environment {
 
     /// A lat-long image of this environment: the image itself, or for a cube,
     /// a 4F×2F resampling with seamless bilinear filtering (finer than the
-    /// cube everywhere, so nothing of the source is lost to the filter).
+    /// cube everywhere, so nothing of the source is lost to the filter); for
+    /// a projection, a bilinear resampling as fine as its disks' centres
+    /// (`Mapping::latlong_size`), zero where no disk sees.
     pub fn to_latlong(&self) -> std::borrow::Cow<'_, Image> {
         match self {
             Environment::LatLong(im) => std::borrow::Cow::Borrowed(im),
@@ -123,6 +137,7 @@ impl Environment {
                 });
                 std::borrow::Cow::Owned(out)
             }
+            Environment::Projected(p) => std::borrow::Cow::Owned(p.to_latlong()),
         }
     }
 
@@ -136,6 +151,7 @@ impl Environment {
                 c.data = im.data;
                 n
             }
+            Environment::Projected(p) => p.sanitize(),
         }
     }
 }

@@ -23,6 +23,7 @@ pub mod metrics;
 pub mod microfacet;
 pub mod pixel;
 pub mod progress;
+pub mod projection;
 pub mod pyramid;
 pub mod reference;
 pub mod render;

@@ -38,7 +38,7 @@ impl<'a> ExactReference<'a> {
                 let cols = (0..w).map(|x| dir::latlong_col_phi(x, w).sin_cos()).map(|(s, c)| (c, s)).collect();
                 Inner::LatLong { env: im, rows, cols }
             }
-            Environment::Cube(_) => {
+            Environment::Cube(_) | Environment::Projected(_) => {
                 let mut t = Vec::with_capacity(env.texel_count());
                 env.for_each_texel(|w, da, l| t.push((w, l.map(|v| v as f64 * da))));
                 Inner::Texels(t)

@@ -3,12 +3,16 @@
 //! Formats: Radiance `.hdr` (run-length and flat, via `image`), OpenEXR (what
 //! the `exr` crate decodes), PNG and JPEG (8/16-bit, sRGB decoded to linear).
 //! Layouts: lat-long (2:1), horizontal cross (4:3), vertical cross (3:4), six
-//! face files — detected from the shape, or given.
+//! face files — detected from the shape, or given — and the disk projections
+//! of `msenv_core::projection` (angular map, mirror ball, fisheye, dual
+//! fisheye): given, or for a square image whose corners are black, read as an
+//! angular map with a warning.
 
 use crate::error::{Error, Result};
 use msenv_core::env::Environment;
 use msenv_core::image::{CubeFaces, Image};
 use msenv_core::metrics::srgb_eotf;
+use msenv_core::projection::{self, Kind, LensParams, Mapping, Projected};
 use std::path::{Path, PathBuf};
 
 /// The default bound on decoded pixels per input file: a 16K lat-long
@@ -21,16 +25,31 @@ pub enum Projection {
     HCross,
     VCross,
     Faces,
+    /// A disk projection (`msenv_core::projection`).
+    Disk(Kind),
 }
 
 impl Projection {
+    /// Every name `from_name` takes, for help and errors.
+    pub const NAMES: &'static str = "latlong, hcross, vcross, faces, angular, mirrorball, fisheye, dual-fisheye";
+
     pub fn from_name(s: &str) -> Option<Self> {
         match s {
             "latlong" => Some(Self::LatLong),
             "hcross" => Some(Self::HCross),
             "vcross" => Some(Self::VCross),
             "faces" => Some(Self::Faces),
-            _ => None,
+            _ => Kind::from_name(s).map(Self::Disk),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::LatLong => "latlong",
+            Self::HCross => "hcross",
+            Self::VCross => "vcross",
+            Self::Faces => "faces",
+            Self::Disk(k) => k.name(),
         }
     }
 }
@@ -39,11 +58,14 @@ impl Projection {
 pub struct LoadOptions {
     pub projection: Option<Projection>,
     pub max_pixels: u64,
+    /// Field of view, disk centres and radii, view direction of a disk
+    /// projection; refused for the other layouts.
+    pub lens: LensParams,
 }
 
 impl Default for LoadOptions {
     fn default() -> Self {
-        Self { projection: None, max_pixels: DEFAULT_MAX_PIXELS }
+        Self { projection: None, max_pixels: DEFAULT_MAX_PIXELS, lens: LensParams::default() }
     }
 }
 
@@ -66,6 +88,11 @@ pub fn load_environment(paths: &[PathBuf], opts: &LoadOptions) -> Result<Loaded>
                 paths.len()
             )));
         }
+        if !opts.lens.is_empty() {
+            return Err(Error::Other(
+                "--fov, --center, --radius and --view-dir describe a lens: they do not apply to six face files".into(),
+            ));
+        }
         return load_faces(paths, opts);
     }
     if paths.len() != 1 {
@@ -80,27 +107,99 @@ pub fn load_environment(paths: &[PathBuf], opts: &LoadOptions) -> Result<Loaded>
     let (w, h) = (im.width, im.height);
     let proj = match opts.projection {
         Some(p) => p,
-        None if w == 2 * h => Projection::LatLong,
-        None if 3 * w == 4 * h => Projection::HCross,
-        None if 4 * w == 3 * h => Projection::VCross,
-        None => {
-            return Err(Error::file(
-                path,
-                format!(
-                    "is {w}×{h}, which fits no environment layout: accepted shapes are 2:1 (lat-long), \
-                     4:3 (horizontal cube cross), 3:4 (vertical cube cross), or six square face files; \
-                     pass --projection latlong|hcross|vcross to say how to read it"
-                ),
-            ))
-        }
+        None => detect(&im).map_err(|m| Error::file(path, m))?,
     };
-    let mut env = match proj {
-        Projection::LatLong => Environment::LatLong(im),
-        Projection::HCross | Projection::VCross => Environment::Cube(cross_to_faces(path, &im, proj)?),
-        Projection::Faces => unreachable!(),
-    };
+    if opts.projection.is_none() && proj == Projection::Disk(Kind::Angular) {
+        warnings.push(format!(
+            "{}: a square image with black corners: read as an angular map (Debevec light probe, r = θ/π); \
+             pass --projection mirrorball|fisheye if it is one of those",
+            path.display()
+        ));
+    }
+    let mut env = image_environment(im, proj, &opts.lens, &mut warnings).map_err(|m| Error::file(path, m))?;
     sanitize(&mut env, path, &mut warnings);
     Ok(Loaded { env, warnings, source: file_name(path), file_size: (w, h) })
+}
+
+/// The layout a single image's shape (and, for a square, its black
+/// corners) says; an error where it cannot tell.
+pub fn detect(im: &Image) -> std::result::Result<Projection, String> {
+    let (w, h) = (im.width, im.height);
+    if w == 2 * h {
+        Ok(Projection::LatLong)
+    } else if 3 * w == 4 * h {
+        Ok(Projection::HCross)
+    } else if 4 * w == 3 * h {
+        Ok(Projection::VCross)
+    } else if w == h && projection::corners_are_black(im) {
+        Ok(Projection::Disk(Kind::Angular))
+    } else if w == h {
+        Err(format!(
+            "is {w}×{h}: a square image is read as an angular map only when it is a lit disk with black corners, \
+             and this one is not; pass --projection angular|mirrorball|fisheye to say how to read it \
+             (or give six face files for a cube)"
+        ))
+    } else {
+        Err(format!(
+            "is {w}×{h}, which fits no environment layout: accepted shapes are 2:1 (lat-long), \
+             4:3 (horizontal cube cross), 3:4 (vertical cube cross), a square disk with black corners \
+             (angular map), or six square face files; pass --projection {} to say how to read it",
+            Projection::NAMES.replace(", ", "|")
+        ))
+    }
+}
+
+/// One decoded image read as `proj` (not `Faces`): the environment, and
+/// warnings for what a disk projection leaves uncovered. Errors are bare
+/// messages, for the caller to prefix with the file or array name.
+pub fn image_environment(
+    im: Image,
+    proj: Projection,
+    lens: &LensParams,
+    warnings: &mut Vec<String>,
+) -> std::result::Result<Environment, String> {
+    let kind = match proj {
+        Projection::Disk(k) => k,
+        _ if !lens.is_empty() => {
+            return Err(format!(
+                "--fov, --center, --radius and --view-dir describe a lens: they apply to --projection \
+                 angular|mirrorball|fisheye|dual-fisheye, not to {} (pass --projection to say which)",
+                proj.name()
+            ));
+        }
+        Projection::LatLong => return Ok(Environment::LatLong(im)),
+        Projection::HCross | Projection::VCross => {
+            return Ok(Environment::Cube(cross_faces(&im, proj == Projection::HCross)?));
+        }
+        Projection::Faces => return Err("--projection faces needs six files in the order +X -X +Y -Y +Z -Z".into()),
+    };
+    let mapping = Mapping::new(kind, lens, im.width, im.height).map_err(|e| e.0)?;
+    let closed = mapping.covered_solid_angle();
+    let p = Projected::new(im, mapping).map_err(|e| e.0)?;
+    let covered = p.covered_solid_angle();
+    let full = 4.0 * std::f64::consts::PI;
+    if covered < full * (1.0 - 1e-9) {
+        let mut why = match kind {
+            Kind::MirrorBall => format!(
+                "the ball's rim is cut at --fov {:.0}° (directions within {:.0}° of the view direction, behind the ball, are left out)",
+                2.0 * p.mapping().disks[0].theta_max.to_degrees(),
+                180.0 - p.mapping().disks[0].theta_max.to_degrees()
+            ),
+            Kind::Fisheye => format!("a {:.0}° lens", 2.0 * p.mapping().disks[0].theta_max.to_degrees()),
+            Kind::DualFisheye => "the two lenses leave a gap at the seam".into(),
+            Kind::Angular => "the disk".into(),
+        };
+        if covered < closed * (1.0 - 1e-9) {
+            why.push_str("; the lens circle reaches past the image's edge");
+        }
+        warnings.push(format!(
+            "the {} image covers {:.1} % of the sphere ({covered:.3} of 4π = {full:.3} sr): {why}; \
+             the other directions hold zero radiance (black)",
+            kind.name(),
+            100.0 * covered / full
+        ));
+    }
+    Ok(Environment::Projected(p))
 }
 
 fn file_name(p: &Path) -> String {
@@ -144,10 +243,7 @@ fn load_faces(paths: &[PathBuf], opts: &LoadOptions) -> Result<Loaded> {
 /// is `−X +Z +X −Z`; `−Y` below `+Z`. Vertical (3:4): the same top three rows
 /// with `−Z` below `−Y`, turned 180°. With Vulkan face orientation the
 /// unfolded faces meet without flips.
-fn cross_to_faces(path: &Path, im: &Image, proj: Projection) -> Result<CubeFaces> {
-    cross_faces(im, proj == Projection::HCross).map_err(|m| Error::file(path, m))
-}
-
+///
 /// A cube cross cut into its six faces (horizontal 4:3 or vertical 3:4, the
 /// layouts above), for images from files and from memory alike; the error
 /// says what is wrong with the shape.

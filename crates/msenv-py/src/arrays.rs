@@ -181,7 +181,7 @@ pub struct Source {
 }
 
 fn projection_of(p: Option<&str>) -> PyResult<Option<msenv_io::load::Projection>> {
-    p.map(|s| msenv_io::load::Projection::from_name(s).ok_or_else(|| value_err(format!("projection='{s}': must be 'latlong', 'hcross', 'vcross' or 'faces'"))))
+    p.map(|s| msenv_io::load::Projection::from_name(s).ok_or_else(|| value_err(format!("projection='{s}': must be one of {}", msenv_io::load::Projection::NAMES))))
         .transpose()
 }
 
@@ -204,7 +204,7 @@ pub fn source(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str, projec
         Some(o) => path_of(o).map(|p| vec![p]),
     };
     if let Some(paths) = paths {
-        let opts = msenv_io::load::LoadOptions { projection: proj, max_pixels };
+        let opts = msenv_io::load::LoadOptions { projection: proj, max_pixels, ..Default::default() };
         let loaded = crate::run::run(py, None, |_| msenv::load_environment(&paths, &opts))?.map_err(crate::run::err)?;
         warn_all(py, &loaded.warnings)?;
         return Ok(Source { env: loaded.env, source: loaded.source, file_size: loaded.file_size, paths });
@@ -243,6 +243,12 @@ pub fn source(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str, projec
         P::LatLong => Environment::LatLong(im),
         P::HCross | P::VCross => Environment::Cube(cross_to_faces(name, &im, proj == P::HCross)?),
         P::Faces => unreachable!(),
+        P::Disk(_) => {
+            let mut warnings = vec![];
+            let env = msenv_io::load::image_environment(im, proj, &Default::default(), &mut warnings).map_err(|m| value_err(format!("{name}: {m}")))?;
+            warn_all(py, &warnings)?;
+            env
+        }
     };
     Ok(Source { env, source: "array".into(), file_size: (w, h), paths: vec![] })
 }
@@ -257,6 +263,7 @@ pub fn env_array<'py>(py: Python<'py>, env: &Environment) -> Bound<'py, PyArrayD
     match env {
         Environment::LatLong(im) => image_array(py, im),
         Environment::Cube(c) => rgb_array(py, &[6, c.size, c.size], &c.data),
+        Environment::Projected(p) => image_array(py, p.image()),
     }
 }
 
