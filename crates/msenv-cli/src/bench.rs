@@ -93,7 +93,7 @@ pub fn run(a: Args) -> Result<()> {
         panos.push(Pano { name: format!("{} (embedded)", l.source), env: l.env });
     }
     for p in &paths {
-        let l = common::load(std::slice::from_ref(p), &common::InputArgs { projection: None, max_pixels: msenv_io::load::DEFAULT_MAX_PIXELS })?;
+        let l = common::load(std::slice::from_ref(p), &common::InputArgs { projection: None, max_pixels: msenv_io::load::DEFAULT_MAX_PIXELS, lens: Default::default() })?;
         panos.push(Pano { name: l.source, env: l.env });
     }
     let mut plan = Plan::defaults(a.layout.layouts());

@@ -69,6 +69,14 @@ pub enum ProjectionArg {
     Hcross,
     Vcross,
     Faces,
+    /// Debevec light-probe angular map: disk radius linear in the angle from the centre, r = θ/π.
+    Angular,
+    /// A chrome ball photographed from afar: its centre shows what is behind the camera.
+    Mirrorball,
+    /// One equidistant lens, r = f·θ (see --fov).
+    Fisheye,
+    /// A 360° camera's unstitched frame: two lenses back to back, left half front.
+    DualFisheye,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -118,31 +126,116 @@ impl RadiusArg {
 /// How to read environment inputs.
 #[derive(clap::Args, Clone, Debug)]
 pub struct InputArgs {
-    /// Layout of the input; detected from its shape when omitted
-    /// (2:1 lat-long, 4:3 horizontal cross, 3:4 vertical cross, six files = faces).
+    /// Layout of the input; detected from its shape when omitted (2:1 lat-long,
+    /// 4:3 horizontal cross, 3:4 vertical cross, six files = faces, a square
+    /// with black corners = angular, with a warning).
     #[arg(long, value_enum)]
     pub projection: Option<ProjectionArg>,
     /// Refuse inputs whose header claims more pixels than this (checked before decoding).
     #[arg(long, default_value_t = msenv_io::load::DEFAULT_MAX_PIXELS)]
     pub max_pixels: u64,
+    #[command(flatten)]
+    pub lens: LensArgs,
 }
 
-impl InputArgs {
-    pub fn options(&self) -> LoadOptions {
-        let projection = self.projection.map(|p| match p {
+/// The lens of a disk projection (angular, mirrorball, fisheye, dual-fisheye).
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct LensArgs {
+    /// Field of view in degrees: a fisheye lens's (default 180); each lens of a
+    /// dual fisheye (default 190; `F,B` for front, back); the part of a mirror
+    /// ball kept about its centre (default 320: the rim, which reflects the
+    /// 20° around the view direction, is cut).
+    #[arg(long, value_name = "DEG[,DEG]", allow_hyphen_values = true)]
+    pub fov: Option<String>,
+    /// Centre of the lens circle in pixels from the image's top-left corner
+    /// (default the image's centre; dual: `X1,Y1,X2,Y2`, default the halves' centres).
+    #[arg(long, value_name = "X,Y", allow_hyphen_values = true)]
+    pub lens_center: Option<String>,
+    /// Radius of the lens circle (the ball's, the disk's) in pixels (default
+    /// half the shorter side, of each half for dual; dual: `R` or `R1,R2`).
+    #[arg(long, value_name = "PX[,PX]", allow_hyphen_values = true)]
+    pub lens_radius: Option<String>,
+    /// Where the camera (the front lens, the map's centre) looks: default
+    /// 0,0,-1, the lat-long centre; a mirror ball's centre shows the opposite way.
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub view_dir: Option<String>,
+}
+
+/// Numbers separated by commas; `flag` names them in the error.
+fn numbers(flag: &str, s: &str) -> Result<Vec<f64>> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| anyhow::anyhow!("{flag} {s:?}: expected numbers separated by commas"))?;
+    if v.iter().any(|x| !x.is_finite()) {
+        bail!("{flag} {s:?}: numbers must be finite");
+    }
+    Ok(v)
+}
+
+impl LensArgs {
+    /// The library's lens parameters (their ranges are checked where the
+    /// image size is known, by the loader).
+    pub fn params(&self) -> Result<msenv_core::projection::LensParams> {
+        let mut p = msenv_core::projection::LensParams::default();
+        if let Some(s) = &self.fov {
+            p.fov_deg = numbers("--fov", s)?;
+        }
+        if let Some(s) = &self.lens_center {
+            let v = numbers("--lens-center", s)?;
+            if v.len() % 2 != 0 {
+                bail!("--lens-center {s:?}: expected X,Y pairs (X1,Y1,X2,Y2 for dual-fisheye)");
+            }
+            p.center = v.chunks(2).map(|c| [c[0], c[1]]).collect();
+        }
+        if let Some(s) = &self.lens_radius {
+            p.radius = numbers("--lens-radius", s)?;
+        }
+        if let Some(s) = &self.view_dir {
+            p.view = Some(parse_vec3(s).map_err(|e| anyhow::anyhow!("--view-dir: {e}"))?);
+        }
+        Ok(p)
+    }
+
+    /// The flags given, as text for fingerprints ("" when none).
+    pub fn text(&self) -> String {
+        let mut t = String::new();
+        for (k, v) in [("fov", &self.fov), ("lens-center", &self.lens_center), ("lens-radius", &self.lens_radius), ("view-dir", &self.view_dir)] {
+            if let Some(v) = v {
+                t.push_str(&format!(" {k}={v}"));
+            }
+        }
+        t
+    }
+}
+
+impl ProjectionArg {
+    pub fn projection(self) -> Projection {
+        use msenv_core::projection::Kind;
+        match self {
             ProjectionArg::Latlong => Projection::LatLong,
             ProjectionArg::Hcross => Projection::HCross,
             ProjectionArg::Vcross => Projection::VCross,
             ProjectionArg::Faces => Projection::Faces,
-        });
-        LoadOptions { projection, max_pixels: self.max_pixels }
+            ProjectionArg::Angular => Projection::Disk(Kind::Angular),
+            ProjectionArg::Mirrorball => Projection::Disk(Kind::MirrorBall),
+            ProjectionArg::Fisheye => Projection::Disk(Kind::Fisheye),
+            ProjectionArg::DualFisheye => Projection::Disk(Kind::DualFisheye),
+        }
+    }
+}
+
+impl InputArgs {
+    pub fn options(&self) -> Result<LoadOptions> {
+        Ok(LoadOptions { projection: self.projection.map(ProjectionArg::projection), max_pixels: self.max_pixels, lens: self.lens.params()? })
     }
 }
 
 /// Loads the given files, or the embedded default when there are none;
 /// prints the loader's warnings.
 pub fn load(paths: &[PathBuf], input: &InputArgs) -> Result<Loaded> {
-    let loaded = msenv::load_environment(paths, &input.options())?;
+    let loaded = msenv::load_environment(paths, &input.options()?)?;
     for w in &loaded.warnings {
         eprintln!("msenv: warning: {w}");
     }

@@ -85,6 +85,10 @@ fn environment(a: &Args) -> Result<()> {
     let layout = match env {
         msenv_core::env::Environment::LatLong(_) => "lat-long".to_string(),
         msenv_core::env::Environment::Cube(c) => format!("cube, {}² faces", c.size),
+        msenv_core::env::Environment::Projected(p) => {
+            let sr = p.covered_solid_angle();
+            format!("{}, covering {sr:.4} sr ({:.1} % of the sphere)", p.mapping().kind.name(), 100.0 * sr / (4.0 * std::f64::consts::PI))
+        }
     };
     println!("{}: {w}×{h}, {layout}", a.file.display());
     println!("  values {lo} … {hi}");

@@ -9,6 +9,7 @@ mod info;
 mod lut;
 mod opts;
 mod probe;
+mod project;
 mod reference;
 mod render;
 mod scene_env;
@@ -45,6 +46,8 @@ enum Cmd {
     Lut(lut::Args),
     /// Evaluate a map (or the exact reference) for given directions and shininess.
     Probe(probe::Args),
+    /// Draw an environment as an angular map, mirror ball, fisheye or dual-fisheye image.
+    Project(project::Args),
     /// Describe an environment image or a KTX2 map.
     Info(info::Args),
     /// Time the bake and measure its error against the exact reference.
@@ -78,6 +81,7 @@ fn main() {
         Cmd::Web(a) => web::run(a),
         Cmd::Lut(a) => lut::run(a),
         Cmd::Probe(a) => probe::run(a),
+        Cmd::Project(a) => project::run(a),
         Cmd::Info(a) => info::run(a),
         Cmd::Bench(a) => bench::run(a),
         Cmd::Render(a) => render::run(a),

@@ -68,7 +68,7 @@ pub fn parse_shard(s: &str, env: impl Fn(&str) -> Option<String>) -> Result<(usi
 
 /// Everything that changes a map's bytes, as text, and its fingerprint.
 fn options_text(plan: &Plan, input: &InputArgs) -> String {
-    format!("msenv {} {:?} projection={:?}", env!("CARGO_PKG_VERSION"), plan, input.projection)
+    format!("msenv {} {:?} projection={:?}{}", env!("CARGO_PKG_VERSION"), plan, input.projection, input.lens.text())
 }
 
 fn frame_name(number: u64, digits: usize, layout: &str) -> String {
@@ -223,7 +223,7 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
         for file in &files {
             manifest::remove_stale_temps(&a.out, file);
         }
-        let loaded = msenv_io::load::load_environment(std::slice::from_ref(&f.path), &a.input.options())?;
+        let loaded = msenv_io::load::load_environment(std::slice::from_ref(&f.path), &a.input.options()?)?;
         for w in &loaded.warnings {
             eprintln!("msenv: warning: {w}");
         }

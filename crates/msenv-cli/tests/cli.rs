@@ -405,3 +405,59 @@ fn bake_sh_writes_irradiance_coefficients_that_match_the_exact_reference() {
         }
     }
 }
+
+/// `msenv project` draws the embedded panorama in each disk projection; the
+/// files read back through `--projection` (or detection) with the coverage
+/// said; lens flags that cannot work are clear errors.
+#[test]
+fn projections_convert_read_back_and_refuse_bad_lenses() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = |n: &str| tmp.path().join(n).to_str().unwrap().to_string();
+    let ok = |args: &[&str]| {
+        let o = msenv(args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        (String::from_utf8_lossy(&o.stdout).into_owned(), stderr(&o))
+    };
+    let (out, _) = ok(&["project", "--to", "angular", "--size", "64", "-o", &p("a.exr")]);
+    assert!(out.contains("64×64 angular") && out.contains("12.5664 sr (100.0 %"), "{out}");
+    let (out, err) = ok(&["info", &p("a.exr")]);
+    assert!(err.contains("black corners") && out.contains("angular, covering 12.5664 sr"), "{out}\n{err}");
+    ok(&["project", "--to", "mirrorball", "--size", "64", "-o", &p("m.exr")]);
+    let (_, err) = ok(&["bake", &p("m.exr"), "--projection", "mirrorball", "--layout", "cube", "--size", "8", "--levels", "2", "--quality", "draft", "-o", &p("m.ktx2")]);
+    assert!(err.contains("msenv: warning:") && err.contains("97.0 %") && err.contains("rim"), "{err}");
+    let (out, _) = ok(&["project", "--to", "dual-fisheye", "--size", "48", "--fov", "200,190", "-o", &p("d.exr")]);
+    assert!(out.contains("96×48 dual-fisheye") && out.contains("100.0 %"), "{out}");
+    let (out, _) = ok(&["info", &p("d.exr"), "--projection", "dual-fisheye", "--fov", "200,190"]);
+    assert!(out.contains("dual-fisheye, covering 12.5664 sr"), "{out}");
+    // The exact reference through the CLI: the dual-fisheye frame against the angular map.
+    let probe = |f: &str, extra: &[&str]| {
+        let mut a = vec!["probe", "--exact", f, "--dir", "0.2,0.9,-0.3", "--shininess", "4"];
+        a.extend_from_slice(extra);
+        let (out, _) = ok(&a);
+        out.trim().rsplit(',').take(3).map(|v| v.parse::<f64>().unwrap()).collect::<Vec<_>>()
+    };
+    let (a, d) = (probe(&p("a.exr"), &[]), probe(&p("d.exr"), &["--projection", "dual-fisheye", "--fov", "200,190"]));
+    for c in 0..3 {
+        assert!((a[c] - d[c]).abs() < 0.05 * a[c].abs(), "angular {a:?} vs dual {d:?}");
+    }
+    let (out, _) = ok(&["project", "--to", "fisheye", "--size", "32", "--fov", "150", "--view-dir", "0,1,0", "-o", &p("f.exr")]);
+    assert!(out.contains("37.1 %"), "{out}");
+    // Bad values.
+    let a_exr = p("a.exr");
+    for (args, needle) in [
+        (vec!["info", a_exr.as_str(), "--projection", "fisheye", "--fov", "abc"], "--fov \"abc\": expected numbers"),
+        (vec!["info", a_exr.as_str(), "--projection", "fisheye", "--fov", "400"], "--fov 400"),
+        (vec!["info", a_exr.as_str(), "--projection", "angular", "--fov", "90"], "does not apply to an angular map"),
+        (vec!["info", a_exr.as_str(), "--projection", "fisheye", "--lens-center", "1,2,3"], "X,Y pairs"),
+        (vec!["info", a_exr.as_str(), "--projection", "mirrorball", "--view-dir", "0,0,0"], "non-zero"),
+        (vec!["info", a_exr.as_str(), "--projection", "fisheye", "--lens-radius=-3"], "--lens-radius -3"),
+        (vec!["info", a_exr.as_str(), "--projection", "latlong", "--fov", "180"], "describe a lens"),
+        (vec!["project", "--to", "latlong", "-o", a_exr.as_str()], "disk projections only"),
+        (vec!["info", a_exr.as_str(), "--projection", "bogus"], "dual-fisheye"),
+    ] {
+        let o = msenv(&args);
+        let e = stderr(&o);
+        assert!(!o.status.success() && e.contains(needle), "{args:?}: {e}");
+        assert!(!e.contains("panicked"), "{args:?}: {e}");
+    }
+}
