@@ -62,9 +62,9 @@
 //! edge `a db − b da` is constant and `q(ρ)/ρ²` is analytic in the edge's
 //! parameter between the radii where `w` or the disk's edge has a kink; the
 //! edges are split there. Inside the disk each piece is integrated by
-//! 8-point Gauss-Legendre (exact for polynomials of degree 15; on one pixel's
-//! edge the integrand is within 1e-15 relative of such a polynomial — checked
-//! against 64-point subdivided quadrature in the tests); outside, `q` is the
+//! 8-point Gauss-Legendre (exact for polynomials of degree 15; the tests
+//! find it within 3e-16 sr per pixel of the same rule on 64 pieces per edge,
+//! i.e. at rounding, and the sums within 1e-12 of the closed forms); outside, `q` is the
 //! constant `q(ρ_max)` and the integral is `q(ρ_max) · Δψ`, the angle the piece
 //! subtends. Pixels wholly outside the disk have ΔΩ = 0 and are not counted;
 //! the sum over a disk inside its image is the closed form `2π q(ρ_max)`
@@ -199,6 +199,15 @@ impl RadialLaw {
         if x.abs() < 1e-8 { 0.5 * slope } else { x.sin() / rho }
     }
 
+    /// θ'(ρ) (the mirror ball's grows without bound at its rim; capped).
+    pub fn dtheta(self, rho: f64) -> f64 {
+        match self {
+            RadialLaw::Angular => PI,
+            RadialLaw::MirrorBall => 2.0 / (1.0 - rho * rho).max(1e-12).sqrt(),
+            RadialLaw::Equidistant(k) => k,
+        }
+    }
+
     /// θ'(0): radians per unit ρ at the disk's centre.
     pub fn slope_at_centre(self) -> f64 {
         match self {
@@ -319,6 +328,28 @@ impl Disk {
         let rho = self.law.rho(theta);
         let (c, sn) = if s > 0.0 { (x / s, y / s) } else { (1.0, 0.0) };
         Some([self.center[0] + self.radius * rho * c, self.center[1] - self.radius * rho * sn])
+    }
+
+    /// Weighted solid angle per square pixel at pixel position (px, py):
+    /// `w · sin θ θ'(ρ) / (ρ R²)`; zero outside the covered disk.
+    pub fn density(&self, px: f64, py: f64) -> f64 {
+        let (a, b) = self.ab(px, py);
+        let rho = a.hypot(b);
+        if rho > self.rho_max() {
+            return 0.0;
+        }
+        let theta = self.law.theta(rho);
+        let j = if rho < 1e-12 { self.law.slope_at_centre().powi(2) } else { theta.sin() * self.law.dtheta(rho) / rho };
+        self.weight(theta.cos()) * j / (self.radius * self.radius)
+    }
+
+    /// The larger of a pixel's radial and tangential angular extents at
+    /// (px, py), radians.
+    pub fn pixel_angle(&self, px: f64, py: f64) -> f64 {
+        let (a, b) = self.ab(px, py);
+        let rho = a.hypot(b).min(self.rho_max());
+        let tangential = if rho < 1e-12 { self.law.slope_at_centre() } else { self.law.theta(rho).sin() / rho };
+        self.law.dtheta(rho).max(tangential) / self.radius
     }
 
     /// Radii (normalised) where the edge integrand has a kink.
@@ -764,10 +795,42 @@ pub fn sample_latlong_bilinear(im: &Image, d: DVec3) -> [f32; 3] {
 }
 
 /// A lat-long panorama drawn in a disk projection: each covered pixel takes
-/// the bilinear sample at its centre direction, pixels outside the disks
-/// are black. What `msenv project` writes, and how the tests make inputs.
+/// the mean of bilinear samples on an n×n grid over its footprint, weighted
+/// by each sample's solid angle (and blend weight) — the pixel's average
+/// radiance, so a source much finer than the pixel (a sun) keeps its energy
+/// — with n chosen so the samples are as fine as the lat-long's texels
+/// (1 … 8). Pixels outside the disks are black. What `msenv project`
+/// writes, and how the tests make inputs.
 pub fn from_latlong(ll: &Image, mapping: &Mapping) -> Image {
-    from_fn(mapping, |d| sample_latlong_bilinear(ll, d))
+    use rayon::prelude::*;
+    let sa = mapping.solid_angles();
+    let w = mapping.width;
+    let step = PI / ll.height as f64;
+    let mut out = Image::new(w, mapping.height);
+    out.data.par_iter_mut().enumerate().for_each(|(i, px)| {
+        let (x, y) = (i % w, i / w);
+        let Some(centre) = (sa[i] > 0.0).then(|| mapping.texel_dir(x, y)).flatten() else { return };
+        let disk = mapping.disk_of(x);
+        let n = ((disk.pixel_angle(x as f64 + 0.5, y as f64 + 0.5) / step).ceil() as usize).clamp(1, 8);
+        let (mut acc, mut wsum) = ([0.0f64; 3], 0.0);
+        if n > 1 {
+            for k in 0..n * n {
+                let (sx, sy) = (x as f64 + ((k % n) as f64 + 0.5) / n as f64, y as f64 + ((k / n) as f64 + 0.5) / n as f64);
+                let g = disk.density(sx, sy);
+                if g > 0.0
+                    && let Some(d) = disk.dir_at(sx, sy, 0.0)
+                {
+                    let v = sample_latlong_bilinear(ll, d);
+                    for c in 0..3 {
+                        acc[c] += g * v[c] as f64;
+                    }
+                    wsum += g;
+                }
+            }
+        }
+        *px = if wsum > 0.0 { acc.map(|v| (v / wsum) as f32) } else { sample_latlong_bilinear(ll, centre) };
+    });
+    out
 }
 
 /// The image of a radiance function `L(ω)` in a projection (covered pixels

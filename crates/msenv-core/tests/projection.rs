@@ -295,3 +295,31 @@ fn to_latlong_resamples_within_the_bilinear_bound() {
         assert!(med <= bound, "{name}: median resampling error {med:e} > {bound:e}");
     }
 }
+
+#[test]
+fn drawing_a_small_sun_keeps_its_energy() {
+    // A sun of a few lat-long texels, 10⁴ times the sky: each projection
+    // pixel takes its footprint's mean, so the energy Σ L ΔΩ survives the
+    // resampling (point sampling would hit or miss the sun).
+    let (w, h) = (1024, 512);
+    let sun = DVec3::new(0.35, 0.5, -0.79).normalize();
+    let ll = Image::from_fn(w, h, |x, y| {
+        let d = dir::latlong_texel_dir(x, y, w, h);
+        let v = if angle(d, sun) < 0.6f64.to_radians() { 1e4 } else { 1.0 };
+        [v; 3]
+    });
+    let energy = |env: &Environment| {
+        let mut e = 0.0;
+        env.for_each_texel(|_, da, l| e += da * l[0] as f64);
+        e
+    };
+    let want = energy(&Environment::LatLong(ll.clone()));
+    for (name, m) in cases() {
+        if (m.covered_solid_angle() - 4.0 * PI).abs() > 1e-9 {
+            continue;
+        }
+        let got = energy(&Environment::Projected(Projected::new(projection::from_latlong(&ll, &m), m).unwrap()));
+        println!("{name}: energy {got:.5} vs lat-long {want:.5} ({:+.2e})", got / want - 1.0);
+        assert!((got / want - 1.0).abs() < 0.02, "{name}: {got} vs {want}");
+    }
+}

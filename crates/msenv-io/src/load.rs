@@ -116,7 +116,9 @@ pub fn load_environment(paths: &[PathBuf], opts: &LoadOptions) -> Result<Loaded>
             path.display()
         ));
     }
-    let mut env = image_environment(im, proj, &opts.lens, &mut warnings).map_err(|m| Error::file(path, m))?;
+    let mut said = vec![];
+    let mut env = image_environment(im, proj, &opts.lens, &mut said).map_err(|m| Error::file(path, m))?;
+    warnings.extend(said.into_iter().map(|m| format!("{}: {m}", path.display())));
     sanitize(&mut env, path, &mut warnings);
     Ok(Loaded { env, warnings, source: file_name(path), file_size: (w, h) })
 }
