@@ -62,7 +62,8 @@
 //! edge `a db − b da` is constant and `q(ρ)/ρ²` is analytic in the edge's
 //! parameter between the radii where `w` or the disk's edge has a kink; the
 //! edges are split there. Inside the disk each piece is integrated by
-//! 8-point Gauss-Legendre (exact for polynomials of degree 15; the tests
+//! 8-point Gauss-Legendre (exact for polynomials of degree 15; 4 points on
+//! short pieces of full weight, `ℓ θ' < 0.02`, where both agree; the tests
 //! find it within 3e-16 sr per pixel of the same rule on 64 pieces per edge,
 //! i.e. at rounding, and the sums within 1e-12 of the closed forms); outside, `q` is the
 //! constant `q(ρ_max)` and the integral is `q(ρ_max) · Δψ`, the angle the piece
@@ -404,8 +405,16 @@ impl Disk {
                 sum += self.q_over_rho2(rmax) * rmax * rmax * dpsi;
             } else {
                 let (half, mid) = (0.5 * (tb - ta), 0.5 * (ta + tb));
+                // A short piece where the weight is 1 (the integrand varies on
+                // the scale 1/θ'): 4 points are as exact as 8 — their error,
+                // ~(ℓθ'/2)⁸/8!, is below 1e-20 when ℓθ' < 0.02.
+                let (pa, pb) = (at(ta), at(tb));
+                let r_end = pa[0].hypot(pa[1]).max(pb[0].hypot(pb[1])).min(rmax);
+                let len = (tb - ta) * aa.sqrt();
+                let short = r_end <= self.breaks()[0] && len * self.law.dtheta(r_end) < 0.02;
+                let rule: &[(f64, f64)] = if short { &GL4 } else { &GL8 };
                 let mut acc = 0.0;
-                for (x, wt) in GL8 {
+                for &(x, wt) in rule {
                     let p = at(mid + half * x);
                     acc += wt * self.q_over_rho2((p[0] * p[0] + p[1] * p[1]).sqrt());
                 }
@@ -455,6 +464,14 @@ impl Disk {
         out
     }
 }
+
+/// 4-point Gauss-Legendre nodes and weights on [−1, 1].
+const GL4: [(f64, f64); 4] = [
+    (-0.861_136_311_594_052_6, 0.347_854_845_137_453_9),
+    (-0.339_981_043_584_856_3, 0.652_145_154_862_546_1),
+    (0.339_981_043_584_856_3, 0.652_145_154_862_546_1),
+    (0.861_136_311_594_052_6, 0.347_854_845_137_453_9),
+];
 
 /// 8-point Gauss-Legendre nodes and weights on [−1, 1].
 const GL8: [(f64, f64); 8] = [
@@ -927,6 +944,9 @@ mod tests {
             ("dual 200,185".into(), map(Kind::DualFisheye, &fov(&[200.0, 185.0]), 96, 48)),
             ("dual 170 (gap)".into(), map(Kind::DualFisheye, &fov(&[170.0]), 96, 48)),
             ("dual 180 (touching)".into(), map(Kind::DualFisheye, &fov(&[180.0]), 96, 48)),
+            // Fine enough that the 4-point rule does most edges.
+            ("angular 512".into(), map(Kind::Angular, &LensParams::default(), 512, 512)),
+            ("dual 200,185 at 1024".into(), map(Kind::DualFisheye, &fov(&[200.0, 185.0]), 1024, 512)),
         ]
     }
 
@@ -1040,6 +1060,8 @@ mod tests {
             4.0 * PI,
             2.0 * cap(170.0),
             4.0 * PI,
+            4.0 * PI,
+            4.0 * PI,
         ];
         for ((name, m), want) in all_mappings().into_iter().zip(want) {
             let sa = m.solid_angles();
@@ -1068,8 +1090,8 @@ mod tests {
             let mut worst_edge: f64 = 0.0;
             let mut worst_abs: f64 = 0.0;
             let mut worst_area: f64 = 0.0;
-            for y in (0..m.height).step_by(3) {
-                for x in (0..m.width).step_by(2) {
+            for y in (0..m.height).step_by((m.height / 48).max(3)) {
+                for x in (0..m.width).step_by((m.width / 48).max(2)) {
                     let d = m.disk_of(x);
                     let p = |x: f64, y: f64| [(x - d.center[0]) / d.radius, (y - d.center[1]) / d.radius];
                     let corners = [p(x as f64, y as f64), p(x as f64 + 1.0, y as f64), p(x as f64 + 1.0, y as f64 + 1.0), p(x as f64, y as f64 + 1.0)];
