@@ -90,7 +90,7 @@ pub fn load_environment(paths: &[PathBuf], opts: &LoadOptions) -> Result<Loaded>
         }
         if !opts.lens.is_empty() {
             return Err(Error::Other(
-                "--fov, --center, --radius and --view-dir describe a lens: they do not apply to six face files".into(),
+                "--fov, --lens-center, --lens-radius and --view-dir describe a lens: they do not apply to six face files".into(),
             ));
         }
         return load_faces(paths, opts);
@@ -164,7 +164,7 @@ pub fn image_environment(
         Projection::Disk(k) => k,
         _ if !lens.is_empty() => {
             return Err(format!(
-                "--fov, --center, --radius and --view-dir describe a lens: they apply to --projection \
+                "--fov, --lens-center, --lens-radius and --view-dir describe a lens: they apply to --projection \
                  angular|mirrorball|fisheye|dual-fisheye, not to {} (pass --projection to say which)",
                 proj.name()
             ));

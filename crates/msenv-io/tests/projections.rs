@@ -73,7 +73,7 @@ fn a_square_with_black_corners_is_read_as_angular_and_said_so() {
     assert!(l.warnings.iter().any(|w| w.contains("black corners") && w.contains("angular") && w.contains("mirrorball")), "{:?}", l.warnings);
     // A lit square is not a disk: the error says what to pass.
     let path = write(tmp.path(), "lit.exr", &Image::filled(64, 64, [0.5; 3]));
-    let e = load_environment(&[path.clone()], &LoadOptions::default()).err().unwrap().to_string();
+    let e = load_environment(std::slice::from_ref(&path), &LoadOptions::default()).err().unwrap().to_string();
     assert!(e.contains("lit.exr") && e.contains("--projection angular|mirrorball|fisheye"), "{e}");
     // … and loads when the user says.
     let l = load_environment(&[path], &opts(Some(Projection::Disk(Kind::Fisheye)), LensParams::default())).unwrap();
