@@ -104,6 +104,8 @@ pub fn run(panos: &[Pano], plan: &msenv::IblPlan, quality: msenv_core::filter::Q
         let sh = match p.env {
             Environment::LatLong(im) => Sh9Radiance::project_latlong(im),
             Environment::Cube(c) => Sh9Radiance::project_cube(c),
+            // A disk projection: SH9 of its lat-long resampling (as `bake --sh`).
+            Environment::Projected(_) => Sh9Radiance::project_latlong(&p.env.to_latlong()),
         }
         .irradiance();
         let dirs: Vec<msenv_core::DVec3> = (0..queries).map(|_| rng.unit_vector()).collect();
