@@ -122,9 +122,6 @@ pub fn run(a: Args) -> Result<()> {
         .and_then(|p| p.file_stem())
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "sunset".into());
-    if plan.ibl.is_some() && a.dump.is_some() {
-        bail!("--dump writes the Phong maps' levels; with --lobe {} use `msenv info` on the map", plan.ibl.map_or("", |i| i.lobe.name()));
-    }
     let outs = outputs(&a, &stem, &plan);
     let (cube_out, vol_out) = (outs.cube, outs.volume);
     for o in cube_out.iter().chain(vol_out.iter()) {
@@ -221,9 +218,16 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     let ibl_bytes = baked.ibl.as_ref().map_or(0, |m| m.chain.bytes()) + baked.ibl_volume.as_ref().map_or(0, |v| v.volume.bytes());
+    if let (Some(dir), Some(_)) = (&a.dump, plan.ibl) {
+        msenv::dump::dump_ibl(dir, &loaded.env, &filter, baked.ibl.as_ref().map(|m| &m.chain), baked.ibl_volume.as_ref().map(|v| &v.volume))?;
+        eprintln!(
+            "msenv: dumped levels and {} (rows: source + pyramid; chain levels; volume at the chain's roughness values)",
+            dir.join("contact_sheet.png").display()
+        );
+    }
     let cube = baked.cube.map(|c| c.chain);
     let volume = baked.volume.map(|v| v.volume);
-    if let Some(dir) = &a.dump {
+    if let (Some(dir), None) = (&a.dump, plan.ibl) {
         dump(dir, &loaded.env, &filter, cube.as_ref(), volume.as_ref())?;
     }
     if a.sh {

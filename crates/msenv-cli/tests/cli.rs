@@ -491,9 +491,15 @@ fn microfacet_bake_info_probe_and_errors() {
     // The GGX volume: NAME.ggx.ktx2 and NAME.ggx-volume.ktx2 with --layout
     // both; the volume at any roughness against the exact integral.
     let both = tmp.path().join("both");
-    let o = msenv(&["bake", e, "--lobe", "ggx", "--layout", "both", "--cube-size", "16", "--volume-size", "24", "-o", both.to_str().unwrap()]);
+    let dump = tmp.path().join("dump");
+    let o = msenv(&["bake", e, "--lobe", "ggx", "--layout", "both", "--cube-size", "16", "--volume-size", "24", "-o", both.to_str().unwrap(), "--dump", dump.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(tmp.path().join("both.ggx.ktx2").is_file());
+    // --dump: the chain's levels and the volume at their roughness, as EXR, and the contact sheet.
+    let names: Vec<String> = std::fs::read_dir(&dump).unwrap().flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+    assert!(names.contains(&"contact_sheet.png".to_string()), "{names:?}");
+    assert_eq!(names.iter().filter(|n| n.starts_with("ggx_level_")).count(), 5, "{names:?}");
+    assert_eq!(names.iter().filter(|n| n.starts_with("ggx_volume_r")).count(), 5, "{names:?}");
     let vol = tmp.path().join("both.ggx-volume.ktx2");
     let o = msenv(&["info", vol.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&o.stdout).to_string();
