@@ -9,6 +9,7 @@ use crate::error::{Error, Result};
 use msenv_core::env::Environment;
 use msenv_core::image::{CubeFaces, Image};
 use msenv_core::metrics::srgb_eotf;
+use std::io::{BufRead, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 /// The default bound on decoded pixels per input file: a 16K lat-long
@@ -75,8 +76,25 @@ pub fn load_environment(paths: &[PathBuf], opts: &LoadOptions) -> Result<Loaded>
         )));
     }
     let path = &paths[0];
-    let mut warnings = vec![];
     let im = load_image(path, opts.max_pixels)?;
+    environment_from_image(path, im, opts)
+}
+
+/// Decodes one panorama or cross held in memory, with the same checks,
+/// bounds and layout detection as [`load_environment`] on a file; `name`
+/// names it in errors and metadata.
+pub fn load_environment_bytes(name: &str, bytes: &[u8], opts: &LoadOptions) -> Result<Loaded> {
+    if matches!(opts.projection, Some(Projection::Faces)) {
+        return Err(Error::Other("--projection faces needs six files in the order +X -X +Y -Y +Z -Z, got 1".into()));
+    }
+    let path = Path::new(name);
+    let im = decode_image(path, &mut std::io::Cursor::new(bytes), opts.max_pixels, true)?;
+    environment_from_image(path, im, opts)
+}
+
+/// The layout of one decoded image (given, or detected from its shape) → an environment.
+fn environment_from_image(path: &Path, im: Image, opts: &LoadOptions) -> Result<Loaded> {
+    let mut warnings = vec![];
     let (w, h) = (im.width, im.height);
     let proj = match opts.projection {
         Some(p) => p,
@@ -196,24 +214,6 @@ fn check_size(path: &Path, w: u64, h: u64, max_pixels: u64) -> Result<()> {
     Ok(())
 }
 
-fn sniff(path: &Path) -> Result<[u8; 16]> {
-    use std::io::Read;
-    let mut f = std::fs::File::open(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
-    let mut head = [0u8; 16];
-    let mut n = 0;
-    while n < head.len() {
-        match f.read(&mut head[n..]) {
-            Ok(0) => break,
-            Ok(k) => n += k,
-            Err(e) => return Err(Error::file(path, format!("cannot read: {e}"))),
-        }
-    }
-    if n == 0 {
-        return Err(Error::file(path, "is empty (0 bytes)"));
-    }
-    Ok(head)
-}
-
 /// Decodes any supported image to linear RGB f32.
 pub fn load_image(path: &Path, max_pixels: u64) -> Result<Image> {
     load_image_with(path, max_pixels, true)
@@ -226,28 +226,63 @@ pub fn load_data_image(path: &Path, max_pixels: u64) -> Result<Image> {
 }
 
 fn load_image_with(path: &Path, max_pixels: u64, decode_srgb: bool) -> Result<Image> {
-    let head = sniff(path)?;
+    let f = std::fs::File::open(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
+    decode_image(path, &mut std::io::BufReader::new(f), max_pixels, decode_srgb)
+}
+
+/// Decodes an HDR/EXR/PNG/JPEG image held in memory, with the same checks
+/// and bounds as [`load_image`] on a file; `name` names it in errors.
+pub fn load_image_bytes(name: &str, bytes: &[u8], max_pixels: u64) -> Result<Image> {
+    decode_image(Path::new(name), &mut std::io::Cursor::new(bytes), max_pixels, true)
+}
+
+/// The first 16 bytes of `src` (fewer for a short file; an error for an
+/// empty one), rewound after.
+fn sniff<R: Read + Seek>(path: &Path, src: &mut R) -> Result<[u8; 16]> {
+    let mut head = [0u8; 16];
+    let mut n = 0;
+    while n < head.len() {
+        match src.read(&mut head[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) => return Err(Error::file(path, format!("cannot read: {e}"))),
+        }
+    }
+    if n == 0 {
+        return Err(Error::file(path, "is empty (0 bytes)"));
+    }
+    rewind(path, src)?;
+    Ok(head)
+}
+
+fn rewind<R: Seek>(path: &Path, src: &mut R) -> Result<()> {
+    src.seek(SeekFrom::Start(0)).map(|_| ()).map_err(|e| Error::file(path, format!("cannot read: {e}")))
+}
+
+/// The one decoder behind every entry (files and memory): the format is
+/// sniffed from the contents, the header's size checked against
+/// `max_pixels` before anything is allocated, then the pixels decoded.
+fn decode_image<R: BufRead + Seek + Send>(path: &Path, src: &mut R, max_pixels: u64, decode_srgb: bool) -> Result<Image> {
+    let head = sniff(path, src)?;
     if head[..4] == [0x76, 0x2f, 0x31, 0x01] {
-        return load_exr(path, max_pixels);
+        return decode_exr(path, src, max_pixels);
     }
     let known = head.starts_with(b"#?") || head.starts_with(b"\x89PNG") || head.starts_with(&[0xFF, 0xD8, 0xFF]);
     if !known {
         return Err(Error::file(path, "is not a Radiance HDR, OpenEXR, PNG or JPEG file (unrecognised contents)"));
     }
-    let reader = || -> Result<image::ImageReader<std::io::BufReader<std::fs::File>>> {
-        image::ImageReader::open(path)
-            .map_err(|e| Error::file(path, format!("cannot open: {e}")))?
-            .with_guessed_format()
-            .map_err(|e| Error::file(path, format!("cannot read: {e}")))
-    };
-    let format = reader()?.format().ok_or_else(|| {
+    fn reader<'a, R: BufRead + Seek>(path: &Path, src: &'a mut R) -> Result<image::ImageReader<&'a mut R>> {
+        rewind(path, src)?;
+        image::ImageReader::new(src).with_guessed_format().map_err(|e| Error::file(path, format!("cannot read: {e}")))
+    }
+    let format = reader(path, src)?.format().ok_or_else(|| {
         Error::file(path, "is not a Radiance HDR, OpenEXR, PNG or JPEG file (unrecognised contents)")
     })?;
-    let (w, h) = reader()?
+    let (w, h) = reader(path, src)?
         .into_dimensions()
         .map_err(|e| Error::file(path, format!("bad {format:?} header: {e}")))?;
     check_size(path, w as u64, h as u64, max_pixels)?;
-    let mut r = reader()?;
+    let mut r = reader(path, src)?;
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(w);
     limits.max_image_height = Some(h);
@@ -265,9 +300,9 @@ fn load_image_with(path: &Path, max_pixels: u64, decode_srgb: bool) -> Result<Im
     Ok(Image { width: w, height: h, data })
 }
 
-fn load_exr(path: &Path, max_pixels: u64) -> Result<Image> {
+fn decode_exr<R: BufRead + Seek + Send>(path: &Path, src: &mut R, max_pixels: u64) -> Result<Image> {
     use exr::prelude::{read, Compression, ReadChannels, ReadLayers};
-    let meta = exr::meta::MetaData::read_from_file(path, false)
+    let meta = exr::meta::MetaData::read_from_buffered(&mut *src, false)
         .map_err(|e| Error::file(path, format!("not a readable OpenEXR file: {e}")))?;
     let header = meta.headers.first().ok_or_else(|| Error::file(path, "OpenEXR file has no image part"))?;
     let size = header.layer_size;
@@ -299,23 +334,15 @@ fn load_exr(path: &Path, max_pixels: u64) -> Result<Image> {
         )
         .first_valid_layer()
         .all_attributes()
-        .from_file(path)
+        .from_buffered({
+            rewind(path, src)?;
+            src
+        })
         .map_err(|e| Error::file(path, format!("cannot decode OpenEXR: {e}")))?;
     Ok(image.layer_data.channel_data.pixels)
 }
 
 /// Decodes an in-memory HDR/PNG/JPEG lat-long panorama (the embedded default).
 pub fn load_embedded(name: &str, bytes: &[u8]) -> Result<Loaded> {
-    let path = Path::new(name);
-    let r = image::ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| Error::file(path, format!("cannot read: {e}")))?;
-    let decoded = r.decode().map_err(|e| Error::file(path, format!("cannot decode: {e}")))?;
-    let rgb = decoded.into_rgb32f();
-    let (w, h) = (rgb.width() as usize, rgb.height() as usize);
-    let data = rgb.into_raw().chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-    let mut env = Environment::LatLong(Image { width: w, height: h, data });
-    let mut warnings = vec![];
-    sanitize(&mut env, path, &mut warnings);
-    Ok(Loaded { env, warnings, source: name.to_string(), file_size: (w, h) })
+    load_environment_bytes(name, bytes, &LoadOptions { projection: Some(Projection::LatLong), ..Default::default() })
 }

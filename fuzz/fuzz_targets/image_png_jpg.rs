@@ -1,0 +1,15 @@
+//! PNG and JPEG (8/16-bit, sRGB-decoded).
+//! Through `msenv_io::load::load_environment_bytes`, the entry the CLI's
+//! file loader shares (same sniffing, size bound and decoder), with the
+//! layout detected from the shape.
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+use msenv_io::load::{LoadOptions, load_environment_bytes};
+
+fuzz_target!(|data: &[u8]| {
+    if !(data.starts_with(b"\\x89PNG") || data.starts_with(&[0xFF, 0xD8, 0xFF])) {
+        return;
+    }
+    let opts = LoadOptions { projection: None, max_pixels: msenv_fuzz::MAX_PIXELS };
+    let _ = load_environment_bytes("fuzz", data, &opts);
+});
