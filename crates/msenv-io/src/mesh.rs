@@ -42,8 +42,13 @@ fn load_obj(path: &Path) -> Result<Model> {
     if meta.len() / 6 > MAX_TRIANGLES as u64 * 2 {
         return Err(Error::file(path, "too large for a mesh"));
     }
+    let text = std::fs::read(path).map_err(|e| Error::file(path, format!("cannot read: {e}")))?;
+    check_obj_indices(&text).map_err(|m| Error::file(path, format!("not a valid OBJ file: {m}")))?;
     let opts = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
-    let (models, _) = tobj::load_obj(path, &opts).map_err(|e| Error::file(path, format!("not a valid OBJ file: {e}")))?;
+    // Materials are not used (a scene gives them), so no `mtllib` is read:
+    // it may name any file (`/dev/zero`: a read that never ends).
+    let (models, _) = tobj::load_obj_buf(&mut &text[..], &opts, |_| Err(tobj::LoadError::OpenFileFailed))
+        .map_err(|e| Error::file(path, format!("not a valid OBJ file: {e}")))?;
     let mut mesh = Mesh::default();
     let mut all_uv = true;
     for m in &models {
@@ -68,6 +73,46 @@ fn load_obj(path: &Path) -> Result<Model> {
     Ok(Model { mesh, material: None, warnings: vec![] })
 }
 
+/// Every face, line and point index in range, checked before tobj sees it:
+/// tobj 4.0 resolves a negative index past the start, or one near
+/// `isize::MAX`, to a wrapped `usize` and overflows multiplying it (a panic
+/// with overflow checks on; found by the `obj` fuzz target). A negative
+/// index counts back from the elements read so far, a positive one may name
+/// any element of the file.
+fn check_obj_indices(text: &[u8]) -> std::result::Result<(), String> {
+    const KINDS: [&str; 3] = ["vertex", "texture coordinate", "normal"];
+    let lines = || text.split(|&b| b == b'\n').map(|l| std::str::from_utf8(l).unwrap_or(""));
+    let count = |kind: &str| lines().filter(|l| l.split_whitespace().next() == Some(kind)).count() as i64;
+    let total = [count("v"), count("vt"), count("vn")];
+    let mut seen = [0i64; 3];
+    for (n, line) in lines().enumerate() {
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => seen[0] += 1,
+            Some("vt") => seen[1] += 1,
+            Some("vn") => seen[2] += 1,
+            Some("f" | "l" | "p") => {
+                for word in words {
+                    for (k, ix) in word.split('/').enumerate().take(3) {
+                        let Ok(i) = ix.parse::<i64>() else { continue };
+                        if !(i > 0 && i <= total[k] || i < 0 && i.unsigned_abs() <= seen[k] as u64) {
+                            return Err(format!(
+                                "line {}: {} index {i} is out of range ({} so far, {} in the file)",
+                                n + 1,
+                                KINDS[k],
+                                seen[k],
+                                total[k]
+                            ));
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
 fn image_to_texture(img: &gltf::image::Data, path: &Path) -> Result<Texture> {
     use gltf::image::Format;
     let (w, h) = (img.width as usize, img.height as usize);
@@ -85,8 +130,101 @@ fn image_to_texture(img: &gltf::image::Data, path: &Path) -> Result<Texture> {
     Ok(Texture { width: w, height: h, data })
 }
 
+/// External buffers and images (a glTF URI) larger than this are refused
+/// before reading.
+pub const MAX_RESOURCE_BYTES: u64 = 1 << 30;
+
+/// `gltf::import`, with the checks it lacks made first (each found by the
+/// `gltf` fuzz target): gltf-json 1.4's validation indexes a primitive's
+/// POSITION accessor before checking that it exists, its URI decoding
+/// unwraps (`%FF` panics), an image's buffer view is sliced unchecked, and a
+/// URI may name any file (`/dev/zero`: a read that never ends).
+fn import_gltf(path: &Path) -> Result<(gltf::Document, Vec<gltf::buffer::Data>, Vec<gltf::image::Data>)> {
+    let bad = |m: String| Error::file(path, format!("not a valid glTF file: {m}"));
+    let bytes = std::fs::read(path).map_err(|e| Error::file(path, format!("cannot read: {e}")))?;
+    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(&bytes).map_err(|e| bad(e.to_string()))?;
+    let json = document.into_json();
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            for (semantic, a) in &prim.attributes {
+                if a.value() >= json.accessors.len() {
+                    return Err(bad(format!(
+                        "mesh {m} primitive {p}: attribute {semantic:?} names accessor {} of {}",
+                        a.value(),
+                        json.accessors.len()
+                    )));
+                }
+            }
+        }
+    }
+    let document = gltf::Document::from_json(json).map_err(|e| bad(e.to_string()))?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let uris = document.buffers().filter_map(|b| match b.source() {
+        gltf::buffer::Source::Uri(u) => Some(u),
+        gltf::buffer::Source::Bin => None,
+    });
+    let image_uris = document.images().filter_map(|i| match i.source() {
+        gltf::image::Source::Uri { uri, .. } => Some(uri),
+        gltf::image::Source::View { .. } => None,
+    });
+    for uri in uris.chain(image_uris) {
+        check_uri(base, uri).map_err(bad)?;
+    }
+    for (k, image) in document.images().enumerate() {
+        if let gltf::image::Source::View { view, .. } = image.source()
+            && view.offset().checked_add(view.length()).is_none_or(|end| end > view.buffer().length())
+        {
+            return Err(bad(format!("image {k}: its buffer view runs past buffer {}", view.buffer().index())));
+        }
+    }
+    let buffers = gltf::import_buffers(&document, Some(base), blob).map_err(|e| bad(e.to_string()))?;
+    let images = gltf::import_images(&document, Some(base), &buffers).map_err(|e| bad(e.to_string()))?;
+    Ok((document, buffers, images))
+}
+
+/// A URI gltf would read: `data:` is in the file itself; `file:` and
+/// relative ones (percent-decoded, as gltf decodes them) must name a
+/// regular file of at most [`MAX_RESOURCE_BYTES`].
+fn check_uri(base: &Path, uri: &str) -> std::result::Result<(), String> {
+    let target = if uri.contains(':') {
+        match uri.strip_prefix("file://").or_else(|| uri.strip_prefix("file:")) {
+            Some(rest) => std::path::PathBuf::from(rest),
+            None => return Ok(()), // data: (decoded in memory), or a scheme gltf refuses itself
+        }
+    } else {
+        base.join(percent_decoded(uri).ok_or_else(|| format!("URI {uri:?} is not UTF-8 once percent-decoded"))?)
+    };
+    match std::fs::metadata(&target) {
+        Ok(m) if m.is_file() && m.len() <= MAX_RESOURCE_BYTES => Ok(()),
+        Ok(m) if m.is_file() => Err(format!("URI {uri:?}: {} is {} bytes, more than the limit of {MAX_RESOURCE_BYTES}", target.display(), m.len())),
+        Ok(_) => Err(format!("URI {uri:?}: {} is not a regular file", target.display())),
+        Err(e) => Err(format!("URI {uri:?}: cannot read {}: {e}", target.display())),
+    }
+}
+
+/// `%XX` sequences decoded; None when the result is not UTF-8.
+fn percent_decoded(s: &str) -> Option<String> {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        let hex = |c: u8| (c as char).to_digit(16);
+        match (b[i], b.get(i + 1).and_then(|&c| hex(c)), b.get(i + 2).and_then(|&c| hex(c))) {
+            (b'%', Some(h), Some(l)) => {
+                out.push((h * 16 + l) as u8);
+                i += 3;
+            }
+            (c, _, _) => {
+                out.push(c);
+                i += 1;
+            }
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
 fn load_gltf(path: &Path) -> Result<Model> {
-    let (doc, buffers, images) = gltf::import(path).map_err(|e| Error::file(path, format!("not a valid glTF file: {e}")))?;
+    let (doc, buffers, images) = import_gltf(path)?;
     let mut mesh = Mesh::default();
     let mut material = None;
     let scene = doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| Error::file(path, "glTF file has no scene"))?;
