@@ -163,3 +163,42 @@ for i, b in enumerate([
 ]):
     put("bake", f"b{i:02}", b)
 print("seeds written to", C)
+
+# --- KTX2 as msenv writes it (ktx2.rs `build`): a 2² cube with 2 levels, a 2³ volume, a 2-D table
+def ktx2(vk, texel, w, h, depth, faces, levels, meta):
+    dfd = struct.pack("<I", 28) + bytes(24)
+    def kv(key, val):
+        e = key.encode() + b"\0" + val
+        return struct.pack("<I", len(e)) + e + b"\0" * (-len(e) % 4)
+    kvd = kv("KTXorientation", b"rd\0") + kv("KTXwriter", b"msenv fuzz-seed\0") + kv("msenv", json.dumps(meta).encode() + b"\0")
+    n = len(levels)
+    index_len = 80 + 24 * n
+    out = bytearray()
+    out += bytes([0xAB, 0x4B, 0x54, 0x58, 0x20, 0x32, 0x30, 0xBB, 0x0D, 0x0A, 0x1A, 0x0A])
+    out += struct.pack("<9I", vk, texel if vk != 123 else 4, w, h, depth, 0, faces, n, 0)
+    out += struct.pack("<4I", index_len, len(dfd), index_len + len(dfd), len(kvd)) + struct.pack("<QQ", 0, 0)
+    out += bytes(24 * n) + dfd + kvd
+    offs = [0] * n
+    for k in reversed(range(n)):
+        out += bytes(-len(out) % 8)
+        offs[k] = len(out)
+        out += levels[k]
+    for k in range(n):
+        struct.pack_into("<QQQ", out, 80 + 24 * k, offs[k], len(levels[k]), len(levels[k]))
+    return bytes(out)
+
+def meta(layout, shininess):
+    return {"msenv": "0.1.0", "layout": layout, "quantity": "", "directions": "", "shininess": shininess, "source": "seed",
+            "source_size": [4, 2], "format": "rgba16f", "quality": "default", "energy_dropped": 0.001, "texels_per_sigma": 2.5,
+            "evaluation": "texel"}
+half_one = struct.pack("<4e", 1.0, 0.5, 0.25, 1.0)
+cube = meta("cube", {"function": "x = ln(s_max/s)/ln(ratio); k = floor(x); lod = clamp(k + (sqrt(s_max/ratio^k/s) - 1)/(sqrt(ratio) - 1), 0, levels - 1)",
+                     "s_max": 64.0, "ratio": 8.0, "levels": 2, "level_shininess": [64.0, 8.0]})
+put("ktx2", "msenv_cube2_2levels.ktx2", ktx2(97, 2, 2, 2, 0, 6, [half_one * 24, half_one * 6], cube))
+vol = meta("volume", {"function": "rho = rho_min + (1 - rho_min) * g(clamp(s, 1, s_max))", "g": "sqrt", "s_max": 2048.0, "rho_min": 0.1})
+put("ktx2", "msenv_volume2.ktx2", ktx2(97, 2, 2, 2, 2, 1, [half_one * 8], vol))
+put("ktx2", "msenv_volume2_rgba32f.ktx2", ktx2(109, 4, 2, 2, 2, 1, [struct.pack("<4f", 1, 2, 3, 1) * 8], vol))
+put("ktx2", "msenv_cube1_rgb9e5.ktx2", ktx2(123, 4, 1, 1, 0, 6, [b"\x00\x00\x00\x80" * 6],
+    meta("cube", dict(cube, s_max=2.0, ratio=2.0, levels=1, level_shininess=[2.0]))))
+put("ktx2", "table_4x2_b10g11r11.ktx2", ktx2(122, 4, 4, 2, 0, 1, [b"\x00\x3c\x00\x3c" * 8], {"table": "dfg"}))
+print("ktx2 seeds written")

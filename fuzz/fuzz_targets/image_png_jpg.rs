@@ -7,7 +7,7 @@ use libfuzzer_sys::fuzz_target;
 use msenv_io::load::{LoadOptions, load_environment_bytes};
 
 fuzz_target!(|data: &[u8]| {
-    if !(data.starts_with(b"\\x89PNG") || data.starts_with(&[0xFF, 0xD8, 0xFF])) {
+    if !(data.starts_with(b"\x89PNG") || data.starts_with(&[0xFF, 0xD8, 0xFF])) {
         return;
     }
     let opts = LoadOptions { projection: None, max_pixels: msenv_fuzz::MAX_PIXELS };

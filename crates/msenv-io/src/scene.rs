@@ -163,6 +163,11 @@ pub struct LoadedScene {
     pub warnings: Vec<String>,
 }
 
+/// Largest `detail` of a builtin mesh: 8 makes a 1 M-triangle sphere; the
+/// tessellation grows as detail², so an unbounded value is an allocation
+/// bomb in a one-line scene.
+pub const MAX_DETAIL: usize = 8;
+
 /// Largest image side accepted for a render (a 16k frame).
 pub const MAX_SIDE: usize = 16384;
 
@@ -233,6 +238,9 @@ pub fn build_scene(file: &SceneFile, base: &Path, path: &Path) -> Result<LoadedS
     let mut warnings = vec![];
     for (i, o) in file.objects.iter().enumerate() {
         let key = |k: &str| format!("object[{i}].{k}");
+        if o.detail > MAX_DETAIL {
+            return Err(bad(&key("detail"), format!("{} is more than {MAX_DETAIL} (a builtin's triangles grow as detail²)", o.detail)));
+        }
         let (mut mesh, file_mat) = match Mesh::builtin(&o.mesh, o.detail) {
             Some(m) => (m, None),
             None => {

@@ -195,3 +195,22 @@ fn gltf_missing_position_accessor_is_an_error() {
     let e = model_err("gltf", &std::fs::read(repo("tests/data/fuzz/gltf/position_accessor_missing.gltf")).unwrap());
     assert!(e.contains("names accessor 6 of 0"), "{e}");
 }
+
+/// scene: a builtin's `detail` was unbounded, and its triangles grow as
+/// detail² (detail = 100000: ~10¹⁰ vertices from a one-line value).
+#[test]
+fn scene_detail_is_bounded() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    msenv_io::save::write_hdr(&d.join("env.hdr"), &msenv_core::image::Image::filled(4, 2, [1.0; 3])).unwrap();
+    let scene = |detail: usize| {
+        let p = d.join("s.toml");
+        std::fs::write(&p, format!("[camera]\nposition = [0, 0, 3]\n[environment]\nfile = \"env.hdr\"\n[[object]]\nmesh = \"sphere\"\ndetail = {detail}\n")).unwrap();
+        msenv_io::scene::load_scene(&p)
+    };
+    let t = Instant::now();
+    let e = scene(100_000).err().unwrap().to_string();
+    assert!(e.contains("object[0].detail: 100000 is more than 8"), "{e}");
+    assert!(t.elapsed() < BOUND);
+    assert!(scene(msenv_io::scene::MAX_DETAIL).is_ok());
+}
