@@ -126,7 +126,8 @@ impl Environment {
         }
     }
 
-    /// Replaces NaN, ±Inf and negatives by 0; returns the count of such pixels.
+    /// Replaces NaN, ±Inf and negatives by 0, clamps above `MAX_RADIANCE`;
+    /// returns the count of such pixels (`Image::sanitize`).
     pub fn sanitize(&mut self) -> usize {
         match self {
             Environment::LatLong(im) => im.sanitize(),

@@ -8,6 +8,12 @@ pub struct Image {
     pub data: Vec<[f32; 3]>,
 }
 
+/// The largest radiance a repaired image keeps. Finite values near
+/// `f32::MAX` (an EXR may hold them) overflow the filter's f32 sums to ±Inf
+/// and then NaN (found by the `bake` fuzz target: a 3×2 lat-long with one
+/// `f32::MAX` texel gave NaN texels); 1e30 leaves room for 2²⁷ texels' sum.
+pub const MAX_RADIANCE: f32 = 1e30;
+
 impl Image {
     pub fn new(width: usize, height: usize) -> Self {
         Self { width, height, data: vec![[0.0; 3]; width * height] }
@@ -37,8 +43,9 @@ impl Image {
         self.data[y * self.width + x] = v;
     }
 
-    /// Replaces NaN, ±Inf and negative components by 0; returns how many
-    /// pixels had at least one such component.
+    /// Replaces NaN, ±Inf and negative components by 0 and clamps finite
+    /// ones above [`MAX_RADIANCE`]; returns how many pixels had at least one
+    /// such component.
     pub fn sanitize(&mut self) -> usize {
         let mut bad = 0;
         for p in &mut self.data {
@@ -46,6 +53,9 @@ impl Image {
             for c in p.iter_mut() {
                 if !c.is_finite() || *c < 0.0 {
                     *c = 0.0;
+                    was_bad = true;
+                } else if *c > MAX_RADIANCE {
+                    *c = MAX_RADIANCE;
                     was_bad = true;
                 }
             }

@@ -128,7 +128,7 @@ fn file_name(p: &Path) -> String {
 fn sanitize(env: &mut Environment, path: &Path, warnings: &mut Vec<String>) {
     let bad = env.sanitize();
     if bad > 0 {
-        warnings.push(format!("{}: {bad} pixels had NaN, ±Inf or negative values; set to 0", path.display()));
+        warnings.push(format!("{}: {bad} pixels had NaN, ±Inf or negative values (set to 0) or values above {max:e} (clamped)", path.display(), max = msenv_core::image::MAX_RADIANCE));
     }
 }
 

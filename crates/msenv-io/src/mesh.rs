@@ -182,6 +182,49 @@ fn import_gltf(path: &Path) -> Result<(gltf::Document, Vec<gltf::buffer::Data>, 
     Ok((document, buffers, images))
 }
 
+/// The accessors msenv reads, checked before gltf's reader sees them (it
+/// asserts the element type, subtracts 1 from the count and adds offsets
+/// unchecked: panics, found by the `gltf` fuzz target): the type the
+/// attribute needs, at least one element, a stride no smaller than an
+/// element, every element inside its buffer view and the view inside its
+/// buffer. Sparse accessors are refused.
+fn check_accessors(prim: &gltf::Primitive) -> std::result::Result<(), String> {
+    use gltf::accessor::{DataType as T, Dimensions as D};
+    use gltf::mesh::Semantic;
+    let wanted: [(&str, Option<gltf::Accessor>, D, &[T]); 4] = [
+        ("POSITION", prim.get(&Semantic::Positions), D::Vec3, &[T::F32]),
+        ("NORMAL", prim.get(&Semantic::Normals), D::Vec3, &[T::F32]),
+        ("TEXCOORD_0", prim.get(&Semantic::TexCoords(0)), D::Vec2, &[T::F32, T::U8, T::U16]),
+        ("indices", prim.indices(), D::Scalar, &[T::U8, T::U16, T::U32]),
+    ];
+    for (what, a, dims, types) in wanted {
+        let Some(a) = a else { continue };
+        let bad = |m: String| Err(format!("primitive {}: {what} (accessor {}) {m}", prim.index(), a.index()));
+        if a.dimensions() != dims || !types.contains(&a.data_type()) {
+            return bad(format!("is {:?} {:?}; expected {dims:?} of {types:?}", a.dimensions(), a.data_type()));
+        }
+        if a.sparse().is_some() {
+            return bad("is sparse, which msenv does not read".into());
+        }
+        if a.count() == 0 {
+            return bad("has no elements".into());
+        }
+        let Some(view) = a.view() else { continue };
+        let stride = view.stride().unwrap_or(a.size());
+        if stride < a.size() {
+            return bad(format!("has a stride of {stride} bytes for {}-byte elements", a.size()));
+        }
+        let end = stride.checked_mul(a.count() - 1).and_then(|x| x.checked_add(a.offset())).and_then(|x| x.checked_add(a.size()));
+        if end.is_none_or(|e| e > view.length()) {
+            return bad(format!("runs past its buffer view ({} bytes)", view.length()));
+        }
+        if view.offset().checked_add(view.length()).is_none_or(|e| e > view.buffer().length()) {
+            return bad(format!("has a buffer view that runs past buffer {}", view.buffer().index()));
+        }
+    }
+    Ok(())
+}
+
 /// A URI gltf would read: `data:` is in the file itself; `file:` and
 /// relative ones (percent-decoded, as gltf decodes them) must name a
 /// regular file of at most [`MAX_RESOURCE_BYTES`].
@@ -239,6 +282,7 @@ fn load_gltf(path: &Path) -> Result<Model> {
             if prim.mode() != gltf::mesh::Mode::Triangles {
                 continue;
             }
+            check_accessors(&prim).map_err(|m| Error::file(path, m))?;
             let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
             let positions: Vec<Vec3> = reader
                 .read_positions()

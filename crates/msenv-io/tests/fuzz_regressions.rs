@@ -74,9 +74,26 @@ fn ktx2_findings_replay() {
     });
 }
 
+/// A directory holding the buffers and images the gltf target's scratch
+/// directory holds (fuzz/fuzz_targets/gltf.rs), so findings resolve their URIs alike.
+fn model_dir() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    for f in [
+        "gltf-IndexOutOfRange/IndexOutOfRange.bin",
+        "gltf-IndexOutOfRange/AllIndicesOutOfRange.bin",
+        "gltf-IncorrectVertexArrays/Cube.bin",
+        "gltf-wrongTypes/BoxTextured0.bin",
+        "gltf-wrongTypes/CesiumLogoFlat.png",
+    ] {
+        let src = repo("tests/data/bad").join(f);
+        std::fs::copy(&src, dir.path().join(src.file_name().unwrap())).unwrap();
+    }
+    dir
+}
+
 /// A model file in its own directory, loaded the way the obj / gltf targets do.
 fn load_model_bytes(ext: &str, data: &[u8]) {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = model_dir();
     let p = dir.path().join(format!("m.{ext}"));
     std::fs::write(&p, data).unwrap();
     if let Ok(m) = msenv_io::mesh::load_model(&p) {
@@ -154,7 +171,7 @@ fn bytes_and_file_entries_decode_alike() {
 }
 
 fn model_err(ext: &str, data: &[u8]) -> String {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = model_dir();
     let p = dir.path().join(format!("m.{ext}"));
     std::fs::write(&p, data).unwrap();
     match msenv_io::mesh::load_model(&p) {
@@ -213,4 +230,45 @@ fn scene_detail_is_bounded() {
     assert!(e.contains("object[0].detail: 100000 is more than 8"), "{e}");
     assert!(t.elapsed() < BOUND);
     assert!(scene(msenv_io::scene::MAX_DETAIL).is_ok());
+}
+
+/// gltf: a NORMAL accessor of unsigned shorts tripped gltf 1.4's reader
+/// (it asserts the element size; without debug assertions it reads past
+/// the element); every accessor msenv reads is now checked first.
+#[test]
+fn gltf_accessor_of_the_wrong_type_is_an_error() {
+    let e = model_err("gltf", &std::fs::read(repo("tests/data/fuzz/gltf/normal_accessor_wrong_type.gltf")).unwrap());
+    assert!(e.contains("NORMAL (accessor 0) is Scalar U16; expected Vec3 of [F32]"), "{e}");
+}
+
+/// bake: a 3×2 lat-long with one f32::MAX texel (finite, so the repair kept
+/// it) baked to NaN texels with the row kernels (the filter's f32 sums
+/// overflow); the repair now clamps radiance to MAX_RADIANCE, and the loader
+/// says so. Input: tests/data/fuzz/bake/f32_max_texel_gave_nan (the bake
+/// target's encoding: shape, flags, sizes, volume byte, then texels).
+#[test]
+fn bake_of_f32_max_radiance_has_no_nan() {
+    use msenv_core::filter::{Evaluation, Filter, Quality};
+    use msenv_core::layout::{CubeChain, LevelMap, RadiusKind, RadiusMap, Volume};
+    let mut im = msenv_core::image::Image::new(3, 2);
+    im.data[1] = [1e-45, 1e38, f32::MAX];
+    let mut env = msenv_core::env::Environment::LatLong(im);
+    assert_eq!(env.sanitize(), 1);
+    let ll = env.to_latlong().into_owned();
+    assert_eq!(ll.data[1], [1e-45, 1e38, msenv_core::image::MAX_RADIANCE]);
+    let f = Filter::new(&ll, Quality::Draft.params());
+    let p = &msenv_core::progress::NoProgress;
+    for eval in [Evaluation::TexelCentres, Evaluation::RowKernels, Evaluation::Domes] {
+        let c = CubeChain::bake(&f, 2, LevelMap::resolution_matched(2, 1, 2.0), eval, p);
+        let v = Volume::bake(&f, 3, RadiusMap { kind: RadiusKind::Sqrt, s_max: 2.0, rho_min: 0.0 }, eval, p);
+        assert!(c.levels.iter().flatten().chain(&v.data).flatten().all(|x| !x.is_nan()), "{eval:?}");
+    }
+    // Through a file: the loader clamps and warns.
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("max.exr");
+    let mut src = msenv_core::image::Image::filled(4, 2, [1.0; 3]);
+    src.data[3] = [f32::MAX, 2.0, 3.0];
+    msenv_io::save::write_exr(&p, &src).unwrap();
+    let l = load_environment(&[p], &LoadOptions::default()).unwrap();
+    assert!(l.warnings[0].contains("1 pixels had NaN, ±Inf or negative values (set to 0) or values above 1e30 (clamped)"), "{}", l.warnings[0]);
 }
