@@ -134,14 +134,22 @@ fn image_to_texture(img: &gltf::image::Data, path: &Path) -> Result<Texture> {
 /// before reading.
 pub const MAX_RESOURCE_BYTES: u64 = 1 << 30;
 
-/// `gltf::import`, with the checks it lacks made first (each found by the
-/// `gltf` fuzz target): gltf-json 1.4's validation indexes a primitive's
+/// `gltf::import`, with the checks it lacks made first (some found by the
+/// `gltf` fuzz target, the others reading gltf's code beside it): a GLB
+/// length below its header underflows, gltf-json 1.4's validation indexes a primitive's
 /// POSITION accessor before checking that it exists, its URI decoding
 /// unwraps (`%FF` panics), an image's buffer view is sliced unchecked, and a
 /// URI may name any file (`/dev/zero`: a read that never ends).
 fn import_gltf(path: &Path) -> Result<(gltf::Document, Vec<gltf::buffer::Data>, Vec<gltf::image::Data>)> {
     let bad = |m: String| Error::file(path, format!("not a valid glTF file: {m}"));
     let bytes = std::fs::read(path).map_err(|e| Error::file(path, format!("cannot read: {e}")))?;
+    // gltf subtracts the 12-byte header from the GLB's length unchecked.
+    if let Some(h) = bytes.strip_prefix(b"glTF").and_then(|h| h.get(4..8)) {
+        let length = u32::from_le_bytes(h.try_into().unwrap());
+        if length < 12 {
+            return Err(bad(format!("the GLB header gives a length of {length} bytes, less than the header's 12")));
+        }
+    }
     let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(&bytes).map_err(|e| bad(e.to_string()))?;
     let json = document.into_json();
     for (m, mesh) in json.meshes.iter().enumerate() {

@@ -255,7 +255,7 @@ fn bake_of_f32_max_radiance_has_no_nan() {
     let mut env = msenv_core::env::Environment::LatLong(im);
     assert_eq!(env.sanitize(), 1);
     let ll = env.to_latlong().into_owned();
-    assert_eq!(ll.data[1], [1e-45, 1e38, msenv_core::image::MAX_RADIANCE]);
+    assert_eq!(ll.data[1], [1e-45, msenv_core::image::MAX_RADIANCE, msenv_core::image::MAX_RADIANCE]);
     let f = Filter::new(&ll, Quality::Draft.params());
     let p = &msenv_core::progress::NoProgress;
     for eval in [Evaluation::TexelCentres, Evaluation::RowKernels, Evaluation::Domes] {
@@ -271,4 +271,24 @@ fn bake_of_f32_max_radiance_has_no_nan() {
     msenv_io::save::write_exr(&p, &src).unwrap();
     let l = load_environment(&[p], &LoadOptions::default()).unwrap();
     assert!(l.warnings[0].contains("1 pixels had NaN, ±Inf or negative values (set to 0) or values above 1e30 (clamped)"), "{}", l.warnings[0]);
+}
+
+/// gltf: a GLB header whose length is below its own 12 bytes made gltf 1.4
+/// subtract with overflow (a panic with overflow checks).
+#[test]
+fn glb_length_below_its_header_is_an_error() {
+    let e = model_err("glb", &std::fs::read(repo("tests/data/fuzz/gltf/glb_length_below_header.glb")).unwrap());
+    assert!(e.contains("the GLB header gives a length of 0 bytes"), "{e}");
+}
+
+/// gltf: URIs gltf would read without a bound, or panic decoding.
+#[test]
+fn gltf_uris_are_bounded() {
+    let doc = |uri: &str| format!(r#"{{"asset":{{"version":"2.0"}},"buffers":[{{"byteLength":4,"uri":"{uri}"}}]}}"#);
+    let t = Instant::now();
+    for (uri, what) in [("/dev/zero", "is not a regular file"), ("file:///dev/zero", "is not a regular file"), ("%FF.bin", "not UTF-8"), ("missing.bin", "cannot read")] {
+        let e = model_err("gltf", doc(uri).as_bytes());
+        assert!(e.contains(what), "{uri}: {e}");
+    }
+    assert!(t.elapsed() < BOUND);
 }
