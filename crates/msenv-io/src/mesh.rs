@@ -280,7 +280,14 @@ fn load_gltf(path: &Path) -> Result<Model> {
     let mut material = None;
     let scene = doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| Error::file(path, "glTF file has no scene"))?;
     let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
+    // The node hierarchy must be a forest: a node reached twice is a cycle
+    // (children = [itself]: an endless walk, found by the `gltf` fuzz target)
+    // or a shared child.
+    let mut seen = vec![false; doc.nodes().len()];
     while let Some((node, parent)) = stack.pop() {
+        if std::mem::replace(&mut seen[node.index()], true) {
+            return Err(Error::file(path, format!("not a valid glTF file: node {} is reached twice (its hierarchy has a cycle or a shared child)", node.index())));
+        }
         let m = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         for c in node.children() {
             stack.push((c, m));

@@ -292,3 +292,13 @@ fn gltf_uris_are_bounded() {
     }
     assert!(t.elapsed() < BOUND);
 }
+
+/// gltf: a node listed as its own child made the node walk endless (a hang
+/// that grew memory without bound); a node reached twice is now an error.
+#[test]
+fn gltf_node_cycle_is_an_error() {
+    let t = Instant::now();
+    let e = model_err("gltf", &std::fs::read(repo("tests/data/fuzz/gltf/node_is_its_own_child.gltf")).unwrap());
+    assert!(e.contains("node 0 is reached twice"), "{e}");
+    assert!(t.elapsed() < BOUND);
+}
