@@ -165,6 +165,15 @@ fn import_gltf(path: &Path) -> Result<(gltf::Document, Vec<gltf::buffer::Data>, 
             }
         }
     }
+    // gltf's `Image::source` unwraps: a buffer view needs a MIME type, and
+    // an image needs a buffer view or a URI (found by the `gltf` target).
+    for (k, im) in json.images.iter().enumerate() {
+        match (&im.buffer_view, &im.mime_type, &im.uri) {
+            (Some(_), Some(_), _) | (None, _, Some(_)) => {}
+            (Some(_), None, _) => return Err(bad(format!("image {k} has a bufferView but no mimeType"))),
+            (None, _, None) => return Err(bad(format!("image {k} has neither a uri nor a bufferView"))),
+        }
+    }
     let document = gltf::Document::from_json(json).map_err(|e| bad(e.to_string()))?;
     let base = path.parent().unwrap_or(Path::new("."));
     let uris = document.buffers().filter_map(|b| match b.source() {

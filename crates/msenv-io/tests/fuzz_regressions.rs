@@ -302,3 +302,17 @@ fn gltf_node_cycle_is_an_error() {
     assert!(e.contains("node 0 is reached twice"), "{e}");
     assert!(t.elapsed() < BOUND);
 }
+
+/// gltf: an image with a bufferView but no mimeType (or with neither a
+/// bufferView nor a uri) panicked in gltf 1.4's `Image::source` (an unwrap).
+#[test]
+fn gltf_image_without_its_source_fields_is_an_error() {
+    let e = model_err("gltf", &std::fs::read(repo("tests/data/fuzz/gltf/image_without_its_source.gltf")).unwrap());
+    assert!(e.contains("has a bufferView but no mimeType") || e.contains("has neither a uri nor a bufferView"), "{e}");
+    let doc = r#"{"asset":{"version":"2.0"},"buffers":[{"byteLength":4,"uri":"data:application/octet-stream;base64,AAAAAA=="}],"bufferViews":[{"buffer":0,"byteLength":4}],"images":[{"bufferView":0}]}"#;
+    let e = model_err("gltf", doc.as_bytes());
+    assert!(e.contains("image 0 has a bufferView but no mimeType"), "{e}");
+    let doc = r#"{"asset":{"version":"2.0"},"images":[{"name":"none"}]}"#;
+    let e = model_err("gltf", doc.as_bytes());
+    assert!(e.contains("image 0 has neither a uri nor a bufferView"), "{e}");
+}
