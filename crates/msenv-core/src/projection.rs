@@ -667,7 +667,7 @@ impl Mapping {
 }
 
 /// An image in a disk projection with its exact solid angles: what an
-/// [`Environment`](crate::env::Environment) holds for such an input.
+/// `Environment` (module `env`) holds for such an input.
 #[derive(Clone, Debug)]
 pub struct Projected {
     image: Image,
