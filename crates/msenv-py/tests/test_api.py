@@ -48,7 +48,7 @@ def test_bad_arguments_are_value_errors_naming_the_argument(maps):
         (lambda: msenv.bake(ENV * np.nan), "source: non-finite"),
         (lambda: msenv.bake(-ENV), "source: negative"),
         (lambda: msenv.bake(np.zeros((6, 4, 5, 3), np.float32)), "square"),
-        (lambda: msenv.bake(ENV, projection="mirrorball"), "projection='mirrorball'"),
+        (lambda: msenv.bake(ENV, projection="octahedral"), "projection='octahedral'"),
         (lambda: msenv.render("x.toml", samples=2), "samples=2"),
         (lambda: msenv.write_image("x.tif", ENV), "must end in .exr"),
         (lambda: msenv.compare(ENV, ENV[:16]), "a is 64×32 but b is 64×16"),
