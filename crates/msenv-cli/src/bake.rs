@@ -110,6 +110,7 @@ pub fn run(a: Args) -> Result<()> {
             force: false,
             wait: false,
             input: a.input,
+            video: Default::default(),
         });
     }
     let plan = a.opts.plan()?;

@@ -15,6 +15,7 @@ mod reference;
 mod render;
 mod scene_env;
 mod seq;
+mod video_seq;
 mod view;
 mod web;
 

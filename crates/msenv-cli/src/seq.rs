@@ -17,7 +17,8 @@ use std::time::Instant;
 #[derive(clap::Args)]
 pub struct BakeSeqArgs {
     /// The frames: a pattern (`frames/%04d.hdr`, `frames/####.exr`), a glob
-    /// (`'frames/*.hdr'`, quoted) or a directory of images.
+    /// (`'frames/*.hdr'`, quoted), a directory of images, or a video file
+    /// (.mp4, .mov, .webm, .mkv, …; needs FFmpeg's `ffmpeg` and `ffprobe`).
     pub frames: PathBuf,
     /// Output directory: `NNNN.cube.ktx2` / `NNNN.volume.ktx2` per frame,
     /// `manifest.jsonl` (the journal) and `manifest.json` (the summary).
@@ -42,6 +43,9 @@ pub struct BakeSeqArgs {
     pub wait: bool,
     #[command(flatten)]
     pub input: InputArgs,
+    // [video] frame selection and a video's decoding (crate::video_seq).
+    #[command(flatten)]
+    pub video: crate::video_seq::VideoArgs,
 }
 
 /// Parses `I/N` or `auto/N`; the index is 0-based.
@@ -152,7 +156,8 @@ enum Outcome {
 pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
     let plan = a.opts.plan()?;
     let shard = a.shard.as_deref().map(|s| parse_shard(s, |k| std::env::var(k).ok())).transpose()?;
-    let sequence = seq::resolve(&a.frames)?;
+    // [video] The frames: files (seq::resolve) or a video, selected by --frames/--every/--fps.
+    let (sequence, video) = crate::video_seq::open(&a.frames, &a.video, a.input.max_pixels)?;
     let total = sequence.frames.len();
     let range = match shard {
         Some((i, n)) => seq::shard_range(total, i, n),
@@ -160,7 +165,7 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
     };
     let frames: Vec<Frame> = sequence.frames[range.clone()].to_vec();
     std::fs::create_dir_all(&a.out).with_context(|| format!("{}: cannot create the output directory", a.out.display()))?;
-    let text = options_text(&plan, &a.input);
+    let text = options_text(&plan, &a.input) + &video.as_ref().map(|v| v.decode.text()).unwrap_or_default();
     let fingerprint = manifest::sha256_hex(text.as_bytes())[..16].to_string();
     // One process per output folder and shard: an advisory lock (flock,
     // released when the process ends, however it ends) on the journal's lock
@@ -216,14 +221,19 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
     let (baked, verified) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let t0 = Instant::now();
     let not_started = AtomicUsize::new(0);
-    let bake_one = |f: &Frame| -> Result<Outcome> {
-        let (source_bytes, source_sha256) = manifest::sha256_file(&f.path)?;
+    // `decoded`: the frame's image when it comes from a video ([video]).
+    let bake_one = |f: &Frame, decoded: Option<msenv_core::image::Image>| -> Result<Outcome> {
+        let (source_bytes, source_sha256) = match &video {
+            Some(v) => (v.bytes, v.sha256.clone()),
+            None => manifest::sha256_file(&f.path)?,
+        };
         let files: Vec<String> = layouts.iter().map(|l| frame_name(f.number, sequence.digits, l)).collect();
         if !a.force {
             if let Some(e) = known.get(&f.number) {
                 let same_source = e.source_bytes == source_bytes && e.source_sha256 == source_sha256;
                 let same_files = e.outputs.iter().map(|o| o.file.as_str()).eq(files.iter().map(String::as_str));
-                if same_source && same_files && manifest::outputs_verified(&a.out, e) {
+                let same_time = video.as_ref().is_none_or(|v| v.same_time(&e.source, f.number));
+                if same_source && same_time && same_files && manifest::outputs_verified(&a.out, e) {
                     return Ok(Outcome::Verified);
                 }
             }
@@ -231,13 +241,19 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
         for file in &files {
             manifest::remove_stale_temps(&a.out, file);
         }
-        let loaded = msenv_io::load::load_environment(std::slice::from_ref(&f.path), &a.input.options()?)?;
+        let loaded = match (&video, decoded) {
+            (Some(v), Some(im)) => msenv_io::load::environment_from_image(im, &v.frame_path(f.number), &a.input.options()?)?,
+            _ => msenv_io::load::load_environment(std::slice::from_ref(&f.path), &a.input.options()?)?,
+        };
         for w in &loaded.warnings {
             eprintln!("msenv: warning: {w}");
         }
         let ll = loaded.env.to_latlong();
         // The file name, not the path: a sequence baked from elsewhere gives the same bytes.
-        let source = f.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let source = match &video {
+            Some(_) => loaded.source.clone(),
+            None => f.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+        };
         let maps = bake_latlong(&ll, &plan, baker.as_ref(), &source, loaded.file_size, &NoBars)?;
         let encoded: Vec<&[u8]> = maps
             .cube
@@ -255,7 +271,7 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
         sync_dir(&a.out);
         journal.append(&Entry {
             frame: f.number,
-            source: f.path.display().to_string(),
+            source: video.as_ref().map_or_else(|| f.path.display().to_string(), |v| v.entry_source(f.number)),
             source_bytes,
             source_sha256,
             options: fingerprint.clone(),
@@ -264,14 +280,13 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
         Ok(Outcome::Baked)
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().context("cannot start worker threads")?;
-    pool.install(|| {
-        frames.par_iter().with_max_len(1).for_each(|f| {
+    let run_one = |f: &Frame, decoded: Option<msenv_core::image::Image>| {
             if stop.load(Ordering::SeqCst) != 0 {
                 not_started.fetch_add(1, Ordering::Relaxed);
                 bar.0.inc(1);
                 return;
             }
-            match bake_one(f) {
+            match bake_one(f, decoded) {
                 Ok(outcome) => {
                     let counter = if matches!(outcome, Outcome::Baked) { &baked } else { &verified };
                     counter.fetch_add(1, Ordering::Relaxed);
@@ -284,8 +299,23 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
                 }
             }
             bar.0.inc(1);
-        })
-    });
+    };
+    match &video {
+        None => pool.install(|| frames.par_iter().with_max_len(1).for_each(|f| run_one(f, None))),
+        // [video] One FFmpeg process decodes in order; the workers take frames as they come.
+        Some(v) => {
+            let mut feed = v.feed(&frames, stop.clone())?;
+            let error = feed.error.clone();
+            pool.install(|| feed.by_ref().par_bridge().for_each(|(f, im)| run_one(&f, Some(im))));
+            let left = feed.remaining();
+            if let Some(e) = error.lock().unwrap().take() {
+                eprintln!("msenv: error: {e}");
+                failures.lock().unwrap().push((a.frames.clone(), format!("{e} ({left} selected frame(s) not decoded)")));
+            } else {
+                not_started.fetch_add(left, Ordering::Relaxed);
+            }
+        }
+    }
     bar.finish();
     let dt = t0.elapsed().as_secs_f64();
     let (baked, verified) = (baked.into_inner(), verified.into_inner());

@@ -7,6 +7,8 @@
 //!   KTX2; read back with validation of every offset and size).
 //! - `seq`, `manifest`: frame sequences (patterns, globs, directories) and
 //!   the resumable journal of a sequence bake.
+//! - `video`: video files (via the `ffmpeg`/`ffprobe` programs) probed and
+//!   decoded in order to linear RGB frames, the transfer function handled.
 //! - `save`: EXR and PNG output, always through a temporary file and a rename.
 
 pub mod error;
@@ -19,5 +21,6 @@ pub mod mesh;
 pub mod scene;
 pub mod save;
 pub mod seq;
+pub mod video;
 
 pub use error::{Error, Result};

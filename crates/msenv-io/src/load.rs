@@ -102,8 +102,16 @@ pub fn load_environment(paths: &[PathBuf], opts: &LoadOptions) -> Result<Loaded>
         )));
     }
     let path = &paths[0];
-    let mut warnings = vec![];
     let im = load_image(path, opts.max_pixels)?;
+    environment_from_image(im, path, opts)
+}
+
+/// A decoded image (a file's, a video frame's) as an environment: its
+/// layout given or detected, the lens applied, bad pixels repaired — what
+/// `load_environment` does after decoding. `path` names it in messages and
+/// `Loaded::source`.
+pub fn environment_from_image(im: Image, path: &Path, opts: &LoadOptions) -> Result<Loaded> {
+    let mut warnings = vec![];
     let (w, h) = (im.width, im.height);
     let proj = match opts.projection {
         Some(p) => p,
