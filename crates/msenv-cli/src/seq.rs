@@ -281,24 +281,24 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().context("cannot start worker threads")?;
     let run_one = |f: &Frame, decoded: Option<msenv_core::image::Image>| {
-            if stop.load(Ordering::SeqCst) != 0 {
-                not_started.fetch_add(1, Ordering::Relaxed);
-                bar.0.inc(1);
-                return;
-            }
-            match bake_one(f, decoded) {
-                Ok(outcome) => {
-                    let counter = if matches!(outcome, Outcome::Baked) { &baked } else { &verified };
-                    counter.fetch_add(1, Ordering::Relaxed);
-                    good.lock().unwrap().insert(f.number);
-                }
-                Err(e) => {
-                    let msg = format!("{e:#}");
-                    bar.0.suspend(|| eprintln!("msenv: error: frame {}: {msg}", f.path.display()));
-                    failures.lock().unwrap().push((f.path.clone(), msg));
-                }
-            }
+        if stop.load(Ordering::SeqCst) != 0 {
+            not_started.fetch_add(1, Ordering::Relaxed);
             bar.0.inc(1);
+            return;
+        }
+        match bake_one(f, decoded) {
+            Ok(outcome) => {
+                let counter = if matches!(outcome, Outcome::Baked) { &baked } else { &verified };
+                counter.fetch_add(1, Ordering::Relaxed);
+                good.lock().unwrap().insert(f.number);
+            }
+            Err(e) => {
+                let msg = format!("{e:#}");
+                bar.0.suspend(|| eprintln!("msenv: error: frame {}: {msg}", f.path.display()));
+                failures.lock().unwrap().push((f.path.clone(), msg));
+            }
+        }
+        bar.0.inc(1);
     };
     match &video {
         None => pool.install(|| frames.par_iter().with_max_len(1).for_each(|f| run_one(f, None))),
@@ -310,6 +310,7 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
             let left = feed.remaining();
             if let Some(e) = error.lock().unwrap().take() {
                 eprintln!("msenv: error: {e}");
+                let e = e.strip_prefix(&format!("{}: ", a.frames.display())).unwrap_or(&e).to_string();
                 failures.lock().unwrap().push((a.frames.clone(), format!("{e} ({left} selected frame(s) not decoded)")));
             } else {
                 not_started.fetch_add(left, Ordering::Relaxed);

@@ -183,10 +183,11 @@ fn lossy_video_is_within_the_stated_bound() {
         }
     }
     println!("lossy libx264 yuv420p crf 18: worst relative RMS error per level (sharp → blurred) {worst:?}");
-    // The stated bound: 8 % at level 0 (the source itself: chroma
-    // subsampling of a 2° light), 3 % at the blurred levels.
-    assert!(worst[0] < 0.08, "level 0: {worst:?}");
-    assert!(worst[1..].iter().all(|&e| e < 0.03), "{worst:?}");
+    // The stated bound: 3 % at level 0 (the source itself, 32² faces:
+    // chroma subsampling, quantisation), 2 % at the blurred levels.
+    // Measured (ffmpeg 5.1, Debian 12): 1.46 % and ≤ 1.06 %.
+    assert!(worst[0] < 0.03, "level 0: {worst:?}");
+    assert!(worst[1..].iter().all(|&e| e < 0.02), "{worst:?}");
 }
 
 #[test]
