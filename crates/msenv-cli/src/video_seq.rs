@@ -40,6 +40,11 @@ pub struct VideoArgs {
     /// (inverse Reinhard on luminance: an approximation; clipped highlights stay clipped).
     #[arg(long, value_name = "PEAK")]
     pub inverse_tone: Option<f64>,
+    /// Video: decode the frames at W×H (FFmpeg's area scaler) rather than
+    /// their size — a 128² cube chain needs no 5.7K source, and the bake's
+    /// pyramid costs in proportion to the source's pixels.
+    #[arg(long, value_name = "WxH")]
+    pub video_size: Option<String>,
 }
 
 /// A video sequence: what was probed and the identity of its bytes.
@@ -84,8 +89,8 @@ pub fn open(arg: &Path, a: &VideoArgs, max_pixels: u64) -> Result<(Sequence, Opt
     }
     let in_range = |n: u64| range.is_none_or(|(lo, hi)| n >= lo && hi.is_none_or(|h| n < h));
     if !video::is_video(arg) {
-        if a.fps.is_some() || a.transfer.is_some() || a.exposure.is_some() || a.inverse_tone.is_some() {
-            bail!("{}: --fps, --transfer, --exposure and --inverse-tone apply to a video file, not to image frames", arg.display());
+        if a.fps.is_some() || a.transfer.is_some() || a.exposure.is_some() || a.inverse_tone.is_some() || a.video_size.is_some() {
+            bail!("{}: --fps, --transfer, --exposure, --inverse-tone and --video-size apply to a video file, not to image frames", arg.display());
         }
         let mut s = seq::resolve(arg)?;
         let n = s.frames.len();
@@ -105,7 +110,8 @@ pub fn open(arg: &Path, a: &VideoArgs, max_pixels: u64) -> Result<(Sequence, Opt
     if let Some(e) = a.exposure.filter(|e| !(e.is_finite() && e.abs() <= 64.0)) {
         bail!("--exposure {e}: must be within ±64 stops");
     }
-    let decode = DecodeOptions { transfer, exposure: a.exposure.unwrap_or(0.0), inverse_tone: a.inverse_tone, max_pixels };
+    let size = a.video_size.as_deref().map(crate::seq::parse_size).transpose()?;
+    let decode = DecodeOptions { transfer, exposure: a.exposure.unwrap_or(0.0), inverse_tone: a.inverse_tone, max_pixels, size };
     let probe = video::probe(arg, max_pixels)?;
     let ts = &probe.timestamps;
     let mut picked: Vec<u64> = (0..ts.len() as u64).filter(|&i| in_range(i)).collect();

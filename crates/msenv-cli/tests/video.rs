@@ -150,6 +150,13 @@ fn lossless_video_bakes_like_its_png_frames() {
     // 10 fps → 2.5 fps: t = 0, 0.4, 0.8, 1.2 s → frames 0, 4, 8 and 11 (t = 1.1 s, the nearest to 1.2).
     let names: Vec<String> = maps(&fps).keys().cloned().collect();
     assert_eq!(names, ["0000.cube.ktx2", "0004.cube.ktx2", "0008.cube.ktx2", "0011.cube.ktx2"]);
+    // --video-size: FFmpeg scales before msenv reads; the maps record the decoded size.
+    let small = tmp.path().join("small");
+    let o = bake_seq(&video, &small, &["--frames", "..2", "--video-size", "64x32", "--layout", "cube"]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m = msenv_io::ktx2::Ktx2::parse(&maps(&small)["0001.cube.ktx2"]).unwrap().meta().unwrap().unwrap();
+    assert_eq!(m.source_size, [64, 32]);
+    assert_eq!(m.source, "ffv1.mkv#1");
     let o = bake_seq(&png, &fps, &["--fps", "2"]).output().unwrap();
     assert!(!o.status.success() && stderr(&o).contains("apply to a video file"), "{}", stderr(&o));
 }

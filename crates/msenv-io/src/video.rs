@@ -147,18 +147,22 @@ pub struct DecodeOptions {
     /// Inverse tone mapping to this peak (display white → `peak`), or none.
     pub inverse_tone: Option<f64>,
     pub max_pixels: u64,
+    /// Frames scaled to W×H by FFmpeg (area averaging) before they are
+    /// read; None: the stream's size.
+    pub size: Option<(usize, usize)>,
 }
 
 impl Default for DecodeOptions {
     fn default() -> Self {
-        Self { transfer: None, exposure: 0.0, inverse_tone: None, max_pixels: crate::load::DEFAULT_MAX_PIXELS }
+        Self { transfer: None, exposure: 0.0, inverse_tone: None, max_pixels: crate::load::DEFAULT_MAX_PIXELS, size: None }
     }
 }
 
 impl DecodeOptions {
     /// What changes the decoded values, as text (for a bake's fingerprint).
     pub fn text(&self) -> String {
-        format!(" video(transfer={:?} exposure={} inverse_tone={:?})", self.transfer, self.exposure, self.inverse_tone)
+        let size = self.size.map(|(w, h)| format!(" size={w}x{h}")).unwrap_or_default();
+        format!(" video(transfer={:?} exposure={} inverse_tone={:?}{size})", self.transfer, self.exposure, self.inverse_tone)
     }
 }
 
@@ -307,9 +311,16 @@ pub struct Decoder {
 impl Decoder {
     pub fn open(p: &Probe, opts: &DecodeOptions) -> Result<Decoder> {
         let path = &p.path;
-        let mut child = Command::new(program("ffmpeg"))
-            .args(["-nostdin", "-hide_banner", "-loglevel", "error", "-noautorotate", "-i"])
-            .arg(path)
+        let (width, height) = opts.size.unwrap_or((p.width, p.height));
+        if width == 0 || height == 0 || (width as u64).saturating_mul(height as u64) > opts.max_pixels {
+            return Err(Error::file(path, format!("cannot decode at {width}×{height}: beyond the pixel bound {} or empty", opts.max_pixels)));
+        }
+        let mut cmd = Command::new(program("ffmpeg"));
+        cmd.args(["-nostdin", "-hide_banner", "-loglevel", "error", "-noautorotate", "-i"]).arg(path);
+        if opts.size.is_some() {
+            cmd.arg("-vf").arg(format!("scale={width}:{height}:flags=area"));
+        }
+        let mut child = cmd
             .args(["-map", "0:v:0", "-an", "-sn", "-dn", "-fps_mode", "passthrough", "-f", "rawvideo", "-pix_fmt"])
             .arg(if p.deep { "rgb48le" } else { "rgb24" })
             .arg("-")
@@ -335,14 +346,14 @@ impl Decoder {
             child,
             stdout,
             stderr: Some(stderr),
-            width: p.width,
-            height: p.height,
+            width,
+            height,
             deep: p.deep,
             lut,
             bt2020: p.color_primaries.as_deref() == Some("bt2020"),
             exposure: 2f64.powf(opts.exposure) as f32,
             inverse_tone: opts.inverse_tone,
-            buf: vec![0; p.width * p.height * bps],
+            buf: vec![0; width * height * bps],
             decoded: 0,
             expected: p.timestamps.len(),
             by_duration: p.frames_by_duration(),
