@@ -77,6 +77,17 @@ pub fn parse_range(s: &str) -> Result<(u64, Option<u64>)> {
     Ok((lo, hi))
 }
 
+/// `W×H` (or `WxH`), each side 1 to 16384.
+fn parse_video_size(s: &str) -> Result<(usize, usize)> {
+    let bad = || anyhow!("--video-size {s:?}: expected W×H, e.g. 512x256, each side 1 to 16384");
+    let (w, h) = s.split_once(['x', '×', 'X']).ok_or_else(bad)?;
+    let (w, h): (usize, usize) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
+    if !(1..=16384).contains(&w) || !(1..=16384).contains(&h) {
+        return Err(bad());
+    }
+    Ok((w, h))
+}
+
 /// The frames a sequence bakes, and the video behind them if it is one.
 pub fn open(arg: &Path, a: &VideoArgs, max_pixels: u64) -> Result<(Sequence, Option<VideoSource>)> {
     let range = a.select.as_deref().map(parse_range).transpose()?;
@@ -110,7 +121,7 @@ pub fn open(arg: &Path, a: &VideoArgs, max_pixels: u64) -> Result<(Sequence, Opt
     if let Some(e) = a.exposure.filter(|e| !(e.is_finite() && e.abs() <= 64.0)) {
         bail!("--exposure {e}: must be within ±64 stops");
     }
-    let size = a.video_size.as_deref().map(crate::seq::parse_size).transpose()?;
+    let size = a.video_size.as_deref().map(parse_video_size).transpose()?;
     let decode = DecodeOptions { transfer, exposure: a.exposure.unwrap_or(0.0), inverse_tone: a.inverse_tone, max_pixels, size };
     let probe = video::probe(arg, max_pixels)?;
     let ts = &probe.timestamps;
@@ -261,5 +272,7 @@ mod tests {
         assert!(parse_range("5..5").is_err());
         assert!(parse_range("a..b").is_err());
         assert!(parse_range("..=").is_err());
+        assert_eq!(parse_video_size("512x256").unwrap(), (512, 256));
+        assert!(parse_video_size("0x5").is_err());
     }
 }
