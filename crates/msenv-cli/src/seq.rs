@@ -311,7 +311,8 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
             if let Some(e) = error.lock().unwrap().take() {
                 eprintln!("msenv: error: {e}");
                 let e = e.strip_prefix(&format!("{}: ", a.frames.display())).unwrap_or(&e).to_string();
-                failures.lock().unwrap().push((a.frames.clone(), format!("{e} ({left} selected frame(s) not decoded)")));
+                let left = if left > 0 { format!(" ({left} selected frame(s) not decoded)") } else { String::new() };
+                failures.lock().unwrap().push((a.frames.clone(), format!("{e}{left}")));
             } else {
                 not_started.fetch_add(left, Ordering::Relaxed);
             }
