@@ -88,8 +88,11 @@ fn maps(dir: &Path) -> BTreeMap<String, Vec<u8>> {
         .collect()
 }
 
-/// A map with its metadata's `source` blanked: (header numbers, levels, key/values).
-fn comparable(bytes: &[u8]) -> (Vec<u32>, Vec<Vec<u8>>, Vec<(String, Vec<u8>)>) {
+/// Header numbers, level bytes, key/values.
+type Parts = (Vec<u32>, Vec<Vec<u8>>, Vec<(String, Vec<u8>)>);
+
+/// A map with its metadata's `source` blanked.
+fn comparable(bytes: &[u8]) -> Parts {
     let k = msenv_io::ktx2::Ktx2::parse(bytes).unwrap();
     let kv = k
         .kv

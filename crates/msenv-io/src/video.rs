@@ -131,9 +131,9 @@ impl Transfer {
 }
 
 fn hlg_inverse_oetf(v: f64) -> f64 {
-    let a = 0.178_832_77;
+    let a: f64 = 0.178_832_77;
     let b = 1.0 - 4.0 * a;
-    let c = 0.5 - a * (4.0 * a as f64).ln();
+    let c = 0.5 - a * (4.0 * a).ln();
     if v <= 0.5 { v * v / 3.0 } else { (((v - c) / a).exp() + b) / 12.0 }
 }
 
@@ -283,7 +283,7 @@ pub fn probe(path: &Path, max_pixels: u64) -> Result<Probe> {
 
 /// BT.2020 → BT.709 primaries (ITU-R BT.2087, linear light).
 const BT2020_TO_709: [[f32; 3]; 3] =
-    [[1.660_491, -0.587_641, -0.072_850], [-0.124_550, 1.132_900, -0.008_349], [-0.018_151, -0.100_579, 1.118_730]];
+    [[1.660_491, -0.587_641, -0.072_850], [-0.124_550, 1.132_9, -0.008_349], [-0.018_151, -0.100_579, 1.118_73]];
 
 /// One `ffmpeg` process decoding every frame of a video, in order.
 pub struct Decoder {
