@@ -280,3 +280,42 @@ fn missing_ffmpeg_is_named() {
     assert!(!o.status.success());
     assert!(text.contains("shot.mp4") && text.contains("not installed") && text.contains("apt-get install ffmpeg"), "{text}");
 }
+
+/// A 10-bit RGB video (FFV1 gbrp10le, codes 513/514/515, tagged PQ) is read
+/// at 16 bits: neighbouring 10-bit codes stay apart, and the PQ tag gives
+/// cd/m² / 203.
+#[test]
+fn ten_bit_pq_video_keeps_its_codes_and_its_transfer() {
+    if !have_ffmpeg() {
+        return;
+    }
+    use msenv_io::video::{DecodeOptions, Decoder, Transfer, probe};
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("ten.mkv");
+    ffmpeg(&[
+        "-f", "lavfi", "-i", "color=c=0x808080:s=64x32:r=10", "-frames:v", "3",
+        "-vf", "format=gbrp10le,lutrgb=r=513:g=514:b=515", "-c:v", "ffv1",
+        "-color_trc", "smpte2084", path.to_str().unwrap(),
+    ]);
+    let p = probe(&path, 1 << 20).unwrap();
+    assert!(p.deep, "{}", p.describe());
+    assert_eq!(p.color_transfer.as_deref(), Some("smpte2084"));
+    assert_eq!(p.timestamps.len(), 3);
+    let signal = |transfer: Option<Transfer>| {
+        let mut d = Decoder::open(&p, &DecodeOptions { transfer, ..Default::default() }).unwrap();
+        let im = d.next_frame().unwrap().unwrap();
+        assert!(d.next_frame().unwrap().is_some() && d.next_frame().unwrap().is_some());
+        assert!(d.next_frame().unwrap().is_none(), "three frames, then the end");
+        im.get(10, 10)
+    };
+    let raw = signal(Some(Transfer::Linear));
+    for (c, code) in raw.iter().zip([513.0f32, 514.0, 515.0]) {
+        assert!((c - code / 1023.0).abs() < 2e-5, "{raw:?}: 10-bit code {code} not kept");
+    }
+    let pq = signal(None);
+    for (l, s) in pq.iter().zip(raw) {
+        assert!((l - Transfer::Pq.to_linear(s)).abs() < 1e-6, "{pq:?} vs {raw:?}");
+    }
+    // Signal ≈ 0.502: ≈ 95 cd/m², i.e. ≈ 0.47 of reference white.
+    assert!((0.4..0.55).contains(&pq[1]), "{pq:?}");
+}
