@@ -242,7 +242,7 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
             manifest::remove_stale_temps(&a.out, file);
         }
         let loaded = match (&video, decoded) {
-            (Some(v), Some(im)) => msenv_io::load::environment_from_image(im, &v.frame_path(f.number), &a.input.options()?)?,
+            (Some(v), Some(im)) => msenv_io::load::environment_from_image(&v.frame_path(f.number), im, &a.input.options()?)?,
             _ => msenv_io::load::load_environment(std::slice::from_ref(&f.path), &a.input.options()?)?,
         };
         for w in &loaded.warnings {
