@@ -119,8 +119,11 @@ pub fn load_environment_bytes(name: &str, bytes: &[u8], opts: &LoadOptions) -> R
     environment_from_image(path, im, opts)
 }
 
-/// The layout of one decoded image (given, or detected from its shape) → an environment.
-fn environment_from_image(path: &Path, im: Image, opts: &LoadOptions) -> Result<Loaded> {
+/// The layout of one decoded image (given, or detected from its shape) → an
+/// environment: the lens applied, bad pixels repaired — what
+/// `load_environment` does after decoding; public for video frames
+/// (`path` names the frame in messages and `Loaded::source`).
+pub fn environment_from_image(path: &Path, im: Image, opts: &LoadOptions) -> Result<Loaded> {
     let mut warnings = vec![];
     let (w, h) = (im.width, im.height);
     let proj = match opts.projection {
