@@ -223,9 +223,14 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
     let not_started = AtomicUsize::new(0);
     // `decoded`: the frame's image when it comes from a video ([video]).
     let bake_one = |f: &Frame, decoded: Option<msenv_core::image::Image>| -> Result<Outcome> {
-        let (source_bytes, source_sha256) = match &video {
-            Some(v) => (v.bytes, v.sha256.clone()),
-            None => manifest::sha256_file(&f.path)?,
+        // A file frame is read once: the bytes hashed are the bytes decoded
+        // (`manifest::read_frame` says why).
+        let (mut frame_bytes, source_bytes, source_sha256) = match &video {
+            Some(v) => (None, v.bytes, v.sha256.clone()),
+            None => {
+                let (b, n, sha) = manifest::read_frame(&f.path)?;
+                (Some(b), n, sha)
+            }
         };
         let files: Vec<String> = layouts.iter().map(|l| frame_name(f.number, sequence.digits, l)).collect();
         if !a.force {
@@ -243,7 +248,10 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
         }
         let loaded = match (&video, decoded) {
             (Some(v), Some(im)) => msenv_io::load::environment_from_image(&v.frame_path(f.number), im, &a.input.options()?)?,
-            _ => msenv_io::load::load_environment(std::slice::from_ref(&f.path), &a.input.options()?)?,
+            _ => match frame_bytes.take() {
+                Some(b) => msenv_io::load::load_environment_bytes(&f.path.display().to_string(), &b, &a.input.options()?)?,
+                None => msenv_io::load::load_environment(std::slice::from_ref(&f.path), &a.input.options()?)?,
+            },
         };
         for w in &loaded.warnings {
             eprintln!("msenv: warning: {w}");

@@ -338,3 +338,51 @@ fn bake_seq_bakes_microfacet_maps_resumably() {
     assert!(o.status.success() && stderr(&o).contains(&format!("{FRAMES} already done and verified")), "{}", stderr(&o));
     assert_eq!(maps(&out), files);
 }
+
+/// A source frame that changes or disappears (issue 15). Each frame is read
+/// once and the bytes hashed are the bytes baked (`manifest::read_frame`),
+/// so a journal entry always describes what was baked; a frame rewritten
+/// after its bake is baked again on the next run (its maps then equal a
+/// bake of the new file), the others are verified and kept; a frame that
+/// disappears is no longer part of the sequence: the run bakes nothing,
+/// keeps every other frame and its summary lists the frames present.
+#[test]
+fn a_changed_frame_is_baked_again_and_a_vanished_one_drops_out() {
+    let tmp = tempfile::tempdir().unwrap();
+    let pattern = synth(tmp.path());
+    let out = tmp.path().join("maps");
+    let o = bake_seq(&pattern, &out, &[]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let first = maps(&out);
+    // Frame 3 becomes frame 5's picture.
+    let dir = pattern.parent().unwrap();
+    std::fs::copy(dir.join("0005.exr"), dir.join("0003.exr")).unwrap();
+    let o = bake_seq(&pattern, &out, &[]).output().unwrap();
+    let e = stderr(&o);
+    assert!(o.status.success() && e.contains("1 frame(s) baked") && e.contains(&format!("{} already done and verified", FRAMES - 1)), "{e}");
+    let second = maps(&out);
+    for (name, bytes) in &first {
+        if name.starts_with("0003.") {
+            assert_ne!(&second[name], bytes, "{name} was baked again");
+        } else {
+            assert_eq!(&second[name], bytes, "{name} kept");
+        }
+    }
+    // The new 0003 maps are what a fresh bake of the new file gives.
+    let alone = tmp.path().join("alone");
+    std::fs::create_dir_all(alone.join("in")).unwrap();
+    std::fs::copy(dir.join("0003.exr"), alone.join("in/0003.exr")).unwrap();
+    let o = bake_seq(&alone.join("in/%04d.exr"), &alone.join("maps"), &[]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    for (name, bytes) in maps(&alone.join("maps")) {
+        assert_eq!(second[&name], bytes, "{name}");
+    }
+    // Frame 7 vanishes: nothing is baked, the rest is verified, the summary lists 11 frames.
+    std::fs::remove_file(dir.join("0007.exr")).unwrap();
+    let o = bake_seq(&pattern, &out, &[]).output().unwrap();
+    let e = stderr(&o);
+    assert!(o.status.success() && e.contains("0 frame(s) baked") && e.contains(&format!("{} already done and verified", FRAMES - 1)), "{e}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!((v["frames_total"].as_u64(), v["frames"].as_array().map(Vec::len)), (Some(FRAMES as u64 - 1), Some(FRAMES - 1)), "{v}");
+    assert_eq!(maps(&out), second, "no map is removed or rewritten");
+}

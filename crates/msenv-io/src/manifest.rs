@@ -57,6 +57,27 @@ fn hex(d: &[u8]) -> String {
     d.iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// The largest frame file `read_frame` reads into memory (a 16K lat-long
+/// as uncompressed 32-bit RGBA EXR is 2 GiB).
+pub const MAX_FRAME_FILE: u64 = 4 << 30;
+
+/// A frame file's bytes, read once, with their size and SHA-256: what is
+/// hashed is what is decoded (`load_environment_bytes`), so a frame rewritten
+/// while it is baked is journalled with the hash of what was baked (the next
+/// run sees the new hash and bakes it again), and one that vanishes after the
+/// read is baked from what was read. Bounded by [`MAX_FRAME_FILE`] before
+/// anything is read.
+pub fn read_frame(path: &Path) -> Result<(Vec<u8>, u64, String)> {
+    let len = std::fs::metadata(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?.len();
+    if len > MAX_FRAME_FILE {
+        return Err(Error::file(path, format!("a {:.1} GiB frame file: more than the {} GiB a frame may be", len as f64 / (1u64 << 30) as f64, MAX_FRAME_FILE >> 30)));
+    }
+    let bytes = std::fs::read(path).map_err(|e| Error::file(path, format!("cannot read: {e}")))?;
+    let n = bytes.len() as u64;
+    let sha = sha256_hex(&bytes);
+    Ok((bytes, n, sha))
+}
+
 /// Size and SHA-256 of a file, streamed.
 pub fn sha256_file(path: &Path) -> Result<(u64, String)> {
     let mut f = std::fs::File::open(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
