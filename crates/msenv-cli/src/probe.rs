@@ -143,12 +143,17 @@ pub fn run(a: Args) -> Result<()> {
                 .map_err(|e| anyhow::anyhow!("{e}"))?;
             let reference = ExactReference::new(&loaded.env);
             let bar = Bar::new(queries.len() as u64, "reference");
-            let v = queries.iter().zip(&kernels).map(|(&(d, _), k)| {
-                let v = reference.eval_kernel(d, k);
-                msenv_core::progress::Progress::inc(&bar, 1);
-                v
-            });
-            let v: Vec<_> = v.collect();
+            // All cores, as the Phong reference's `eval_many`.
+            use rayon::prelude::*;
+            let v: Vec<[f64; 3]> = queries
+                .par_iter()
+                .zip(kernels.par_iter())
+                .map(|(&(d, _), k)| {
+                    let v = reference.eval_kernel(d, k);
+                    msenv_core::progress::Progress::inc(&bar, 1);
+                    v
+                })
+                .collect();
             bar.finish();
             v
         }
