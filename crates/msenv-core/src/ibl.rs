@@ -240,14 +240,16 @@ impl IblChain {
                 } else {
                     None
                 };
+                // Charlie's and Lambert's truncation bisects: once per level.
+                let x_min = kernel.as_ref().map(|kr| filter.truncation_cos(kr));
                 let mut data = vec![[0.0f32; 3]; 6 * n * n];
                 data.par_chunks_mut(n).enumerate().for_each(|(row, px)| {
                     let (f, j) = (row / n, row % n);
                     for (i, p) in px.iter_mut().enumerate() {
                         let d = dir::cube_texel_dir(f, i, j, n);
-                        *p = match &kernel {
-                            Some(kr) => filter.eval_kernel(d, kr),
-                            None => sample_latlong(source.as_ref().expect("a GGX or Charlie chain keeps its source"), d),
+                        *p = match (&kernel, x_min) {
+                            (Some(kr), Some(x)) => filter.eval_kernel_cut(d, kr, x),
+                            _ => sample_latlong(source.as_ref().expect("a GGX or Charlie chain keeps its source"), d),
                         };
                     }
                     progress.inc(n as u64);

@@ -159,10 +159,22 @@ impl Filter {
     /// counted whole or dropped); the weights of every ring are summed
     /// before the one normalisation, so a constant environment stays exact.
     pub fn eval_kernel(&self, d: DVec3, kernel: &Kernel) -> [f32; 3] {
+        self.eval_kernel_cut(d, kernel, self.truncation_cos(kernel))
+    }
+
+    /// The cosine below which `eval_kernel` drops texels for this filter's
+    /// ε (`Kernel::truncation_cos`; Charlie's and Lambert's bisect their
+    /// closed-form energy, so a bake computes it once per level).
+    pub fn truncation_cos(&self, kernel: &Kernel) -> f64 {
+        kernel.truncation_cos(self.energy_dropped)
+    }
+
+    /// `eval_kernel` with the truncation cosine given (from
+    /// [`Filter::truncation_cos`] for the same kernel).
+    pub fn eval_kernel_cut(&self, d: DVec3, kernel: &Kernel, x_min: f64) -> [f32; 3] {
         let d = d.normalize();
         let levels = &self.pyramid.levels;
         let k = self.params.texels_per_sigma;
-        let x_min = kernel.truncation_cos(self.energy_dropped);
         let l0 = level_for_sigma(levels.iter().map(|l| l.height), k, kernel.sigma());
         let Some(reach) = kernel.ring_texels(k) else {
             return texel::normalise(&levels[l0], d, level_sums(&levels[l0], d, kernel, x_min, &Window::WHOLE));
