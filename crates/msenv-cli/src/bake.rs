@@ -47,11 +47,7 @@ fn sh_output(a: &Args, source_stem: &str) -> PathBuf {
 /// (`msenv_core::microfacet::sh` states both), and E at the six axes.
 fn sh_json(env: &Environment, source: &str) -> serde_json::Value {
     use msenv_core::microfacet::sh::Sh9Radiance;
-    let radiance = match env {
-        Environment::LatLong(im) => Sh9Radiance::project_latlong(im),
-        Environment::Cube(f) => Sh9Radiance::project_cube(f),
-        Environment::Projected(_) => Sh9Radiance::project_latlong(&env.to_latlong()),
-    };
+    let radiance = Sh9Radiance::project(env);
     let e = radiance.irradiance();
     let axes: serde_json::Map<String, serde_json::Value> = [("+X", msenv_core::DVec3::X), ("-X", msenv_core::DVec3::NEG_X), ("+Y", msenv_core::DVec3::Y), ("-Y", msenv_core::DVec3::NEG_Y), ("+Z", msenv_core::DVec3::Z), ("-Z", msenv_core::DVec3::NEG_Z)]
         .into_iter()

@@ -3,7 +3,7 @@
 
 use msenv::Plan;
 use msenv::bake::meta;
-use crate::common::{self, LayoutArg};
+use crate::common::{self, LayoutArg, median};
 use anyhow::{Result, bail};
 use msenv_core::env::Environment;
 use msenv_core::filter::Filter;
@@ -77,10 +77,6 @@ fn machine() -> String {
     format!("{cpu}, {} threads", rayon::current_num_threads())
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
 
 /// A 2× nearest upsampling, for a 2048×1024 timing when no such panorama is at hand.
 fn upsample2(im: &Image) -> Image {

@@ -12,6 +12,7 @@ use msenv_core::microfacet::sh::Sh9Radiance;
 use msenv_core::progress::NoProgress;
 use msenv_core::reference::ExactReference;
 use msenv_core::rng::SplitMix64;
+use crate::common::median;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -59,19 +60,15 @@ pub fn run(panos: &[Pano], plan: &msenv::IblPlan, quality: msenv_core::filter::Q
             irr = Some(IblChain::bake(&f, 32, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, &NoProgress).expect("32² × 1"));
             t_irr.push(t_pyr + t.elapsed().as_secs_f64());
         }
-        let med = |mut v: Vec<f64>| {
-            v.sort_by(f64::total_cmp);
-            v[v.len() / 2]
-        };
         let (chain, vol, irr) = (chain.unwrap(), vol.unwrap(), irr.unwrap());
         let (w, h) = p.env.width_height();
         println!("### {} ({w}×{h})", p.name);
         println!();
         println!(
             "Bake (median of {repeats}, wall clock, pyramid included): chain {:.3} s, volume {:.3} s, irradiance cube {:.3} s",
-            med(t_chain),
-            med(t_vol),
-            med(t_irr)
+            median(t_chain),
+            median(t_vol),
+            median(t_irr)
         );
         println!();
         let reference = ExactReference::new(p.env);
@@ -101,13 +98,7 @@ pub fn run(panos: &[Pano], plan: &msenv::IblPlan, quality: msenv_core::filter::Q
         let approx: Vec<[f64; 3]> = any_q.iter().map(|&(r, d)| vol.sample(d, r).map(|v| v as f64)).collect();
         row(&format!("volume, any r in [{r_min}, 1]"), &ErrorSummary::new(&approx, &any_exact, exposure));
         // Lambertian: E/π from the 32² cube and from SH9.
-        let sh = match p.env {
-            Environment::LatLong(im) => Sh9Radiance::project_latlong(im),
-            Environment::Cube(c) => Sh9Radiance::project_cube(c),
-            // A disk projection: SH9 of its lat-long resampling (as `bake --sh`).
-            Environment::Projected(_) => Sh9Radiance::project_latlong(&p.env.to_latlong()),
-        }
-        .irradiance();
+        let sh = Sh9Radiance::project(p.env).irradiance();
         let dirs: Vec<msenv_core::DVec3> = (0..queries).map(|_| rng.unit_vector()).collect();
         let exact: Vec<[f64; 3]> = dirs.par_iter().map(|&d| reference.eval_kernel(d, &Kernel::Lambert)).collect();
         let cube: Vec<[f64; 3]> = dirs.iter().map(|&d| irr.sample(d, 0.0).map(|v| v as f64)).collect();

@@ -326,3 +326,9 @@ pub fn parse_vec3(s: &str) -> Result<msenv_core::DVec3> {
 pub fn mib(b: u64) -> f64 {
     b as f64 / (1 << 20) as f64
 }
+
+/// The median of timings (the upper one of an even count).
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}

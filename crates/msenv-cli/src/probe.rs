@@ -77,23 +77,28 @@ pub fn read_queries(path: &Path) -> Result<Vec<(DVec3, f64)>> {
     Ok(out)
 }
 
-/// The microfacet lobe a probe asks for: the map's own (a microfacet file)
+/// The microfacet lobe a probe asks for, and whether its map is a volume:
+/// the map's own (a microfacet file; one read of its header and metadata)
 /// or --lobe with --exact; `None`: Phong.
-fn probe_lobe(a: &Args) -> Result<Option<IblLobe>> {
+fn probe_lobe(a: &Args) -> Result<(Option<IblLobe>, bool)> {
     if let Some(path) = &a.map {
         let k = msenv_io::ktx2::Ktx2::read_file(path)?;
-        return Ok(k.meta().and_then(|m| m.ok()).and_then(|m| m.shininess.is_microfacet().and_then(IblLobe::from_name)));
+        let lobe = k.meta().and_then(|m| m.ok()).and_then(|m| m.shininess.is_microfacet().and_then(IblLobe::from_name));
+        return Ok((lobe, k.depth > 0));
     }
-    Ok(match a.lobe {
-        None | Some(LobeArg::Phong) => None,
-        Some(LobeArg::Ggx) => Some(IblLobe::Ggx),
-        Some(LobeArg::Charlie) => Some(IblLobe::Charlie),
-        Some(LobeArg::Lambertian) => Some(IblLobe::Lambertian),
-    })
+    Ok((
+        match a.lobe {
+            None | Some(LobeArg::Phong) => None,
+            Some(LobeArg::Ggx) => Some(IblLobe::Ggx),
+            Some(LobeArg::Charlie) => Some(IblLobe::Charlie),
+            Some(LobeArg::Lambertian) => Some(IblLobe::Lambertian),
+        },
+        false,
+    ))
 }
 
 pub fn run(a: Args) -> Result<()> {
-    let lobe = probe_lobe(&a)?;
+    let (lobe, volume) = probe_lobe(&a)?;
     let queries = match (&a.dir, a.shininess, a.roughness, &a.queries) {
         (Some(d), Some(s), None, None) => {
             if lobe.is_some() {
@@ -125,7 +130,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let values: Vec<[f64; 3]> = match (&a.map, &a.exact) {
         (Some(map), None) if lobe.is_some() => {
-            if msenv_io::ktx2::Ktx2::read_file(map)?.depth > 0 {
+            if volume {
                 let (vol, _) = msenv_io::ktx2::read_ibl_volume(map)?;
                 queries.iter().map(|&(d, r)| vol.sample(d, r).map(|x| x as f64)).collect()
             } else {

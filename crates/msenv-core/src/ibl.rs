@@ -28,7 +28,7 @@ use crate::dir;
 use crate::filter::{Filter, Kernel};
 use crate::microfacet::{LobeError, PerceptualRoughness};
 use crate::progress::Progress;
-use crate::sample::{sample_cube_level, sample_latlong};
+use crate::sample::sample_latlong;
 use glam::DVec3;
 use rayon::prelude::*;
 use std::fmt;
@@ -268,15 +268,7 @@ impl IblChain {
     /// What a GPU reads: `textureLod(cube, d, lod(r))`, seamless bilinear
     /// within a level, linear between levels.
     pub fn sample(&self, d: DVec3, r: f64) -> [f32; 3] {
-        let lod = self.mapping.lod(r, self.levels.len());
-        let l0 = (lod.floor() as usize).min(self.levels.len() - 1);
-        let t = (lod - l0 as f64) as f32;
-        let a = sample_cube_level(&self.levels[l0], self.level_size(l0), d);
-        if t == 0.0 || l0 + 1 >= self.levels.len() {
-            return a;
-        }
-        let b = sample_cube_level(&self.levels[l0 + 1], self.level_size(l0 + 1), d);
-        [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])]
+        crate::layout::sample_chain_lod(&self.levels, self.size, d, self.mapping.lod(r, self.levels.len()))
     }
 
     pub fn bytes(&self) -> usize {

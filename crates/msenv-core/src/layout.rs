@@ -248,20 +248,29 @@ impl CubeChain {
     }
 
     pub fn sample_lod(&self, d: DVec3, lod: f64) -> [f32; 3] {
-        let lod = lod.clamp(0.0, (self.levels.len() - 1) as f64);
-        let l0 = lod.floor() as usize;
-        let t = (lod - l0 as f64) as f32;
-        let a = sample_cube_level(&self.levels[l0], self.level_size(l0), d);
-        if t == 0.0 || l0 + 1 >= self.levels.len() {
-            return a;
-        }
-        let b = sample_cube_level(&self.levels[l0 + 1], self.level_size(l0 + 1), d);
-        [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])]
+        sample_chain_lod(&self.levels, self.size, d, lod)
     }
 
     pub fn bytes(&self) -> usize {
         self.levels.iter().map(|l| l.len() * 12).sum()
     }
+}
+
+/// A GPU's `textureSampleLevel(cube, d, lod)` on a mip chain whose level k
+/// has `max(1, size >> k)`² faces: seamless bilinear within a level, linear
+/// between levels, lod clamped to the chain (Phong's `CubeChain` and the
+/// microfacet `ibl::IblChain` both read through it).
+pub fn sample_chain_lod(levels: &[Vec<[f32; 3]>], size: usize, d: DVec3, lod: f64) -> [f32; 3] {
+    let lod = lod.clamp(0.0, (levels.len() - 1) as f64);
+    let l0 = lod.floor() as usize;
+    let t = (lod - l0 as f64) as f32;
+    let n = |k: usize| (size >> k).max(1);
+    let a = sample_cube_level(&levels[l0], n(l0), d);
+    if t == 0.0 || l0 + 1 >= levels.len() {
+        return a;
+    }
+    let b = sample_cube_level(&levels[l0 + 1], n(l0 + 1), d);
+    [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])]
 }
 
 /// Where one shininess is evaluated: directly (texel centres), or on a grid

@@ -45,8 +45,6 @@ fn main() {
         let a: Vec<[f64; 3]> = q.iter().map(|&(d, rr)| ours.sample(d, rr).map(|v| v as f64)).collect();
         let b: Vec<[f64; 3]> = q.iter().map(|&(d, rr)| peer.sample(to_peer(d), rr).map(|v| v as f64)).collect();
         let (ea, eb) = (ErrorSummary::new(&a, &exact, exposure), ErrorSummary::new(&b, &exact, exposure));
-        let (ma, mb): (Vec<f64>, Vec<f64>) = (a.iter().zip(&exact).map(|(x, y)| relative_error(*x, *y)).collect(), b.iter().zip(&exact).map(|(x, y)| relative_error(*x, *y)).collect());
-        let _ = (quantile(&ma, 0.5), quantile(&mb, 0.5));
         println!(
             "| {name} | {:.3} % | {:.3} % | {:.1}× | {:.2} % | {:.2} % | {:.3} | {:.3} |",
             100.0 * ea.median_rel,

@@ -179,6 +179,20 @@ fn row_span<const CENTROID: bool, const WINDOW: bool, W: RowWeight>(
     out
 }
 
+/// The arguments of one `row_span` call but its weight.
+type SpanArgs<'a> = (&'a Level, usize, (usize, usize), (f32, f32, f32), [f32; 3], f32, [(f32, f32); 2]);
+
+/// `row_span` with its two const parameters chosen at run time.
+#[inline(always)]
+fn span_sums<W: RowWeight>(centroid: bool, window: bool, (level, start, span, abc, d, q_max, ramps): SpanArgs, w: W) -> [f32; 4] {
+    match (centroid, window) {
+        (true, true) => row_span::<true, true, W>(level, start, span, abc, d, w, q_max, ramps),
+        (true, false) => row_span::<true, false, W>(level, start, span, abc, d, w, q_max, ramps),
+        (false, true) => row_span::<false, true, W>(level, start, span, abc, d, w, q_max, ramps),
+        (false, false) => row_span::<false, false, W>(level, start, span, abc, d, w, q_max, ramps),
+    }
+}
+
 /// `S(d, s)` from one level over the cap `d·ω ≥ x_min`, normalised by the
 /// kept weights. `d` must be unit. Runs the AVX2 build of the loop where the
 /// CPU has it (same arithmetic, no FMA contraction, so the same result).
@@ -304,17 +318,13 @@ fn level_sums_impl(level: &Level, d: DVec3, kernel: &Kernel, x_min: f64, window:
         for &span in &spans[..nspans] {
             let abc = ((1.0 - a) as f32, bc, bs);
             let start = row * w;
-            let part = match (centroid, weight) {
-                (true, Weight::Phong(s)) if near => row_span::<true, false, _>(level, start, span, abc, df, PhongNear(s), qm, ramps),
-                (true, Weight::Phong(s)) => row_span::<true, false, _>(level, start, span, abc, df, PhongFar(s), qm, ramps),
-                (false, Weight::Phong(s)) if near => row_span::<false, false, _>(level, start, span, abc, df, PhongNear(s), qm, ramps),
-                (false, Weight::Phong(s)) => row_span::<false, false, _>(level, start, span, abc, df, PhongFar(s), qm, ramps),
-                (true, Weight::Ggx(a)) => if win { row_span::<true, true, _>(level, start, span, abc, df, GgxW(a), qm, ramps) } else { row_span::<true, false, _>(level, start, span, abc, df, GgxW(a), qm, ramps) },
-                (false, Weight::Ggx(a)) => if win { row_span::<false, true, _>(level, start, span, abc, df, GgxW(a), qm, ramps) } else { row_span::<false, false, _>(level, start, span, abc, df, GgxW(a), qm, ramps) },
-                (true, Weight::Charlie(m)) => if win { row_span::<true, true, _>(level, start, span, abc, df, CharlieW(m), qm, ramps) } else { row_span::<true, false, _>(level, start, span, abc, df, CharlieW(m), qm, ramps) },
-                (false, Weight::Charlie(m)) => if win { row_span::<false, true, _>(level, start, span, abc, df, CharlieW(m), qm, ramps) } else { row_span::<false, false, _>(level, start, span, abc, df, CharlieW(m), qm, ramps) },
-                (true, Weight::Lambert) => if win { row_span::<true, true, _>(level, start, span, abc, df, LambertW, qm, ramps) } else { row_span::<true, false, _>(level, start, span, abc, df, LambertW, qm, ramps) },
-                (false, Weight::Lambert) => if win { row_span::<false, true, _>(level, start, span, abc, df, LambertW, qm, ramps) } else { row_span::<false, false, _>(level, start, span, abc, df, LambertW, qm, ramps) },
+            let args = (level, start, span, abc, df, qm, ramps);
+            let part = match weight {
+                Weight::Phong(s) if near => span_sums(centroid, false, args, PhongNear(s)),
+                Weight::Phong(s) => span_sums(centroid, false, args, PhongFar(s)),
+                Weight::Ggx(a) => span_sums(centroid, win, args, GgxW(a)),
+                Weight::Charlie(m) => span_sums(centroid, win, args, CharlieW(m)),
+                Weight::Lambert => span_sums(centroid, win, args, LambertW),
             };
             for k in 0..4 {
                 row_acc[k] += part[k];

@@ -124,6 +124,16 @@ fn sum_rows(rows: Vec<[[f64; 3]; 9]>) -> [[f64; 3]; 9] {
 impl Sh9Radiance {
     /// Projects a lat-long panorama (DESIGN §2 convention) at texel centres
     /// with exact solid angles.
+    /// The projection of any environment: its texels for a lat-long or a
+    /// cube, the lat-long resampling of a disk projection.
+    pub fn project(env: &crate::env::Environment) -> Self {
+        match env {
+            crate::env::Environment::LatLong(im) => Self::project_latlong(im),
+            crate::env::Environment::Cube(f) => Self::project_cube(f),
+            crate::env::Environment::Projected(_) => Self::project_latlong(&env.to_latlong()),
+        }
+    }
+
     pub fn project_latlong(img: &Image) -> Self {
         let (w, h) = (img.width, img.height);
         let cols: Vec<(f64, f64)> = (0..w).map(|x| dir::latlong_col_phi(x, w).sin_cos()).collect();
