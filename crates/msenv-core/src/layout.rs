@@ -10,7 +10,7 @@
 //!   bilinear within a level, linear between levels.
 
 use crate::dir;
-use crate::sample::{sample_cube_level, sample_latlong};
+use crate::sample::{sample_cube_face, sample_latlong};
 use crate::filter::{Evaluation, Filter};
 use crate::progress::Progress;
 use glam::DVec3;
@@ -70,7 +70,7 @@ impl LevelMap {
         if x >= last {
             return last;
         }
-        let k = x.floor();
+        let k = crate::sample::floor(x);
         let t = crate::lobe::width_blend(self.shininess(k as usize), self.shininess(k as usize + 1), s);
         (k + t).min(last)
     }
@@ -262,14 +262,15 @@ impl CubeChain {
 /// microfacet `ibl::IblChain` both read through it).
 pub fn sample_chain_lod(levels: &[Vec<[f32; 3]>], size: usize, d: DVec3, lod: f64) -> [f32; 3] {
     let lod = lod.clamp(0.0, (levels.len() - 1) as f64);
-    let l0 = lod.floor() as usize;
+    let l0 = crate::sample::floor(lod) as usize;
     let t = (lod - l0 as f64) as f32;
     let n = |k: usize| (size >> k).max(1);
-    let a = sample_cube_level(&levels[l0], n(l0), d);
+    let (f, fa, fb) = dir::cube_face_ab(d);
+    let a = sample_cube_face(&levels[l0], n(l0), f, fa, fb);
     if t == 0.0 || l0 + 1 >= levels.len() {
         return a;
     }
-    let b = sample_cube_level(&levels[l0 + 1], n(l0 + 1), d);
+    let b = sample_cube_face(&levels[l0 + 1], n(l0 + 1), f, fa, fb);
     [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])]
 }
 
@@ -411,7 +412,7 @@ impl Volume {
 pub fn trilinear(data: &[[f32; 3]], n: usize, t: DVec3) -> [f32; 3] {
     let axis = |x: f64| {
         let u = x * n as f64 - 0.5;
-        let i0 = u.floor();
+        let i0 = crate::sample::floor(u);
         let f = (u - i0) as f32;
         let i0 = i0 as i64;
         let cl = |i: i64| i.clamp(0, n as i64 - 1) as usize;

@@ -6,6 +6,16 @@
 use crate::dir::{self, cube_face_ab, face_frame};
 use glam::DVec3;
 
+/// `⌊x⌋` for `|x| < 2⁶³` (NaN gives 0), exact, inlined. Written by hand
+/// because x86-64's baseline instruction set has no rounding instruction, so
+/// `f64::floor` is a libm call, and the samplers take up to five per query
+/// (measured: 13 % of `Volume::sample` with the volume in cache).
+#[inline(always)]
+pub fn floor(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t > x { t - 1.0 } else { t }
+}
+
 /// Bicubic (Catmull-Rom) sample of a lat-long image in direction d: wraps in
 /// azimuth; across a pole the row beyond is the same row half a turn away.
 /// Used to resample the fast path's lat-long maps into the layouts; cubic
@@ -16,7 +26,7 @@ pub fn sample_latlong(im: &crate::image::Image, d: DVec3) -> [f32; 3] {
     let (u, v) = dir::latlong_uv(d);
     let x = u * w as f64 - 0.5;
     let y = v * h as f64 - 0.5;
-    let (x0, y0) = (x.floor(), y.floor());
+    let (x0, y0) = (floor(x), floor(y));
     let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
     let (x0, y0) = (x0 as i64, y0 as i64);
     let cr = |t: f32| {
@@ -89,27 +99,40 @@ fn cube_texel(data: &[[f32; 3]], n: usize, f: usize, i: i64, j: i64) -> Option<[
 /// At a face corner the missing fourth texel is the mean of the other three.
 pub fn sample_cube_level(data: &[[f32; 3]], n: usize, d: DVec3) -> [f32; 3] {
     let (f, a, b) = cube_face_ab(d);
+    sample_cube_face(data, n, f, a, b)
+}
+
+/// `sample_cube_level` at d's face coordinates `(f, a, b) = cube_face_ab(d)`,
+/// which a fetch between two levels finds once for both.
+#[inline]
+pub fn sample_cube_face(data: &[[f32; 3]], n: usize, f: usize, a: f64, b: f64) -> [f32; 3] {
     let u = (a + 1.0) * 0.5 * n as f64 - 0.5;
     let v = (b + 1.0) * 0.5 * n as f64 - 0.5;
-    let (i0, j0) = (u.floor(), v.floor());
+    let (i0, j0) = (floor(u), floor(v));
     let (fu, fv) = ((u - i0) as f32, (v - j0) as f32);
     let (i0, j0) = (i0 as i64, j0 as i64);
-    let mut t = [
-        cube_texel(data, n, f, i0, j0),
-        cube_texel(data, n, f, i0 + 1, j0),
-        cube_texel(data, n, f, i0, j0 + 1),
-        cube_texel(data, n, f, i0 + 1, j0 + 1),
-    ];
-    if let Some(missing) = t.iter().position(Option::is_none) {
-        let mut sum = [0.0f32; 3];
-        for x in t.iter().flatten() {
-            for c in 0..3 {
-                sum[c] += x[c] / 3.0;
+    let [t00, t10, t01, t11] = if i0 >= 0 && j0 >= 0 && i0 + 1 < n as i64 && j0 + 1 < n as i64 {
+        // All four texels on face f (almost every fetch of a large face).
+        let k = (f * n + j0 as usize) * n + i0 as usize;
+        [data[k], data[k + 1], data[k + n], data[k + n + 1]]
+    } else {
+        let mut t = [
+            cube_texel(data, n, f, i0, j0),
+            cube_texel(data, n, f, i0 + 1, j0),
+            cube_texel(data, n, f, i0, j0 + 1),
+            cube_texel(data, n, f, i0 + 1, j0 + 1),
+        ];
+        if let Some(missing) = t.iter().position(Option::is_none) {
+            let mut sum = [0.0f32; 3];
+            for x in t.iter().flatten() {
+                for c in 0..3 {
+                    sum[c] += x[c] / 3.0;
+                }
             }
+            t[missing] = Some(sum);
         }
-        t[missing] = Some(sum);
-    }
-    let [t00, t10, t01, t11] = t.map(Option::unwrap);
+        t.map(Option::unwrap)
+    };
     let mut out = [0.0f32; 3];
     for c in 0..3 {
         let top = t00[c] + fu * (t10[c] - t00[c]);
@@ -117,4 +140,60 @@ pub fn sample_cube_level(data: &[[f32; 3]], n: usize, d: DVec3) -> [f32; 3] {
         out[c] = top + fv * (bot - top);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn floor_is_f64_floor() {
+        let mut rng = crate::rng::SplitMix64(3);
+        let edges = [0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 1.0 - f64::EPSILON, -1.0 + f64::EPSILON, 2f64.powi(52) + 0.5, -(2f64.powi(52)) - 0.5, 2f64.powi(60), -(2f64.powi(62))];
+        let random = (0..100_000).map(|_| (rng.next_f64() - 0.5) * 10f64.powi((rng.next_f64() * 12.0) as i32 - 3));
+        for x in edges.into_iter().chain(random) {
+            assert_eq!(floor(x), x.floor(), "{x}");
+        }
+        assert_eq!(floor(f64::NAN), 0.0);
+    }
+
+    /// The interior shortcut of `sample_cube_face` reads the texels the
+    /// seamless edge rule (`cube_texel`) gives, bit for bit, on faces of
+    /// every size and at directions near edges and corners.
+    #[test]
+    fn interior_shortcut_is_the_seamless_rule() {
+        let mut rng = crate::rng::SplitMix64(11);
+        for n in [1usize, 2, 3, 8, 64] {
+            let data: Vec<[f32; 3]> = (0..6 * n * n).map(|_| [rng.next_f64() as f32, rng.next_f64() as f32, rng.next_f64() as f32]).collect();
+            for k in 0..4000 {
+                let mut d = rng.unit_vector();
+                if k % 4 == 0 {
+                    // Near an edge: one coordinate close to another.
+                    d.y = d.x.abs().copysign(d.y) * (1.0 - 1e-3 * rng.next_f64());
+                }
+                let (f, a, b) = cube_face_ab(d);
+                let u = (a + 1.0) * 0.5 * n as f64 - 0.5;
+                let v = (b + 1.0) * 0.5 * n as f64 - 0.5;
+                let (i0, j0) = (u.floor() as i64, v.floor() as i64);
+                let (fu, fv) = ((u - u.floor()) as f32, (v - v.floor()) as f32);
+                let mut t = [(0, 0), (1, 0), (0, 1), (1, 1)].map(|(di, dj)| cube_texel(&data, n, f, i0 + di, j0 + dj));
+                if let Some(m) = t.iter().position(Option::is_none) {
+                    let mut sum = [0.0f32; 3];
+                    for x in t.iter().flatten() {
+                        for c in 0..3 {
+                            sum[c] += x[c] / 3.0;
+                        }
+                    }
+                    t[m] = Some(sum);
+                }
+                let [t00, t10, t01, t11] = t.map(Option::unwrap);
+                let want: [f32; 3] = std::array::from_fn(|c| {
+                    let top = t00[c] + fu * (t10[c] - t00[c]);
+                    let bot = t01[c] + fu * (t11[c] - t01[c]);
+                    top + fv * (bot - top)
+                });
+                assert_eq!(sample_cube_level(&data, n, d), want, "n {n} d {d}");
+            }
+        }
+    }
 }

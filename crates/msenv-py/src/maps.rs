@@ -104,7 +104,7 @@ impl Queries<'_> {
     #[inline]
     pub fn is_bad(&self, i: usize) -> bool {
         let (d, s) = self.get(i);
-        !(d.is_finite() && d.length_squared() > 0.0) || !(s.is_finite() && s >= 0.0)
+        bad_query(d, s)
     }
 
     /// The error for bad query i, naming the argument.
@@ -126,24 +126,58 @@ impl Queries<'_> {
     }
 }
 
+/// Whether a query is invalid: a non-finite or zero direction, or a
+/// shininess not finite and ≥ 0 (what `msenv probe` refuses).
+#[inline(always)]
+fn bad_query(d: DVec3, s: f64) -> bool {
+    !(d.is_finite() && d.length_squared() > 0.0) || !(s.is_finite() && s >= 0.0)
+}
+
+/// Direction i of a flat (N·3) array of either precision.
+#[inline(always)]
+fn dir_at<T: Copy + Into<f64>>(d: &[T], i: usize) -> DVec3 {
+    DVec3::new(d[3 * i].into(), d[3 * i + 1].into(), d[3 * i + 2].into())
+}
+
 /// Evaluates `f` for every query into an (N, 3) float32 array, in chunks
-/// (a cancel is seen between chunks).
+/// (a cancel is seen between chunks). The loop is compiled once per input
+/// precision and shininess kind, so reading a query costs two loads, not
+/// a dispatch per number.
 pub fn eval_queries<'py>(py: Python<'py>, q: &Queries, threads: Option<usize>, f: impl Fn(DVec3, f64) -> [f32; 3] + Sync) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    use arrays::Slice::{F32, F64};
+    match (q.dirs, q.s) {
+        (F64(d), Ok(s)) => eval_typed(py, q, threads, |i| (dir_at(d, i), s), &f),
+        (F64(d), Err(F64(s))) => eval_typed(py, q, threads, |i| (dir_at(d, i), s[i]), &f),
+        (F64(d), Err(F32(s))) => eval_typed(py, q, threads, |i| (dir_at(d, i), s[i] as f64), &f),
+        (F32(d), Ok(s)) => eval_typed(py, q, threads, |i| (dir_at(d, i), s), &f),
+        (F32(d), Err(F64(s))) => eval_typed(py, q, threads, |i| (dir_at(d, i), s[i]), &f),
+        (F32(d), Err(F32(s))) => eval_typed(py, q, threads, |i| (dir_at(d, i), s[i] as f64), &f),
+    }
+}
+
+fn eval_typed<'py>(
+    py: Python<'py>,
+    q: &Queries,
+    threads: Option<usize>,
+    query: impl Fn(usize) -> (DVec3, f64) + Sync,
+    f: &(impl Fn(DVec3, f64) -> [f32; 3] + Sync),
+) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    const CHUNK: usize = 4096;
     let n = q.n;
     // Checked as they are sampled (one pass over the data, not two); the
     // first bad row is reported.
     let first_bad = std::sync::atomic::AtomicUsize::new(usize::MAX);
     let out = run(py, threads, |w| {
         let mut out = vec![[0.0f32; 3]; n];
-        out.par_chunks_mut(4096).enumerate().for_each(|(c, chunk)| {
+        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
             w.check();
             for (k, o) in chunk.iter_mut().enumerate() {
-                let i = c * 4096 + k;
-                if q.is_bad(i) {
+                let i = c * CHUNK + k;
+                let (d, s) = query(i);
+                if bad_query(d, s) {
                     first_bad.fetch_min(i, std::sync::atomic::Ordering::Relaxed);
                     continue;
                 }
-                let (d, s) = q.get(i);
                 *o = f(d.normalize(), s);
             }
         });
