@@ -62,8 +62,14 @@ impl LevelMap {
     /// equals `(√(s_k/s) − 1)/(√q − 1)` (a plain `ln s` blend overshoots the
     /// best-fit weight by up to 0.1; this one cuts p99 error by ~30 %).
     pub fn lod(&self, s: f64) -> f64 {
+        self.lod_with(self.ratio.ln(), s, |k| 1.0 / self.shininess(k).sqrt())
+    }
+
+    /// `lod(s)` given `ln q` and level k's `1/√s_k` (`LodTable` holds them).
+    #[inline(always)]
+    fn lod_with(&self, ln_ratio: f64, s: f64, width: impl Fn(usize) -> f64) -> f64 {
         let last = (self.levels - 1) as f64;
-        let x = (self.s_max / s.max(1e-12)).ln() / self.ratio.ln();
+        let x = (self.s_max / s.max(1e-12)).ln() / ln_ratio;
         if x <= 0.0 {
             return 0.0;
         }
@@ -71,8 +77,29 @@ impl LevelMap {
             return last;
         }
         let k = crate::sample::floor(x);
-        let t = crate::lobe::width_blend(self.shininess(k as usize), self.shininess(k as usize + 1), s);
+        let t = crate::lobe::width_blend_widths(width(k as usize), width(k as usize + 1), s);
         (k + t).min(last)
+    }
+
+    /// `lod` for many queries: the schedule's constants computed once.
+    pub fn table(&self) -> LodTable {
+        LodTable { map: *self, ln_ratio: self.ratio.ln(), widths: (0..=self.levels).map(|k| 1.0 / self.shininess(k).sqrt()).collect() }
+    }
+}
+
+/// A `LevelMap`'s `lod` with `ln q` and every level's `1/√s_k` computed once:
+/// the same numbers, bit for bit, for a fraction of the cost per query
+/// (two logarithms, two powers and two square roots fewer).
+pub struct LodTable {
+    map: LevelMap,
+    ln_ratio: f64,
+    widths: Vec<f64>,
+}
+
+impl LodTable {
+    #[inline]
+    pub fn lod(&self, s: f64) -> f64 {
+        self.map.lod_with(self.ln_ratio, s, |k| self.widths[k])
     }
 }
 
@@ -119,14 +146,23 @@ impl RadiusKind {
 }
 
 impl RadiusMap {
-    fn g(&self, s: f64) -> f64 {
+    /// The denominator of `g`: `√s_max − 1` or `ln s_max`.
+    fn g_denominator(&self) -> f64 {
+        match self.kind {
+            RadiusKind::Sqrt => self.s_max.sqrt() - 1.0,
+            RadiusKind::Log => self.s_max.ln(),
+        }
+    }
+
+    #[inline(always)]
+    fn g_with(&self, denominator: f64, s: f64) -> f64 {
         let s = s.clamp(1.0, self.s_max);
         if self.s_max <= 1.0 {
             return 1.0;
         }
         match self.kind {
-            RadiusKind::Sqrt => (s.sqrt() - 1.0) / (self.s_max.sqrt() - 1.0),
-            RadiusKind::Log => s.ln() / self.s_max.ln(),
+            RadiusKind::Sqrt => (s.sqrt() - 1.0) / denominator,
+            RadiusKind::Log => s.ln() / denominator,
         }
     }
 
@@ -140,7 +176,12 @@ impl RadiusMap {
 
     /// Radius in [ρ_min, 1] for shininess s (clamped to [1, s_max]).
     pub fn rho(&self, s: f64) -> f64 {
-        self.rho_min + (1.0 - self.rho_min) * self.g(s)
+        self.rho_with(self.g_denominator(), s)
+    }
+
+    #[inline(always)]
+    fn rho_with(&self, denominator: f64, s: f64) -> f64 {
+        self.rho_min + (1.0 - self.rho_min) * self.g_with(denominator, s)
     }
 
     /// Shininess stored at radius ρ (clamped).
@@ -180,6 +221,28 @@ impl Map {
         match self {
             Map::Volume(v) => v.sample(d, s),
             Map::Cube(c) => c.sample(d, s),
+        }
+    }
+
+    /// `out[i] = self.sample(query(i))` for every `i < out.len()`: the same
+    /// numbers, bit for bit, with the map's constants (`LodTable`, the
+    /// radius function's denominator) found once rather than per query.
+    pub fn sample_many(&self, query: impl Fn(usize) -> (DVec3, f64), out: &mut [[f32; 3]]) {
+        match self {
+            Map::Volume(v) => {
+                let den = v.map.g_denominator();
+                for (i, o) in out.iter_mut().enumerate() {
+                    let (d, s) = query(i);
+                    *o = v.sample_texcoord(Volume::texcoord(v.map.rho_with(den, s), d));
+                }
+            }
+            Map::Cube(c) => {
+                let table = c.map.table();
+                for (i, o) in out.iter_mut().enumerate() {
+                    let (d, s) = query(i);
+                    *o = c.sample_lod(d, table.lod(s));
+                }
+            }
         }
     }
 
@@ -392,9 +455,13 @@ impl Volume {
 
     /// The GPU's `textureSampleLevel(volume, 0.5 + 0.5·ρ(s)·d, 0)`.
     pub fn sample(&self, d: DVec3, s: f64) -> [f32; 3] {
-        let rho = self.map.rho(s);
-        let t = DVec3::splat(0.5) + 0.5 * rho * d.normalize();
-        self.sample_texcoord(t)
+        self.sample_texcoord(Self::texcoord(self.map.rho(s), d))
+    }
+
+    /// The texture coordinate `0.5 + 0.5·ρ·d/|d|` of direction d at radius ρ.
+    #[inline(always)]
+    fn texcoord(rho: f64, d: DVec3) -> DVec3 {
+        DVec3::splat(0.5) + 0.5 * rho * d.normalize()
     }
 
     /// Trilinear fetch at texture coordinate t ∈ [0,1]³, clamp to edge.
@@ -428,4 +495,42 @@ pub fn trilinear(data: &[[f32; 3]], n: usize, t: DVec3) -> [f32; 3] {
     let c01 = lerp(at(x0, y0, z1), at(x1, y0, z1), fx);
     let c11 = lerp(at(x0, y1, z1), at(x1, y1, z1), fx);
     lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    fn texels(n: usize, rng: &mut SplitMix64) -> Vec<[f32; 3]> {
+        (0..n).map(|_| [rng.next_f64() as f32, rng.next_f64() as f32, rng.next_f64() as f32]).collect()
+    }
+
+    /// The batch sampler and the lod table give `sample`'s and `lod`'s
+    /// numbers bit for bit: shininess below 1, between and at the levels,
+    /// past s_max; both radius functions; unnormalised directions.
+    #[test]
+    fn sample_many_is_sample() {
+        let mut rng = SplitMix64(21);
+        let mut queries: Vec<(DVec3, f64)> = (0..20_000).map(|_| (rng.unit_vector() * (0.1 + 3.0 * rng.next_f64()), rng.log_uniform(0.05, 5000.0))).collect();
+        let cube_map = LevelMap::resolution_matched(32, 6, 2048.0);
+        queries.extend((0..8).map(|k| (DVec3::X, cube_map.shininess(k))));
+        queries.extend([0.0, 1.0, 2048.0, 1e9].map(|s| (DVec3::new(0.3, -0.2, 0.9), s)));
+        let cube = Map::Cube(CubeChain { size: 32, map: cube_map, levels: (0..6).map(|k| texels(6 * (32usize >> k).pow(2), &mut rng)).collect() });
+        let table = cube_map.table();
+        for &(_, s) in &queries {
+            assert_eq!(table.lod(s).to_bits(), cube_map.lod(s).to_bits(), "s {s}");
+        }
+        let mut maps = vec![cube];
+        for kind in [RadiusKind::Log, RadiusKind::Sqrt] {
+            maps.push(Map::Volume(Volume { size: 12, map: RadiusMap { kind, s_max: 1024.0, rho_min: 0.15 }, data: texels(12 * 12 * 12, &mut rng) }));
+        }
+        for map in &maps {
+            let mut out = vec![[f32::NAN; 3]; queries.len()];
+            map.sample_many(|i| queries[i], &mut out);
+            for (&(d, s), o) in queries.iter().zip(&out) {
+                assert_eq!(o.map(f32::to_bits), map.sample(d, s).map(f32::to_bits), "{} d {d} s {s}", map.name());
+            }
+        }
+    }
 }

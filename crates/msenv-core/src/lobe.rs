@@ -56,7 +56,14 @@ pub fn energy_bound_for(tolerance: f64, l_typical: f64, l_max: f64) -> f64 {
 /// Both the cube's levels and the volume's shells blend with it.
 #[inline]
 pub fn width_blend(a: f64, b: f64, s: f64) -> f64 {
-    let (ia, ib, is) = (1.0 / a.sqrt(), 1.0 / b.sqrt(), 1.0 / s.max(1e-12).sqrt());
+    width_blend_widths(1.0 / a.sqrt(), 1.0 / b.sqrt(), s)
+}
+
+/// `width_blend(a, b, s)` given `1/√a` and `1/√b` (the same numbers: a
+/// batch of queries on fixed levels computes them once).
+#[inline(always)]
+pub fn width_blend_widths(ia: f64, ib: f64, s: f64) -> f64 {
+    let is = 1.0 / s.max(1e-12).sqrt();
     if ia == ib { 0.0 } else { ((ia - is) / (ia - ib)).clamp(0.0, 1.0) }
 }
 

@@ -130,7 +130,7 @@ impl Queries<'_> {
 /// shininess not finite and ≥ 0 (what `msenv probe` refuses).
 #[inline(always)]
 fn bad_query(d: DVec3, s: f64) -> bool {
-    !(d.is_finite() && d.length_squared() > 0.0) || !(s.is_finite() && s >= 0.0)
+    !(d.is_finite() && d.length_squared() > 0.0 && s.is_finite() && s >= 0.0)
 }
 
 /// Direction i of a flat (N·3) array of either precision.
@@ -139,47 +139,77 @@ fn dir_at<T: Copy + Into<f64>>(d: &[T], i: usize) -> DVec3 {
     DVec3::new(d[3 * i].into(), d[3 * i + 1].into(), d[3 * i + 2].into())
 }
 
-/// Evaluates `f` for every query into an (N, 3) float32 array, in chunks
-/// (a cancel is seen between chunks). The loop is compiled once per input
-/// precision and shininess kind, so reading a query costs two loads, not
-/// a dispatch per number.
-pub fn eval_queries<'py>(py: Python<'py>, q: &Queries, threads: Option<usize>, f: impl Fn(DVec3, f64) -> [f32; 3] + Sync) -> PyResult<Bound<'py, PyArray2<f32>>> {
-    use arrays::Slice::{F32, F64};
-    match (q.dirs, q.s) {
-        (F64(d), Ok(s)) => eval_typed(py, q, threads, |i| (dir_at(d, i), s), &f),
-        (F64(d), Err(F64(s))) => eval_typed(py, q, threads, |i| (dir_at(d, i), s[i]), &f),
-        (F64(d), Err(F32(s))) => eval_typed(py, q, threads, |i| (dir_at(d, i), s[i] as f64), &f),
-        (F32(d), Ok(s)) => eval_typed(py, q, threads, |i| (dir_at(d, i), s), &f),
-        (F32(d), Err(F64(s))) => eval_typed(py, q, threads, |i| (dir_at(d, i), s[i]), &f),
-        (F32(d), Err(F32(s))) => eval_typed(py, q, threads, |i| (dir_at(d, i), s[i] as f64), &f),
+/// What answers a block of queries: `out[i]` for `query(i)`, each
+/// direction normalised.
+pub trait Sampler: Sync {
+    fn run(&self, query: impl Fn(usize) -> (DVec3, f64), out: &mut [[f32; 3]]);
+}
+
+/// One function call per query.
+pub struct PerQuery<F>(pub F);
+
+impl<F: Fn(DVec3, f64) -> [f32; 3] + Sync> Sampler for PerQuery<F> {
+    #[inline]
+    fn run(&self, query: impl Fn(usize) -> (DVec3, f64), out: &mut [[f32; 3]]) {
+        for (i, o) in out.iter_mut().enumerate() {
+            let (d, s) = query(i);
+            *o = (self.0)(d, s);
+        }
     }
 }
 
-fn eval_typed<'py>(
-    py: Python<'py>,
-    q: &Queries,
-    threads: Option<usize>,
-    query: impl Fn(usize) -> (DVec3, f64) + Sync,
-    f: &(impl Fn(DVec3, f64) -> [f32; 3] + Sync),
-) -> PyResult<Bound<'py, PyArray2<f32>>> {
+/// A Phong map's batch sampler (`Map::sample_many`: the same numbers as
+/// `Map::sample`, its constants found once per block).
+impl Sampler for Map {
+    #[inline]
+    fn run(&self, query: impl Fn(usize) -> (DVec3, f64), out: &mut [[f32; 3]]) {
+        self.sample_many(query, out)
+    }
+}
+
+/// Evaluates `f` for every query into an (N, 3) float32 array, in chunks
+/// (a cancel is seen between chunks).
+pub fn eval_queries<'py>(py: Python<'py>, q: &Queries, threads: Option<usize>, f: impl Fn(DVec3, f64) -> [f32; 3] + Sync) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    sample_queries(py, q, threads, &PerQuery(f))
+}
+
+/// [`eval_queries`] with any [`Sampler`]. The loop is compiled once per
+/// input precision and shininess kind, so reading a query costs two loads,
+/// not a dispatch per number.
+pub fn sample_queries<'py>(py: Python<'py>, q: &Queries, threads: Option<usize>, f: &impl Sampler) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    use arrays::Slice::{F32, F64};
+    match (q.dirs, q.s) {
+        (F64(d), Ok(s)) => eval_typed(py, q, threads, |i| (dir_at(d, i), s), f),
+        (F64(d), Err(F64(s))) => eval_typed(py, q, threads, |i| (dir_at(d, i), s[i]), f),
+        (F64(d), Err(F32(s))) => eval_typed(py, q, threads, |i| (dir_at(d, i), s[i] as f64), f),
+        (F32(d), Ok(s)) => eval_typed(py, q, threads, |i| (dir_at(d, i), s), f),
+        (F32(d), Err(F64(s))) => eval_typed(py, q, threads, |i| (dir_at(d, i), s[i]), f),
+        (F32(d), Err(F32(s))) => eval_typed(py, q, threads, |i| (dir_at(d, i), s[i] as f64), f),
+    }
+}
+
+fn eval_typed<'py>(py: Python<'py>, q: &Queries, threads: Option<usize>, query: impl Fn(usize) -> (DVec3, f64) + Sync, f: &impl Sampler) -> PyResult<Bound<'py, PyArray2<f32>>> {
     const CHUNK: usize = 4096;
     let n = q.n;
     // Checked as they are sampled (one pass over the data, not two); the
-    // first bad row is reported.
+    // first bad row is reported (its slot answers a stand-in query).
     let first_bad = std::sync::atomic::AtomicUsize::new(usize::MAX);
     let out = run(py, threads, |w| {
         let mut out = vec![[0.0f32; 3]; n];
         out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
             w.check();
-            for (k, o) in chunk.iter_mut().enumerate() {
-                let i = c * CHUNK + k;
-                let (d, s) = query(i);
-                if bad_query(d, s) {
-                    first_bad.fetch_min(i, std::sync::atomic::Ordering::Relaxed);
-                    continue;
-                }
-                *o = f(d.normalize(), s);
-            }
+            let base = c * CHUNK;
+            f.run(
+                |k| {
+                    let (d, s) = query(base + k);
+                    if bad_query(d, s) {
+                        first_bad.fetch_min(base + k, std::sync::atomic::Ordering::Relaxed);
+                        return (DVec3::Y, 1.0);
+                    }
+                    (d.normalize(), s)
+                },
+                chunk,
+            );
         });
         out
     })?;
@@ -296,8 +326,7 @@ impl PyMap {
     fn sample<'py>(&self, py: Python<'py>, dirs: &Bound<'py, PyAny>, shininess: &Bound<'py, PyAny>, threads: Option<usize>) -> PyResult<Bound<'py, PyArray2<f32>>> {
         let qa = QueryArrays::new(dirs, shininess)?;
         let q = qa.queries();
-        let map = &self.map;
-        eval_queries(py, &q, threads, |d, s| map.sample(d, s))
+        sample_queries(py, &q, threads, &self.map)
     }
 
     /// save(path, format=None)
