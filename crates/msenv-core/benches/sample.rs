@@ -1,5 +1,6 @@
 //! Criterion benchmarks of the GPU-exact CPU samplers (`Volume::sample`,
-//! `CubeChain::sample`) on 10⁶ random queries, one thread: what
+//! `CubeChain::sample`, and `Map::sample_many` for a block of queries) on
+//! 10⁶ random queries, one thread: what
 //! `Map::sample`, `msenv probe` and the Python package's `Map.sample` cost
 //! per query. The maps hold synthetic texels of the default sizes (128³ and
 //! 256² × 8); the cost does not depend on their values. `volume_16_in_cache`
@@ -7,7 +8,7 @@
 //! cache misses of random directions in a 25 MB volume.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use msenv_core::layout::{CubeChain, LevelMap, RadiusKind, RadiusMap, Volume};
+use msenv_core::layout::{CubeChain, LevelMap, Map, RadiusKind, RadiusMap, Volume};
 use msenv_core::rng::SplitMix64;
 use msenv_core::DVec3;
 
@@ -33,6 +34,15 @@ fn benches(c: &mut Criterion) {
     let small = Volume { size: 16, map: vol.map, data: texels(16 * 16 * 16, 1) };
     g.bench_function("volume_16_in_cache", |b| b.iter(|| q.iter().map(|&(d, s)| small.sample(d, s)[1]).sum::<f32>()));
     g.bench_function("cube_256x8", |b| b.iter(|| q.iter().map(|&(d, s)| cube.sample(d, s)[1]).sum::<f32>()));
+    let mut out = vec![[0.0f32; 3]; q.len()];
+    for (name, map) in [("volume_128_many", Map::Volume(vol)), ("cube_256x8_many", Map::Cube(cube))] {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                map.sample_many(|i| q[i], &mut out);
+                out[0][1]
+            })
+        });
+    }
     g.finish();
 }
 
