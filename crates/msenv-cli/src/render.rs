@@ -87,18 +87,27 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     pub time_frames: usize,
     /// Play a sequence: environment frames (a pattern such as
-    /// `frames/%04d.hdr`, a glob or a directory) in place of the scene's
-    /// environment, one image per frame; -o is then a pattern too
-    /// (`out/%04d.png` or `.exr`).
+    /// `frames/%04d.hdr`, a glob or a directory) or a 360° video file
+    /// (equirectangular .mp4, .mov, .webm, …, decoded by FFmpeg) in place of
+    /// the scene's environment, one image per frame; -o is then a pattern
+    /// too (`out/%04d.png` or `.exr`).
     #[arg(long)]
     pub sequence: Option<PathBuf>,
     /// The sequence's maps, precomputed by `bake-seq` into this directory
     /// (else each frame is baked live: on the GPU when there is a hardware one).
     #[arg(long)]
     pub maps: Option<PathBuf>,
-    /// The sequence's frame rate, to report playback against.
-    #[arg(long, default_value_t = 24.0)]
-    pub fps: f64,
+    /// The sequence's frame rate, to report playback against (default: a
+    /// video's own rate, else 24).
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// Only frames A to B−1 of the sequence (`A..B`; `A..=B`, `A..`, `..B`):
+    /// frame numbers of files, frame indices (from 0) of a video.
+    #[arg(long = "frames", value_name = "A..B")]
+    pub select: Option<String>,
+    /// Every N-th of the selected frames.
+    #[arg(long, value_name = "N")]
+    pub every: Option<usize>,
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -168,12 +177,15 @@ pub fn run(a: Args) -> Result<()> {
 fn run_sequence(a: &Args) -> Result<()> {
     use msenv::{NoBars, Plan, bake_latlong};
     let spec = a.sequence.as_ref().unwrap();
-    let seq = msenv_io::seq::resolve(spec)?;
     let pattern = msenv_io::seq::Pattern::parse(&a.out)
         .ok_or_else(|| anyhow::anyhow!("{}: with --sequence the output is a pattern, e.g. out/%04d.png", a.out.display()))?;
-    if !(a.fps > 0.0 && a.fps.is_finite()) {
-        bail!("--fps {}: must be positive", a.fps);
+    if let Some(f) = a.fps.filter(|f| !(*f > 0.0 && f.is_finite())) {
+        bail!("--fps {f}: must be positive");
     }
+    // Files or a video, as bake-seq takes them (and names their maps).
+    let select = crate::video_seq::VideoArgs { select: a.select.clone(), every: a.every, ..Default::default() };
+    let (seq, video) = crate::video_seq::open(spec, &select, msenv_io::load::DEFAULT_MAX_PIXELS)?;
+    let fps = a.fps.or(video.as_ref().and_then(|v| v.probe.fps)).unwrap_or(24.0);
     let layout = if a.layout == LayoutArg::Cube { LayoutArg::Cube } else { LayoutArg::Volume };
     let layout_name = scene_env::layout_name(layout);
     // One exposure for the whole sequence (the scene's, else automatic from
@@ -194,7 +206,19 @@ fn run_sequence(a: &Args) -> Result<()> {
     let inputs: Vec<PathBuf> = seq.frames.iter().map(|f| f.path.clone()).collect();
     let (mut t_map, mut t_render) = (0.0f64, 0.0f64);
     let bar = crate::common::Bar::new(seq.frames.len() as u64, "frames");
-    for f in &seq.frames {
+    // The frames in order, with a video's decoded image (one FFmpeg process;
+    // not decoded at all when the maps are precomputed).
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let mut feed = match (&video, &a.maps) {
+        (Some(v), None) => Some(v.feed(&seq.frames, stop)?),
+        _ => None,
+    };
+    let frames: Box<dyn Iterator<Item = (msenv_io::seq::Frame, Option<msenv_core::image::Image>)>> = match feed.as_mut() {
+        Some(f) => Box::new(f.map(|(frame, im)| (frame, Some(im)))),
+        None => Box::new(seq.frames.iter().map(|f| (f.clone(), None))),
+    };
+    let mut rendered = 0usize;
+    for (f, decoded) in frames {
         let t0 = Instant::now();
         let (map, ll) = match &a.maps {
             Some(dir) => {
@@ -202,8 +226,10 @@ fn run_sequence(a: &Args) -> Result<()> {
                 (msenv::map::read_map(&path)?, None)
             }
             None => {
-                let loaded = msenv_io::load::load_environment(std::slice::from_ref(&f.path), &Default::default())?;
-                let ll = loaded.env.to_latlong().into_owned();
+                let ll = match decoded {
+                    Some(im) => im,
+                    None => msenv_io::load::load_environment(std::slice::from_ref(&f.path), &Default::default())?.env.to_latlong().into_owned(),
+                };
                 let baked = bake_latlong(&ll, &plan, baker.as_ref(), "frame", (ll.width, ll.height), &NoBars)?;
                 (baked.into_map().ok_or_else(|| anyhow::anyhow!("the bake made no map"))?, Some(ll))
             }
@@ -232,14 +258,18 @@ fn run_sequence(a: &Args) -> Result<()> {
         };
         t_render += t1.elapsed().as_secs_f64();
         scene_env::write_outputs(&pattern.format(f.number), &img, l.exposure, &inputs)?;
+        rendered += 1;
         bar.0.inc(1);
     }
     bar.finish();
-    let n = seq.frames.len() as f64;
+    if let Some(e) = feed.as_ref().and_then(|f| f.error.lock().unwrap().clone()) {
+        bail!("{e} ({rendered} of {} frame(s) rendered)", seq.frames.len());
+    }
+    let n = rendered.max(1) as f64;
     let per_frame = (t_map + t_render) / n;
     eprintln!(
         "msenv: {} frames of {} ({}×{}, {layout_name} map {}, render on {}): {:.1} ms/frame {} + {:.1} ms render = {:.2} fps; the sequence runs at {} fps: {}",
-        seq.frames.len(),
+        rendered,
         seq.spec,
         l.scene.camera.width,
         l.scene.camera.height,
@@ -249,8 +279,8 @@ fn run_sequence(a: &Args) -> Result<()> {
         if a.maps.is_some() { "read" } else { "bake" },
         t_render / n * 1e3,
         1.0 / per_frame,
-        a.fps,
-        if 1.0 / per_frame >= a.fps { "real time".to_string() } else { format!("{:.1}× slower than real time", per_frame * a.fps) }
+        fps,
+        if 1.0 / per_frame >= fps { "real time".to_string() } else { format!("{:.1}× slower than real time", per_frame * fps) }
     );
     Ok(())
 }

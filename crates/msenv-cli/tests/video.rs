@@ -319,3 +319,49 @@ fn ten_bit_pq_video_keeps_its_codes_and_its_transfer() {
     // Signal ≈ 0.502: ≈ 95 cd/m², i.e. ≈ 0.47 of reference white.
     assert!((0.4..0.55).contains(&pq[1]), "{pq:?}");
 }
+
+#[test]
+fn render_plays_a_video_like_its_png_frames() {
+    if !have_ffmpeg() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let png = png_frames(tmp.path());
+    let video = encode(&png, &tmp.path().join("shot.mkv"), &["-c:v", "ffv1"]);
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/bunny.toml");
+    let render = |seq: &Path, out: &str, extra: &[&str]| {
+        let pattern = tmp.path().join(out).join("%04d.png");
+        let mut args = vec!["--threads", "1", "render", scene.to_str().unwrap(), "--width", "48", "--height", "36", "--layout", "cube", "--device", "cpu"];
+        args.extend(["--sequence", seq.to_str().unwrap(), "-o", pattern.to_str().unwrap(), "--frames", "3..6"]);
+        args.extend_from_slice(extra);
+        cmd(&args).output().unwrap()
+    };
+    let o = render(&png, "from-png", &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = render(&video, "from-video", &[]);
+    let text = stderr(&o);
+    assert!(o.status.success(), "{text}");
+    // The video's own rate is the playback rate reported against.
+    assert!(text.contains("3 frames of") && text.contains("runs at 10 fps"), "{text}");
+    for n in 3..6 {
+        let name = format!("{n:04}.png");
+        let (a, b) = (std::fs::read(tmp.path().join("from-png").join(&name)).unwrap(), std::fs::read(tmp.path().join("from-video").join(&name)).unwrap());
+        assert!(a == b, "{name}: the video's render differs from its PNG frame's");
+    }
+    assert_eq!(std::fs::read_dir(tmp.path().join("from-video")).unwrap().count(), 3);
+    // From maps bake-seq made of the video: the same frames, nothing decoded.
+    let maps = tmp.path().join("maps");
+    assert!(bake_seq(&video, &maps, &["--layout", "cube", "--frames", "3..6"]).output().unwrap().status.success());
+    let o = render(&video, "from-maps", &["--maps", maps.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read_dir(tmp.path().join("from-maps")).unwrap().count(), 3);
+    // A truncated video: the frames before the cut are rendered, the failure named.
+    let bytes = std::fs::read(&video).unwrap();
+    std::fs::write(&video, &bytes[..bytes.len() * 4 / 10]).unwrap();
+    let pattern = tmp.path().join("cut").join("%04d.png");
+    let o = cmd(&["--threads", "1", "render", scene.to_str().unwrap(), "--width", "48", "--height", "36", "--layout", "cube", "--device", "cpu", "--sequence", video.to_str().unwrap(), "-o", pattern.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let text = stderr(&o);
+    assert!(!o.status.success() && text.contains("shot.mkv") && text.contains("rendered"), "{text}");
+}
