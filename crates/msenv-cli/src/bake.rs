@@ -3,12 +3,8 @@
 use crate::common::{self, InputArgs, TermBars};
 use crate::opts::BakeOpts;
 use anyhow::{Result, bail};
-use msenv::bake::{Engine, bake_maps};
-use msenv::Device;
 use msenv_core::env::Environment;
-use msenv_core::filter::Filter;
-use msenv_core::layout::{CubeChain, Volume};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 #[derive(clap::Args)]
@@ -62,34 +58,6 @@ fn sh_json(env: &Environment, source: &str) -> serde_json::Value {
     })
 }
 
-/// Output paths: the Phong cube and volume, or the microfacet chain and volume.
-struct Outputs {
-    cube: Option<PathBuf>,
-    volume: Option<PathBuf>,
-}
-
-fn outputs(a: &Args, source_stem: &str, plan: &msenv::Plan) -> Outputs {
-    let base = a.out.clone().unwrap_or_else(|| PathBuf::from(source_stem));
-    let strip = |p: &Path| -> PathBuf {
-        if p.extension().is_some_and(|e| e == "ktx2") { p.with_extension("") } else { p.to_path_buf() }
-    };
-    let with = |p: &Path, suffix: &str| -> PathBuf {
-        let mut s = strip(p).into_os_string();
-        s.push(suffix);
-        PathBuf::from(s)
-    };
-    let (cube_name, volume_name) = match plan.ibl {
-        Some(ibl) => (ibl.layout_name(), ibl.volume_name()),
-        None => ("cube", "volume"),
-    };
-    let (cube, volume) = match &plan.ibl {
-        Some(i) => (i.cube.is_some(), i.volume.is_some()),
-        None => (plan.cube.is_some(), plan.volume.is_some()),
-    };
-    let one = |name: &str| if a.out.is_some() && !(cube && volume) { base.clone() } else { with(&base, &format!(".{name}.ktx2")) };
-    Outputs { cube: cube.then(|| one(cube_name)), volume: volume.then(|| one(volume_name)) }
-}
-
 pub fn run(a: Args) -> Result<()> {
     // A sequence (pattern, glob, directory) is baked as `bake-seq` bakes it.
     if a.inputs.len() == 1 && !a.inputs[0].is_file() && msenv_io::seq::is_sequence(&a.inputs[0]) {
@@ -119,37 +87,26 @@ pub fn run(a: Args) -> Result<()> {
         .and_then(|p| p.file_stem())
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "sunset".into());
-    let outs = outputs(&a, &stem, &plan);
+    let base = a.out.clone().unwrap_or_else(|| PathBuf::from(&stem));
+    let outs = plan.outputs(&base, a.out.is_some());
     let (cube_out, vol_out) = (outs.cube, outs.volume);
     for o in cube_out.iter().chain(vol_out.iter()) {
         common::check_not_input(o, &a.inputs)?;
     }
-    let t1 = Instant::now();
-    let ll = loaded.env.to_latlong();
-    let filter = Filter::new(&ll, plan.quality.params());
-    let t_pyr = t1.elapsed().as_secs_f64();
+    let (baked, report) = msenv::bake(&loaded.env, &plan, &loaded.source, loaded.file_size, a.dump.as_deref(), &TermBars).map_err(gpu_context)?;
     eprintln!(
-        "msenv: {} {}×{} ({}) loaded in {t_load:.3} s; pyramid of {} levels in {t_pyr:.3} s; truncation drops ε = {:.1e} of each lobe",
+        "msenv: {} {}×{} ({}) loaded in {t_load:.3} s; pyramid of {} levels in {:.3} s; truncation drops ε = {:.1e} of each lobe",
         loaded.source,
         loaded.file_size.0,
         loaded.file_size.1,
         loaded.env.kind(),
-        filter.pyramid.levels.len(),
-        filter.energy_dropped
+        report.pyramid_levels,
+        report.pyramid_seconds,
+        report.energy_dropped
     );
-    let gpu = match plan.device {
-        Device::Gpu => Some(msenv_gpu::Gpu::new().map_err(|e| anyhow::anyhow!("--device gpu: {e}"))?),
-        Device::Cpu => None,
-    };
-    let baker = gpu.as_ref().map(msenv_gpu::bake::GpuBaker::new).transpose().map_err(|e| anyhow::anyhow!("GPU bake: {e}"))?;
-    let engine = match &baker {
-        Some(b) => {
-            eprintln!("msenv: baking on {}", gpu.as_ref().unwrap().describe());
-            Engine::Gpu(b, &ll)
-        }
-        None => Engine::Cpu(&filter),
-    };
-    let baked = bake_maps(&engine, filter.energy_dropped, &plan, &loaded.source, loaded.file_size, &TermBars)?;
+    if let Some(gpu) = &report.gpu {
+        eprintln!("msenv: baking on {gpu}");
+    }
     for p in &baked.passes {
         match p.gpu_ms {
             Some(ms) => eprintln!("msenv:   GPU pass {:<32} {ms:9.3} ms", p.label),
@@ -216,7 +173,6 @@ pub fn run(a: Args) -> Result<()> {
     }
     let ibl_bytes = baked.ibl.as_ref().map_or(0, |m| m.chain.bytes()) + baked.ibl_volume.as_ref().map_or(0, |v| v.volume.bytes());
     if let (Some(dir), Some(_)) = (&a.dump, plan.ibl) {
-        msenv::dump::dump_ibl(dir, &loaded.env, &filter, baked.ibl.as_ref().map(|m| &m.chain), baked.ibl_volume.as_ref().map(|v| &v.volume))?;
         eprintln!(
             "msenv: dumped levels and {} (rows: source + pyramid; chain levels; volume at the chain's roughness values)",
             dir.join("contact_sheet.png").display()
@@ -225,7 +181,11 @@ pub fn run(a: Args) -> Result<()> {
     let cube = baked.cube.map(|c| c.chain);
     let volume = baked.volume.map(|v| v.volume);
     if let (Some(dir), None) = (&a.dump, plan.ibl) {
-        dump(dir, &loaded.env, &filter, cube.as_ref(), volume.as_ref())?;
+        eprintln!(
+            "msenv: dumped levels and {} (rows: source + pyramid; cube levels; volume at the cube's shininess values; exposure {:.3})",
+            dir.join("contact_sheet.png").display(),
+            msenv_core::metrics::auto_exposure(&loaded.env)
+        );
     }
     if a.sh {
         let path = sh_output(&a, &stem);
@@ -248,13 +208,13 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
-/// `--dump`: the library's dump (every level as EXR, the contact sheet).
-fn dump(dir: &Path, env: &Environment, filter: &Filter, cube: Option<&CubeChain>, vol: Option<&Volume>) -> Result<()> {
-    msenv::dump::dump(dir, env, filter, cube, vol)?;
-    eprintln!(
-        "msenv: dumped levels and {} (rows: source + pyramid; cube levels; volume at the cube's shininess values; exposure {:.3})",
-        dir.join("contact_sheet.png").display(),
-        msenv_core::metrics::auto_exposure(env)
-    );
-    Ok(())
+/// A GPU that will not open is named by the flag that asked for it (as
+/// `render --device gpu` names it); a bake on it that fails, as a GPU bake.
+fn gpu_context(e: msenv::Error) -> anyhow::Error {
+    use msenv_gpu::GpuError;
+    match e {
+        msenv::Error::Gpu(g @ (GpuError::NoAdapter(_) | GpuError::Device(_))) => anyhow::anyhow!("--device gpu: {g}"),
+        msenv::Error::Gpu(g) => anyhow::anyhow!("GPU bake: {g}"),
+        e => e.into(),
+    }
 }

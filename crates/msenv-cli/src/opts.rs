@@ -3,8 +3,8 @@
 //! the library's `BakeOptions` and `Plan`.
 
 use crate::common::{EvalArg, FormatArg, QualityArg, RadiusArg};
-use anyhow::{Result, bail};
-use msenv::{BakeOptions, Device, Layouts, Plan};
+use anyhow::Result;
+use msenv::{BakeOptions, Device, LayoutChoice, Layouts, Plan};
 use msenv_core::ibl::{IblLobe, RoughnessMapping};
 
 /// The options of a bake that change its output (shared by `bake` and `bake-seq`).
@@ -110,45 +110,29 @@ impl BakeDevice {
 }
 
 impl BakeOpts {
-    /// The microfacet lobe asked for (`None`: Phong), from --lobe and
-    /// --layout irradiance.
-    pub fn ibl_lobe(&self) -> Result<Option<IblLobe>> {
+    /// The microfacet lobe asked for (`None`: Phong) and the layouts, from
+    /// --lobe and --layout (the library's rules, `msenv::lobe_and_layouts`).
+    pub fn lobe_and_layouts(&self) -> Result<(Option<IblLobe>, Layouts)> {
         let lobe = match self.lobe {
             LobeArg::Phong => None,
             LobeArg::Ggx => Some(IblLobe::Ggx),
             LobeArg::Charlie => Some(IblLobe::Charlie),
             LobeArg::Lambertian => Some(IblLobe::Lambertian),
         };
-        if self.layout == Some(BakeLayout::Irradiance) {
-            match lobe {
-                None | Some(IblLobe::Lambertian) => return Ok(Some(IblLobe::Lambertian)),
-                Some(l) => bail!("--layout irradiance is the Lambertian cube; it cannot hold --lobe {}", l.name()),
-            }
-        }
-        if lobe == Some(IblLobe::Lambertian) && matches!(self.layout, Some(BakeLayout::Volume | BakeLayout::Both)) {
-            bail!("--lobe lambertian makes the irradiance cube; it has no volume layout");
-        }
-        Ok(lobe)
-    }
-
-    /// The layout asked for, or its default for the lobe.
-    pub fn layout(&self) -> BakeLayout {
-        match (self.layout, self.lobe) {
-            (Some(l), _) => l,
-            (None, LobeArg::Phong) => BakeLayout::Both,
-            (None, _) => BakeLayout::Cube,
-        }
+        let layout = self.layout.map(|l| match l {
+            BakeLayout::Volume => LayoutChoice::Volume,
+            BakeLayout::Cube => LayoutChoice::Cube,
+            BakeLayout::Both => LayoutChoice::Both,
+            BakeLayout::Irradiance => LayoutChoice::Irradiance,
+        });
+        Ok(msenv::lobe_and_layouts(lobe, layout)?)
     }
 
     /// The library's options for these flags.
     pub fn options(&self) -> Result<BakeOptions> {
-        let lobe = self.ibl_lobe()?;
+        let (lobe, layouts) = self.lobe_and_layouts()?;
         Ok(BakeOptions {
-            layouts: match self.layout() {
-                BakeLayout::Volume => Layouts::Volume,
-                BakeLayout::Cube | BakeLayout::Irradiance => Layouts::Cube,
-                BakeLayout::Both => Layouts::Both,
-            },
+            layouts,
             size: self.size,
             cube_size: self.cube_size,
             volume_size: self.volume_size,

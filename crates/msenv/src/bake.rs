@@ -4,12 +4,14 @@
 
 use crate::error::Result;
 use crate::plan::{Device, Plan};
+use msenv_core::env::Environment;
 use msenv_core::filter::Filter;
 use msenv_core::ibl::{IblChain, IblLobe, IblVolume};
 use msenv_core::image::Image;
 use msenv_core::layout::{CubeChain, Map, Volume};
 use msenv_core::progress::{NoProgress, Progress};
 use msenv_io::meta::{DIRECTIONS, MapMeta, ShininessMeta};
+use std::path::Path;
 use std::time::Instant;
 
 /// Where long work reports progress: one counter per piece of work (the CLI
@@ -194,5 +196,100 @@ pub fn bake_latlong(ll: &Image, plan: &Plan, baker: Option<&msenv_gpu::bake::Gpu
             let filter = Filter::new(ll, plan.quality.params());
             bake_maps(&Engine::Cpu(&filter), energy, plan, source, file_size, bars)
         }
+    }
+}
+
+/// What [`bake`] did besides its maps, for the caller to report (the CLI
+/// prints it; the library prints nothing).
+#[derive(Clone, Debug)]
+pub struct BakeReport {
+    /// Levels of the source's pyramid (the CPU filter's, built for every bake).
+    pub pyramid_levels: usize,
+    /// Seconds to resample the source to lat-long and build the pyramid.
+    pub pyramid_seconds: f64,
+    /// The truncation's ε (`Filter::energy_dropped`).
+    pub energy_dropped: f64,
+    /// The GPU the bake ran on (`Gpu::describe`), when it ran on one.
+    pub gpu: Option<String>,
+}
+
+/// The whole bake of one environment, as `msenv bake` and the Python
+/// `bake` run it: the lat-long source and its pyramid (`Filter::new`), the
+/// GPU opened where `plan.device` asks for it (its errors stay
+/// [`crate::Error::Gpu`]), every map of the plan filtered and encoded
+/// ([`bake_maps`]), and with `dump` every level as EXR and a contact sheet
+/// written there ([`crate::dump::dump`], or [`crate::dump::dump_ibl`] for a
+/// microfacet plan). Writing the maps is the caller's ([`Plan::outputs`]
+/// names the files).
+pub fn bake(env: &Environment, plan: &Plan, source: &str, file_size: (usize, usize), dump: Option<&Path>, bars: &dyn Bars) -> Result<(Baked, BakeReport)> {
+    let t = Instant::now();
+    let ll = env.to_latlong();
+    let filter = Filter::new(&ll, plan.quality.params());
+    let pyramid_seconds = t.elapsed().as_secs_f64();
+    let gpu = match plan.device {
+        Device::Gpu => Some(msenv_gpu::Gpu::new()?),
+        Device::Cpu => None,
+    };
+    let baker = gpu.as_ref().map(msenv_gpu::bake::GpuBaker::new).transpose()?;
+    let engine = match &baker {
+        Some(b) => Engine::Gpu(b, &ll),
+        None => Engine::Cpu(&filter),
+    };
+    let baked = bake_maps(&engine, filter.energy_dropped, plan, source, file_size, bars)?;
+    if let Some(dir) = dump {
+        match plan.ibl {
+            Some(_) => crate::dump::dump_ibl(dir, env, &filter, baked.ibl.as_ref().map(|m| &m.chain), baked.ibl_volume.as_ref().map(|v| &v.volume))?,
+            None => crate::dump::dump(dir, env, &filter, baked.cube.as_ref().map(|c| &c.chain), baked.volume.as_ref().map(|v| &v.volume))?,
+        }
+    }
+    let report = BakeReport { pyramid_levels: filter.pyramid.levels.len(), pyramid_seconds, energy_dropped: filter.energy_dropped, gpu: gpu.as_ref().map(|g| g.describe()) };
+    Ok((baked, report))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::{BakeOptions, Layouts};
+    use msenv_core::ibl::IblLobe;
+
+    /// A small lat-long with structure (a bright blob on a gradient).
+    fn sky() -> Environment {
+        let (w, h) = (64, 32);
+        let mut im = Image::new(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                let blob = if (x as i64 - 20).abs() < 3 && (y as i64 - 10).abs() < 3 { 40.0 } else { 0.0 };
+                im.data[y * w + x] = [0.2 + y as f32 / h as f32 + blob, 0.5, 0.1 + x as f32 / w as f32];
+            }
+        }
+        Environment::LatLong(im)
+    }
+
+    #[test]
+    fn bake_is_bake_maps_on_the_cpu_filter_and_dumps_either_kind() {
+        let env = sky();
+        let tmp = std::env::temp_dir().join(format!("msenv-bake-test-{}", std::process::id()));
+        for lobe in [None, Some(IblLobe::Ggx)] {
+            let o = BakeOptions { layouts: Layouts::Both, cube_size: Some(16), volume_size: Some(8), levels: Some(3), lobe, ..Default::default() };
+            let plan = Plan::from_options(&o).unwrap();
+            let dir = tmp.join(lobe.map_or("phong", |l| l.name()));
+            std::fs::create_dir_all(&dir).unwrap();
+            let (baked, report) = bake(&env, &plan, "sky", (64, 32), Some(&dir), &NoBars).unwrap();
+            let ll = env.to_latlong();
+            let filter = Filter::new(&ll, plan.quality.params());
+            let want = bake_maps(&Engine::Cpu(&filter), filter.energy_dropped, &plan, "sky", (64, 32), &NoBars).unwrap();
+            assert_eq!((report.pyramid_levels, report.energy_dropped, report.gpu.is_none()), (filter.pyramid.levels.len(), filter.energy_dropped, true));
+            let bytes = |b: &Baked| {
+                [b.cube.as_ref().map(|c| c.bytes.clone()), b.volume.as_ref().map(|c| c.bytes.clone()), b.ibl.as_ref().map(|c| c.bytes.clone()), b.ibl_volume.as_ref().map(|c| c.bytes.clone())]
+            };
+            assert_eq!(bytes(&baked), bytes(&want));
+            let made = bytes(&baked).iter().filter(|b| b.is_some()).count();
+            assert_eq!(made, 2, "{lobe:?}: a cube and a volume");
+            assert!(dir.join("contact_sheet.png").is_file(), "{lobe:?}: the dump");
+            let prefix = if lobe.is_some() { "ggx_level_0_" } else { "cube_level_0_" };
+            let names: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+            assert!(names.iter().any(|n| n.starts_with(prefix)) && names.iter().any(|n| n == "source.exr"), "{lobe:?}: {names:?}");
+        }
+        let _ = std::fs::remove_dir_all(&tmp);
     }
 }

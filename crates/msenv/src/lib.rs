@@ -14,10 +14,10 @@ pub mod map;
 pub mod plan;
 pub mod scene;
 
-pub use bake::{Bars, Baked, NoBars, bake_latlong, bake_maps};
+pub use bake::{BakeReport, Bars, Baked, NoBars, bake, bake_latlong, bake_maps};
 pub use error::{Error, Result};
 pub use msenv_core::layout::Map;
-pub use plan::{BakeOptions, Device, IblPlan, Layouts, Plan};
+pub use plan::{BakeOptions, Device, IblPlan, LayoutChoice, Layouts, Outputs, Plan, lobe_and_layouts};
 
 /// Loads environment files, or the embedded default when there are none.
 pub fn load_environment(paths: &[std::path::PathBuf], options: &msenv_io::load::LoadOptions) -> Result<msenv_io::load::Loaded> {

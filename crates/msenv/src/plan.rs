@@ -7,6 +7,7 @@ use msenv_core::filter::{Evaluation, Quality};
 use msenv_core::ibl::{IblLobe, RoughnessMapping, RoughnessRadius};
 use msenv_core::layout::{LevelMap, RadiusKind, RadiusMap};
 use msenv_core::pixel::Format;
+use std::path::{Path, PathBuf};
 
 /// Which maps a bake writes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -110,6 +111,47 @@ impl IblPlan {
     }
 }
 
+/// The `--layout` a caller asked for, before the lobe decides what it means:
+/// the three layouts, or the Lambertian irradiance cube.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LayoutChoice {
+    Volume,
+    Cube,
+    Both,
+    /// The Lambertian irradiance cube (the same as `--lobe lambertian`).
+    Irradiance,
+}
+
+/// The microfacet lobe (`None`: Phong) and the layouts of a bake asked for
+/// as `--lobe` (`None`: phong) and `--layout` (`None`: both for Phong, the
+/// cube chain for a microfacet lobe); `Irradiance` is the Lambertian cube.
+pub fn lobe_and_layouts(lobe: Option<IblLobe>, layout: Option<LayoutChoice>) -> Result<(Option<IblLobe>, Layouts)> {
+    let lobe = match (layout, lobe) {
+        (Some(LayoutChoice::Irradiance), None | Some(IblLobe::Lambertian)) => Some(IblLobe::Lambertian),
+        (Some(LayoutChoice::Irradiance), Some(l)) => invalid!("--layout irradiance is the Lambertian cube; it cannot hold --lobe {}", l.name()),
+        (Some(LayoutChoice::Volume | LayoutChoice::Both), Some(IblLobe::Lambertian)) => {
+            invalid!("--lobe lambertian makes the irradiance cube; it has no volume layout")
+        }
+        (_, l) => l,
+    };
+    let layouts = match (layout, lobe) {
+        (Some(LayoutChoice::Volume), _) => Layouts::Volume,
+        (Some(LayoutChoice::Cube | LayoutChoice::Irradiance), _) => Layouts::Cube,
+        (Some(LayoutChoice::Both), _) | (None, None) => Layouts::Both,
+        (None, Some(_)) => Layouts::Cube,
+    };
+    Ok((lobe, layouts))
+}
+
+/// Where a bake's files go ([`Plan::outputs`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Outputs {
+    /// The cube chain's file (Phong or microfacet).
+    pub cube: Option<PathBuf>,
+    /// The volume's file (Phong or GGX).
+    pub volume: Option<PathBuf>,
+}
+
 /// (cube, volume) evaluations for a requested one (`None`: the defaults).
 pub fn evaluations(eval: Option<Evaluation>) -> (Evaluation, Evaluation) {
     match eval {
@@ -158,6 +200,38 @@ impl Plan {
         self.cube_eval = Evaluation::TexelCentres;
         self.volume_eval = Evaluation::TexelCentres;
         self
+    }
+
+    /// Whether the plan makes (a cube chain, a volume), Phong or microfacet.
+    pub fn makes(&self) -> (bool, bool) {
+        match &self.ibl {
+            Some(i) => (i.cube.is_some(), i.volume.is_some()),
+            None => (self.cube.is_some(), self.volume.is_some()),
+        }
+    }
+
+    /// The files `msenv bake -o` writes: with one map, `base` itself when
+    /// `named` (the caller gave it) or `base.LAYOUT.ktx2` when it is the
+    /// input's stem; with two, `base.LAYOUT.ktx2` each (a trailing `.ktx2`
+    /// dropped first). LAYOUT is `cube` / `volume`, or `ggx`, `charlie`,
+    /// `irradiance` and `ggx-volume` for the microfacet maps.
+    pub fn outputs(&self, base: &Path, named: bool) -> Outputs {
+        let (cube_name, volume_name) = match self.ibl {
+            Some(ibl) => (ibl.layout_name(), ibl.volume_name()),
+            None => ("cube", "volume"),
+        };
+        let (cube, volume) = self.makes();
+        let stem = if base.extension().is_some_and(|e| e == "ktx2") { base.with_extension("") } else { base.to_path_buf() };
+        let one = |name: &str| {
+            if named && !(cube && volume) {
+                base.to_path_buf()
+            } else {
+                let mut s = stem.clone().into_os_string();
+                s.push(format!(".{name}.ktx2"));
+                PathBuf::from(s)
+            }
+        };
+        Outputs { cube: cube.then(|| one(cube_name)), volume: volume.then(|| one(volume_name)) }
     }
 
     /// Resolves options against the defaults; every bad value is an error
@@ -312,5 +386,33 @@ mod tests {
         // The draft quality is the viewer's: smaller maps, the draft filter.
         let q = Plan::at_quality(Layouts::Both, Quality::Draft);
         assert_eq!((q.cube.unwrap().0, q.volume.unwrap().0), (DRAFT_CUBE_SIZE, DRAFT_VOLUME_SIZE));
+    }
+
+    #[test]
+    fn lobe_and_layout_defaults_and_conflicts() {
+        use LayoutChoice as L;
+        assert_eq!(lobe_and_layouts(None, None).unwrap(), (None, Layouts::Both));
+        assert_eq!(lobe_and_layouts(Some(IblLobe::Ggx), None).unwrap(), (Some(IblLobe::Ggx), Layouts::Cube));
+        assert_eq!(lobe_and_layouts(Some(IblLobe::Ggx), Some(L::Both)).unwrap(), (Some(IblLobe::Ggx), Layouts::Both));
+        assert_eq!(lobe_and_layouts(None, Some(L::Irradiance)).unwrap(), (Some(IblLobe::Lambertian), Layouts::Cube));
+        let e = lobe_and_layouts(Some(IblLobe::Ggx), Some(L::Irradiance)).unwrap_err().to_string();
+        assert!(e.contains("cannot hold --lobe ggx"), "{e}");
+        let e = lobe_and_layouts(Some(IblLobe::Lambertian), Some(L::Volume)).unwrap_err().to_string();
+        assert!(e.contains("no volume layout"), "{e}");
+    }
+
+    #[test]
+    fn output_names_follow_the_layouts_and_the_lobe() {
+        let p = |s: &str| Some(PathBuf::from(s));
+        let phong = Plan::from_options(&BakeOptions::default()).unwrap();
+        assert_eq!(phong.outputs(Path::new("out/a.ktx2"), true), Outputs { cube: p("out/a.cube.ktx2"), volume: p("out/a.volume.ktx2") });
+        let cube = Plan::from_options(&BakeOptions { layouts: Layouts::Cube, ..Default::default() }).unwrap();
+        assert_eq!(cube.outputs(Path::new("a.ktx2"), true), Outputs { cube: p("a.ktx2"), volume: None });
+        assert_eq!(cube.outputs(Path::new("sunset"), false), Outputs { cube: p("sunset.cube.ktx2"), volume: None });
+        let ggx = |layouts| Plan::from_options(&BakeOptions { layouts, lobe: Some(IblLobe::Ggx), ..Default::default() }).unwrap();
+        assert_eq!(ggx(Layouts::Both).outputs(Path::new("m"), true), Outputs { cube: p("m.ggx.ktx2"), volume: p("m.ggx-volume.ktx2") });
+        assert_eq!(ggx(Layouts::Volume).outputs(Path::new("sunset"), false), Outputs { cube: None, volume: p("sunset.ggx-volume.ktx2") });
+        let irr = Plan::from_options(&BakeOptions { layouts: Layouts::Cube, lobe: Some(IblLobe::Lambertian), ..Default::default() }).unwrap();
+        assert_eq!(irr.outputs(Path::new("sky"), false).cube, p("sky.irradiance.ktx2"));
     }
 }
