@@ -240,6 +240,9 @@ impl Plan {
         if let Some(lobe) = a.lobe {
             return Self::microfacet(a, lobe);
         }
+        if a.roughness_min.is_some() {
+            invalid!("--roughness-min is for the GGX volume (--lobe ggx); the Phong maps are indexed by shininess (--shininess-max)");
+        }
         if a.layouts == Layouts::Both && a.size.is_some() {
             invalid!("--size is ambiguous with --layout both: use --cube-size and --volume-size");
         }
@@ -382,6 +385,7 @@ mod tests {
         bad(BakeOptions { layouts: Layouts::Cube, levels: Some(20), ..Default::default() }, "--levels 20");
         bad(BakeOptions { shininess_max: Some(0.5), ..Default::default() }, "--shininess-max");
         bad(BakeOptions { rho_min: 0.95, ..Default::default() }, "--rho-min");
+        bad(BakeOptions { roughness_min: Some(0.3), ..Default::default() }, "--roughness-min is for the GGX volume");
         bad(BakeOptions { device: Device::Gpu, eval: Some(Evaluation::RowKernels), ..Default::default() }, "--eval rows is CPU-only");
         // The draft quality is the viewer's: smaller maps, the draft filter.
         let q = Plan::at_quality(Layouts::Both, Quality::Draft);
