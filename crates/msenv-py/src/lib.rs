@@ -7,6 +7,7 @@
 #![cfg(feature = "python")]
 
 mod arrays;
+mod ibl;
 mod maps;
 mod render;
 mod run;
@@ -133,6 +134,7 @@ fn _msenv(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULTS", defaults(m.py())?)?;
     m.add("DEFAULT_ENV_NAME", msenv::defaults::DEFAULT_ENV_NAME)?;
     m.add_class::<maps::PyMap>()?;
+    m.add_class::<ibl::PyIblMap>()?;
     m.add_function(wrap_pyfunction!(read_image, m)?)?;
     m.add_function(wrap_pyfunction!(read_environment, m)?)?;
     m.add_function(wrap_pyfunction!(write_image, m)?)?;

@@ -2,10 +2,11 @@
 
 use crate::arrays::{self, Slice, check_shape, floats};
 use crate::run::{err, io_err, run, value_err};
-use msenv::bake::{Engine, bake_maps};
-use msenv::{BakeOptions, Device, Layouts, Plan};
+use crate::ibl::{Ibl, PyIblMap};
+use msenv::{BakeOptions, Device, LayoutChoice, Layouts, Plan};
+use msenv_core::ibl::{IblLobe, RoughnessMapping};
 use msenv_core::DVec3;
-use msenv_core::filter::{Evaluation, Filter, Quality};
+use msenv_core::filter::{Evaluation, Quality};
 use msenv_core::layout::{CubeChain, LevelMap, Map, RadiusKind};
 use msenv_core::pixel::Format;
 use msenv_io::meta::MapMeta;
@@ -33,7 +34,7 @@ pub struct PyMap {
     pub bytes: Option<Vec<u8>>,
 }
 
-fn format_of(name: &str) -> PyResult<Format> {
+pub(crate) fn format_of(name: &str) -> PyResult<Format> {
     Format::from_name(name).ok_or_else(|| value_err(format!("format='{name}': must be 'rgba16f', 'rgba32f', 'rgb9e5' or 'b10g11r11'")))
 }
 
@@ -309,8 +310,9 @@ impl PyMap {
     }
 }
 
-/// A read-only numpy view of texels owned by the map object `owner`.
-fn view<'py>(owner: &Bound<'py, PyMap>, shape: &[usize], data: &[[f32; 3]]) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+/// A read-only numpy view of texels owned by the map object `owner` (a
+/// `Map` or an `IblMap`).
+pub(crate) fn view<'py, T: pyo3::PyClass>(owner: &Bound<'py, T>, shape: &[usize], data: &[[f32; 3]]) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
     let flat: &[f32] = data.as_flattened();
     let v = ArrayView::from_shape(IxDyn(shape), flat).map_err(|e| value_err(e.to_string()))?;
     // SAFETY: the map is frozen (never mutated, never reallocated) and lives
@@ -348,47 +350,53 @@ pub fn layouts_of(s: &str) -> PyResult<Layouts> {
     }
 }
 
-/// The PyMap of a baked layout, its texels replaced by what its file holds
-/// (decoded from the KTX2 bytes, in parallel, into the bake's own buffers:
-/// `msenv::map::read` of the file gives the same values).
-fn baked_map(map: Map, bytes: Vec<u8>, format: Format) -> Result<PyMap, String> {
-    let k = msenv_io::ktx2::Ktx2::parse(&bytes)?;
+/// Replaces a bake's texels (`levels`, in the file's order) with what its
+/// KTX2 `bytes` hold, decoded in parallel into the bake's own buffers (so
+/// reading the file gives the same values); the file's metadata.
+pub(crate) fn decode_into(levels: Vec<&mut Vec<[f32; 3]>>, bytes: &[u8], format: Format) -> Result<MapMeta, String> {
+    let k = msenv_io::ktx2::Ktx2::parse(bytes)?;
     let meta = k.meta().ok_or("a bake without metadata")??;
+    if levels.len() != k.levels.len() {
+        return Err(format!("{} levels baked, {} in the file", levels.len(), k.levels.len()));
+    }
     let tb = format.texel_bytes();
-    let decode = |dst: &mut Vec<[f32; 3]>, src: &[u8]| -> Result<(), String> {
+    for (dst, src) in levels.into_iter().zip(&k.levels) {
         if src.len() != dst.len() * tb {
             return Err(format!("level of {} bytes for {} texels", src.len(), dst.len()));
         }
         dst.par_iter_mut().zip(src.par_chunks_exact(tb)).for_each(|(t, b)| *t = format.decode(b));
-        Ok(())
-    };
-    let map = match map {
-        Map::Cube(mut c) => {
-            for (dst, src) in c.levels.iter_mut().zip(&k.levels) {
-                decode(dst, src)?;
-            }
-            Map::Cube(c)
-        }
-        Map::Volume(mut v) => {
-            decode(&mut v.data, &k.levels[0])?;
-            Map::Volume(v)
-        }
+    }
+    Ok(meta)
+}
+
+/// The PyMap of a baked layout, its texels replaced by what its file holds
+/// (`msenv::map::read` of the file gives the same values).
+fn baked_map(mut map: Map, bytes: Vec<u8>, format: Format) -> Result<PyMap, String> {
+    let meta = match &mut map {
+        Map::Cube(c) => decode_into(c.levels.iter_mut().collect(), &bytes, format)?,
+        Map::Volume(v) => decode_into(vec![&mut v.data], &bytes, format)?,
     };
     Ok(PyMap { map, meta, format, bytes: Some(bytes) })
 }
 
-/// Output names as `msenv bake -o` makes them.
-fn outputs(out: &Path, layouts: Layouts) -> (Option<PathBuf>, Option<PathBuf>) {
-    let strip = if out.extension().is_some_and(|e| e == "ktx2") { out.with_extension("") } else { out.to_path_buf() };
-    let with = |suffix: &str| {
-        let mut s = strip.clone().into_os_string();
-        s.push(suffix);
-        PathBuf::from(s)
-    };
-    match layouts {
-        Layouts::Cube => (Some(out.to_path_buf()), None),
-        Layouts::Volume => (None, Some(out.to_path_buf())),
-        Layouts::Both => (Some(with(".cube.ktx2")), Some(with(".volume.ktx2"))),
+/// `layout=`: the layouts, or the irradiance cube (None: the lobe's default).
+fn layout_choice_of(s: &str) -> PyResult<LayoutChoice> {
+    match s {
+        "both" => Ok(LayoutChoice::Both),
+        "cube" => Ok(LayoutChoice::Cube),
+        "volume" => Ok(LayoutChoice::Volume),
+        "irradiance" => Ok(LayoutChoice::Irradiance),
+        _ => Err(value_err(format!("layout='{s}': must be 'both', 'cube', 'volume' or 'irradiance'"))),
+    }
+}
+
+fn lobe_of(s: &str) -> PyResult<Option<IblLobe>> {
+    match s {
+        "phong" => Ok(None),
+        "ggx" => Ok(Some(IblLobe::Ggx)),
+        "charlie" => Ok(Some(IblLobe::Charlie)),
+        "lambertian" => Ok(Some(IblLobe::Lambertian)),
+        _ => Err(value_err(format!("lobe='{s}': must be 'phong', 'ggx', 'charlie' or 'lambertian'"))),
     }
 }
 
@@ -401,44 +409,71 @@ fn outputs(out: &Path, layouts: Layouts) -> (Option<PathBuf>, Option<PathBuf>) {
 ///     .jpg); a list of six face paths +X -X +Y -Y +Z -Z; or a float array:
 ///     (H, W, 3) lat-long (2:1) or cross (4:3 horizontal, 3:4 vertical),
 ///     or (6, n, n, 3) faces, linear radiance, finite and ≥ 0.
-///   layout: 'both' (default: returns Maps(cube, volume)), 'cube' or
-///     'volume' (returns that one Map).
+///   layout: 'both' (returns Maps(cube, volume)), 'cube' or 'volume'
+///     (returns that one map), or 'irradiance' (the Lambertian cube, the
+///     same as lobe='lambertian'). Default: 'both' for the Phong lobe, the
+///     cube chain for a microfacet lobe.
+///   lobe: the lobe the maps are prefiltered with: 'phong' (default: the
+///     paper's maps, indexed by shininess; returns Map objects), or a map
+///     for glTF's split sum indexed by perceptual roughness (returns IblMap
+///     objects): 'ggx' (specular: the cube chain, or with layout='volume' /
+///     'both' also the GGX volume), 'charlie' (sheen, cube chain only) or
+///     'lambertian' (the irradiance cube, 32² × 1 level of E/π).
+///   roughness_mapping: roughness ↔ mip level of a ggx / charlie chain:
+///     'gltf' (default, lod = r·(levels−1): glTF-IBL-Sampler, the glTF
+///     Sample Viewer) or 'filament' (lod = (levels−1)·r·(2−r)); recorded in
+///     the file.
+///   roughness_min: the GGX volume's smallest roughness, in (0, 1), held by
+///     its outer shell (sharper queries read it); default 0.18. Only for
+///     lobe='ggx' with layout='volume' or 'both'.
 ///   size: cube face size or volume side for a single layout (ambiguous
 ///     with layout='both': use cube_size / volume_size).
-///   cube_size: cube face size of level 0 (default 256).
+///   cube_size: cube face size of level 0 (default 256; 32 for the
+///     irradiance cube).
 ///   volume_size: side N of the N³ volume (default 128).
-///   levels: cube mip levels (default 8, at most log2(size)+1).
+///   levels: cube mip levels (default 8, at most log2(size)+1; the
+///     irradiance cube has 1).
 ///   shininess_max: sharpest shininess stored (cube level 0 / the volume's
-///     outer shell); default 2048 for the cube, 1024 for the volume.
+///     outer shell); default 2048 for the cube, 1024 for the volume. Phong only.
 ///   quality: filter effort, 'draft' | 'default' | 'high' (source texels per
 ///     lobe width 1.5 / 2.5 / 4, truncation tolerance 1e-2 / 1e-2 / 1e-3).
 ///   format: texel format of the file, 'rgba16f' | 'rgba32f' | 'rgb9e5' |
 ///     'b10g11r11'; the returned maps hold the texels quantised to it.
 ///   eval: where the filter evaluates: 'auto' (rows for the cube, texel for
-///     the volume), 'texel', 'rows' or 'domes'.
-///   device: 'cpu' (all cores) or 'gpu' (WGSL compute; texel evaluation).
-///   radius: the volume's shininess-to-radius function, 'log' or 'sqrt'.
-///   rho_min: the volume radius of s = 1 (the centre is singular).
+///     the volume), 'texel', 'rows' or 'domes' (Phong; the microfacet maps
+///     evaluate at texel centres).
+///   device: 'cpu' (all cores) or 'gpu' (WGSL compute; texel evaluation;
+///     the Phong lobe only).
+///   radius: the Phong volume's shininess-to-radius function, 'log' or 'sqrt'.
+///   rho_min: the volume radius of s = 1 (Phong) or r = 1 (GGX): the
+///     centre is singular.
 ///   projection: how to read the source: 'latlong', 'hcross', 'vcross' or
 ///     'faces' (default: from its shape).
 ///   max_pixels: refuse files whose header claims more pixels (2**27).
 ///   out: also write the file(s) as `msenv bake -o OUT` names them
-///     (OUT.cube.ktx2 and OUT.volume.ktx2 for layout='both').
+///     (OUT.cube.ktx2 and OUT.volume.ktx2 for layout='both'; OUT.ggx.ktx2
+///     and OUT.ggx-volume.ktx2 for a GGX bake of both; one layout: OUT).
 ///   dump: a directory: also write every level as EXR and a contact sheet
 ///     PNG there (the source and its pyramid, the cube levels, the volume at
-///     the same shininess values), as `msenv bake --dump DIR` does.
+///     the same shininess or roughness values), as `msenv bake --dump DIR`
+///     does.
 ///   threads: worker threads (default: all cores).
 ///
-/// Returns a Map, or for layout='both' a Maps(cube, volume) named tuple.
-/// Raises ValueError for bad options (naming them), OSError for files.
-/// The GIL is released; Ctrl-C interrupts the bake (KeyboardInterrupt).
+/// Returns a Map (Phong) or an IblMap (a microfacet lobe), or for
+/// layout='both' a Maps(cube, volume) named tuple of them. Raises
+/// ValueError for bad options (naming them), OSError for files,
+/// RuntimeError for the GPU. The GIL is released; Ctrl-C interrupts the
+/// bake (KeyboardInterrupt).
 #[pyfunction]
-#[pyo3(signature = (source=None, *, layout="both", size=None, cube_size=None, volume_size=None, levels=None, shininess_max=None, quality="default", format="rgba16f", eval="auto", device="cpu", radius="log", rho_min=0.15, projection=None, max_pixels=134217728, out=None, dump=None, threads=None))]
+#[pyo3(signature = (source=None, *, layout=None, lobe="phong", roughness_mapping="gltf", roughness_min=None, size=None, cube_size=None, volume_size=None, levels=None, shininess_max=None, quality="default", format="rgba16f", eval="auto", device="cpu", radius="log", rho_min=0.15, projection=None, max_pixels=134217728, out=None, dump=None, threads=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn bake<'py>(
     py: Python<'py>,
     source: Option<&Bound<'py, PyAny>>,
-    layout: &str,
+    layout: Option<&str>,
+    lobe: &str,
+    roughness_mapping: &str,
+    roughness_min: Option<f64>,
     size: Option<usize>,
     cube_size: Option<usize>,
     volume_size: Option<usize>,
@@ -460,7 +495,11 @@ pub fn bake<'py>(
         Some(d) => Some(arrays::path_of(d).ok_or_else(|| value_err("dump: a directory path"))?),
         None => None,
     };
-    let layouts = layouts_of(layout)?;
+    let layout = layout.map(layout_choice_of).transpose()?;
+    let lobe = lobe_of(lobe)?;
+    let roughness_mapping = RoughnessMapping::from_name(roughness_mapping)
+        .ok_or_else(|| value_err(format!("roughness_mapping='{roughness_mapping}': must be 'gltf' or 'filament'")))?;
+    let (lobe, layouts) = msenv::lobe_and_layouts(lobe, layout).map_err(err)?;
     let device = match device {
         "cpu" => Device::Cpu,
         "gpu" => Device::Gpu,
@@ -480,15 +519,17 @@ pub fn bake<'py>(
         device,
         radius,
         rho_min,
-        ..BakeOptions::default()
+        lobe,
+        roughness_mapping,
+        roughness_min,
     };
     let plan = Plan::from_options(&opts).map_err(err)?;
     let src = arrays::source(py, source, "source", projection, max_pixels)?;
-    let (cube_out, vol_out) = match &out {
-        Some(o) => outputs(o, layouts),
-        None => (None, None),
+    let outs = match &out {
+        Some(o) => plan.outputs(o, true),
+        None => msenv::Outputs { cube: None, volume: None },
     };
-    for o in cube_out.iter().chain(vol_out.iter()) {
+    for o in outs.cube.iter().chain(outs.volume.iter()) {
         let canon = |p: &Path| std::fs::canonicalize(p).ok();
         if let Some(c) = canon(o)
             && src.paths.iter().any(|i| canon(i).as_ref() == Some(&c))
@@ -496,76 +537,72 @@ pub fn bake<'py>(
             return Err(value_err(format!("out: {} would overwrite an input file", o.display())));
         }
     }
-    let baked = run(py, threads, |w| -> msenv::Result<msenv::Baked> {
-        let ll = src.env.to_latlong();
-        let filter = Filter::new(&ll, plan.quality.params());
-        let gpu = match plan.device {
-            Device::Gpu => Some(msenv_gpu::Gpu::new()?),
-            Device::Cpu => None,
-        };
-        let baker = gpu.as_ref().map(msenv_gpu::bake::GpuBaker::new).transpose()?;
-        let engine = match &baker {
-            Some(b) => Engine::Gpu(b, &ll),
-            None => Engine::Cpu(&filter),
-        };
-        let baked = bake_maps(&engine, filter.energy_dropped, &plan, &src.source, src.file_size, &crate::run::WatchBars(w))?;
-        if let Some(dir) = &dump {
-            let (c, v) = (baked.cube.as_ref().map(|c| &c.chain), baked.volume.as_ref().map(|v| &v.volume));
-            msenv::dump::dump(dir, &src.env, &filter, c, v)?;
-        }
-        Ok(baked)
-    })?
-    .map_err(err)?;
+    let (baked, _) = run(py, threads, |w| msenv::bake(&src.env, &plan, &src.source, src.file_size, dump.as_deref(), &crate::run::WatchBars(w)))?.map_err(err)?;
     let f = plan.format;
-    let cube = match baked.cube {
-        Some(c) => {
-            if let Some(p) = &cube_out {
-                run(py, None, |_| msenv_io::save::atomic_write(p, &c.bytes))?.map_err(io_err)?;
-            }
-            let m = run(py, threads, |_| baked_map(Map::Cube(c.chain), c.bytes, f))?.map_err(|e| value_err(format!("internal: {e}")))?;
-            Some(Py::new(py, m)?)
+    let write = |path: &Option<PathBuf>, bytes: &[u8]| -> PyResult<()> {
+        match path {
+            Some(p) => run(py, None, |_| msenv_io::save::atomic_write(p, bytes))?.map_err(io_err),
+            None => Ok(()),
         }
-        None => None,
     };
-    let volume = match baked.volume {
-        Some(v) => {
-            if let Some(p) = &vol_out {
-                run(py, None, |_| msenv_io::save::atomic_write(p, &v.bytes))?.map_err(io_err)?;
-            }
-            let m = run(py, threads, |_| baked_map(Map::Volume(v.volume), v.bytes, f))?.map_err(|e| value_err(format!("internal: {e}")))?;
-            Some(Py::new(py, m)?)
-        }
-        None => None,
-    };
-    match (cube, volume) {
-        (Some(c), Some(v)) => {
+    let internal = |e: String| value_err(format!("internal: {e}"));
+    let mut made: Vec<Py<PyAny>> = vec![];
+    if let Some(c) = baked.cube {
+        write(&outs.cube, &c.bytes)?;
+        let m = run(py, threads, |_| baked_map(Map::Cube(c.chain), c.bytes, f))?.map_err(internal)?;
+        made.push(Py::new(py, m)?.into_any());
+    }
+    if let Some(c) = baked.ibl {
+        write(&outs.cube, &c.bytes)?;
+        let m = run(py, threads, |_| PyIblMap::baked(Ibl::Chain(c.chain), c.bytes, f))?.map_err(internal)?;
+        made.push(Py::new(py, m)?.into_any());
+    }
+    if let Some(v) = baked.volume {
+        write(&outs.volume, &v.bytes)?;
+        let m = run(py, threads, |_| baked_map(Map::Volume(v.volume), v.bytes, f))?.map_err(internal)?;
+        made.push(Py::new(py, m)?.into_any());
+    }
+    if let Some(v) = baked.ibl_volume {
+        write(&outs.volume, &v.bytes)?;
+        let m = run(py, threads, |_| PyIblMap::baked(Ibl::Volume(v.volume), v.bytes, f))?.map_err(internal)?;
+        made.push(Py::new(py, m)?.into_any());
+    }
+    match <[Py<PyAny>; 2]>::try_from(made) {
+        Ok([c, v]) => {
             let maps = py.import("msenv")?.getattr("Maps")?;
             Ok(maps.call1((c, v))?.unbind())
         }
-        (Some(c), None) => Ok(c.into_any()),
-        (None, Some(v)) => Ok(v.into_any()),
-        (None, None) => Err(value_err("layout: the bake made no map")),
+        Err(mut one) => one.pop().ok_or_else(|| value_err("layout: the bake made no map")),
     }
 }
 
-/// Reads a .ktx2 map. Files msenv wrote carry their shininess mapping in
-/// their "msenv" metadata. A cube map another tool wrote (libktx,
+/// Reads a .ktx2 map. Files msenv wrote carry their shininess (or
+/// roughness) mapping in their "msenv" metadata: a Phong map opens as a
+/// Map, a microfacet one (NAME.ggx.ktx2, NAME.ggx-volume.ktx2,
+/// NAME.charlie.ktx2, NAME.irradiance.ktx2 from `msenv bake --lobe …`) as
+/// an IblMap. A cube map another tool wrote (libktx,
 /// glTF-IBL-Sampler, …) has none: give the schedule its levels follow,
 /// level k holding s_max / ratio**k (ValueError otherwise: without it the
 /// map cannot be sampled by shininess). Raises OSError for unreadable or
 /// malformed files, naming the file.
 #[pyfunction]
 #[pyo3(name = "open", signature = (path, *, s_max=None, ratio=None))]
-pub fn open_map(py: Python<'_>, path: PathBuf, s_max: Option<f64>, ratio: Option<f64>) -> PyResult<PyMap> {
+pub fn open_map(py: Python<'_>, path: PathBuf, s_max: Option<f64>, ratio: Option<f64>) -> PyResult<Py<PyAny>> {
     let k = run(py, None, |_| msenv_io::ktx2::Ktx2::read_file(&path))?.map_err(io_err)?;
     let bytes = std::fs::read(&path).map_err(|e| pyo3::exceptions::PyOSError::new_err(format!("{}: cannot read: {e}", path.display())))?;
     let format = k.format().ok_or_else(|| pyo3::exceptions::PyOSError::new_err(format!("{}: vkFormat {} is not one msenv decodes (rgba16f, rgba32f, rgb9e5, b10g11r11)", path.display(), k.vk_format)))?;
-    if k.meta().is_some() {
+    if let Some(meta) = k.meta() {
         if s_max.is_some() || ratio.is_some() {
             return Err(value_err(format!("s_max/ratio: {} carries msenv metadata, which gives its mapping", path.display())));
         }
+        // A microfacet map (GGX / Charlie chain, irradiance cube, GGX volume).
+        if meta.is_ok_and(|m| m.shininess.is_microfacet().is_some()) {
+            let volume = k.depth > 0;
+            let m = run(py, None, |_| PyIblMap::read(&path, bytes, format, volume))?.map_err(io_err)?;
+            return Ok(Py::new(py, m)?.into_any());
+        }
         let (map, meta) = run(py, None, |_| msenv::map::read(&path))?.map_err(err)?;
-        return Ok(PyMap { map, meta, format, bytes: Some(bytes) });
+        return Ok(Py::new(py, PyMap { map, meta, format, bytes: Some(bytes) })?.into_any());
     }
     let (Some(s_max), Some(ratio)) = (s_max, ratio) else {
         return Err(value_err(format!(
@@ -600,7 +637,7 @@ pub fn open_map(py: Python<'_>, path: PathBuf, s_max: Option<f64>, ratio: Option
         texels_per_sigma: 0.0,
         evaluation: "unknown".into(),
     };
-    Ok(PyMap { map: Map::Cube(CubeChain { size: k.width as usize, map: lm, levels }), meta, format, bytes: None })
+    Ok(Py::new(py, PyMap { map: Map::Cube(CubeChain { size: k.width as usize, map: lm, levels }), meta, format, bytes: None })?.into_any())
 }
 
 /// The exact reference S(d, s) = (s+1)/(2π) Σ_j L_j ΔΩ_j max(0, d·ω_j)^s

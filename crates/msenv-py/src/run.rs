@@ -112,7 +112,9 @@ fn from_panic(payload: Box<dyn std::any::Any + Send>) -> PyErr {
 }
 
 /// The bake flags the library's messages name, and their keyword arguments.
-const FLAGS: [(&str, &str); 12] = [
+const FLAGS: [(&str, &str); 15] = [
+    ("--roughness-mapping", "roughness_mapping="),
+    ("--roughness-min", "roughness_min="),
     ("--shininess-max", "shininess_max="),
     ("--cube-size", "cube_size="),
     ("--volume-size", "volume_size="),
@@ -125,33 +127,41 @@ const FLAGS: [(&str, &str); 12] = [
     ("--device", "device="),
     ("--size", "size="),
     ("--eval", "eval="),
+    ("--lobe", "lobe="),
 ];
 
 /// The library's message with its CLI flags written as keyword arguments:
 /// `--levels 20: …` → `levels=20: …`, `--size is ambiguous` → `size is ambiguous`.
 pub fn pythonize(msg: &str) -> String {
-    const WORDS: [&str; 13] = ["both", "cube", "volume", "cpu", "gpu", "auto", "texel", "rows", "domes", "log", "sqrt", "latlong", "faces"];
+    const WORDS: [&str; 20] = [
+        "both", "cube", "volume", "irradiance", "cpu", "gpu", "auto", "texel", "rows", "domes", "log", "sqrt", "latlong", "faces", "phong", "ggx",
+        "charlie", "lambertian", "gltf", "filament",
+    ];
     let is_value = |t: &str| {
-        let t = t.trim_end_matches([':', ';', ',', '.']);
+        let t = t.trim_end_matches([':', ';', ',', '.', ')']);
         t.starts_with(|c: char| c.is_ascii_digit() || c == '-' || c == '.' || c == '"') || WORDS.contains(&t) || t == "inf" || t == "NaN"
     };
     let tokens: Vec<&str> = msg.split(' ').collect();
     let mut out: Vec<String> = vec![];
     let mut i = 0;
     while i < tokens.len() {
-        let t = tokens[i];
-        let flag = FLAGS.iter().find(|(f, _)| t.starts_with(f) && t[f.len()..].chars().all(|c| ":;,.".contains(c)));
+        // A flag may open a parenthesis: "(--layout volume or both)".
+        let (open, t) = match tokens[i].strip_prefix('(') {
+            Some(rest) => ("(", rest),
+            None => ("", tokens[i]),
+        };
+        let flag = FLAGS.iter().find(|(f, _)| t.starts_with(f) && t[f.len()..].chars().all(|c| ":;,.)".contains(c)));
         match flag {
             Some((f, kw)) => {
                 let name = kw.trim_end_matches('=');
                 if t.len() == f.len() && i + 1 < tokens.len() && is_value(tokens[i + 1]) {
-                    out.push(format!("{name}={}", tokens[i + 1]));
+                    out.push(format!("{open}{name}={}", tokens[i + 1]));
                     i += 1;
                 } else {
-                    out.push(format!("{name}{}", &t[f.len()..]));
+                    out.push(format!("{open}{name}{}", &t[f.len()..]));
                 }
             }
-            None => out.push(t.to_string()),
+            None => out.push(tokens[i].to_string()),
         }
         i += 1;
     }

@@ -282,10 +282,12 @@ def test_white_furnace_render_of_a_scene_built_in_python():
 def test_help_explains_every_bake_argument():
     doc = msenv.bake.__doc__
     for kw in ("source", "layout", "size", "cube_size", "volume_size", "levels", "shininess_max", "quality", "format",
-               "eval", "device", "radius", "rho_min", "projection", "max_pixels", "out", "threads"):
+               "eval", "device", "radius", "rho_min", "projection", "max_pixels", "out", "dump", "threads", "lobe",
+               "roughness_mapping", "roughness_min"):
         assert f"  {kw}:" in doc, kw
     for f in (msenv.exact, msenv.render, msenv.reference, msenv.compare, msenv.open, msenv.read_image,
-              msenv.read_environment, msenv.write_image, msenv.Map.sample, msenv.Map.save):
+              msenv.read_environment, msenv.write_image, msenv.Map.sample, msenv.Map.save, msenv.IblMap,
+              msenv.IblMap.sample, msenv.IblMap.save):
         assert f.__doc__ and len(f.__doc__) > 80, f
 
 
@@ -295,4 +297,7 @@ def test_keyword_defaults_are_the_measured_defaults():
     sig = inspect.signature(msenv.bake).parameters
     assert sig["rho_min"].default == msenv.DEFAULTS["volume_rho_min"]
     assert sig["max_pixels"].default == msenv.DEFAULTS["max_pixels"]
-    assert sig["layout"].default == "both" and sig["format"].default == "rgba16f" and sig["quality"].default == "default"
+    assert sig["format"].default == "rgba16f" and sig["quality"].default == "default"
+    # The CLI's: --layout both for phong, the cube chain for a microfacet lobe; --lobe phong; --roughness-mapping gltf.
+    assert sig["layout"].default is None and sig["lobe"].default == "phong"
+    assert sig["roughness_mapping"].default == "gltf" and sig["roughness_min"].default is None

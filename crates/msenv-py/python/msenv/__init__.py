@@ -11,12 +11,17 @@ brute-force references.
     rgb = volume.sample(dirs, shininess)             # (N, 3) float32, S(d, s)
     ref = msenv.exact("studio.hdr", dirs, shininess) # (N, 3) float64
     volume.save("studio.volume.ktx2")
+    ggx = msenv.bake("studio.hdr", lobe="ggx")       # an IblMap: the GGX chain, by roughness
+    rgb = ggx.sample(dirs, roughness)                # (N, 3) float32, P(d, r)
 
-The quantity everywhere is
+The Phong maps' quantity is
 
     S(d, s) = (s + 1)/(2π) ∫_{d·ω>0} L(ω) (d·ω)^s dω
 
-in linear radiance, directions in a right-handed world frame with +Y up.
+in linear radiance, directions in a right-handed world frame with +Y up;
+the microfacet maps (``lobe='ggx' | 'charlie' | 'lambertian'``) hold the
+split sum's prefiltered radiance P(d, r) at perceptual roughness r (their
+metadata states the kernel).
 Long calls release the GIL, run on all cores (``threads=`` limits them) and
 stop on Ctrl-C with KeyboardInterrupt. Bad arguments raise ValueError naming
 the argument; unreadable files raise OSError naming the file.
@@ -24,12 +29,13 @@ the argument; unreadable files raise OSError naming the file.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, Union
 
 from . import _msenv
 from ._msenv import (
     DEFAULT_ENV_NAME,
     DEFAULTS,
+    IblMap,
     Map,
     __version__,
     auto_exposure,
@@ -50,16 +56,19 @@ from .scene import Camera, Material, Mesh, Object, Scene
 
 class Maps(NamedTuple):
     """Both layouts of one bake (``bake(layout='both')``): unpack it as
-    ``cube, volume = msenv.bake(...)``."""
+    ``cube, volume = msenv.bake(...)``. Two Map objects for the Phong lobe,
+    two IblMap objects (the GGX chain and the GGX volume) for
+    ``lobe='ggx'``."""
 
-    cube: Map
-    volume: Map
+    cube: Union[Map, IblMap]
+    volume: Union[Map, IblMap]
 
 
 __all__ = [
     "DEFAULTS",
     "DEFAULT_ENV_NAME",
     "Camera",
+    "IblMap",
     "Map",
     "Maps",
     "Material",
