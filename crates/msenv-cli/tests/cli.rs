@@ -480,6 +480,8 @@ fn microfacet_bake_info_probe_and_errors() {
     bad(&["bake", e, "--lobe", "charlie", "--layout", "volume", "-o", b], "only GGX has a volume");
     bad(&["bake", e, "--lobe", "ggx", "--layout", "volume", "--roughness-min", "0", "-o", b], "--roughness-min 0");
     bad(&["bake", e, "--lobe", "ggx", "--roughness-min", "0.2", "-o", b], "--roughness-min is for the GGX volume");
+    bad(&["bake", e, "--roughness-min", "0.2", "-o", b], "--roughness-min is for the GGX volume (--lobe ggx)");
+    bad(&["bake", e, "--lobe", "lambertian", "--layout", "both", "-o", b], "it has no volume layout");
     bad(&["bake", e, "--lobe", "ggx", "--device", "gpu", "-o", b], "--device gpu bakes the Phong lobe only");
     bad(&["bake", e, "--lobe", "ggx", "--shininess-max", "100", "-o", b], "--shininess-max is for the Phong lobe");
     bad(&["bake", e, "--lobe", "ggx", "--size", "16", "--levels", "9", "-o", b], "1 to 5 mip levels");
