@@ -35,6 +35,13 @@ fn benches(c: &mut Criterion) {
     g.bench_function("volume_16_in_cache", |b| b.iter(|| q.iter().map(|&(d, s)| small.sample(d, s)[1]).sum::<f32>()));
     g.bench_function("cube_256x8", |b| b.iter(|| q.iter().map(|&(d, s)| cube.sample(d, s)[1]).sum::<f32>()));
     let mut out = vec![[0.0f32; 3]; q.len()];
+    let sampler = cube.sampler();
+    g.bench_function("cube_256x8_padded_sampler", |b| {
+        b.iter(|| {
+            sampler.sample_many(|i| q[i], &mut out);
+            out[0][1]
+        })
+    });
     for (name, map) in [("volume_128_many", Map::Volume(vol)), ("cube_256x8_many", Map::Cube(cube))] {
         g.bench_function(name, |b| {
             b.iter(|| {

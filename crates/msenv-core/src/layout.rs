@@ -10,7 +10,7 @@
 //!   bilinear within a level, linear between levels.
 
 use crate::dir;
-use crate::sample::{sample_cube_face, sample_latlong};
+use crate::sample::{PaddedLevels, sample_cube_face, sample_latlong};
 use crate::filter::{Evaluation, Filter};
 use crate::progress::Progress;
 use glam::DVec3;
@@ -325,6 +325,11 @@ impl CubeChain {
         sample_chain_lod(&self.levels, self.size, d, lod)
     }
 
+    /// A sampler for many queries (`CubeSampler`).
+    pub fn sampler(&self) -> CubeSampler {
+        CubeSampler { padded: PaddedLevels::new(&self.levels, self.size), table: self.map.table() }
+    }
+
     pub fn bytes(&self) -> usize {
         self.levels.iter().map(|l| l.len() * 12).sum()
     }
@@ -341,16 +346,49 @@ pub fn sample_chain_lod(levels: &[Vec<[f32; 3]>], size: usize, d: DVec3, lod: f6
 /// `sample_chain_lod` at d's face coordinates `cube_face_ab(d)`.
 #[inline]
 fn sample_chain_face(levels: &[Vec<[f32; 3]>], size: usize, (f, fa, fb): (usize, f64, f64), lod: f64) -> [f32; 3] {
-    let lod = lod.clamp(0.0, (levels.len() - 1) as f64);
+    let n = |k: usize| (size >> k).max(1);
+    blend_levels(levels.len(), lod, |k| sample_cube_face(&levels[k], n(k), f, fa, fb))
+}
+
+/// A fetch at `lod` from the two levels around it, `fetch(k)` reading level
+/// k: lod clamped to the chain, linear between levels.
+#[inline(always)]
+fn blend_levels(levels: usize, lod: f64, fetch: impl Fn(usize) -> [f32; 3]) -> [f32; 3] {
+    let lod = lod.clamp(0.0, (levels - 1) as f64);
     let l0 = crate::sample::floor(lod) as usize;
     let t = (lod - l0 as f64) as f32;
-    let n = |k: usize| (size >> k).max(1);
-    let a = sample_cube_face(&levels[l0], n(l0), f, fa, fb);
-    if t == 0.0 || l0 + 1 >= levels.len() {
+    let a = fetch(l0);
+    if t == 0.0 || l0 + 1 >= levels {
         return a;
     }
-    let b = sample_cube_face(&levels[l0 + 1], n(l0 + 1), f, fa, fb);
+    let b = fetch(l0 + 1);
     [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])]
+}
+
+/// A cube chain ready for many fetches (`CubeChain::sampler`): its levels
+/// padded (`sample::PaddedLevels`, so no fetch crosses a face edge) and its
+/// lod table. `sample_many` gives `CubeChain::sample`'s numbers bit for bit;
+/// building it costs one pass over the texels and ~2 % more memory at 256².
+pub struct CubeSampler {
+    padded: PaddedLevels,
+    table: LodTable,
+}
+
+impl CubeSampler {
+    /// `out[i] = chain.sample(query(i))`, in blocks as `Map::sample_many`.
+    pub fn sample_many(&self, query: impl Fn(usize) -> (DVec3, f64), out: &mut [[f32; 3]]) {
+        const BLOCK: usize = 32;
+        for (b, block) in out.chunks_mut(BLOCK).enumerate() {
+            let mut at = [(0.0, (0, 0.0, 0.0)); BLOCK];
+            for (k, a) in at.iter_mut().enumerate().take(block.len()) {
+                let (d, s) = query(b * BLOCK + k);
+                *a = (self.table.lod(s), dir::cube_face_ab(d));
+            }
+            for (o, &(lod, (f, fa, fb))) in block.iter_mut().zip(&at) {
+                *o = blend_levels(self.padded.len(), lod, |k| self.padded.sample_face(k, f, fa, fb));
+            }
+        }
+    }
 }
 
 /// Where one shininess is evaluated: directly (texel centres), or on a grid
@@ -540,6 +578,13 @@ mod tests {
         let mut maps = vec![cube];
         for kind in [RadiusKind::Log, RadiusKind::Sqrt] {
             maps.push(Map::Volume(Volume { size: 12, map: RadiusMap { kind, s_max: 1024.0, rho_min: 0.15 }, data: texels(12 * 12 * 12, &mut rng) }));
+        }
+        if let Map::Cube(c) = &maps[0] {
+            let mut out = vec![[f32::NAN; 3]; queries.len()];
+            c.sampler().sample_many(|i| queries[i], &mut out);
+            for (&(d, s), o) in queries.iter().zip(&out) {
+                assert_eq!(o.map(f32::to_bits), c.sample(d, s).map(f32::to_bits), "CubeSampler d {d} s {s}");
+            }
         }
         for map in &maps {
             let mut out = vec![[f32::NAN; 3]; queries.len()];

@@ -142,6 +142,93 @@ pub fn sample_cube_face(data: &[[f32; 3]], n: usize, f: usize, a: f64, b: f64) -
     out
 }
 
+/// Cube levels laid out for fast CPU fetches: every face with a one-texel
+/// border that holds its seamless neighbours (what `cube_texel` finds
+/// across the edge; a corner holds the mean of its three neighbours, as the
+/// one fetch that reads it computes), so a bilinear fetch never leaves its
+/// face and takes no branch. The same numbers as `sample_cube_face`, bit for
+/// bit (tested), for 6·(4n + 4) more texels a level.
+#[derive(Clone, Debug)]
+pub struct PaddedLevels {
+    /// Per level: n, and `6·(n+2)²` texels, face-major, row-major, texel
+    /// (i, j) ∈ [−1, n]² at `(f·(n+2) + j+1)·(n+2) + i+1`.
+    levels: Vec<(usize, Vec<[f32; 3]>)>,
+}
+
+impl PaddedLevels {
+    /// Pads levels whose level k has `max(1, size >> k)`² faces.
+    pub fn new(levels: &[Vec<[f32; 3]>], size: usize) -> Self {
+        let levels = levels
+            .iter()
+            .enumerate()
+            .map(|(k, data)| {
+                let n = (size >> k).max(1);
+                let m = n + 2;
+                let mut out = vec![[0.0f32; 3]; 6 * m * m];
+                let at = |f: usize, i: i64, j: i64| (f * m + (j + 1) as usize) * m + (i + 1) as usize;
+                for f in 0..6 {
+                    for j in -1..=n as i64 {
+                        for i in -1..=n as i64 {
+                            if let Some(t) = cube_texel(data, n, f, i, j) {
+                                out[at(f, i, j)] = t;
+                            }
+                        }
+                    }
+                    // Corners: the mean of the other three texels of the one
+                    // 2×2 footprint that holds the corner, summed in the
+                    // footprint's order (t00, t10, t01, t11) as the fetch does.
+                    let e = n as i64;
+                    for (ci, cj, i0, j0) in [(-1, -1, -1, -1), (e, -1, e - 1, -1), (-1, e, -1, e - 1), (e, e, e - 1, e - 1)] {
+                        let mut sum = [0.0f32; 3];
+                        for (di, dj) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                            let (i, j) = (i0 + di, j0 + dj);
+                            if (i, j) != (ci, cj) {
+                                let x = out[at(f, i, j)];
+                                for c in 0..3 {
+                                    sum[c] += x[c] / 3.0;
+                                }
+                            }
+                        }
+                        out[at(f, ci, cj)] = sum;
+                    }
+                }
+                (n, out)
+            })
+            .collect();
+        Self { levels }
+    }
+
+    /// `sample_cube_face(levels[k], n_k, f, a, b)`.
+    #[inline]
+    pub fn sample_face(&self, k: usize, f: usize, a: f64, b: f64) -> [f32; 3] {
+        let (n, data) = (&self.levels[k].0, &self.levels[k].1);
+        let (n, m) = (*n, *n + 2);
+        let u = (a + 1.0) * 0.5 * n as f64 - 0.5;
+        let v = (b + 1.0) * 0.5 * n as f64 - 0.5;
+        let (i0, j0) = (floor(u), floor(v));
+        let (fu, fv) = ((u - i0) as f32, (v - j0) as f32);
+        // i0, j0 ∈ [−1, n−1] for a, b ∈ [−1, 1]: the footprint is on the padded face.
+        let (i0, j0) = ((i0 as i64 + 1).clamp(0, n as i64) as usize, (j0 as i64 + 1).clamp(0, n as i64) as usize);
+        let q = (f * m + j0) * m + i0;
+        let (t00, t10, t01, t11) = (data[q], data[q + 1], data[q + m], data[q + m + 1]);
+        let mut out = [0.0f32; 3];
+        for c in 0..3 {
+            let top = t00[c] + fu * (t10[c] - t00[c]);
+            let bot = t01[c] + fu * (t11[c] - t01[c]);
+            out[c] = top + fv * (bot - top);
+        }
+        out
+    }
+
+    pub fn len(&self) -> usize {
+        self.levels.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.levels.is_empty()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -155,6 +242,27 @@ mod tests {
             assert_eq!(floor(x), x.floor(), "{x}");
         }
         assert_eq!(floor(f64::NAN), 0.0);
+    }
+
+    /// Padded levels fetch what `sample_cube_face` fetches, bit for bit, on
+    /// faces of every size, at edges, corners and exactly on texel centres.
+    #[test]
+    fn padded_levels_are_the_seamless_rule() {
+        let mut rng = crate::rng::SplitMix64(12);
+        let size = 16;
+        let levels: Vec<Vec<[f32; 3]>> =
+            (0..6).map(|k| (0..6 * ((size >> k) as usize).max(1).pow(2)).map(|_| [rng.next_f64() as f32, rng.next_f64() as f32, rng.next_f64() as f32]).collect()).collect();
+        let padded = PaddedLevels::new(&levels, size);
+        let mut dirs: Vec<DVec3> = (0..20_000).map(|_| rng.unit_vector()).collect();
+        dirs.extend([DVec3::X, DVec3::NEG_Y, DVec3::new(1.0, 1.0, 1.0), DVec3::new(-1.0, 1.0, -1.0), DVec3::new(1.0, 1.0, 0.2), DVec3::new(0.3, -1.0, -1.0)]);
+        for k in 0..6 {
+            let n = (size >> k).max(1);
+            for &d in &dirs {
+                let (f, a, b) = cube_face_ab(d);
+                let want = sample_cube_face(&levels[k], n, f, a, b);
+                assert_eq!(padded.sample_face(k, f, a, b).map(f32::to_bits), want.map(f32::to_bits), "level {k} d {d}");
+            }
+        }
     }
 
     /// The interior shortcut of `sample_cube_face` reads the texels the

@@ -32,6 +32,8 @@ pub struct PyMap {
     /// The KTX2 file of exactly this map and metadata, when known (a bake's
     /// bytes, or an msenv file as read): `save` writes it as it is.
     pub bytes: Option<Vec<u8>>,
+    /// A cube's padded levels and lod table, built on the first `sample`.
+    pub cube_sampler: std::sync::OnceLock<msenv_core::layout::CubeSampler>,
 }
 
 pub(crate) fn format_of(name: &str) -> PyResult<Format> {
@@ -162,6 +164,15 @@ impl<F: Fn(DVec3, f64) -> [f32; 3] + Sync> Sampler for PerQuery<F> {
 /// A Phong map's batch sampler (`Map::sample_many`: the same numbers as
 /// `Map::sample`, its constants found once per block).
 impl Sampler for Map {
+    #[inline]
+    fn run(&self, query: impl Fn(usize) -> (DVec3, f64), out: &mut [[f32; 3]]) {
+        self.sample_many(query, out)
+    }
+}
+
+/// A cube chain's padded sampler (`CubeSampler::sample_many`: the same
+/// numbers as `CubeChain::sample`).
+impl Sampler for msenv_core::layout::CubeSampler {
     #[inline]
     fn run(&self, query: impl Fn(usize) -> (DVec3, f64), out: &mut [[f32; 3]]) {
         self.sample_many(query, out)
@@ -327,7 +338,11 @@ impl PyMap {
     fn sample<'py>(&self, py: Python<'py>, dirs: &Bound<'py, PyAny>, shininess: &Bound<'py, PyAny>, threads: Option<usize>) -> PyResult<Bound<'py, PyArray2<f32>>> {
         let qa = QueryArrays::new(dirs, shininess)?;
         let q = qa.queries();
-        sample_queries(py, &q, threads, &self.map)
+        match &self.map {
+            // Built once (one pass over the texels), then every call reuses it.
+            Map::Cube(c) => sample_queries(py, &q, threads, self.cube_sampler.get_or_init(|| c.sampler())),
+            Map::Volume(_) => sample_queries(py, &q, threads, &self.map),
+        }
     }
 
     /// save(path, format=None)
@@ -439,7 +454,7 @@ fn baked_map(mut map: Map, bytes: Vec<u8>, format: Format) -> Result<PyMap, Stri
         Map::Cube(c) => decode_into(c.levels.iter_mut().collect(), &bytes, format)?,
         Map::Volume(v) => decode_into(vec![&mut v.data], &bytes, format)?,
     };
-    Ok(PyMap { map, meta, format, bytes: Some(bytes) })
+    Ok(PyMap { map, meta, format, bytes: Some(bytes), cube_sampler: Default::default() })
 }
 
 /// `layout=`: the layouts, or the irradiance cube (None: the lobe's default).
@@ -665,7 +680,7 @@ pub fn open_map(py: Python<'_>, path: PathBuf, s_max: Option<f64>, ratio: Option
             return Ok(Py::new(py, m)?.into_any());
         }
         let (map, meta) = run(py, None, |_| msenv::map::read(&path))?.map_err(err)?;
-        return Ok(Py::new(py, PyMap { map, meta, format, bytes: Some(bytes) })?.into_any());
+        return Ok(Py::new(py, PyMap { map, meta, format, bytes: Some(bytes), cube_sampler: Default::default() })?.into_any());
     }
     let (Some(s_max), Some(ratio)) = (s_max, ratio) else {
         return Err(value_err(format!(
@@ -700,7 +715,7 @@ pub fn open_map(py: Python<'_>, path: PathBuf, s_max: Option<f64>, ratio: Option
         texels_per_sigma: 0.0,
         evaluation: "unknown".into(),
     };
-    Ok(Py::new(py, PyMap { map: Map::Cube(CubeChain { size: k.width as usize, map: lm, levels }), meta, format, bytes: None })?.into_any())
+    Ok(Py::new(py, PyMap { map: Map::Cube(CubeChain { size: k.width as usize, map: lm, levels }), meta, format, bytes: None, cube_sampler: Default::default() })?.into_any())
 }
 
 /// The exact reference S(d, s) = (s+1)/(2π) Σ_j L_j ΔΩ_j max(0, d·ω_j)^s
