@@ -233,14 +233,13 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
             }
         };
         let files: Vec<String> = layouts.iter().map(|l| frame_name(f.number, sequence.digits, l)).collect();
-        if !a.force {
-            if let Some(e) = known.get(&f.number) {
-                let same_source = e.source_bytes == source_bytes && e.source_sha256 == source_sha256;
-                let same_files = e.outputs.iter().map(|o| o.file.as_str()).eq(files.iter().map(String::as_str));
-                let same_time = video.as_ref().is_none_or(|v| v.same_time(&e.source, f.number));
-                if same_source && same_time && same_files && manifest::outputs_verified(&a.out, e) {
-                    return Ok(Outcome::Verified);
-                }
+        if !a.force
+            && let Some(e) = known.get(&f.number) {
+            let same_source = e.source_bytes == source_bytes && e.source_sha256 == source_sha256;
+            let same_files = e.outputs.iter().map(|o| o.file.as_str()).eq(files.iter().map(String::as_str));
+            let same_time = video.as_ref().is_none_or(|v| v.same_time(&e.source, f.number));
+            if same_source && same_time && same_files && manifest::outputs_verified(&a.out, e) {
+                return Ok(Outcome::Verified);
             }
         }
         for file in &files {

@@ -142,10 +142,9 @@ pub fn open(arg: &Path, a: &VideoArgs, max_pixels: u64) -> Result<(Sequence, Opt
                 // The picked frame nearest t.
                 let at = picked.partition_point(|&i| ts[i as usize] < t);
                 let cand = [at.checked_sub(1), Some(at)].into_iter().flatten().filter(|&j| j < picked.len());
-                if let Some(j) = cand.min_by(|&x, &y| (ts[picked[x] as usize] - t).abs().total_cmp(&(ts[picked[y] as usize] - t).abs())) {
-                    if out.last() != Some(&picked[j]) {
-                        out.push(picked[j]);
-                    }
+                if let Some(j) = cand.min_by(|&x, &y| (ts[picked[x] as usize] - t).abs().total_cmp(&(ts[picked[y] as usize] - t).abs()))
+                    && out.last() != Some(&picked[j]) {
+                    out.push(picked[j]);
                 }
                 k += 1;
             }

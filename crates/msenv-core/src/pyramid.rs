@@ -127,7 +127,7 @@ pub struct Pyramid {
 /// The size of the level below a `w`×`h` one: halved while both sides are
 /// even, at least 2 rows and 4 columns remain (a 2×1 level is the coarsest).
 pub fn next_size(w: usize, h: usize) -> Option<(usize, usize)> {
-    (w % 2 == 0 && h % 2 == 0 && h >= 2 && w >= 4).then_some((w / 2, h / 2))
+    (w.is_multiple_of(2) && h.is_multiple_of(2) && h >= 2 && w >= 4).then_some((w / 2, h / 2))
 }
 
 /// Every level's size of the pyramid of a `w`×`h` lat-long image, finest first.

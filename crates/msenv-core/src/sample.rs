@@ -249,17 +249,17 @@ mod tests {
     #[test]
     fn padded_levels_are_the_seamless_rule() {
         let mut rng = crate::rng::SplitMix64(12);
-        let size = 16;
+        let size: usize = 16;
         let levels: Vec<Vec<[f32; 3]>> =
-            (0..6).map(|k| (0..6 * ((size >> k) as usize).max(1).pow(2)).map(|_| [rng.next_f64() as f32, rng.next_f64() as f32, rng.next_f64() as f32]).collect()).collect();
+            (0..6).map(|k| (0..6 * (size >> k).max(1).pow(2)).map(|_| [rng.next_f64() as f32, rng.next_f64() as f32, rng.next_f64() as f32]).collect()).collect();
         let padded = PaddedLevels::new(&levels, size);
         let mut dirs: Vec<DVec3> = (0..20_000).map(|_| rng.unit_vector()).collect();
         dirs.extend([DVec3::X, DVec3::NEG_Y, DVec3::new(1.0, 1.0, 1.0), DVec3::new(-1.0, 1.0, -1.0), DVec3::new(1.0, 1.0, 0.2), DVec3::new(0.3, -1.0, -1.0)]);
-        for k in 0..6 {
+        for (k, level) in levels.iter().enumerate() {
             let n = (size >> k).max(1);
             for &d in &dirs {
                 let (f, a, b) = cube_face_ab(d);
-                let want = sample_cube_face(&levels[k], n, f, a, b);
+                let want = sample_cube_face(level, n, f, a, b);
                 assert_eq!(padded.sample_face(k, f, a, b).map(f32::to_bits), want.map(f32::to_bits), "level {k} d {d}");
             }
         }

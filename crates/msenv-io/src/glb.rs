@@ -24,7 +24,7 @@ pub fn mesh_glb(mesh: &Mesh, name: &str) -> Vec<u8> {
     let mut push = |bytes: &[u8], target: u32| {
         let offset = bin.len();
         bin.extend_from_slice(bytes);
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         views.push(json!({ "buffer": 0, "byteOffset": offset, "byteLength": bytes.len(), "target": target }));
@@ -81,7 +81,7 @@ pub fn mesh_glb(mesh: &Mesh, name: &str) -> Vec<u8> {
         "accessors": accessors,
     });
     let mut js = serde_json::to_vec(&doc).expect("JSON of numbers and strings");
-    while js.len() % 4 != 0 {
+    while !js.len().is_multiple_of(4) {
         js.push(b' ');
     }
     let total = 12 + 8 + js.len() + 8 + bin.len();

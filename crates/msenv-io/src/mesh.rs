@@ -320,7 +320,7 @@ fn load_gltf(path: &Path) -> Result<Model> {
                 Some(ix) => ix.into_u32().collect(),
                 None => (0..n as u32).collect(),
             };
-            if flat.len() % 3 != 0 {
+            if !flat.len().is_multiple_of(3) {
                 return Err(Error::file(path, format!("a primitive has {} indices, not a multiple of 3", flat.len())));
             }
             if flat.len() / 3 > MAX_TRIANGLES {

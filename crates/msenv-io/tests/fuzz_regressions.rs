@@ -159,7 +159,7 @@ fn bytes_and_file_entries_decode_alike() {
         assert!(a.data.iter().zip(&b.data).all(|(x, y)| x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits())), "{f}");
     }
     let p = repo("assets/sunset.hdr");
-    let file = load_environment(&[p.clone()], &LoadOptions::default()).unwrap();
+    let file = load_environment(std::slice::from_ref(&p), &LoadOptions::default()).unwrap();
     let mem = load_environment_bytes("sunset.hdr", &std::fs::read(&p).unwrap(), &LoadOptions::default()).unwrap();
     assert_eq!((file.source, file.file_size), (mem.source, mem.file_size));
     // Bounds and errors are the file entry's too.

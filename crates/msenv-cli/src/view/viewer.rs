@@ -543,24 +543,23 @@ impl Viewer {
         }
         self.frames_drawn += 1;
 
-        if let Some(path) = &a.screenshot {
-            if self.frames_drawn >= a.frames.max(1) {
-                let rgb = self.display.read_rgb8().map_err(|e| anyhow!(e))?;
-                let (w, h) = self.display.size();
-                msenv_io::save::write_png_rgb8(path, w as usize, h as usize, &rgb)?;
-                let seq = self.seq.as_ref().map(|s| format!(", sequence frame {}/{}", s.current + 1, s.frames.len())).unwrap_or_default();
-                eprintln!("msenv: screenshot of frame {} ({w}×{h}{seq}) → {}", self.frames_drawn, path.display());
-                let span = self.first_frame.map_or(0.0, |t| t.elapsed().as_secs_f64());
-                let mean = if self.frames_drawn > 1 { span / (self.frames_drawn - 1) as f64 * 1e3 } else { 0.0 };
-                eprintln!(
-                    "msenv: mean frame interval {mean:.1} ms over {} frames; {} drawn while a bake ran (longest interval {:.1} ms); last bake {:.1} ms",
-                    self.frames_drawn,
-                    self.during_bake.0,
-                    self.during_bake.1,
-                    self.bake_seconds * 1e3
-                );
-                return Ok(true);
-            }
+        if let Some(path) = &a.screenshot
+            && self.frames_drawn >= a.frames.max(1) {
+            let rgb = self.display.read_rgb8().map_err(|e| anyhow!(e))?;
+            let (w, h) = self.display.size();
+            msenv_io::save::write_png_rgb8(path, w as usize, h as usize, &rgb)?;
+            let seq = self.seq.as_ref().map(|s| format!(", sequence frame {}/{}", s.current + 1, s.frames.len())).unwrap_or_default();
+            eprintln!("msenv: screenshot of frame {} ({w}×{h}{seq}) → {}", self.frames_drawn, path.display());
+            let span = self.first_frame.map_or(0.0, |t| t.elapsed().as_secs_f64());
+            let mean = if self.frames_drawn > 1 { span / (self.frames_drawn - 1) as f64 * 1e3 } else { 0.0 };
+            eprintln!(
+                "msenv: mean frame interval {mean:.1} ms over {} frames; {} drawn while a bake ran (longest interval {:.1} ms); last bake {:.1} ms",
+                self.frames_drawn,
+                self.during_bake.0,
+                self.during_bake.1,
+                self.bake_seconds * 1e3
+            );
+            return Ok(true);
         }
         // The view redraws continuously (the frame time is live); where the
         // surface does not block on vsync (Xvfb), give the cores back to a

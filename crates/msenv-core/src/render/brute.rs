@@ -166,7 +166,7 @@ impl Reference {
             for &(w, l) in &texels[start..end] {
                 me.push(w, l);
             }
-            while (me.x.len() - at) % LANES != 0 {
+            while !(me.x.len() - at).is_multiple_of(LANES) {
                 me.push(dir(end - 1), [0.0; 3]);
             }
             let mut moment = [DVec3::ZERO; 3];
