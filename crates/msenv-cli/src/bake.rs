@@ -3,7 +3,6 @@
 use crate::common::{self, InputArgs, TermBars};
 use crate::opts::BakeOpts;
 use anyhow::{Result, bail};
-use msenv_core::env::Environment;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -28,34 +27,6 @@ pub struct Args {
     pub sh: bool,
     #[command(flatten)]
     pub input: InputArgs,
-}
-
-/// `NAME.sh.json` beside the maps: the output name without `.ktx2`.
-fn sh_output(a: &Args, source_stem: &str) -> PathBuf {
-    let base = a.out.clone().unwrap_or_else(|| PathBuf::from(source_stem));
-    let mut s = if base.extension().is_some_and(|e| e == "ktx2") { base.with_extension("") } else { base }.into_os_string();
-    s.push(".sh.json");
-    PathBuf::from(s)
-}
-
-/// The SH9 irradiance of an environment as JSON: the coefficients in
-/// EXT_lights_image_based's order and normalisation
-/// (`msenv_core::microfacet::sh` states both), and E at the six axes.
-fn sh_json(env: &Environment, source: &str) -> serde_json::Value {
-    use msenv_core::microfacet::sh::Sh9Radiance;
-    let radiance = Sh9Radiance::project(env);
-    let e = radiance.irradiance();
-    let axes: serde_json::Map<String, serde_json::Value> = [("+X", msenv_core::DVec3::X), ("-X", msenv_core::DVec3::NEG_X), ("+Y", msenv_core::DVec3::Y), ("-Y", msenv_core::DVec3::NEG_Y), ("+Z", msenv_core::DVec3::Z), ("-Z", msenv_core::DVec3::NEG_Z)]
-        .into_iter()
-        .map(|(k, d)| (k.to_string(), serde_json::json!(e.eval(d))))
-        .collect();
-    serde_json::json!({
-        "msenv": env!("CARGO_PKG_VERSION"),
-        "source": source,
-        "irradianceCoefficients": e.to_ext_lights_image_based(),
-        "convention": "EXT_lights_image_based irradianceCoefficients: irradiance E(n) = sum_i c_i Y_i(n), real orthonormal SH with the Condon-Shortley phase, order (0,0) (1,-1) (1,0) (1,1) (2,-2) (2,-1) (2,0) (2,1) (2,2), directions in msenv's world frame (+Y up); Lambertian radiance is kd * E / pi",
-        "irradiance_at_axes": axes,
-    })
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -188,9 +159,9 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     if a.sh {
-        let path = sh_output(&a, &stem);
+        let path = msenv::sh::output_path(&a.out.clone().unwrap_or_else(|| PathBuf::from(&stem)));
         common::check_not_input(&path, &a.inputs)?;
-        let json = serde_json::to_string_pretty(&sh_json(&loaded.env, &loaded.source))?;
+        let json = msenv::sh::json(&loaded.env, &loaded.source);
         msenv_io::save::atomic_write(&path, json.as_bytes())?;
         eprintln!("msenv: SH9 irradiance → {}", path.display());
     }

@@ -4,6 +4,7 @@
 use crate::run::{io_err, value_err, warn_all};
 use msenv_core::env::Environment;
 use msenv_core::image::{CubeFaces, Image};
+use msenv_core::projection::LensParams;
 use numpy::ndarray::{Array, IxDyn};
 use numpy::{PyArrayDescrMethods, PyArrayDyn, PyReadonlyArrayDyn, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -185,11 +186,53 @@ fn projection_of(p: Option<&str>) -> PyResult<Option<msenv_io::load::Projection>
         .transpose()
 }
 
+/// One number or a sequence of numbers (`fov=190`, `lens_radius=(480, 482)`).
+fn numbers_arg(obj: &Bound<'_, PyAny>, name: &str, what: &str) -> PyResult<Vec<f64>> {
+    let v: Vec<f64> = match obj.extract::<f64>() {
+        Ok(x) => vec![x],
+        Err(_) => obj.extract::<Vec<f64>>().map_err(|_| value_err(format!("{name}: expected {what}")))?,
+    };
+    if v.is_empty() || v.iter().any(|x| !x.is_finite()) {
+        return Err(value_err(format!("{name}: expected {what}, finite")));
+    }
+    Ok(v)
+}
+
+/// The lens of a disk projection from keyword arguments, as the CLI's
+/// `--fov`, `--lens-center`, `--lens-radius` and `--view-dir` give it (the
+/// loader checks the ranges once the image size is known; a lens given for
+/// a projection without one is an error there).
+pub fn lens_of<'py>(fov: Option<&Bound<'py, PyAny>>, lens_center: Option<&Bound<'py, PyAny>>, lens_radius: Option<&Bound<'py, PyAny>>, view_dir: Option<&Bound<'py, PyAny>>) -> PyResult<LensParams> {
+    let given = |o: Option<&Bound<'py, PyAny>>| o.filter(|o| !o.is_none()).cloned();
+    let mut p = LensParams::default();
+    if let Some(o) = given(fov) {
+        p.fov_deg = numbers_arg(&o, "fov", "degrees: a number, or (front, back) for dual-fisheye")?;
+    }
+    if let Some(o) = given(lens_center) {
+        let v = numbers_arg(&o, "lens_center", "(x, y) pixels from the top-left corner, (x1, y1, x2, y2) for dual-fisheye")?;
+        if v.len() % 2 != 0 {
+            return Err(value_err(format!("lens_center: {v:?}: expected (x, y) pairs ((x1, y1, x2, y2) for dual-fisheye)")));
+        }
+        p.center = v.chunks(2).map(|c| [c[0], c[1]]).collect();
+    }
+    if let Some(o) = given(lens_radius) {
+        p.radius = numbers_arg(&o, "lens_radius", "pixels: a number, or one per lens")?;
+    }
+    if let Some(o) = given(view_dir) {
+        let v = numbers_arg(&o, "view_dir", "(x, y, z)")?;
+        if v.len() != 3 {
+            return Err(value_err(format!("view_dir: {v:?}: expected (x, y, z)")));
+        }
+        p.view = Some(msenv_core::DVec3::new(v[0], v[1], v[2]));
+    }
+    Ok(p)
+}
+
 /// Reads an environment from `source`: None (the embedded sunset), a path
 /// (panorama or cross), a list of six face paths, or an array: (H, W, 3)
 /// lat-long or cross (the shape decides, or `projection`), or (6, n, n, 3)
 /// faces. Files are read off the GIL; their warnings become RuntimeWarnings.
-pub fn source(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str, projection: Option<&str>, max_pixels: u64) -> PyResult<Source> {
+pub fn source(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str, projection: Option<&str>, lens: &LensParams, max_pixels: u64) -> PyResult<Source> {
     let proj = projection_of(projection)?;
     let paths: Option<Vec<PathBuf>> = match obj {
         None => Some(vec![]),
@@ -204,7 +247,7 @@ pub fn source(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str, projec
         Some(o) => path_of(o).map(|p| vec![p]),
     };
     if let Some(paths) = paths {
-        let opts = msenv_io::load::LoadOptions { projection: proj, max_pixels, ..Default::default() };
+        let opts = msenv_io::load::LoadOptions { projection: proj, max_pixels, lens: lens.clone() };
         let loaded = crate::run::run(py, None, |_| msenv::load_environment(&paths, &opts))?.map_err(crate::run::err)?;
         warn_all(py, &loaded.warnings)?;
         return Ok(Source { env: loaded.env, source: loaded.source, file_size: loaded.file_size, paths });
@@ -213,7 +256,18 @@ pub fn source(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str, projec
     let a = floats(o, name)?;
     let sh = a.shape();
     use msenv_io::load::Projection as P;
+    let no_lens = |p: P| -> PyResult<()> {
+        if lens.is_empty() || matches!(p, P::Disk(_)) {
+            return Ok(());
+        }
+        Err(value_err(format!(
+            "fov, lens_center, lens_radius and view_dir describe a lens: they apply to projection='angular', 'mirrorball', \
+             'fisheye' or 'dual-fisheye', not to {name} read as '{}'",
+            p.name()
+        )))
+    };
     if sh.len() == 4 || proj == Some(P::Faces) {
+        no_lens(P::Faces)?;
         check_shape(name, &sh, &[Some(6), None, None, Some(3)], "(6, n, n, 3) cube faces +X -X +Y -Y +Z -Z")?;
         let n = sh[1];
         if sh[2] != n || n == 0 {
@@ -239,13 +293,14 @@ pub fn source(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>, name: &str, projec
             )))
         }
     };
+    no_lens(proj)?;
     let env = match proj {
         P::LatLong => Environment::LatLong(im),
         P::HCross | P::VCross => Environment::Cube(cross_to_faces(name, &im, proj == P::HCross)?),
         P::Faces => unreachable!(),
         P::Disk(_) => {
             let mut warnings = vec![];
-            let env = msenv_io::load::image_environment(im, proj, &Default::default(), &mut warnings).map_err(|m| value_err(format!("{name}: {m}")))?;
+            let env = msenv_io::load::image_environment(im, proj, lens, &mut warnings).map_err(|m| value_err(crate::run::pythonize(&format!("{name}: {m}"))))?;
             warn_all(py, &warnings)?;
             env
         }

@@ -38,11 +38,53 @@ fn read_image<'py>(py: Python<'py>, path: PathBuf, max_pixels: u64) -> PyResult<
 /// pixels become 0 with a RuntimeWarning that counts them. OSError for
 /// files (the same messages as the CLI), ValueError for a shape that fits
 /// no layout.
+///
+/// A disk projection ('angular', 'mirrorball', 'fisheye', 'dual-fisheye')
+/// is read with its lens (fov, lens_center, lens_radius, view_dir, as
+/// `msenv bake --fov …`; see help(msenv.bake)) and returned as the source
+/// image itself, (H, W, 3).
 #[pyfunction]
-#[pyo3(signature = (source, *, projection=None, max_pixels=134217728))]
-fn read_environment<'py>(py: Python<'py>, source: &Bound<'py, PyAny>, projection: Option<&str>, max_pixels: u64) -> PyResult<Bound<'py, numpy::PyArrayDyn<f32>>> {
-    let s = arrays::source(py, Some(source), "source", projection, max_pixels)?;
+#[pyo3(signature = (source, *, projection=None, fov=None, lens_center=None, lens_radius=None, view_dir=None, max_pixels=134217728))]
+#[allow(clippy::too_many_arguments)]
+fn read_environment<'py>(
+    py: Python<'py>,
+    source: &Bound<'py, PyAny>,
+    projection: Option<&str>,
+    fov: Option<&Bound<'py, PyAny>>,
+    lens_center: Option<&Bound<'py, PyAny>>,
+    lens_radius: Option<&Bound<'py, PyAny>>,
+    view_dir: Option<&Bound<'py, PyAny>>,
+    max_pixels: u64,
+) -> PyResult<Bound<'py, numpy::PyArrayDyn<f32>>> {
+    let lens = arrays::lens_of(fov, lens_center, lens_radius, view_dir)?;
+    let s = arrays::source(py, Some(source), "source", projection, &lens, max_pixels)?;
     Ok(arrays::env_array(py, &s.env))
+}
+
+/// The SH9 irradiance of an environment (a path, six face paths or an
+/// array, read as for bake, lens keywords included): a (9, 3) float64
+/// array c with E(n) = Σ_i c_i Y_i(n), real orthonormal SH with the
+/// Condon–Shortley phase, in EXT_lights_image_based's order (0,0) (1,−1)
+/// (1,0) (1,1) (2,−2) (2,−1) (2,0) (2,1) (2,2), directions in msenv's frame
+/// (+Y up): the coefficients `msenv bake --sh` writes (there rounded to
+/// f32). Lambertian radiance is kd·E/π.
+#[pyfunction]
+#[pyo3(signature = (source, *, projection=None, fov=None, lens_center=None, lens_radius=None, view_dir=None, max_pixels=134217728))]
+#[allow(clippy::too_many_arguments)]
+fn irradiance_sh<'py>(
+    py: Python<'py>,
+    source: &Bound<'py, PyAny>,
+    projection: Option<&str>,
+    fov: Option<&Bound<'py, PyAny>>,
+    lens_center: Option<&Bound<'py, PyAny>>,
+    lens_radius: Option<&Bound<'py, PyAny>>,
+    view_dir: Option<&Bound<'py, PyAny>>,
+    max_pixels: u64,
+) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    let lens = arrays::lens_of(fov, lens_center, lens_radius, view_dir)?;
+    let s = arrays::source(py, Some(source), "source", projection, &lens, max_pixels)?;
+    let e = run(py, None, |_| msenv::sh::irradiance(&s.env))?;
+    Ok(numpy::PyArray2::from_vec2(py, &e.0.iter().map(|c| c.to_vec()).collect::<Vec<_>>())?)
 }
 
 /// Writes an (H, W, 3) float image: .exr (linear, 32-bit float), .hdr
@@ -64,7 +106,7 @@ fn write_image(py: Python<'_>, path: PathBuf, image: &Bound<'_, PyAny>, exposure
 #[pyfunction]
 #[pyo3(signature = (source, *, projection=None))]
 fn auto_exposure(py: Python<'_>, source: &Bound<'_, PyAny>, projection: Option<&str>) -> PyResult<f64> {
-    let s = arrays::source(py, Some(source), "source", projection, msenv_io::load::DEFAULT_MAX_PIXELS)?;
+    let s = arrays::source(py, Some(source), "source", projection, &Default::default(), msenv_io::load::DEFAULT_MAX_PIXELS)?;
     Ok(msenv_core::metrics::auto_exposure(&s.env))
 }
 
@@ -139,6 +181,7 @@ fn _msenv(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read_environment, m)?)?;
     m.add_function(wrap_pyfunction!(write_image, m)?)?;
     m.add_function(wrap_pyfunction!(auto_exposure, m)?)?;
+    m.add_function(wrap_pyfunction!(irradiance_sh, m)?)?;
     m.add_function(wrap_pyfunction!(latlong_dirs, m)?)?;
     m.add_function(wrap_pyfunction!(load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(maps::bake, m)?)?;

@@ -527,6 +527,12 @@ fn lobe_of(s: &str) -> PyResult<Option<IblLobe>> {
 ///     centre is singular.
 ///   projection: how to read the source: 'latlong', 'hcross', 'vcross' or
 ///     'faces' (default: from its shape).
+///   fov, lens_center, lens_radius, view_dir: the lens of a disk
+///     projection, as `--fov`, `--lens-center`, `--lens-radius`, `--view-dir`:
+///     field of view in degrees (a number, or (front, back) for
+///     dual-fisheye); the circle's centre (x, y) in pixels from the top-left
+///     corner ((x1, y1, x2, y2) for dual-fisheye); its radius in pixels (one,
+///     or one per lens); where the camera looks (x, y, z), default −Z.
 ///   max_pixels: refuse files whose header claims more pixels (2**27).
 ///   out: also write the file(s) as `msenv bake -o OUT` names them
 ///     (OUT.cube.ktx2 and OUT.volume.ktx2 for layout='both'; OUT.ggx.ktx2
@@ -535,6 +541,9 @@ fn lobe_of(s: &str) -> PyResult<Option<IblLobe>> {
 ///     PNG there (the source and its pyramid, the cube levels, the volume at
 ///     the same shininess or roughness values), as `msenv bake --dump DIR`
 ///     does.
+///   sh: also write the environment's SH9 irradiance as JSON (needs out:
+///     OUT.sh.json, what `msenv bake --sh` writes: the nine coefficients in
+///     EXT_lights_image_based's order; `msenv.irradiance_sh` returns them).
 ///   threads: worker threads (default: all cores).
 ///
 /// Returns a Map (Phong) or an IblMap (a microfacet lobe), or for
@@ -543,7 +552,7 @@ fn lobe_of(s: &str) -> PyResult<Option<IblLobe>> {
 /// RuntimeError for the GPU. The GIL is released; Ctrl-C interrupts the
 /// bake (KeyboardInterrupt).
 #[pyfunction]
-#[pyo3(signature = (source=None, *, layout=None, lobe="phong", roughness_mapping="gltf", roughness_min=None, size=None, cube_size=None, volume_size=None, levels=None, shininess_max=None, quality="default", format="rgba16f", eval="auto", device="cpu", radius="log", rho_min=0.15, projection=None, max_pixels=134217728, out=None, dump=None, threads=None))]
+#[pyo3(signature = (source=None, *, layout=None, lobe="phong", roughness_mapping="gltf", roughness_min=None, size=None, cube_size=None, volume_size=None, levels=None, shininess_max=None, quality="default", format="rgba16f", eval="auto", device="cpu", radius="log", rho_min=0.15, projection=None, fov=None, lens_center=None, lens_radius=None, view_dir=None, max_pixels=134217728, out=None, dump=None, sh=false, threads=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn bake<'py>(
     py: Python<'py>,
@@ -564,9 +573,14 @@ pub fn bake<'py>(
     radius: &str,
     rho_min: f64,
     projection: Option<&str>,
+    fov: Option<&Bound<'py, PyAny>>,
+    lens_center: Option<&Bound<'py, PyAny>>,
+    lens_radius: Option<&Bound<'py, PyAny>>,
+    view_dir: Option<&Bound<'py, PyAny>>,
     max_pixels: u64,
     out: Option<PathBuf>,
     dump: Option<&Bound<'py, PyAny>>,
+    sh: bool,
     threads: Option<usize>,
 ) -> PyResult<Py<PyAny>> {
     let dump = match dump.filter(|d| !d.is_none()) {
@@ -602,12 +616,18 @@ pub fn bake<'py>(
         roughness_min,
     };
     let plan = Plan::from_options(&opts).map_err(err)?;
-    let src = arrays::source(py, source, "source", projection, max_pixels)?;
+    let lens = arrays::lens_of(fov, lens_center, lens_radius, view_dir)?;
+    let sh_path = match (&out, sh) {
+        (Some(o), true) => Some(msenv::sh::output_path(o)),
+        (None, true) => return Err(value_err("sh=True writes OUT.sh.json: give out=")),
+        _ => None,
+    };
+    let src = arrays::source(py, source, "source", projection, &lens, max_pixels)?;
     let outs = match &out {
         Some(o) => plan.outputs(o, true),
         None => msenv::Outputs { cube: None, volume: None },
     };
-    for o in outs.cube.iter().chain(outs.volume.iter()) {
+    for o in outs.cube.iter().chain(outs.volume.iter()).chain(sh_path.iter()) {
         let canon = |p: &Path| std::fs::canonicalize(p).ok();
         if let Some(c) = canon(o)
             && src.paths.iter().any(|i| canon(i).as_ref() == Some(&c))
@@ -616,6 +636,10 @@ pub fn bake<'py>(
         }
     }
     let (baked, _) = run(py, threads, |w| msenv::bake(&src.env, &plan, &src.source, src.file_size, dump.as_deref(), &crate::run::WatchBars(w)))?.map_err(err)?;
+    if let Some(p) = &sh_path {
+        let json = run(py, threads, |_| msenv::sh::json(&src.env, &src.source))?;
+        run(py, None, |_| msenv_io::save::atomic_write(p, json.as_bytes()))?.map_err(io_err)?;
+    }
     let f = plan.format;
     let write = |path: &Option<PathBuf>, bytes: &[u8]| -> PyResult<()> {
         match path {
@@ -725,10 +749,12 @@ pub fn open_map(py: Python<'_>, path: PathBuf, s_max: Option<f64>, ratio: Option
 /// number ≥ 0. With `lobe` "ggx", "charlie" or "lambertian" the third
 /// argument is the perceptual roughness r in (0, 1] and the result the
 /// exact prefilter integral Σ_j L_j ΔΩ_j K(d·ω_j) of that lobe (what
-/// `msenv probe --exact --lobe` prints; Lambertian: E/π, r ignored). All
-/// cores, GIL released, Ctrl-C interrupts.
+/// `msenv probe --exact --lobe` prints; Lambertian: E/π, r ignored).
+/// `projection` and the lens keywords (fov, lens_center, lens_radius,
+/// view_dir) read the source as for bake. All cores, GIL released, Ctrl-C
+/// interrupts.
 #[pyfunction]
-#[pyo3(signature = (source, dirs, shininess, *, lobe="phong", projection=None, max_pixels=134217728, threads=None))]
+#[pyo3(signature = (source, dirs, shininess, *, lobe="phong", projection=None, fov=None, lens_center=None, lens_radius=None, view_dir=None, max_pixels=134217728, threads=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn exact<'py>(
     py: Python<'py>,
@@ -737,9 +763,14 @@ pub fn exact<'py>(
     shininess: &Bound<'py, PyAny>,
     lobe: &str,
     projection: Option<&str>,
+    fov: Option<&Bound<'py, PyAny>>,
+    lens_center: Option<&Bound<'py, PyAny>>,
+    lens_radius: Option<&Bound<'py, PyAny>>,
+    view_dir: Option<&Bound<'py, PyAny>>,
     max_pixels: u64,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let lens = arrays::lens_of(fov, lens_center, lens_radius, view_dir)?;
     let ibl = match lobe {
         "phong" => None,
         other => Some(
@@ -760,7 +791,7 @@ pub fn exact<'py>(
             }
         }
     }
-    let src = arrays::source(py, Some(source), "source", projection, max_pixels)?;
+    let src = arrays::source(py, Some(source), "source", projection, &lens, max_pixels)?;
     let n = q.n;
     let out = run(py, threads, |w| {
         let r = msenv_core::reference::ExactReference::new(&src.env);

@@ -260,7 +260,7 @@ pub fn ready(py: Python<'_>, scene: &Bound<'_, PyAny>, o: &SceneOverrides) -> Py
     let (env, map, env_path) = match &env_obj {
         Some(e) if e.cast::<PyMap>().is_ok() => (None, Some(e.cast::<PyMap>()?.clone().unbind()), PathBuf::from("map")),
         e => {
-            let src = arrays::source(py, e.as_ref(), "scene.environment", None, msenv_io::load::DEFAULT_MAX_PIXELS)?;
+            let src = arrays::source(py, e.as_ref(), "scene.environment", None, &Default::default(), msenv_io::load::DEFAULT_MAX_PIXELS)?;
             let p = src.paths.first().cloned().unwrap_or_else(|| PathBuf::from(&src.source));
             (Some(src.env), None, p)
         }

@@ -112,7 +112,11 @@ fn from_panic(payload: Box<dyn std::any::Any + Send>) -> PyErr {
 }
 
 /// The bake flags the library's messages name, and their keyword arguments.
-const FLAGS: [(&str, &str); 15] = [
+const FLAGS: [(&str, &str); 19] = [
+    ("--lens-center", "lens_center="),
+    ("--lens-radius", "lens_radius="),
+    ("--view-dir", "view_dir="),
+    ("--fov", "fov="),
     ("--roughness-mapping", "roughness_mapping="),
     ("--roughness-min", "roughness_min="),
     ("--shininess-max", "shininess_max="),

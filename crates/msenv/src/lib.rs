@@ -13,6 +13,7 @@ pub mod error;
 pub mod map;
 pub mod plan;
 pub mod scene;
+pub mod sh;
 
 pub use bake::{BakeReport, Bars, Baked, NoBars, bake, bake_latlong, bake_maps};
 pub use error::{Error, Result};

@@ -21,7 +21,8 @@ RoughnessMapping = Literal["gltf", "filament"]
 Quality = Literal["draft", "default", "high"]
 Format = Literal["rgba16f", "rgba32f", "rgb9e5", "b10g11r11"]
 Eval = Literal["auto", "texel", "rows", "domes"]
-Projection = Literal["latlong", "hcross", "vcross", "faces"]
+Projection = Literal["latlong", "hcross", "vcross", "faces", "angular", "mirrorball", "fisheye", "dual-fisheye"]
+Numbers = Union[float, Sequence[float]]
 
 __version__: str
 DEFAULTS: Dict[str, Any]
@@ -104,7 +105,10 @@ def bake(
     volume_size: Optional[int] = None, levels: Optional[int] = None, shininess_max: Optional[float] = None,
     quality: Quality = "default", format: Format = "rgba16f", eval: Eval = "auto", device: Literal["cpu", "gpu"] = "cpu",
     radius: Literal["log", "sqrt"] = "log", rho_min: float = 0.15, projection: Optional[Projection] = None,
-    max_pixels: int = 134217728, out: Optional[PathLike] = None, dump: Optional[PathLike] = None, threads: Optional[int] = None,
+    fov: Optional[Numbers] = None, lens_center: Optional[Sequence[float]] = None, lens_radius: Optional[Numbers] = None,
+    view_dir: Optional[Sequence[float]] = None,
+    max_pixels: int = 134217728, out: Optional[PathLike] = None, dump: Optional[PathLike] = None, sh: bool = False,
+    threads: Optional[int] = None,
 ) -> Maps: ...
 @overload
 def bake(
@@ -113,7 +117,10 @@ def bake(
     volume_size: Optional[int] = None, levels: Optional[int] = None, shininess_max: Optional[float] = None,
     quality: Quality = "default", format: Format = "rgba16f", eval: Eval = "auto", device: Literal["cpu", "gpu"] = "cpu",
     radius: Literal["log", "sqrt"] = "log", rho_min: float = 0.15, projection: Optional[Projection] = None,
-    max_pixels: int = 134217728, out: Optional[PathLike] = None, dump: Optional[PathLike] = None, threads: Optional[int] = None,
+    fov: Optional[Numbers] = None, lens_center: Optional[Sequence[float]] = None, lens_radius: Optional[Numbers] = None,
+    view_dir: Optional[Sequence[float]] = None,
+    max_pixels: int = 134217728, out: Optional[PathLike] = None, dump: Optional[PathLike] = None, sh: bool = False,
+    threads: Optional[int] = None,
 ) -> Map: ...
 @overload
 def bake(
@@ -122,7 +129,10 @@ def bake(
     volume_size: Optional[int] = None, levels: Optional[int] = None, shininess_max: Optional[float] = None,
     quality: Quality = "default", format: Format = "rgba16f", eval: Eval = "auto", device: Literal["cpu", "gpu"] = "cpu",
     radius: Literal["log", "sqrt"] = "log", rho_min: float = 0.15, projection: Optional[Projection] = None,
-    max_pixels: int = 134217728, out: Optional[PathLike] = None, dump: Optional[PathLike] = None, threads: Optional[int] = None,
+    fov: Optional[Numbers] = None, lens_center: Optional[Sequence[float]] = None, lens_radius: Optional[Numbers] = None,
+    view_dir: Optional[Sequence[float]] = None,
+    max_pixels: int = 134217728, out: Optional[PathLike] = None, dump: Optional[PathLike] = None, sh: bool = False,
+    threads: Optional[int] = None,
 ) -> Maps: ...
 @overload
 def bake(
@@ -131,7 +141,10 @@ def bake(
     volume_size: Optional[int] = None, levels: Optional[int] = None, shininess_max: Optional[float] = None,
     quality: Quality = "default", format: Format = "rgba16f", eval: Eval = "auto", device: Literal["cpu", "gpu"] = "cpu",
     radius: Literal["log", "sqrt"] = "log", rho_min: float = 0.15, projection: Optional[Projection] = None,
-    max_pixels: int = 134217728, out: Optional[PathLike] = None, dump: Optional[PathLike] = None, threads: Optional[int] = None,
+    fov: Optional[Numbers] = None, lens_center: Optional[Sequence[float]] = None, lens_radius: Optional[Numbers] = None,
+    view_dir: Optional[Sequence[float]] = None,
+    max_pixels: int = 134217728, out: Optional[PathLike] = None, dump: Optional[PathLike] = None, sh: bool = False,
+    threads: Optional[int] = None,
 ) -> IblMap: ...
 @overload
 def bake(
@@ -140,17 +153,31 @@ def bake(
     volume_size: Optional[int] = None, levels: Optional[int] = None, shininess_max: Optional[float] = None,
     quality: Quality = "default", format: Format = "rgba16f", eval: Eval = "auto", device: Literal["cpu", "gpu"] = "cpu",
     radius: Literal["log", "sqrt"] = "log", rho_min: float = 0.15, projection: Optional[Projection] = None,
-    max_pixels: int = 134217728, out: Optional[PathLike] = None, dump: Optional[PathLike] = None, threads: Optional[int] = None,
+    fov: Optional[Numbers] = None, lens_center: Optional[Sequence[float]] = None, lens_radius: Optional[Numbers] = None,
+    view_dir: Optional[Sequence[float]] = None,
+    max_pixels: int = 134217728, out: Optional[PathLike] = None, dump: Optional[PathLike] = None, sh: bool = False,
+    threads: Optional[int] = None,
 ) -> IblMap: ...
 def open(path: PathLike, *, s_max: Optional[float] = None, ratio: Optional[float] = None) -> Union[Map, IblMap]:
     """A Phong map as a Map; a microfacet one (.ggx / .ggx-volume / .charlie / .irradiance .ktx2) as an IblMap."""
 def exact(
     source: Source, dirs: npt.ArrayLike, shininess: Union[float, npt.ArrayLike], *,
     lobe: Literal["phong", "ggx", "charlie", "lambertian"] = "phong", projection: Optional[Projection] = None,
-    max_pixels: int = 134217728, threads: Optional[int] = None,
+    fov: Optional[Numbers] = None, lens_center: Optional[Sequence[float]] = None, lens_radius: Optional[Numbers] = None,
+    view_dir: Optional[Sequence[float]] = None, max_pixels: int = 134217728, threads: Optional[int] = None,
 ) -> npt.NDArray[np.float64]: ...
 def read_image(path: PathLike, *, max_pixels: int = 134217728) -> Floats: ...
-def read_environment(source: Source, *, projection: Optional[Projection] = None, max_pixels: int = 134217728) -> Floats: ...
+def read_environment(
+    source: Source, *, projection: Optional[Projection] = None, fov: Optional[Numbers] = None,
+    lens_center: Optional[Sequence[float]] = None, lens_radius: Optional[Numbers] = None,
+    view_dir: Optional[Sequence[float]] = None, max_pixels: int = 134217728,
+) -> Floats: ...
+def irradiance_sh(
+    source: Source, *, projection: Optional[Projection] = None, fov: Optional[Numbers] = None,
+    lens_center: Optional[Sequence[float]] = None, lens_radius: Optional[Numbers] = None,
+    view_dir: Optional[Sequence[float]] = None, max_pixels: int = 134217728,
+) -> npt.NDArray[np.float64]:
+    """SH9 irradiance coefficients (9, 3), EXT_lights_image_based order: E(n) = sum c_i Y_i(n)."""
 def write_image(path: PathLike, image: npt.ArrayLike, *, exposure: float = 1.0) -> None: ...
 def auto_exposure(source: Source, *, projection: Optional[Projection] = None) -> float: ...
 def latlong_dirs(width: int, height: int) -> npt.NDArray[np.float64]: ...
