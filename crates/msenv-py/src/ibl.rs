@@ -4,7 +4,8 @@
 //! roughness as `msenv probe MAP --roughness` samples it.
 
 use crate::arrays::{self, check_shape, floats};
-use crate::maps::{Queries, decode_into, eval_queries, format_of, view};
+use crate::queries::{Queries, eval_queries};
+use crate::texels::{decode_into, format_of, view};
 use crate::run::{io_err, run, value_err};
 use msenv_core::ibl::{IblChain, IblVolume};
 use msenv_core::pixel::Format;

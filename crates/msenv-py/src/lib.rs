@@ -10,7 +10,9 @@ mod arrays;
 mod ibl;
 mod maps;
 mod render;
+mod queries;
 mod run;
+mod texels;
 
 use crate::run::{io_err, run, value_err, warn_all};
 use numpy::PyArrayMethods;

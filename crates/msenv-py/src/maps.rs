@@ -1,6 +1,8 @@
 //! The map object, the bake and the exact reference.
 
-use crate::arrays::{self, Slice, check_shape, floats};
+use crate::arrays::{self, floats};
+use crate::queries::{QueryArrays, sample_queries};
+use crate::texels::{decode_into, format_of, view};
 use crate::run::{err, io_err, run, value_err};
 use crate::ibl::{Ibl, PyIblMap};
 use msenv::{BakeOptions, Device, LayoutChoice, Layouts, Plan};
@@ -10,7 +12,7 @@ use msenv_core::filter::{Evaluation, Quality};
 use msenv_core::layout::{CubeChain, LevelMap, Map, RadiusKind};
 use msenv_core::pixel::Format;
 use msenv_io::meta::MapMeta;
-use numpy::ndarray::{ArrayView, Array2, IxDyn};
+use numpy::ndarray::{Array2, IxDyn};
 use numpy::{PyArray2, PyArrayDyn};
 use pyo3::exceptions::PyAttributeError;
 use pyo3::prelude::*;
@@ -34,203 +36,6 @@ pub struct PyMap {
     pub bytes: Option<Vec<u8>>,
     /// A cube's padded levels and lod table, built on the first `sample`.
     pub cube_sampler: std::sync::OnceLock<msenv_core::layout::CubeSampler>,
-}
-
-pub(crate) fn format_of(name: &str) -> PyResult<Format> {
-    Format::from_name(name).ok_or_else(|| value_err(format!("format='{name}': must be 'rgba16f', 'rgba32f', 'rgb9e5' or 'b10g11r11'")))
-}
-
-/// Directions (N, 3) and shininess (N,) or a scalar, checked.
-pub struct Queries<'a> {
-    pub dirs: Slice<'a>,
-    pub s: Result<f64, Slice<'a>>,
-    pub n: usize,
-}
-
-impl Queries<'_> {
-    #[inline]
-    pub fn get(&self, i: usize) -> (DVec3, f64) {
-        let d = DVec3::new(self.dirs.get(3 * i), self.dirs.get(3 * i + 1), self.dirs.get(3 * i + 2));
-        (d, match self.s {
-            Ok(s) => s,
-            Err(s) => s.get(i),
-        })
-    }
-}
-
-/// Holds the borrowed arrays of a query.
-pub struct QueryArrays<'py> {
-    dirs: arrays::Floats<'py>,
-    s: Result<f64, arrays::Floats<'py>>,
-    n: usize,
-}
-
-impl<'py> QueryArrays<'py> {
-    pub fn new(dirs: &Bound<'py, PyAny>, shininess: &Bound<'py, PyAny>) -> PyResult<Self> {
-        let d = floats(dirs, "dirs")?;
-        let mut sh = d.shape();
-        if sh.len() == 1 {
-            sh.insert(0, 1);
-        }
-        check_shape("dirs", &sh, &[None, Some(3)], "(N, 3) directions")?;
-        let n = sh[0];
-        let s = match shininess.extract::<f64>() {
-            Ok(v) => Ok(v),
-            Err(_) => {
-                let s = floats(shininess, "shininess")?;
-                let ss = s.shape();
-                if !(ss.len() == 1 && ss[0] == n) {
-                    return Err(value_err(format!("shininess: shape {ss:?}, expected ({n},) (one per direction) or a number")));
-                }
-                Err(s)
-            }
-        };
-        Ok(QueryArrays { dirs: d, s, n })
-    }
-
-    /// The queries, unchecked (see [`Queries::bad`]).
-    pub fn queries(&self) -> Queries<'_> {
-        Queries {
-            dirs: self.dirs.slice(),
-            s: match &self.s {
-                Ok(v) => Ok(*v),
-                Err(a) => Err(a.slice()),
-            },
-            n: self.n,
-        }
-    }
-}
-
-impl Queries<'_> {
-    /// Whether query i is invalid (a non-finite or zero direction, or a
-    /// shininess not finite and ≥ 0: what `msenv probe` refuses).
-    #[inline]
-    pub fn is_bad(&self, i: usize) -> bool {
-        let (d, s) = self.get(i);
-        bad_query(d, s)
-    }
-
-    /// The error for bad query i, naming the argument.
-    pub fn error(&self, i: usize) -> PyErr {
-        let (d, s) = self.get(i);
-        if !(d.is_finite() && d.length_squared() > 0.0) {
-            value_err(format!("dirs: row {i} is {:?}: directions must be finite and non-zero", d.to_array()))
-        } else {
-            value_err(format!("shininess: {s} at index {i}: must be finite and ≥ 0"))
-        }
-    }
-
-    /// Checks every query (for callers that do not check as they go).
-    pub fn check(&self) -> PyResult<()> {
-        match (0..self.n).into_par_iter().find_first(|&i| self.is_bad(i)) {
-            Some(i) => Err(self.error(i)),
-            None => Ok(()),
-        }
-    }
-}
-
-/// Whether a query is invalid: a non-finite or zero direction, or a
-/// shininess not finite and ≥ 0 (what `msenv probe` refuses).
-#[inline(always)]
-fn bad_query(d: DVec3, s: f64) -> bool {
-    !(d.is_finite() && d.length_squared() > 0.0 && s.is_finite() && s >= 0.0)
-}
-
-/// Direction i of a flat (N·3) array of either precision.
-#[inline(always)]
-fn dir_at<T: Copy + Into<f64>>(d: &[T], i: usize) -> DVec3 {
-    DVec3::new(d[3 * i].into(), d[3 * i + 1].into(), d[3 * i + 2].into())
-}
-
-/// What answers a block of queries: `out[i]` for `query(i)`, each
-/// direction normalised.
-pub trait Sampler: Sync {
-    fn run(&self, query: impl Fn(usize) -> (DVec3, f64), out: &mut [[f32; 3]]);
-}
-
-/// One function call per query.
-pub struct PerQuery<F>(pub F);
-
-impl<F: Fn(DVec3, f64) -> [f32; 3] + Sync> Sampler for PerQuery<F> {
-    #[inline]
-    fn run(&self, query: impl Fn(usize) -> (DVec3, f64), out: &mut [[f32; 3]]) {
-        for (i, o) in out.iter_mut().enumerate() {
-            let (d, s) = query(i);
-            *o = (self.0)(d, s);
-        }
-    }
-}
-
-/// A Phong map's batch sampler (`Map::sample_many`: the same numbers as
-/// `Map::sample`, its constants found once per block).
-impl Sampler for Map {
-    #[inline]
-    fn run(&self, query: impl Fn(usize) -> (DVec3, f64), out: &mut [[f32; 3]]) {
-        self.sample_many(query, out)
-    }
-}
-
-/// A cube chain's padded sampler (`CubeSampler::sample_many`: the same
-/// numbers as `CubeChain::sample`).
-impl Sampler for msenv_core::layout::CubeSampler {
-    #[inline]
-    fn run(&self, query: impl Fn(usize) -> (DVec3, f64), out: &mut [[f32; 3]]) {
-        self.sample_many(query, out)
-    }
-}
-
-/// Evaluates `f` for every query into an (N, 3) float32 array, in chunks
-/// (a cancel is seen between chunks).
-pub fn eval_queries<'py>(py: Python<'py>, q: &Queries, threads: Option<usize>, f: impl Fn(DVec3, f64) -> [f32; 3] + Sync) -> PyResult<Bound<'py, PyArray2<f32>>> {
-    sample_queries(py, q, threads, &PerQuery(f))
-}
-
-/// [`eval_queries`] with any [`Sampler`]. The loop is compiled once per
-/// input precision and shininess kind, so reading a query costs two loads,
-/// not a dispatch per number.
-pub fn sample_queries<'py>(py: Python<'py>, q: &Queries, threads: Option<usize>, f: &impl Sampler) -> PyResult<Bound<'py, PyArray2<f32>>> {
-    use arrays::Slice::{F32, F64};
-    match (q.dirs, q.s) {
-        (F64(d), Ok(s)) => eval_typed(py, q, threads, |i| (dir_at(d, i), s), f),
-        (F64(d), Err(F64(s))) => eval_typed(py, q, threads, |i| (dir_at(d, i), s[i]), f),
-        (F64(d), Err(F32(s))) => eval_typed(py, q, threads, |i| (dir_at(d, i), s[i] as f64), f),
-        (F32(d), Ok(s)) => eval_typed(py, q, threads, |i| (dir_at(d, i), s), f),
-        (F32(d), Err(F64(s))) => eval_typed(py, q, threads, |i| (dir_at(d, i), s[i]), f),
-        (F32(d), Err(F32(s))) => eval_typed(py, q, threads, |i| (dir_at(d, i), s[i] as f64), f),
-    }
-}
-
-fn eval_typed<'py>(py: Python<'py>, q: &Queries, threads: Option<usize>, query: impl Fn(usize) -> (DVec3, f64) + Sync, f: &impl Sampler) -> PyResult<Bound<'py, PyArray2<f32>>> {
-    const CHUNK: usize = 4096;
-    let n = q.n;
-    // Checked as they are sampled (one pass over the data, not two); the
-    // first bad row is reported (its slot answers a stand-in query).
-    let first_bad = std::sync::atomic::AtomicUsize::new(usize::MAX);
-    let out = run(py, threads, |w| {
-        let mut out = vec![[0.0f32; 3]; n];
-        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
-            w.check();
-            let base = c * CHUNK;
-            f.run(
-                |k| {
-                    let (d, s) = query(base + k);
-                    if bad_query(d, s) {
-                        first_bad.fetch_min(base + k, std::sync::atomic::Ordering::Relaxed);
-                        return (DVec3::Y, 1.0);
-                    }
-                    (d.normalize(), s)
-                },
-                chunk,
-            );
-        });
-        out
-    })?;
-    let bad = first_bad.into_inner();
-    if bad != usize::MAX {
-        return Err(q.error(bad));
-    }
-    let flat: Vec<f32> = out.into_flattened();
-    Ok(PyArray2::from_owned_array(py, Array2::from_shape_vec((n, 3), flat).expect("n × 3")))
 }
 
 #[pymethods]
@@ -388,18 +193,6 @@ impl PyMap {
     }
 }
 
-/// A read-only numpy view of texels owned by the map object `owner` (a
-/// `Map` or an `IblMap`).
-pub(crate) fn view<'py, T: pyo3::PyClass>(owner: &Bound<'py, T>, shape: &[usize], data: &[[f32; 3]]) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
-    let flat: &[f32] = data.as_flattened();
-    let v = ArrayView::from_shape(IxDyn(shape), flat).map_err(|e| value_err(e.to_string()))?;
-    // SAFETY: the map is frozen (never mutated, never reallocated) and lives
-    // as long as `owner`, which becomes the array's base object.
-    let a = unsafe { PyArrayDyn::borrow_from_array(&v, owner.clone().into_any()) };
-    a.getattr("flags")?.setattr("writeable", false)?;
-    Ok(a)
-}
-
 fn quality_of(s: &str) -> PyResult<Quality> {
     match s {
         "draft" => Ok(Quality::Draft),
@@ -426,25 +219,6 @@ pub fn layouts_of(s: &str) -> PyResult<Layouts> {
         "volume" => Ok(Layouts::Volume),
         _ => Err(value_err(format!("layout='{s}': must be 'both', 'cube' or 'volume'"))),
     }
-}
-
-/// Replaces a bake's texels (`levels`, in the file's order) with what its
-/// KTX2 `bytes` hold, decoded in parallel into the bake's own buffers (so
-/// reading the file gives the same values); the file's metadata.
-pub(crate) fn decode_into(levels: Vec<&mut Vec<[f32; 3]>>, bytes: &[u8], format: Format) -> Result<MapMeta, String> {
-    let k = msenv_io::ktx2::Ktx2::parse(bytes)?;
-    let meta = k.meta().ok_or("a bake without metadata")??;
-    if levels.len() != k.levels.len() {
-        return Err(format!("{} levels baked, {} in the file", levels.len(), k.levels.len()));
-    }
-    let tb = format.texel_bytes();
-    for (dst, src) in levels.into_iter().zip(&k.levels) {
-        if src.len() != dst.len() * tb {
-            return Err(format!("level of {} bytes for {} texels", src.len(), dst.len()));
-        }
-        dst.par_iter_mut().zip(src.par_chunks_exact(tb)).for_each(|(t, b)| *t = format.decode(b));
-    }
-    Ok(meta)
 }
 
 /// The PyMap of a baked layout, its texels replaced by what its file holds

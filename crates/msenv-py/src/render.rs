@@ -298,8 +298,8 @@ fn with_gbuffer<'py>(py: Python<'py>, im: &Image, g: Option<GBuffer>) -> PyResul
     })
 }
 
-/// Renders a scene with the fast path on the CPU, exactly as
-/// `msenv render --device cpu` does (the same pixels).
+/// Renders a scene with the fast path, as `msenv render` does: on the CPU
+/// (the default: the same pixels as `msenv render --device cpu`) or the GPU.
 ///
 /// Arguments:
 ///   scene: a scene file (TOML path, see the README) or an msenv.Scene built
@@ -311,6 +311,11 @@ fn with_gbuffer<'py>(py: Python<'py>, im: &Image, g: Option<GBuffer>) -> PyResul
 ///   samples: 4 (MSAA, antialiased edges) or 1.
 ///   model: 'prefiltered' (kd·S(N,1) + ks·S(R,s)) or 'modified'
 ///     (the specular term × (s+2)/(s+1)·max(0, N·R)).
+///   device: 'cpu' (default), 'gpu' (wgpu: Vulkan, Metal, DX12 or GL;
+///     RuntimeError when there is none, or when it cannot sample a cube map
+///     seamlessly) or 'auto' (the GPU when one can render this map, else the
+///     CPU with a RuntimeWarning saying why). The GPU image agrees with the
+///     CPU's to well under one 8-bit level; it is not bit-identical.
 ///   width, height: override the camera's image size.
 ///   exposure: display exposure (only for auto_exposure-style callers; the
 ///     returned image is linear radiance).
@@ -320,7 +325,7 @@ fn with_gbuffer<'py>(py: Python<'py>, im: &Image, g: Option<GBuffer>) -> PyResul
 ///
 /// Returns the (H, W, 3) float32 linear image, or (image, gbuffer).
 #[pyfunction]
-#[pyo3(signature = (scene, *, layout="volume", eval="auto", samples=4, model="prefiltered", width=None, height=None, exposure=None, gbuffer=false, threads=None))]
+#[pyo3(signature = (scene, *, layout="volume", eval="auto", samples=4, model="prefiltered", device="cpu", width=None, height=None, exposure=None, gbuffer=false, threads=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn render(
     py: Python<'_>,
@@ -329,6 +334,7 @@ pub fn render(
     eval: &str,
     samples: u32,
     model: &str,
+    device: &str,
     width: Option<usize>,
     height: Option<usize>,
     exposure: Option<f64>,
@@ -343,10 +349,14 @@ pub fn render(
         "modified" => FastModel::Modified,
         _ => return Err(value_err(format!("model='{model}': must be 'prefiltered' or 'modified'"))),
     };
+    if !matches!(device, "cpu" | "gpu" | "auto") {
+        return Err(value_err(format!("device='{device}': must be 'cpu', 'gpu' or 'auto'")));
+    }
     let layouts = layouts_of(layout)?;
     let eval = eval_of(eval)?;
     let r = ready(py, scene, &SceneOverrides { width, height, exposure })?;
     let given = r.map.as_ref().map(|m| m.bind(py).get());
+    let mut on_cpu_because: Option<String> = None;
     let (img, g) = run(py, threads, |w| -> msenv::Result<(Image, Option<GBuffer>)> {
         let baked;
         let map: &Map = match given {
@@ -361,10 +371,42 @@ pub fn render(
             (Some(_), Some(im)) => Background::LatLong(im),
             _ => Background::Map(map.lookup(), map.s_max()),
         };
-        let img = render_cpu(&r.l.scene, map.lookup(), &bg, samples, model);
+        // The GPU `device` asks for: 'gpu' insists, 'auto' falls back (and says why).
+        let gpu = match device {
+            "cpu" => None,
+            _ => match msenv_gpu::Gpu::new() {
+                Ok(g) => match g.cannot_render_cube().filter(|_| matches!(map, Map::Cube(_))) {
+                    None => Some(g),
+                    Some(why) if device == "gpu" => return Err(msenv::Error::Gpu(msenv_gpu::GpuError::Unsupported(why))),
+                    Some(why) => {
+                        on_cpu_because = Some(why);
+                        None
+                    }
+                },
+                Err(e) if device == "gpu" => return Err(e.into()),
+                Err(e) => {
+                    on_cpu_because = Some(e.to_string());
+                    None
+                }
+            },
+        };
+        let img = match &gpu {
+            Some(g) => {
+                use msenv_gpu::AsMapRef;
+                let bgr = match &ll {
+                    Some(im) => msenv_gpu::BackgroundRef::LatLong(im),
+                    None => msenv_gpu::BackgroundRef::Map(map.s_max()),
+                };
+                msenv_gpu::Renderer::new(g, &r.l.scene, map.gpu(), bgr, samples, model)?.render()?
+            }
+            None => render_cpu(&r.l.scene, map.lookup(), &bg, samples, model),
+        };
         Ok((img, gbuffer.then(|| GBuffer::new(&r.l.scene))))
     })?
     .map_err(err)?;
+    if let Some(why) = on_cpu_because {
+        warn_all(py, &[format!("device='auto': {why}; rendered on the CPU")])?;
+    }
     with_gbuffer(py, &img, g)
 }
 

@@ -1,6 +1,7 @@
 """The package against the msenv CLI on the same inputs: the same bytes,
 the same samples, the same pixels."""
 
+import os
 import subprocess
 
 import numpy as np
@@ -12,8 +13,10 @@ SMALL = ["--cube-size", "64", "--volume-size", "32", "--levels", "6"]
 
 
 def cli(msenv_bin, *args, cwd=None):
+    # The GPU backend the package sees is the CLI's too (CI picks GL).
+    gpu = {k: v for k, v in os.environ.items() if k == "WGPU_BACKEND"}
     r = subprocess.run([msenv_bin, *map(str, args)], capture_output=True, text=True, cwd=cwd,
-                       env={"MSENV_NO_PROGRESS": "1", "PATH": "/usr/bin:/bin"})
+                       env={"MSENV_NO_PROGRESS": "1", "PATH": "/usr/bin:/bin", **gpu})
     assert r.returncode == 0, f"msenv {' '.join(map(str, args))} failed:\n{r.stderr}"
     return r
 
@@ -135,3 +138,30 @@ def test_reference_and_compare_equal_the_cli(msenv_bin, repo, tmp_path):
     fast = msenv.render(scene)
     got2 = msenv.compare(fast, msenv.reference(scene), mask=msenv.read_image(tmp_path / "gb" / "mask.exr"), exposure=0.7)
     assert got2 == want
+
+
+def test_gpu_render_agrees_with_the_cpu_and_with_msenv_render(msenv_bin, repo, tmp_path):
+    """render(device='gpu') is msenv render --device gpu: the same GPU image
+    bit for bit, and within 0.1 of an 8-bit level of the CPU's on average
+    (the bound the CLI's own GPU test holds), 3 at most. Skipped without a GPU adapter unless
+    MSENV_REQUIRE_GPU=1 (CI: Mesa's llvmpipe through wgpu's GL backend)."""
+    import os
+    scene = repo / "assets" / "scenes" / "bunny.toml"
+    args = dict(width=80, height=60, layout="cube", eval="rows")
+    try:
+        gpu = msenv.render(scene, device="gpu", **args)
+    except RuntimeError as e:
+        assert os.environ.get("MSENV_REQUIRE_GPU") != "1", f"MSENV_REQUIRE_GPU=1 but: {e}"
+        assert "GPU" in str(e)
+        pytest.skip(f"no GPU adapter: {e}")
+    cli(msenv_bin, "render", scene, "--width", "80", "--height", "60", "--layout", "cube", "--eval", "rows",
+        "--device", "gpu", "-o", tmp_path / "gpu.exr")
+    np.testing.assert_array_equal(gpu, msenv.read_image(tmp_path / "gpu.exr"))
+    # One sample a pixel, so both rasterisers shade the same points (with 4,
+    # their MSAA coverage differs along silhouettes: up to 50 levels there).
+    # Measured on llvmpipe: mean 0.05, max 2 levels.
+    one = dict(args, samples=1)
+    c = msenv.compare(msenv.render(scene, device="gpu", **one), msenv.render(scene, device="cpu", **one))
+    assert max(c["mean_8bit"]) <= 0.1 and max(c["max_8bit"]) <= 3, c
+    with pytest.raises(ValueError, match="device"):
+        msenv.render(scene, device="tpu", **args)
