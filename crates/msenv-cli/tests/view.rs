@@ -163,3 +163,38 @@ fn viewer_input_errors_are_clear() {
     assert!(stderr(&o).contains("--height"), "{}", stderr(&o));
     assert!(!stderr(&o).contains("panicked"));
 }
+
+#[test]
+fn viewer_plays_a_video_live() {
+    let ffmpeg = Command::new("ffmpeg").arg("-version").stdout(Stdio::null()).stderr(Stdio::null()).status().is_ok_and(|s| s.success());
+    if !ffmpeg {
+        assert!(std::env::var("MSENV_REQUIRE_FFMPEG").as_deref() != Ok("1"), "MSENV_REQUIRE_FFMPEG=1 but ffmpeg cannot be run");
+        eprintln!("SKIPPED: ffmpeg not installed");
+        return;
+    }
+    let Some(x) = xvfb() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    // Two seconds of FFmpeg's test pattern at 30 fps, 2:1: a lat-long panorama.
+    let video = tmp.path().join("shot.mkv");
+    let o = Command::new("ffmpeg")
+        .args(["-nostdin", "-loglevel", "error", "-y", "-f", "lavfi", "-i", "testsrc=size=256x128:rate=30", "-t", "2", "-c:v", "ffv1"])
+        .arg(&video)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let shot = tmp.path().join("video.png");
+    let o = msenv(Some(&x.display), &["view", video.to_str().unwrap(), "--width", "96", "--height", "64", "--screenshot", shot.to_str().unwrap(), "--frames", "200"]);
+    let text = stderr(&o);
+    assert!(o.status.success(), "{text}");
+    assert!(shot.exists() && text.contains("playing") && text.contains("60 frame(s)"), "{text}");
+    // It played live: several frames decoded and baked, the one on screen past the first.
+    let stats = text.lines().find(|l| l.contains("decoded")).unwrap_or_else(|| panic!("{text}"));
+    let number = |key: &str| -> u64 { stats.split(key).nth(1).and_then(|r| r.split_whitespace().next()).and_then(|n| n.parse().ok()).unwrap_or_else(|| panic!("{key}: {stats}")) };
+    assert!(number("decoded ") >= 2 && number("baked ") >= 2, "{stats}");
+    let at = text.find("video frame ").map(|i| &text[i + 12..]).unwrap_or_else(|| panic!("{text}"));
+    let k: usize = at.split('/').next().unwrap().parse().unwrap();
+    assert!(k > 1, "still on frame {k}: {text}");
+    // A missing video is named.
+    let o = msenv(Some(&x.display), &["view", tmp.path().join("none.mp4").to_str().unwrap(), "--screenshot", shot.to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("none.mp4"), "{}", stderr(&o));
+}

@@ -11,11 +11,13 @@ pub(crate) struct Inputs {
     pub(crate) temp: Option<PathBuf>,
     pub(crate) panorama: Option<PathBuf>,
     pub(crate) sequence: Option<msenv_io::seq::Sequence>,
+    /// A 360° video, played live (`super::video`).
+    pub(crate) video: Option<PathBuf>,
     pub(crate) model: Option<PathBuf>,
 }
 
 pub(crate) fn classify(inputs: &[PathBuf]) -> Result<Inputs> {
-    let mut out = Inputs { scene: PathBuf::new(), temp: None, panorama: None, sequence: None, model: None };
+    let mut out = Inputs { scene: PathBuf::new(), temp: None, panorama: None, sequence: None, video: None, model: None };
     let mut scene = None;
     for p in inputs {
         let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
@@ -26,6 +28,12 @@ pub(crate) fn classify(inputs: &[PathBuf]) -> Result<Inputs> {
                 }
             }
             "obj" | "gltf" | "glb" => out.model = Some(p.clone()),
+            _ if msenv_io::video::is_video(p) => {
+                if !p.is_file() {
+                    bail!("{}: no such file", p.display());
+                }
+                out.video = Some(p.clone())
+            }
             _ if msenv_io::seq::is_sequence(p) => out.sequence = Some(msenv_io::seq::resolve(p)?),
             _ => {
                 if !p.exists() {

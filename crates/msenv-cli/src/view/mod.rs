@@ -4,13 +4,15 @@
 //! a sequence) run on a worker thread and swap the map in when done, so the
 //! window never waits for one.
 //!
-//! Modules: `inputs` (what the command line names), `worker` (bakes off the
+//! Modules: `inputs` (what the command line names), `video` (live video
+//! playback: decoding on its own thread), `worker` (bakes off the
 //! window's thread), `orbit` (the camera), `viewer` (the state, frames,
 //! polling), `panel` (the egui panel and keys).
 
 pub(crate) mod inputs;
 mod orbit;
 mod panel;
+mod video;
 mod viewer;
 mod worker;
 
@@ -34,8 +36,10 @@ pub enum ViewLayout {
 pub struct Args {
     /// What to show, in any mix: a scene (.toml), a panorama (.hdr, .exr, …)
     /// or a sequence of them (a pattern `frames/%04d.hdr`, a glob, a
-    /// directory), a model (.obj, .gltf, .glb). Omitted: the demo's bunny
-    /// under the embedded sunset.
+    /// directory) or a 360° video (.mp4, .mov, .mkv, .webm, …: played live
+    /// at its own rate, decoded by FFmpeg on its own thread, frames the bake
+    /// cannot keep up with dropped), a model (.obj, .gltf, .glb). Omitted:
+    /// the demo's bunny under the embedded sunset.
     pub inputs: Vec<PathBuf>,
     /// The multi-scale map's layout (switch with L).
     #[arg(long, value_enum, default_value = "cube")]

@@ -64,7 +64,7 @@ impl Viewer {
             if rot_r {
                 self.c.env_rotation += 15.0;
             }
-            if play && self.seq.is_some() {
+            if play && (self.seq.is_some() || self.video.is_some()) {
                 self.c.playing = !self.c.playing;
             }
             if (next || prev) && self.seq.is_some() {
@@ -103,6 +103,11 @@ impl Viewer {
                         ui.separator();
                         ui.label(format!("sequence frame {}/{}{}", s.current + 1, s.frames.len(), if self.c.playing { " ▶" } else { " ⏸" }));
                     }
+                    if let Some(v) = &self.video {
+                        ui.separator();
+                        let at = v.current.map_or(0, |c| c + 1);
+                        ui.label(format!("video frame {at}/{}{} · {}", v.frames(), if self.c.playing { " ▶" } else { " ⏸" }, v.stats()));
+                    }
                     ui.separator();
                     ui.label("? for keys");
                 });
@@ -114,9 +119,10 @@ impl Viewer {
                 ui.heading("Environment");
                 ui.add(egui::Slider::new(&mut self.c.env_rotation, -360.0..=360.0).text("rotation °"));
                 ui.add(egui::Slider::new(&mut self.c.exposure_stops, -8.0..=8.0).step_by(0.1).text("exposure (stops)"));
-                if let Some(s) = &mut self.seq {
+                let frames = self.seq.as_ref().map(|s| s.frames.len()).or(self.video.as_ref().map(|v| v.frames()));
+                if let Some(n) = frames {
                     let mut playing = self.c.playing;
-                    ui.checkbox(&mut playing, format!("play ({} frames)", s.frames.len()));
+                    ui.checkbox(&mut playing, format!("play ({n} frames)"));
                     self.c.playing = playing;
                 }
                 ui.separator();

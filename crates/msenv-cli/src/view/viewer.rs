@@ -76,6 +76,8 @@ pub(super) struct Viewer {
     pub(super) bake_note: String,
     pub(super) status: String,
     pub(super) seq: Option<Sequence>,
+    /// A video playing live (`super::video`).
+    pub(super) video: Option<super::video::Player>,
     pub(super) maps_dir: Option<PathBuf>,
     pub(super) frame_ms: f64,
     pub(super) last_frame: Instant,
@@ -181,6 +183,14 @@ impl Viewer {
         std::thread::Builder::new().name("msenv bake".into()).spawn(move || worker(first_baker, job_rx, done_tx)).context("cannot start the bake thread")?;
 
         let seq = inputs.sequence.map(|s| Sequence { frames: s.frames, digits: s.digits, current: 0, last_advance: Instant::now(), requested: None });
+        let video = match &inputs.video {
+            Some(p) => {
+                let v = super::video::Player::open(p, msenv_io::load::DEFAULT_MAX_PIXELS)?;
+                eprintln!("msenv: playing {} live ({})", p.display(), v.probe.describe());
+                Some(v)
+            }
+            None => None,
+        };
         let orbit = Orbit::from_camera(&l.scene.camera);
         let original = l.scene.objects.iter().map(|o| o.material.clone()).collect();
         let env_rotation = l.scene.env_rotation_deg;
@@ -197,7 +207,7 @@ impl Viewer {
             Colour::Const(c) => c,
             _ => [0.9; 3],
         });
-        let playing = seq.is_some();
+        let playing = seq.is_some() || video.is_some();
         Ok(Viewer {
             window,
             surface,
@@ -241,6 +251,7 @@ impl Viewer {
             bake_note: format!("first bake {:.0} ms ({})", bake_seconds * 1e3, if device == BakeDevice::Gpu { "GPU" } else { "CPU" }),
             status: String::new(),
             seq,
+            video,
             maps_dir: a.maps.clone(),
             frame_ms: 0.0,
             last_frame: Instant::now(),
@@ -268,7 +279,7 @@ impl Viewer {
     pub(super) fn rebake(&mut self) {
         let Ok(plan) = self.plan() else { return };
         if let Some(env) = self.env.clone() {
-            self.submit(|serial| Job::Env { serial, env, plan, frame: None });
+            self.submit(|serial| Job::Env { serial, env, plan, frame: None, background: false });
         }
     }
 
@@ -294,8 +305,14 @@ impl Viewer {
                         self.submit(|serial| Job::File { serial, path: p, plan, frame: None });
                     }
                 }
+                _ if msenv_io::video::is_video(path) => {
+                    self.video = Some(super::video::Player::open(path, msenv_io::load::DEFAULT_MAX_PIXELS)?);
+                    self.seq = None;
+                    self.c.playing = true;
+                }
                 _ if msenv_io::seq::is_sequence(path) => {
                     let s = msenv_io::seq::resolve(path)?;
+                    self.video = None;
                     self.seq = Some(Sequence { frames: s.frames, digits: s.digits, current: 0, last_advance: Instant::now(), requested: None });
                     self.c.playing = true;
                 }
@@ -303,6 +320,7 @@ impl Viewer {
                     let plan = self.plan()?;
                     let p = path.to_path_buf();
                     self.seq = None;
+                    self.video = None;
                     self.submit(|serial| Job::File { serial, path: p, plan, frame: None });
                 }
             }
@@ -369,8 +387,7 @@ impl Viewer {
                 self.baking = None;
             }
             match d.result {
-                Ok((map, ll)) => {
-                    let bg = ll.map(Arc::new);
+                Ok((map, bg)) => {
                     if let Some(im) = &bg {
                         self.env = Some(im.clone());
                     }
@@ -402,6 +419,20 @@ impl Viewer {
                     if let Some(s) = self.seq.as_mut() {
                         s.requested = None;
                     }
+                }
+            }
+        }
+        // A video: the newest decoded frame, whenever no bake is in flight
+        // (frames decoded meanwhile were dropped by the player).
+        if self.c.playing && self.baking.is_none() {
+            let plan = self.plan();
+            if let (Some(v), Ok(plan)) = (self.video.as_mut(), plan) {
+                if let Some(e) = v.error() {
+                    self.status = format!("error: {e}");
+                }
+                if let Some((i, env)) = v.take() {
+                    self.env = Some(env.clone());
+                    self.submit(|serial| Job::Env { serial, env, plan, frame: Some(i), background: true });
                 }
             }
         }
@@ -548,7 +579,11 @@ impl Viewer {
             let rgb = self.display.read_rgb8().map_err(|e| anyhow!(e))?;
             let (w, h) = self.display.size();
             msenv_io::save::write_png_rgb8(path, w as usize, h as usize, &rgb)?;
-            let seq = self.seq.as_ref().map(|s| format!(", sequence frame {}/{}", s.current + 1, s.frames.len())).unwrap_or_default();
+            let seq = match (&self.seq, &self.video) {
+                (Some(s), _) => format!(", sequence frame {}/{}", s.current + 1, s.frames.len()),
+                (_, Some(v)) => format!(", video frame {}/{}", v.current.map_or(0, |c| c + 1), v.frames()),
+                _ => String::new(),
+            };
             eprintln!("msenv: screenshot of frame {} ({w}×{h}{seq}) → {}", self.frames_drawn, path.display());
             let span = self.first_frame.map_or(0.0, |t| t.elapsed().as_secs_f64());
             let mean = if self.frames_drawn > 1 { span / (self.frames_drawn - 1) as f64 * 1e3 } else { 0.0 };
@@ -559,12 +594,15 @@ impl Viewer {
                 self.during_bake.1,
                 self.bake_seconds * 1e3
             );
+            if let Some(v) = &self.video {
+                eprintln!("msenv: video {}: {}", v.probe.path.display(), v.stats());
+            }
             return Ok(true);
         }
         // The view redraws continuously (the frame time is live); where the
         // surface does not block on vsync (Xvfb), give the cores back to a
         // bake or a sequence between idle frames.
-        if self.seq.is_none() && self.baking.is_none() {
+        if self.seq.is_none() && self.video.is_none() && self.baking.is_none() {
             std::thread::sleep(Duration::from_millis(1));
         }
         Ok(false)

@@ -24,15 +24,17 @@ pub(super) fn plan_for(layout: ViewLayout, quality: QualityArg, device: BakeDevi
 /// A finished bake from the worker.
 pub(super) struct BakeDone {
     pub(super) serial: u64,
-    pub(super) result: Result<(Map, Option<Image>), String>,
+    /// The map, and the environment to show behind it when it changes.
+    pub(super) result: Result<(Map, Option<Arc<Image>>), String>,
     pub(super) seconds: f64,
     pub(super) frame: Option<usize>,
 }
 
 /// What the worker is asked to do.
 pub(super) enum Job {
-    /// Bake this lat-long environment (and send it back as the new background).
-    Env { serial: u64, env: Arc<Image>, plan: Plan, frame: Option<usize> },
+    /// Bake this lat-long environment; with `background`, send it back as
+    /// the new background too (a video frame).
+    Env { serial: u64, env: Arc<Image>, plan: Plan, frame: Option<usize>, background: bool },
     /// Load a panorama file, then bake it.
     File { serial: u64, path: PathBuf, plan: Plan, frame: Option<usize> },
     /// Read a precomputed map.
@@ -61,13 +63,13 @@ pub(super) fn worker(baker: Option<msenv_gpu::bake::GpuBaker<'static>>, jobs: Re
         }
         let t = Instant::now();
         let (serial, frame, result) = match job {
-            Job::Env { serial, env, plan, frame } => (serial, frame, bake_env(baker, &env, &plan).map(|m| (m, None))),
+            Job::Env { serial, env, plan, frame, background } => (serial, frame, bake_env(baker, &env, &plan).map(|m| (m, background.then_some(env)))),
             Job::File { serial, path, plan, frame } => {
                 let r = msenv_io::load::load_environment(std::slice::from_ref(&path), &Default::default())
                     .map_err(anyhow::Error::from)
                     .and_then(|l| {
                         let ll = l.env.to_latlong().into_owned();
-                        bake_env(baker, &ll, &plan).map(|m| (m, Some(ll)))
+                        bake_env(baker, &ll, &plan).map(|m| (m, Some(Arc::new(ll))))
                     });
                 (serial, frame, r)
             }
