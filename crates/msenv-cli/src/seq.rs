@@ -378,9 +378,14 @@ pub fn run_bake_seq(a: BakeSeqArgs) -> Result<()> {
 pub struct SynthSeqArgs {
     /// A lat-long panorama (.hdr, .exr, …). Omitted: the embedded sunset.
     pub panorama: Option<PathBuf>,
-    /// Output pattern, `DIR/%04d.exr` (or `.hdr`).
+    /// Output pattern, `DIR/%04d.exr` (or `.hdr`); or a video file: `.mkv`
+    /// (FFV1, lossless 16-bit RGB) or `.mp4` / `.mov` (H.265 10-bit), coded
+    /// with the PQ transfer (1.0 = 203 cd/m²; above ≈ 49.3 clips, counted).
     #[arg(short, long)]
     pub out: PathBuf,
+    /// A video's frame rate.
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
     /// Number of frames.
     #[arg(long, default_value_t = 48)]
     pub frames: usize,
@@ -413,11 +418,14 @@ pub fn parse_size(s: &str) -> Result<(usize, usize)> {
 }
 
 pub fn run_synth_seq(a: SynthSeqArgs) -> Result<()> {
-    let pat = Pattern::parse(&a.out).ok_or_else(|| {
-        anyhow!("{}: the output must be a frame pattern such as frames/%04d.exr or frames/####.exr", a.out.display())
-    })?;
-    let ext = pat.suffix.rsplit('.').next().unwrap_or("").to_ascii_lowercase();
-    if ext != "exr" && ext != "hdr" {
+    let to_video = msenv_io::video_out::can_write(&a.out);
+    let pat = match Pattern::parse(&a.out) {
+        Some(p) => Some(p),
+        None if to_video => None,
+        None => bail!("{}: the output must be a frame pattern such as frames/%04d.exr or frames/####.exr, or a video (.mkv, .mp4, .mov)", a.out.display()),
+    };
+    let ext = pat.as_ref().map(|p| p.suffix.rsplit('.').next().unwrap_or("").to_ascii_lowercase()).unwrap_or_default();
+    if pat.is_some() && ext != "exr" && ext != "hdr" {
         bail!("{}: frames are written as OpenEXR (.exr) or Radiance HDR (.hdr), not {ext:?}", a.out.display());
     }
     if a.frames == 0 || a.frames > 1_000_000 {
@@ -439,22 +447,43 @@ pub fn run_synth_seq(a: SynthSeqArgs) -> Result<()> {
         None => (src.width, src.height),
     };
     let p = msenv_core::seq::Synth { turn_deg: a.turn, light_gain: a.light_gain, light_radius_deg: a.light_radius, drift_stops: a.drift };
+    let mut video = match &pat {
+        None => {
+            common::check_not_input(&a.out, &inputs)?;
+            Some(msenv_io::video_out::Encoder::create(&a.out, w, h, a.fps)?)
+        }
+        Some(_) => None,
+    };
     let bar = Bar::new(a.frames as u64, "frames");
     let t = Instant::now();
     for i in 0..a.frames {
-        let path = pat.format(i as u64);
-        common::check_not_input(&path, &inputs)?;
         let frame = msenv_core::seq::synth_frame_sized(&src, i, a.frames, &p, w, h);
-        if ext == "exr" {
-            msenv_io::save::write_exr(&path, &frame)?;
-        } else {
-            msenv_io::save::write_hdr(&path, &frame)?;
+        match (&pat, video.as_mut()) {
+            (_, Some(v)) => v.push(&frame)?,
+            (Some(pat), None) => {
+                let path = pat.format(i as u64);
+                common::check_not_input(&path, &inputs)?;
+                if ext == "exr" {
+                    msenv_io::save::write_exr(&path, &frame)?;
+                } else {
+                    msenv_io::save::write_hdr(&path, &frame)?;
+                }
+            }
+            (None, None) => unreachable!("a pattern or a video"),
         }
         bar.0.inc(1);
     }
     bar.finish();
+    let clipped = video.as_ref().map(|v| v.clipped);
+    if let Some(v) = video {
+        v.finish()?;
+    }
+    let coded = match clipped {
+        Some(c) => format!(" (PQ video at {} fps, 1.0 = 203 cd/m²; {c} value(s) above {:.1} clipped)", a.fps, msenv_io::video::pq_peak()),
+        None => String::new(),
+    };
     eprintln!(
-        "msenv: {} frames {w}×{h} from {} (turn {}°, light ×{} mean luminance, σ {}°, drift ±{} stops) in {:.2} s → {}",
+        "msenv: {} frames {w}×{h} from {} (turn {}°, light ×{} mean luminance, σ {}°, drift ±{} stops) in {:.2} s → {}{coded}",
         a.frames,
         loaded.source,
         a.turn,

@@ -365,3 +365,55 @@ fn render_plays_a_video_like_its_png_frames() {
     let text = stderr(&o);
     assert!(!o.status.success() && text.contains("shot.mkv") && text.contains("rendered"), "{text}");
 }
+
+#[test]
+fn synth_seq_writes_a_pq_video_that_reads_back_as_its_frames() {
+    if !have_ffmpeg() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    // A panorama within PQ's range (0.02 … 8, plus a light of 20× its mean
+    // luminance): nothing clips, so the video holds every frame up to the
+    // PQ code's 16-bit quantisation.
+    let pano = tmp.path().join("pano.exr");
+    let im = msenv_core::image::Image::from_fn(128, 64, |x, y| {
+        let t = x as f32 / 127.0;
+        let u = y as f32 / 63.0;
+        [0.02 + 8.0 * t * (1.0 - u), 0.5 + 2.0 * u, 0.1 + 3.0 * t * u]
+    });
+    msenv_io::save::write_exr(&pano, &im).unwrap();
+    let common = ["--size", "128x64", "--frames", "6", "--light-gain", "20"];
+    let exr = tmp.path().join("exr/%04d.exr");
+    let mut args = vec!["synth-seq", pano.to_str().unwrap(), "-o", exr.to_str().unwrap()];
+    args.extend(common);
+    assert!(cmd(&args).output().unwrap().status.success());
+    let video = tmp.path().join("shot.mkv");
+    let mut args = vec!["synth-seq", pano.to_str().unwrap(), "-o", video.to_str().unwrap(), "--fps", "12"];
+    args.extend(common);
+    let o = cmd(&args).output().unwrap();
+    let text = stderr(&o);
+    assert!(o.status.success(), "{text}");
+    assert!(text.contains("PQ video at 12 fps") && text.contains("; 0 value(s) above"), "{text}");
+    let probe = msenv_io::video::probe(&video, 1 << 24).unwrap();
+    assert_eq!(probe.color_transfer.as_deref(), Some("smpte2084"));
+    assert_eq!(probe.timestamps.len(), 6);
+    let mut dec = msenv_io::video::Decoder::open(&probe, &Default::default()).unwrap();
+    let mut worst = 0f64;
+    for i in 0..6 {
+        let got = dec.next_frame().unwrap().unwrap();
+        let want = msenv_io::load::load_image(&tmp.path().join(format!("exr/{i:04}.exr")), 1 << 24).unwrap();
+        for (p, q) in got.data.iter().zip(&want.data) {
+            for c in 0..3 {
+                let (a, b) = (p[c] as f64, q[c] as f64);
+                worst = worst.max((a - b).abs() / (b + 1e-3));
+            }
+        }
+    }
+    assert!(dec.next_frame().unwrap().is_none());
+    // PQ's 16-bit code steps: measured 1.1e-4 relative at worst over this range.
+    println!("synth-seq → FFV1 16-bit PQ → decode: worst relative error {worst:.2e}");
+    assert!(worst < 1e-3, "{worst}");
+    // An output that is neither a pattern nor a video is refused by name.
+    let o = cmd(&["synth-seq", "-o", tmp.path().join("shot.gif").to_str().unwrap()]).output().unwrap();
+    assert!(!o.status.success() && stderr(&o).contains("shot.gif"), "{}", stderr(&o));
+}

@@ -22,5 +22,6 @@ pub mod scene;
 pub mod save;
 pub mod seq;
 pub mod video;
+pub mod video_out;
 
 pub use error::{Error, Result};

@@ -118,16 +118,36 @@ impl Transfer {
                 (if v < 0.081 { v / 4.5 } else { ((v + 0.099) / 1.099).powf(1.0 / 0.45) }) as f32
             }
             Transfer::Pq => {
-                let (m1, m2) = (2610.0 / 16384.0, 2523.0 / 4096.0 * 128.0);
-                let (c1, c2, c3) = (3424.0 / 4096.0, 2413.0 / 4096.0 * 32.0, 2392.0 / 4096.0 * 32.0);
-                let p = (v as f64).powf(1.0 / m2);
-                let y = ((p - c1).max(0.0) / (c2 - c3 * p)).powf(1.0 / m1) * 10000.0;
-                (y / 203.0) as f32
+                let p = (v as f64).powf(1.0 / PQ_M2);
+                let y = ((p - PQ_C1).max(0.0) / (PQ_C2 - PQ_C3 * p)).powf(1.0 / PQ_M1) * 10000.0;
+                (y / PQ_WHITE) as f32
             }
             Transfer::Hlg => (hlg_inverse_oetf(v as f64) / hlg_inverse_oetf(0.75)) as f32,
             Transfer::Linear => v,
         }
     }
+}
+
+// SMPTE ST 2084 (PQ) constants, and the luminance msenv's 1.0 stands for
+// (BT.2408 reference white).
+const PQ_M1: f64 = 2610.0 / 16384.0;
+const PQ_M2: f64 = 2523.0 / 4096.0 * 128.0;
+const PQ_C1: f64 = 3424.0 / 4096.0;
+const PQ_C2: f64 = 2413.0 / 4096.0 * 32.0;
+const PQ_C3: f64 = 2392.0 / 4096.0 * 32.0;
+pub const PQ_WHITE: f64 = 203.0;
+
+/// The PQ signal (0…1) of a linear value, the inverse of
+/// `Transfer::Pq.to_linear`: 1.0 → 203 cd/m²; values past 10 000 cd/m²
+/// (≈ 49.3) clip to 1.
+pub fn pq_signal(linear: f64) -> f64 {
+    let y = (linear.max(0.0) * PQ_WHITE / 10000.0).min(1.0).powf(PQ_M1);
+    ((PQ_C1 + PQ_C2 * y) / (1.0 + PQ_C3 * y)).powf(PQ_M2)
+}
+
+/// The largest linear value PQ holds (10 000 cd/m² / 203).
+pub fn pq_peak() -> f64 {
+    10000.0 / PQ_WHITE
 }
 
 fn hlg_inverse_oetf(v: f64) -> f64 {
@@ -453,6 +473,19 @@ impl Drop for Decoder {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// PQ's signal function inverts its decoding: every 16-bit code comes
+    /// back as itself through linear and `pq_signal`.
+    #[test]
+    fn pq_signal_inverts_the_pq_decode() {
+        for code in (0..=65535u32).step_by(7).chain([65535]) {
+            let lin = Transfer::Pq.to_linear(code as f32 / 65535.0) as f64;
+            let back = (pq_signal(lin) * 65535.0).round() as u32;
+            assert!(back.abs_diff(code) <= 1 || lin < 1e-7, "code {code}: linear {lin} → {back}");
+        }
+        assert!((pq_signal(1.0) - 0.5807).abs() < 1e-3, "reference white (203 cd/m²) is PQ 58 %");
+        assert_eq!(pq_signal(1e6), 1.0);
+    }
 
     #[test]
     fn transfers_at_their_anchors() {
