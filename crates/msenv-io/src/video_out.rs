@@ -60,7 +60,7 @@ impl Encoder {
         let Some((_, container, codec)) = format_of(path) else {
             return Err(Error::file(path, "a video is written as .mkv (FFV1, lossless 16-bit) or .mp4 / .mov (H.265 10-bit)".to_string()));
         };
-        if width == 0 || height == 0 || width % 2 != 0 || height % 2 != 0 {
+        if width == 0 || height == 0 || !width.is_multiple_of(2) || !height.is_multiple_of(2) {
             return Err(Error::file(path, format!("{width}×{height}: a video's sides must be even and non-zero")));
         }
         if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
