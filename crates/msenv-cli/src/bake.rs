@@ -31,7 +31,8 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<()> {
     // A sequence (pattern, glob, directory) is baked as `bake-seq` bakes it.
-    if a.inputs.len() == 1 && !a.inputs[0].is_file() && msenv_io::seq::is_sequence(&a.inputs[0]) {
+    let one = a.inputs.len() == 1;
+    if one && ((!a.inputs[0].is_file() && msenv_io::seq::is_sequence(&a.inputs[0])) || msenv_io::video::is_video(&a.inputs[0])) {
         if a.dump.is_some() || a.sh {
             bail!("--dump and --sh are for one environment; {} is a sequence", a.inputs[0].display());
         }

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// An environment image or a KTX2 map.
+    /// An environment image, a sequence, a 360° video or a KTX2 map.
     pub file: PathBuf,
     #[command(flatten)]
     pub input: InputArgs,
@@ -17,6 +17,9 @@ pub struct Args {
 pub fn run(a: Args) -> Result<()> {
     if !a.file.is_file() && msenv_io::seq::is_sequence(&a.file) {
         return sequence(&a);
+    }
+    if msenv_io::video::is_video(&a.file) {
+        return video(&a);
     }
     let mut head = [0u8; 12];
     let is_ktx2 = std::fs::File::open(&a.file).and_then(|mut f| f.read_exact(&mut head)).is_ok() && head == IDENTIFIER;
@@ -41,6 +44,21 @@ fn sequence(a: &Args) -> Result<()> {
         println!("  {gaps} gap(s) in the numbering");
     }
     environment(&Args { file: first.path.clone(), input: a.input.clone() })
+}
+
+/// A video: what ffprobe says of its stream, then its first frame as
+/// `info` describes an environment.
+fn video(a: &Args) -> Result<()> {
+    let p = msenv_io::video::probe(&a.file, a.input.max_pixels)?;
+    println!("{}: video, {}", a.file.display(), p.describe());
+    if let (Some(first), Some(last)) = (p.timestamps.first(), p.timestamps.last()) {
+        println!("  frames 0 … {} at t = {first:.3} … {last:.3} s; bake-seq, render --sequence and view take it as a sequence", p.timestamps.len() - 1);
+    }
+    let mut dec = msenv_io::video::Decoder::open(&p, &Default::default())?;
+    let first = dec.next_frame()?.ok_or_else(|| anyhow::anyhow!("{}: no frame decoded", a.file.display()))?;
+    let env = msenv_core::env::Environment::LatLong(first);
+    println!("  frame 0 as linear radiance: auto exposure {:.3}", msenv_core::metrics::auto_exposure(&env));
+    Ok(())
 }
 
 fn ktx2(a: &Args) -> Result<()> {

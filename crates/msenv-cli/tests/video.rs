@@ -417,3 +417,24 @@ fn synth_seq_writes_a_pq_video_that_reads_back_as_its_frames() {
     let o = cmd(&["synth-seq", "-o", tmp.path().join("shot.gif").to_str().unwrap()]).output().unwrap();
     assert!(!o.status.success() && stderr(&o).contains("shot.gif"), "{}", stderr(&o));
 }
+
+#[test]
+fn bake_and_info_take_a_video_too() {
+    if !have_ffmpeg() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let video = tmp.path().join("shot.mkv");
+    let o = cmd(&["synth-seq", "--size", "64x32", "--frames", "3", "-o", video.to_str().unwrap()]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = cmd(&["info", video.to_str().unwrap()]).output().unwrap();
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(o.status.success() && text.contains("video, ffv1 64×32") && text.contains("3 frame(s)") && text.contains("smpte2084"), "{text}{}", stderr(&o));
+    // `bake` of a video is bake-seq's: one map per frame into -o.
+    let out = tmp.path().join("maps");
+    let o = cmd(&["bake", video.to_str().unwrap(), "-o", out.to_str().unwrap(), "--layout", "cube", "--size", "16", "--levels", "3"]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(maps(&out).keys().cloned().collect::<Vec<_>>(), ["0000.cube.ktx2", "0001.cube.ktx2", "0002.cube.ktx2"]);
+    let o = cmd(&["bake", video.to_str().unwrap()]).output().unwrap();
+    assert!(!o.status.success() && stderr(&o).contains("output directory"), "{}", stderr(&o));
+}
