@@ -54,7 +54,7 @@ fn video(a: &Args) -> Result<()> {
     if let (Some(first), Some(last)) = (p.timestamps.first(), p.timestamps.last()) {
         println!("  frames 0 … {} at t = {first:.3} … {last:.3} s; bake-seq, render --sequence and view take it as a sequence", p.timestamps.len() - 1);
     }
-    let mut dec = msenv_io::video::Decoder::open(&p, &Default::default())?;
+    let mut dec = msenv_io::video::Decoder::open(&p, &msenv_io::video::DecodeOptions { max_pixels: a.input.max_pixels, ..Default::default() })?;
     let first = dec.next_frame()?.ok_or_else(|| anyhow::anyhow!("{}: no frame decoded", a.file.display()))?;
     let env = msenv_core::env::Environment::LatLong(first);
     println!("  frame 0 as linear radiance: auto exposure {:.3}", msenv_core::metrics::auto_exposure(&env));

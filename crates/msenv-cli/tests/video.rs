@@ -349,7 +349,9 @@ fn render_plays_a_video_like_its_png_frames() {
         assert!(a == b, "{name}: the video's render differs from its PNG frame's");
     }
     assert_eq!(std::fs::read_dir(tmp.path().join("from-video")).unwrap().count(), 3);
-    // From maps bake-seq made of the video: the same frames, nothing decoded.
+    // From maps bake-seq made of the video: one image per selected frame,
+    // nothing decoded (the background then comes from the map, so the
+    // images differ from the live ones there).
     let maps = tmp.path().join("maps");
     assert!(bake_seq(&video, &maps, &["--layout", "cube", "--frames", "3..6"]).output().unwrap().status.success());
     let o = render(&video, "from-maps", &["--maps", maps.to_str().unwrap()]);
@@ -413,6 +415,37 @@ fn synth_seq_writes_a_pq_video_that_reads_back_as_its_frames() {
     // PQ's 16-bit code steps: measured 1.1e-4 relative at worst over this range.
     println!("synth-seq → FFV1 16-bit PQ → decode: worst relative error {worst:.2e}");
     assert!(worst < 1e-3, "{worst}");
+    // H.265 10-bit 4:2:0 (lossy): each frame's mean colour within 3 % of its
+    // EXR frame's (measured ≤ 1.8 %; a BT.601/BT.709 matrix mix-up, which
+    // this guards against, shifts the channels by 4.5–7 %).
+    let encoders = Command::new("ffmpeg").args(["-hide_banner", "-encoders"]).output().unwrap();
+    if String::from_utf8_lossy(&encoders.stdout).contains("libx265") {
+        let mp4 = tmp.path().join("shot.mp4");
+        let mut args = vec!["synth-seq", pano.to_str().unwrap(), "-o", mp4.to_str().unwrap()];
+        args.extend(common);
+        let o = cmd(&args).output().unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        let probe = msenv_io::video::probe(&mp4, 1 << 24).unwrap();
+        let mut dec = msenv_io::video::Decoder::open(&probe, &Default::default()).unwrap();
+        let mean = |im: &msenv_core::image::Image| -> [f64; 3] {
+            let mut m = [0f64; 3];
+            for p in &im.data {
+                for c in 0..3 {
+                    m[c] += p[c] as f64 / im.data.len() as f64;
+                }
+            }
+            m
+        };
+        for i in 0..6 {
+            let got = mean(&dec.next_frame().unwrap().unwrap());
+            let want = mean(&msenv_io::load::load_image(&tmp.path().join(format!("exr/{i:04}.exr")), 1 << 24).unwrap());
+            for c in 0..3 {
+                assert!((got[c] / want[c] - 1.0).abs() < 0.03, "frame {i} channel {c}: {} vs {}", got[c], want[c]);
+            }
+        }
+    } else {
+        println!("SKIPPED (H.265 part): this ffmpeg has no libx265");
+    }
     // An output that is neither a pattern nor a video is refused by name.
     let o = cmd(&["synth-seq", "-o", tmp.path().join("shot.gif").to_str().unwrap()]).output().unwrap();
     assert!(!o.status.success() && stderr(&o).contains("shot.gif"), "{}", stderr(&o));

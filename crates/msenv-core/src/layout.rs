@@ -368,7 +368,8 @@ fn blend_levels(levels: usize, lod: f64, fetch: impl Fn(usize) -> [f32; 3]) -> [
 /// A cube chain ready for many fetches (`CubeChain::sampler`): its levels
 /// padded (`sample::PaddedLevels`, so no fetch crosses a face edge) and its
 /// lod table. `sample_many` gives `CubeChain::sample`'s numbers bit for bit;
-/// building it costs one pass over the texels and ~2 % more memory at 256².
+/// building it costs one pass over the texels, and it is a copy: about
+/// 1.02× the chain's texels at 256² (the borders), beside the chain itself.
 pub struct CubeSampler {
     padded: PaddedLevels,
     table: LodTable,

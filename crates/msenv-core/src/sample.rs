@@ -6,7 +6,8 @@
 use crate::dir::{self, cube_face_ab, face_frame};
 use glam::DVec3;
 
-/// `⌊x⌋` for `|x| < 2⁶³` (NaN gives 0), exact, inlined. Written by hand
+/// `⌊x⌋` for `|x| < 2⁶³` (NaN gives 0; beyond ±2⁶³, ±inf included, the
+/// saturated ±2⁶³: the samplers never pass such values), exact, inlined. Written by hand
 /// because x86-64's baseline instruction set has no rounding instruction, so
 /// `f64::floor` is a libm call, and the samplers take up to five per query
 /// (measured: 13 % of `Volume::sample` with the volume in cache).

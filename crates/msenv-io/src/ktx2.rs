@@ -400,6 +400,10 @@ pub fn read_map(path: &Path) -> Result<(Map, MapMeta)> {
     }
     let map = if k.faces == 6 {
         let level_map = meta.shininess.level_map().ok_or_else(|| err("cube file with volume metadata".into()))?;
+        // What lod() divides by and takes logarithms of.
+        if !(level_map.s_max.is_finite() && level_map.s_max > 0.0 && level_map.ratio.is_finite() && level_map.ratio > 1.0) {
+            return Err(err(format!("metadata: s_max {} and ratio {}: must be finite, s_max > 0 and ratio > 1", level_map.s_max, level_map.ratio)));
+        }
         if level_map.levels != k.levels.len() {
             return Err(err(format!("metadata says {} levels, file has {}", level_map.levels, k.levels.len())));
         }
@@ -407,6 +411,9 @@ pub fn read_map(path: &Path) -> Result<(Map, MapMeta)> {
         Map::Cube(CubeChain { size: k.width as usize, map: level_map, levels })
     } else if k.depth > 0 {
         let radius = meta.shininess.radius_map().ok_or_else(|| err("volume file without a radius mapping".into()))?;
+        if !(radius.s_max.is_finite() && radius.s_max >= 1.0 && radius.rho_min.is_finite() && (0.0..1.0).contains(&radius.rho_min)) {
+            return Err(err(format!("metadata: s_max {} and rho_min {}: must be finite, s_max ≥ 1 and 0 ≤ rho_min < 1", radius.s_max, radius.rho_min)));
+        }
         if k.width != k.height || k.width != k.depth {
             return Err(err(format!("volume must be cubic, got {}×{}×{}", k.width, k.height, k.depth)));
         }

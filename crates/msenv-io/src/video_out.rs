@@ -10,8 +10,10 @@
 //! - `.mp4` / `.mov`: H.265 (libx265) 10-bit 4:2:0, CRF 12: what 360°
 //!   cameras give, lossy.
 //!
-//! The file is written under a temporary name beside the target and renamed
-//! when FFmpeg has finished, so a failed or killed run leaves no half video.
+//! The file is written under a temporary name beside the target
+//! (`.NAME.PID.tmp`) and renamed when FFmpeg has finished, so the target
+//! name never holds half a video; a failure removes the temporary file (a
+//! process killed outright can leave it behind, never the target).
 
 use crate::error::{Error, Result};
 use crate::video::{pq_peak, pq_signal};
@@ -21,10 +23,17 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 
 /// Extensions `Encoder` writes, and FFmpeg's container and codec for each.
+/// FFV1 keeps RGB (matrix tag `rgb`); H.265 converts to YUV with the BT.709
+/// matrix it is tagged with, in limited range (swscale's default matrix is
+/// BT.601, which a reader of the BT.709 tag would mis-decode by ~7 %).
 const FORMATS: &[(&str, &str, &[&str])] = &[
-    ("mkv", "matroska", &["-c:v", "ffv1", "-level", "3", "-pix_fmt", "gbrp16le"]),
-    ("mp4", "mp4", &["-c:v", "libx265", "-crf", "12", "-pix_fmt", "yuv420p10le", "-tag:v", "hvc1", "-x265-params", "log-level=error"]),
-    ("mov", "mov", &["-c:v", "libx265", "-crf", "12", "-pix_fmt", "yuv420p10le", "-tag:v", "hvc1", "-x265-params", "log-level=error"]),
+    ("mkv", "matroska", &["-c:v", "ffv1", "-level", "3", "-pix_fmt", "gbrp16le", "-colorspace", "rgb"]),
+    ("mp4", "mp4", H265),
+    ("mov", "mov", H265),
+];
+const H265: &[&str] = &[
+    "-vf", "scale=out_color_matrix=bt709:out_range=tv", "-c:v", "libx265", "-crf", "12", "-pix_fmt", "yuv420p10le", "-tag:v", "hvc1",
+    "-x265-params", "log-level=error", "-colorspace", "bt709", "-color_range", "tv",
 ];
 
 /// Whether `encode` writes files named like `p`.
@@ -76,7 +85,7 @@ impl Encoder {
             .args(["-nostdin", "-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb48le"])
             .args(["-s", &format!("{width}x{height}"), "-r", &format!("{fps}"), "-i", "-"])
             .args(codec.iter())
-            .args(["-color_trc", "smpte2084", "-color_primaries", "bt709", "-colorspace", "bt709", "-f", container])
+            .args(["-color_trc", "smpte2084", "-color_primaries", "bt709", "-f", container])
             .arg(&tmp)
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
@@ -123,16 +132,21 @@ impl Encoder {
         Ok(())
     }
 
-    /// Waits for FFmpeg to finish the file and renames it into place.
+    /// Waits for FFmpeg to finish the file and renames it into place (on
+    /// any failure the temporary file is removed).
     pub fn finish(mut self) -> Result<()> {
         drop(self.stdin.take());
-        let status = self.child.wait().map_err(|e| Error::file(&self.path, format!("ffmpeg: {e}")))?;
+        let waited = self.child.wait();
         let log = self.stderr.take().and_then(|h| h.join().ok()).unwrap_or_default();
-        if !status.success() {
+        let done = match waited {
+            Err(e) => Err(Error::file(&self.path, format!("ffmpeg: {e}"))),
+            Ok(status) if !status.success() => Err(Error::file(&self.path, format!("ffmpeg failed ({status}): {}", log.trim()))),
+            Ok(_) => std::fs::rename(&self.tmp, &self.path).map_err(|e| Error::file(&self.path, format!("cannot rename into place: {e}"))),
+        };
+        if done.is_err() {
             let _ = std::fs::remove_file(&self.tmp);
-            return Err(Error::file(&self.path, format!("ffmpeg failed ({status}): {}", log.trim())));
         }
-        std::fs::rename(&self.tmp, &self.path).map_err(|e| Error::file(&self.path, format!("cannot rename into place: {e}")))
+        done
     }
 
     /// Stops FFmpeg and removes the partial file; FFmpeg's message, if any.

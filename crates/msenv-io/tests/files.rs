@@ -284,6 +284,36 @@ fn ktx2_round_trip_read_by_msenv_and_by_the_ktx2_crate() {
 }
 
 #[test]
+fn ktx2_metadata_a_sampler_cannot_use_is_refused_by_name() {
+    let (c, v, _) = small_maps();
+    let tmp = tempfile::tempdir().unwrap();
+    let f = Format::Rgba16f;
+    let bad_cube = |s_max: f64, ratio: f64| {
+        let sh = match ShininessMeta::cube(&c.map) {
+            ShininessMeta::CubeLevels { levels, level_shininess, .. } => ShininessMeta::CubeLevels { s_max, ratio, levels, level_shininess },
+            other => panic!("{other:?}"),
+        };
+        ktx2::cube_bytes(&c, f, &meta("cube", sh, f))
+    };
+    let bad_volume = |s_max: f64, rho_min: f64| {
+        let sh = ShininessMeta::VolumeRadius { g: "sqrt".into(), s_max, rho_min };
+        ktx2::volume_bytes(&v, f, &meta("volume", sh, f))
+    };
+    for (name, bytes) in [
+        ("ratio1", bad_cube(64.0, 1.0)),
+        ("ratio_nan", bad_cube(64.0, f64::NAN)),
+        ("smax0", bad_cube(0.0, 2.0)),
+        ("vsmax", bad_volume(0.5, 0.1)),
+        ("rho1", bad_volume(64.0, 1.0)),
+    ] {
+        let p = tmp.path().join(format!("{name}.ktx2"));
+        msenv_io::save::atomic_write(&p, &bytes).unwrap();
+        let e = ktx2::read_map(&p).unwrap_err().to_string();
+        assert!(e.contains(&format!("{name}.ktx2")) && e.contains("metadata"), "{name}: {e}");
+    }
+}
+
+#[test]
 fn ktx2_reader_rejects_every_truncation_and_corruption_without_panicking() {
     let (c, _, _) = small_maps();
     let bytes = ktx2::cube_bytes(&c, Format::Rgba16f, &meta("cube", ShininessMeta::cube(&c.map), Format::Rgba16f));

@@ -60,7 +60,7 @@ impl<'py> QueryArrays<'py> {
         Ok(QueryArrays { dirs: d, s, n })
     }
 
-    /// The queries, unchecked (see [`Queries::bad`]).
+    /// The queries, unchecked (see [`Queries::is_bad`]).
     pub fn queries(&self) -> Queries<'_> {
         Queries {
             dirs: self.dirs.slice(),

@@ -314,8 +314,10 @@ fn with_gbuffer<'py>(py: Python<'py>, im: &Image, g: Option<GBuffer>) -> PyResul
 ///   device: 'cpu' (default), 'gpu' (wgpu: Vulkan, Metal, DX12 or GL;
 ///     RuntimeError when there is none, or when it cannot sample a cube map
 ///     seamlessly) or 'auto' (the GPU when one can render this map, else the
-///     CPU with a RuntimeWarning saying why). The GPU image agrees with the
-///     CPU's to well under one 8-bit level; it is not bit-identical.
+///     CPU with a RuntimeWarning saying why). The GPU image is not
+///     bit-identical to the CPU's: with samples=1 they agree within 0.1 of
+///     an 8-bit level on average and 3 at most (tested); with 4, the two
+///     rasterisers' MSAA coverage also differs along silhouettes.
 ///   width, height: override the camera's image size.
 ///   exposure: display exposure (only for auto_exposure-style callers; the
 ///     returned image is linear radiance).

@@ -13,8 +13,11 @@ SMALL = ["--cube-size", "64", "--volume-size", "32", "--levels", "6"]
 
 
 def cli(msenv_bin, *args, cwd=None):
-    # The GPU backend the package sees is the CLI's too (CI picks GL).
-    gpu = {k: v for k, v in os.environ.items() if k == "WGPU_BACKEND"}
+    # The GPU the package sees is the CLI's too: the same backend (CI picks
+    # GL), drivers and display.
+    keep = ("WGPU_", "VK_", "MESA_", "LIBGL_", "GALLIUM_", "LP_")
+    gpu = {k: v for k, v in os.environ.items()
+           if k.startswith(keep) or k in ("DISPLAY", "WAYLAND_DISPLAY", "XDG_RUNTIME_DIR", "LD_LIBRARY_PATH")}
     r = subprocess.run([msenv_bin, *map(str, args)], capture_output=True, text=True, cwd=cwd,
                        env={"MSENV_NO_PROGRESS": "1", "PATH": "/usr/bin:/bin", **gpu})
     assert r.returncode == 0, f"msenv {' '.join(map(str, args))} failed:\n{r.stderr}"

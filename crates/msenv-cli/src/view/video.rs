@@ -22,6 +22,8 @@ struct Shared {
     /// Frames replaced by a newer one before the window took them.
     dropped: AtomicU64,
     stop: AtomicBool,
+    /// Paused: the decoder waits, and its clock stops with it.
+    paused: AtomicBool,
     error: Mutex<Option<String>>,
 }
 
@@ -29,6 +31,9 @@ pub(super) struct Player {
     pub(super) probe: Probe,
     shared: Arc<Shared>,
     started: Instant,
+    /// Time spent paused (left out of the rates), and since when, if paused.
+    paused_for: Duration,
+    paused_at: Option<Instant>,
     /// Frames the window took (and baked).
     pub(super) taken: u64,
     /// The index of the frame on screen.
@@ -47,7 +52,7 @@ impl Player {
                 *s.error.lock().unwrap() = Some(format!("{e:#}"));
             }
         })?;
-        Ok(Player { probe, shared, started: Instant::now(), taken: 0, current: None })
+        Ok(Player { probe, shared, started: Instant::now(), paused_for: Duration::ZERO, paused_at: None, taken: 0, current: None })
     }
 
     /// The newest decoded frame not yet taken.
@@ -58,6 +63,20 @@ impl Player {
             self.current = Some(*i);
         }
         f
+    }
+
+    /// Pauses or resumes decoding (Space): a paused video neither decodes
+    /// nor drops frames, and resumes where it stopped.
+    pub(super) fn set_paused(&mut self, paused: bool) {
+        match (paused, self.paused_at) {
+            (true, None) => self.paused_at = Some(Instant::now()),
+            (false, Some(t)) => {
+                self.paused_for += t.elapsed();
+                self.paused_at = None;
+            }
+            _ => return,
+        }
+        self.shared.paused.store(paused, Ordering::SeqCst);
     }
 
     /// A decoding failure (the thread has stopped), once.
@@ -71,7 +90,8 @@ impl Player {
 
     /// "decoded N (F fps), baked M (G fps), dropped K" since playback began.
     pub(super) fn stats(&self) -> String {
-        let t = self.started.elapsed().as_secs_f64().max(1e-9);
+        let paused = self.paused_for + self.paused_at.map_or(Duration::ZERO, |t| t.elapsed());
+        let t = self.started.elapsed().saturating_sub(paused).as_secs_f64().max(1e-9);
         let (d, k) = (self.shared.decoded.load(Ordering::Relaxed), self.shared.dropped.load(Ordering::Relaxed));
         format!("decoded {d} ({:.1} fps), baked {} ({:.1} fps), dropped {k}", d as f64 / t, self.taken, self.taken as f64 / t)
     }
@@ -89,19 +109,29 @@ fn decode_loop(probe: &Probe, opts: &DecodeOptions, s: &Shared) -> Result<()> {
     let t0 = probe.timestamps.first().copied().unwrap_or(0.0);
     loop {
         let mut dec = Decoder::open(probe, opts)?;
-        let start = Instant::now();
+        // The playback clock: wall time since the loop began, less the time paused.
+        let mut start = Instant::now();
         let mut any = false;
         while let Some(im) = dec.next_frame()? {
             let i = dec.decoded - 1;
-            let due = probe.timestamps.get(i).map_or(0.0, |t| (t - t0).max(0.0));
-            let wait = Duration::from_secs_f64(due).saturating_sub(start.elapsed());
-            // Sleep in short steps so a closed window stops the thread soon.
-            let until = Instant::now() + wait;
-            while Instant::now() < until {
+            let due = Duration::from_secs_f64(probe.timestamps.get(i).map_or(0.0, |t| (t - t0).max(0.0)));
+            // Wait for the frame's time in short steps, so a closed window
+            // stops the thread soon and a pause holds the clock.
+            loop {
                 if s.stop.load(Ordering::SeqCst) {
                     return Ok(());
                 }
-                std::thread::sleep((until - Instant::now()).min(Duration::from_millis(20)));
+                if s.paused.load(Ordering::SeqCst) {
+                    let t = Instant::now();
+                    std::thread::sleep(Duration::from_millis(20));
+                    start += t.elapsed();
+                    continue;
+                }
+                let left = due.saturating_sub(start.elapsed());
+                if left.is_zero() {
+                    break;
+                }
+                std::thread::sleep(left.min(Duration::from_millis(20)));
             }
             if s.stop.load(Ordering::SeqCst) {
                 return Ok(());

@@ -424,6 +424,10 @@ impl Viewer {
         }
         // A video: the newest decoded frame, whenever no bake is in flight
         // (frames decoded meanwhile were dropped by the player).
+        let playing = self.c.playing;
+        if let Some(v) = self.video.as_mut() {
+            v.set_paused(!playing);
+        }
         if self.c.playing && self.baking.is_none() {
             let plan = self.plan();
             if let (Some(v), Ok(plan)) = (self.video.as_mut(), plan) {
