@@ -377,6 +377,9 @@ pub struct CubeSampler {
 
 impl CubeSampler {
     /// `out[i] = chain.sample(query(i))`, in blocks as `Map::sample_many`.
+    /// The block loop is written out here as there: folded into one generic
+    /// function taking the fetch as a closure, this path measured 115–123 ms
+    /// for 10⁶ queries against 87 (`benches/sample.rs`).
     pub fn sample_many(&self, query: impl Fn(usize) -> (DVec3, f64), out: &mut [[f32; 3]]) {
         const BLOCK: usize = 32;
         for (b, block) in out.chunks_mut(BLOCK).enumerate() {

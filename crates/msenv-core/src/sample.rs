@@ -107,12 +107,8 @@ pub fn sample_cube_level(data: &[[f32; 3]], n: usize, d: DVec3) -> [f32; 3] {
 /// which a fetch between two levels finds once for both.
 #[inline]
 pub fn sample_cube_face(data: &[[f32; 3]], n: usize, f: usize, a: f64, b: f64) -> [f32; 3] {
-    let u = (a + 1.0) * 0.5 * n as f64 - 0.5;
-    let v = (b + 1.0) * 0.5 * n as f64 - 0.5;
-    let (i0, j0) = (floor(u), floor(v));
-    let (fu, fv) = ((u - i0) as f32, (v - j0) as f32);
-    let (i0, j0) = (i0 as i64, j0 as i64);
-    let [t00, t10, t01, t11] = if i0 >= 0 && j0 >= 0 && i0 + 1 < n as i64 && j0 + 1 < n as i64 {
+    let (i0, j0, fu, fv) = footprint(n, a, b);
+    let t = if i0 >= 0 && j0 >= 0 && i0 + 1 < n as i64 && j0 + 1 < n as i64 {
         // All four texels on face f (almost every fetch of a large face).
         let k = (f * n + j0 as usize) * n + i0 as usize;
         [data[k], data[k + 1], data[k + n], data[k + n + 1]]
@@ -124,16 +120,27 @@ pub fn sample_cube_face(data: &[[f32; 3]], n: usize, f: usize, a: f64, b: f64) -
             cube_texel(data, n, f, i0 + 1, j0 + 1),
         ];
         if let Some(missing) = t.iter().position(Option::is_none) {
-            let mut sum = [0.0f32; 3];
-            for x in t.iter().flatten() {
-                for c in 0..3 {
-                    sum[c] += x[c] / 3.0;
-                }
-            }
-            t[missing] = Some(sum);
+            t[missing] = Some(mean_of_three(t.iter().flatten().copied()));
         }
         t.map(Option::unwrap)
     };
+    bilerp(t, fu, fv)
+}
+
+/// The 2×2 texel footprint of a bilinear fetch at face coordinates (a, b)
+/// of an n×n face: the top-left texel (i0, j0) (−1 or n − 1 at the edges)
+/// and the weights towards the next column and row.
+#[inline(always)]
+fn footprint(n: usize, a: f64, b: f64) -> (i64, i64, f32, f32) {
+    let u = (a + 1.0) * 0.5 * n as f64 - 0.5;
+    let v = (b + 1.0) * 0.5 * n as f64 - 0.5;
+    let (i0, j0) = (floor(u), floor(v));
+    (i0 as i64, j0 as i64, (u - i0) as f32, (v - j0) as f32)
+}
+
+/// Bilinear blend of a footprint's texels [t00, t10, t01, t11].
+#[inline(always)]
+fn bilerp([t00, t10, t01, t11]: [[f32; 3]; 4], fu: f32, fv: f32) -> [f32; 3] {
     let mut out = [0.0f32; 3];
     for c in 0..3 {
         let top = t00[c] + fu * (t10[c] - t00[c]);
@@ -141,6 +148,18 @@ pub fn sample_cube_face(data: &[[f32; 3]], n: usize, f: usize, a: f64, b: f64) -
         out[c] = top + fv * (bot - top);
     }
     out
+}
+
+/// What a fetch reads for a cube corner's missing texel: the mean of the
+/// footprint's other three, summed in footprint order.
+fn mean_of_three(texels: impl Iterator<Item = [f32; 3]>) -> [f32; 3] {
+    let mut sum = [0.0f32; 3];
+    for x in texels {
+        for c in 0..3 {
+            sum[c] += x[c] / 3.0;
+        }
+    }
+    sum
 }
 
 /// Cube levels laid out for fast CPU fetches: every face with a one-texel
@@ -180,17 +199,9 @@ impl PaddedLevels {
                     // footprint's order (t00, t10, t01, t11) as the fetch does.
                     let e = n as i64;
                     for (ci, cj, i0, j0) in [(-1, -1, -1, -1), (e, -1, e - 1, -1), (-1, e, -1, e - 1), (e, e, e - 1, e - 1)] {
-                        let mut sum = [0.0f32; 3];
-                        for (di, dj) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                            let (i, j) = (i0 + di, j0 + dj);
-                            if (i, j) != (ci, cj) {
-                                let x = out[at(f, i, j)];
-                                for c in 0..3 {
-                                    sum[c] += x[c] / 3.0;
-                                }
-                            }
-                        }
-                        out[at(f, ci, cj)] = sum;
+                        let others = [(0, 0), (1, 0), (0, 1), (1, 1)].into_iter().map(|(di, dj)| (i0 + di, j0 + dj)).filter(|&ij| ij != (ci, cj));
+                        let mean = mean_of_three(others.map(|(i, j)| out[at(f, i, j)]));
+                        out[at(f, ci, cj)] = mean;
                     }
                 }
                 (n, out)
@@ -200,25 +211,15 @@ impl PaddedLevels {
     }
 
     /// `sample_cube_face(levels[k], n_k, f, a, b)`.
-    #[inline]
+    #[inline(always)]
     pub fn sample_face(&self, k: usize, f: usize, a: f64, b: f64) -> [f32; 3] {
         let (n, data) = (&self.levels[k].0, &self.levels[k].1);
         let (n, m) = (*n, *n + 2);
-        let u = (a + 1.0) * 0.5 * n as f64 - 0.5;
-        let v = (b + 1.0) * 0.5 * n as f64 - 0.5;
-        let (i0, j0) = (floor(u), floor(v));
-        let (fu, fv) = ((u - i0) as f32, (v - j0) as f32);
+        let (i0, j0, fu, fv) = footprint(n, a, b);
         // i0, j0 ∈ [−1, n−1] for a, b ∈ [−1, 1]: the footprint is on the padded face.
-        let (i0, j0) = ((i0 as i64 + 1).clamp(0, n as i64) as usize, (j0 as i64 + 1).clamp(0, n as i64) as usize);
+        let (i0, j0) = ((i0 + 1).clamp(0, n as i64) as usize, (j0 + 1).clamp(0, n as i64) as usize);
         let q = (f * m + j0) * m + i0;
-        let (t00, t10, t01, t11) = (data[q], data[q + 1], data[q + m], data[q + m + 1]);
-        let mut out = [0.0f32; 3];
-        for c in 0..3 {
-            let top = t00[c] + fu * (t10[c] - t00[c]);
-            let bot = t01[c] + fu * (t11[c] - t01[c]);
-            out[c] = top + fv * (bot - top);
-        }
-        out
+        bilerp([data[q], data[q + 1], data[q + m], data[q + m + 1]], fu, fv)
     }
 
     pub fn len(&self) -> usize {

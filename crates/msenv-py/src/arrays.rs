@@ -186,6 +186,18 @@ fn projection_of(p: Option<&str>) -> PyResult<Option<msenv_io::load::Projection>
         .transpose()
 }
 
+/// `f` of a number, or of every element of a float array (the array's
+/// shape kept): what `coordinate(...)` of a map returns.
+pub fn map_numbers(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str, f: impl Fn(f64) -> f64) -> PyResult<Py<PyAny>> {
+    if let Ok(x) = obj.extract::<f64>() {
+        return Ok(f(x).into_pyobject(py)?.into_any().unbind());
+    }
+    let a = floats(obj, name)?;
+    let s = a.slice();
+    let v: Vec<f64> = (0..s.len()).map(|i| f(s.get(i))).collect();
+    Ok(PyArrayDyn::from_owned_array(py, Array::from_shape_vec(IxDyn(&a.shape()), v).expect("shape")).into_any().unbind())
+}
+
 /// One number or a sequence of numbers (`fov=190`, `lens_radius=(480, 482)`).
 fn numbers_arg(obj: &Bound<'_, PyAny>, name: &str, what: &str) -> PyResult<Vec<f64>> {
     let v: Vec<f64> = match obj.extract::<f64>() {

@@ -3,19 +3,17 @@
 //! volume indexed by roughness (`IblVolume`), sampled by perceptual
 //! roughness as `msenv probe MAP --roughness` samples it.
 
-use crate::arrays::{self, check_shape, floats};
-use crate::queries::{Queries, eval_queries};
+use crate::arrays;
+use crate::queries::{QueryArrays, eval_queries};
 use crate::texels::{decode_into, format_of, view};
-use crate::run::{io_err, run, value_err};
+use crate::run::{io_err, run};
 use msenv_core::ibl::{IblChain, IblVolume};
 use msenv_core::pixel::Format;
 use msenv_io::meta::MapMeta;
-use numpy::ndarray::IxDyn;
 use numpy::{PyArray2, PyArrayDyn};
 use pyo3::exceptions::PyAttributeError;
 use pyo3::prelude::*;
 use pyo3::types::PyList;
-use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
 /// The two microfacet layouts.
@@ -41,59 +39,6 @@ pub struct PyIblMap {
     /// The KTX2 file of exactly this map and metadata (a bake's bytes, or
     /// the file as read): `save` writes it as it is.
     pub bytes: Vec<u8>,
-}
-
-/// Directions (N, 3) and roughness (N,) or a number, borrowed.
-struct RoughnessArrays<'py> {
-    dirs: arrays::Floats<'py>,
-    r: Result<f64, arrays::Floats<'py>>,
-    n: usize,
-}
-
-impl<'py> RoughnessArrays<'py> {
-    fn new(dirs: &Bound<'py, PyAny>, roughness: &Bound<'py, PyAny>) -> PyResult<Self> {
-        let d = floats(dirs, "dirs")?;
-        let mut sh = d.shape();
-        if sh.len() == 1 {
-            sh.insert(0, 1);
-        }
-        check_shape("dirs", &sh, &[None, Some(3)], "(N, 3) directions")?;
-        let n = sh[0];
-        let r = match roughness.extract::<f64>() {
-            Ok(v) => {
-                if !(0.0..=1.0).contains(&v) {
-                    return Err(value_err(format!("roughness={v}: must be in [0, 1]")));
-                }
-                Ok(v)
-            }
-            Err(_) => {
-                let r = floats(roughness, "roughness")?;
-                let rs = r.shape();
-                if !(rs.len() == 1 && rs[0] == n) {
-                    return Err(value_err(format!("roughness: shape {rs:?}, expected ({n},) (one per direction) or a number")));
-                }
-                let s = r.slice();
-                if let Some(i) = (0..n).into_par_iter().find_first(|&i| !(0.0..=1.0).contains(&s.get(i))) {
-                    return Err(value_err(format!("roughness: {} at index {i}: must be in [0, 1]", s.get(i))));
-                }
-                Err(r)
-            }
-        };
-        Ok(RoughnessArrays { dirs: d, r, n })
-    }
-
-    /// The queries, the roughness checked (the directions are checked as
-    /// they are sampled).
-    fn queries(&self) -> Queries<'_> {
-        Queries {
-            dirs: self.dirs.slice(),
-            s: match &self.r {
-                Ok(v) => Ok(*v),
-                Err(a) => Err(a.slice()),
-            },
-            n: self.n,
-        }
-    }
 }
 
 impl PyIblMap {
@@ -250,22 +195,14 @@ impl PyIblMap {
             Ibl::Chain(c) => c.mapping.lod(r, c.levels.len()),
             Ibl::Volume(v) => v.radius.rho(r),
         };
-        if let Ok(r) = roughness.extract::<f64>() {
-            return Ok(f(r).into_pyobject(py)?.into_any().unbind());
-        }
-        let a = floats(roughness, "roughness")?;
-        let s = a.slice();
-        let v: Vec<f64> = (0..s.len()).map(|i| f(s.get(i))).collect();
-        let sh = a.shape();
-        Ok(PyArrayDyn::from_owned_array(py, numpy::ndarray::Array::from_shape_vec(IxDyn(&sh), v).expect("shape")).into_any().unbind())
+        arrays::map_numbers(py, roughness, "roughness", f)
     }
 
     /// The file's "msenv" metadata as a dict (layout, lobe, the roughness
     /// mapping and its parameters, source, format, quality, …).
     #[getter]
     fn metadata<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let s = serde_json::to_string(&self.meta).map_err(|e| value_err(e.to_string()))?;
-        py.import("json")?.call_method1("loads", (s,))
+        crate::texels::meta_dict(py, &self.meta)
     }
 
     /// sample(dirs, roughness, *, threads=None) -> (N, 3) float32
@@ -279,7 +216,8 @@ impl PyIblMap {
     /// --roughness r` prints. All cores, GIL released.
     #[pyo3(signature = (dirs, roughness, *, threads=None))]
     fn sample<'py>(&self, py: Python<'py>, dirs: &Bound<'py, PyAny>, roughness: &Bound<'py, PyAny>, threads: Option<usize>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        let qa = RoughnessArrays::new(dirs, roughness)?;
+        let qa = QueryArrays::named(dirs, roughness, "roughness")?;
+        qa.check_range("roughness", 0.0, 1.0)?;
         let q = qa.queries();
         match &self.ibl {
             Ibl::Chain(c) => eval_queries(py, &q, threads, |d, r| c.sample(d, r)),

@@ -1,6 +1,6 @@
 //! The map object, the bake and the exact reference.
 
-use crate::arrays::{self, floats};
+use crate::arrays;
 use crate::queries::{QueryArrays, sample_queries};
 use crate::texels::{decode_into, format_of, view};
 use crate::run::{err, io_err, run, value_err};
@@ -12,7 +12,7 @@ use msenv_core::filter::{Evaluation, Quality};
 use msenv_core::layout::{CubeChain, LevelMap, Map, RadiusKind};
 use msenv_core::pixel::Format;
 use msenv_io::meta::MapMeta;
-use numpy::ndarray::{Array2, IxDyn};
+use numpy::ndarray::Array2;
 use numpy::{PyArray2, PyArrayDyn};
 use pyo3::exceptions::PyAttributeError;
 use pyo3::prelude::*;
@@ -114,22 +114,14 @@ impl PyMap {
             Map::Volume(v) => v.map.rho(s),
             Map::Cube(c) => c.map.lod(s),
         };
-        if let Ok(s) = shininess.extract::<f64>() {
-            return Ok(f(s).into_pyobject(py)?.into_any().unbind());
-        }
-        let a = floats(shininess, "shininess")?;
-        let s = a.slice();
-        let v: Vec<f64> = (0..s.len()).map(|i| f(s.get(i))).collect();
-        let sh = a.shape();
-        Ok(PyArrayDyn::from_owned_array(py, numpy::ndarray::Array::from_shape_vec(IxDyn(&sh), v).expect("shape")).into_any().unbind())
+        arrays::map_numbers(py, shininess, "shininess", f)
     }
 
     /// The file's "msenv" metadata as a dict (layout, the shininess mapping
     /// and its parameters, source, format, quality, …).
     #[getter]
     fn metadata<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let s = serde_json::to_string(&self.meta).map_err(|e| value_err(e.to_string()))?;
-        py.import("json")?.call_method1("loads", (s,))
+        crate::texels::meta_dict(py, &self.meta)
     }
 
     /// sample(dirs, shininess, *, threads=None) -> (N, 3) float32

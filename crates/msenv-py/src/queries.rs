@@ -39,6 +39,12 @@ pub struct QueryArrays<'py> {
 
 impl<'py> QueryArrays<'py> {
     pub fn new(dirs: &Bound<'py, PyAny>, shininess: &Bound<'py, PyAny>) -> PyResult<Self> {
+        Self::named(dirs, shininess, "shininess")
+    }
+
+    /// Directions and a second value per query (or one for all), that
+    /// argument called `name` in messages.
+    pub fn named(dirs: &Bound<'py, PyAny>, values: &Bound<'py, PyAny>, name: &str) -> PyResult<Self> {
         let d = floats(dirs, "dirs")?;
         let mut sh = d.shape();
         if sh.len() == 1 {
@@ -46,18 +52,35 @@ impl<'py> QueryArrays<'py> {
         }
         check_shape("dirs", &sh, &[None, Some(3)], "(N, 3) directions")?;
         let n = sh[0];
-        let s = match shininess.extract::<f64>() {
+        let s = match values.extract::<f64>() {
             Ok(v) => Ok(v),
             Err(_) => {
-                let s = floats(shininess, "shininess")?;
+                let s = floats(values, name)?;
                 let ss = s.shape();
                 if !(ss.len() == 1 && ss[0] == n) {
-                    return Err(value_err(format!("shininess: shape {ss:?}, expected ({n},) (one per direction) or a number")));
+                    return Err(value_err(format!("{name}: shape {ss:?}, expected ({n},) (one per direction) or a number")));
                 }
                 Err(s)
             }
         };
         Ok(QueryArrays { dirs: d, s, n })
+    }
+
+    /// Refuses a second value outside [lo, hi], naming the argument `name`
+    /// (the first one out of range, for an array).
+    pub fn check_range(&self, name: &str, lo: f64, hi: f64) -> PyResult<()> {
+        let inside = |v: f64| (lo..=hi).contains(&v);
+        match &self.s {
+            Ok(v) if !inside(*v) => Err(value_err(format!("{name}={v}: must be in [{lo}, {hi}]"))),
+            Ok(_) => Ok(()),
+            Err(a) => {
+                let s = a.slice();
+                match (0..self.n).into_par_iter().find_first(|&i| !inside(s.get(i))) {
+                    Some(i) => Err(value_err(format!("{name}: {} at index {i}: must be in [{lo}, {hi}]", s.get(i)))),
+                    None => Ok(()),
+                }
+            }
+        }
     }
 
     /// The queries, unchecked (see [`Queries::is_bad`]).

@@ -45,3 +45,9 @@ pub(crate) fn decode_into(levels: Vec<&mut Vec<[f32; 3]>>, bytes: &[u8], format:
     }
     Ok(meta)
 }
+
+/// A map's "msenv" metadata as a Python dict.
+pub(crate) fn meta_dict<'py>(py: Python<'py>, meta: &MapMeta) -> PyResult<Bound<'py, PyAny>> {
+    let s = serde_json::to_string(meta).map_err(|e| value_err(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (s,))
+}
