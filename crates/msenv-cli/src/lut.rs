@@ -1,6 +1,6 @@
 //! `msenv lut -o dfg.ktx2`: the split-sum DFG table engines pair with a
-//! prefiltered GGX chain (issue 12's table; the chain itself is not baked by
-//! msenv yet). Texel (i, j) of a size² table holds, at N·V = (i+½)/size and
+//! prefiltered GGX chain (`bake --lobe ggx`), the table `render` shades a
+//! `brdf = "ggx"` scene with (`render::split_sum::DfgTable`). Texel (i, j) of a size² table holds, at N·V = (i+½)/size and
 //! perceptual roughness r = (j+½)/size (α = r²), the GGX scale A and bias B
 //! (height-correlated Smith visibility; `F0·A + B` is the specular
 //! albedo), and Charlie's DG term C for sheen (`msenv_core::microfacet::dfg`
@@ -24,7 +24,7 @@ pub struct Args {
     #[arg(short, long)]
     pub out: PathBuf,
     /// Table side (texels per axis).
-    #[arg(long, default_value_t = 128)]
+    #[arg(long, default_value_t = msenv_core::render::split_sum::DFG_SIZE)]
     pub size: usize,
     /// Texel format of a .ktx2 output.
     #[arg(long, value_enum, default_value = "rgba16f")]

@@ -18,6 +18,13 @@ pub enum RefModel {
     Phong,
     /// Energy-normalised Phong: N·ω inside the specular lobe.
     Modified,
+    /// glTF metallic-roughness, the full GGX microfacet integral (D,
+    /// height-correlated Smith V, Schlick F, Lambertian diffuse): the truth
+    /// the split sum approximates.
+    Ggx,
+    /// The split sum with exact parts (exact GGX prefilter integral, exact
+    /// DFG integrals): isolates the maps' own error.
+    SplitSum,
 }
 
 impl RefModel {
@@ -26,6 +33,8 @@ impl RefModel {
             RefModel::Exact => Model::Exact,
             RefModel::Phong => Model::Phong,
             RefModel::Modified => Model::Modified,
+            RefModel::Ggx => Model::Ggx,
+            RefModel::SplitSum => Model::SplitSum,
         }
     }
 }
@@ -37,8 +46,10 @@ pub struct Args {
     /// Output: .exr (linear, with a display .png beside it) or .png.
     #[arg(short, long)]
     pub out: PathBuf,
-    #[arg(long, value_enum, default_value_t = RefModel::Exact)]
-    pub model: RefModel,
+    /// The integral (default: `exact` for a Phong scene, `ggx` for a
+    /// `brdf = "ggx"` one).
+    #[arg(long, value_enum)]
+    pub model: Option<RefModel>,
     /// Also write the G-buffer the reference integrated.
     #[arg(long)]
     pub gbuffer: Option<PathBuf>,
@@ -49,15 +60,25 @@ pub fn run(a: Args) -> Result<()> {
     let Some(env) = &l.env else {
         bail!("{}: the reference integrates the captured panorama; a baked map cannot stand in for it", l.env_path.display());
     };
+    let model = a.model.map_or(Model::default_for(l.scene.brdf), RefModel::model);
+    if model.is_microfacet() != (l.scene.brdf == msenv_core::render::material::Brdf::Ggx) {
+        eprintln!(
+            "msenv: note: --model {} on a brdf = \"{}\" scene reads kd and ks as {} and the {}",
+            model.name(),
+            l.scene.brdf.name(),
+            if model.is_microfacet() { "c_diff and F0" } else { "the Phong kd and ks" },
+            if model.is_microfacet() { "shininess as perceptual roughness (one conversion)" } else { "roughness as shininess (one conversion)" }
+        );
+    }
     let t = Instant::now();
     let g = GBuffer::new(&l.scene);
     let t_g = t.elapsed().as_secs_f64();
     let reference = Reference::new(env);
     let ll = env.to_latlong();
     let bg = |d: msenv_core::DVec3| sample_latlong_bilinear(&ll, d);
-    let bar = Bar::new(g.height as u64, &format!("{} ref", a.model.model().name()));
+    let bar = Bar::new(g.height as u64, &format!("{} ref", model.name()));
     let t1 = Instant::now();
-    let img = render_reference(&l.scene, &g, &reference, a.model.model(), &bg, &bar);
+    let img = render_reference(&l.scene, &g, &reference, model, &bg, &bar);
     bar.finish();
     let dt = t1.elapsed().as_secs_f64();
     let inputs = vec![a.scene.scene.clone(), l.env_path.clone()];
@@ -68,7 +89,7 @@ pub fn run(a: Args) -> Result<()> {
     let (w, h) = env.width_height();
     eprintln!(
         "msenv: {} reference of {} covered pixels over {}×{} texels in {dt:.2} s ({} threads; G-buffer {t_g:.3} s) → {}",
-        a.model.model().name(),
+        model.name(),
         g.covered(),
         w,
         h,

@@ -6,7 +6,8 @@ use anyhow::{Result, bail};
 use clap::ValueEnum;
 use msenv_core::render::raster::GBuffer;
 use msenv_gpu::AsMapRef;
-use msenv_core::render::shade::{FastModel, render_cpu};
+use msenv_core::render::material::Brdf;
+use msenv_core::render::shade::{Background, FastModel, Shading, render_cpu, render_cpu_with};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -121,6 +122,9 @@ pub fn run(a: Args) -> Result<()> {
         bail!("--maps goes with --sequence");
     }
     let l = scene_env::load_scene(&a.scene)?;
+    if l.scene.brdf == Brdf::Ggx {
+        return run_split_sum(&a, &l);
+    }
     let (map, _) = scene_env::map_for(&l, a.layout, a.eval)?;
     let ll = l.env.as_ref().map(|e| e.to_latlong().into_owned());
     let bg = scene_env::background(&l, ll.as_ref(), &map);
@@ -172,6 +176,64 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
+/// A `brdf = "ggx"` scene: the GGX map, irradiance and DFG table baked
+/// from the panorama, shaded by the split sum.
+fn run_split_sum(a: &Args, l: &msenv::scene::LoadedScene) -> Result<()> {
+    if a.model != ModelArg::Prefiltered {
+        bail!("--model {:?} is for the Phong scenes; a brdf = \"ggx\" scene is shaded by the split sum", a.model);
+    }
+    if a.eval != EvalArg::Auto {
+        bail!("--eval is for the Phong maps; the GGX maps are evaluated at texel centres");
+    }
+    let t = Instant::now();
+    let maps = msenv::scene::split_sum_maps_for(l, a.layout.layouts(), &crate::common::TermBars)?;
+    eprintln!("msenv: baked the {} map, the irradiance cube and the DFG table from {} in {:.2} s", maps.name(), l.env_path.display(), t.elapsed().as_secs_f64());
+    let ll = l.env.as_ref().map(|e| e.to_latlong().into_owned()).expect("a split-sum scene has a panorama");
+    let inputs = vec![a.scene.scene.clone(), l.env_path.clone()];
+    let gpu = render_gpu(a.device, matches!(maps.specular, msenv::scene::GgxMap::Chain(_)))?;
+    let t = Instant::now();
+    let (img, device) = match &gpu {
+        Some(gpu) => {
+            let r = msenv_gpu::Renderer::new_split_sum(gpu, &l.scene, maps.gpu(), msenv_gpu::BackgroundRef::LatLong(&ll), a.samples).map_err(|e| anyhow::anyhow!("GPU: {e}"))?;
+            let img = r.render().map_err(|e| anyhow::anyhow!("GPU: {e}"))?;
+            if a.time_frames > 0 {
+                let dt = r.time_frames(3, a.time_frames).map_err(|e| anyhow::anyhow!("GPU: {e}"))?;
+                eprintln!("msenv: frame time {:.3} ms ({:.0} fps) over {} frames, {}×{}, ×{} MSAA, {} triangles, on {}", dt * 1e3, 1.0 / dt, a.time_frames, l.scene.camera.width, l.scene.camera.height, a.samples, l.scene.triangle_count(), gpu.describe());
+            }
+            (img, gpu.describe())
+        }
+        None => {
+            let bg = Background::LatLong(&ll);
+            let shading = Shading::SplitSum(maps.split_sum());
+            let img = render_cpu_with(&l.scene, &shading, &bg, a.samples);
+            if a.time_frames > 0 {
+                let t = Instant::now();
+                for _ in 0..a.time_frames {
+                    std::hint::black_box(render_cpu_with(&l.scene, &shading, &bg, a.samples));
+                }
+                let dt = t.elapsed().as_secs_f64() / a.time_frames as f64;
+                eprintln!("msenv: frame time {:.1} ms ({:.2} fps) over {} frames on the CPU ({} threads)", dt * 1e3, 1.0 / dt, a.time_frames, rayon::current_num_threads());
+            }
+            (img, format!("CPU ({} threads)", rayon::current_num_threads()))
+        }
+    };
+    let dt = t.elapsed().as_secs_f64();
+    let written = scene_env::write_outputs(&a.out, &img, l.exposure, &inputs)?;
+    if let Some(dir) = &a.gbuffer {
+        scene_env::write_gbuffer(dir, &GBuffer::new(&l.scene))?;
+    }
+    eprintln!(
+        "msenv: rendered {}×{} (split sum: {} map, ×{} samples) in {dt:.3} s on {device}, exposure {:.3} → {}",
+        img.width,
+        img.height,
+        maps.name(),
+        a.samples,
+        l.exposure,
+        written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+    );
+    Ok(())
+}
+
 /// `render --sequence`: every frame's map (read from `--maps` or baked
 /// now), rendered and written; playback speed against `--fps`.
 fn run_sequence(a: &Args) -> Result<()> {
@@ -191,6 +253,9 @@ fn run_sequence(a: &Args) -> Result<()> {
     // One exposure for the whole sequence (the scene's, else automatic from
     // the scene's own environment): frames must not flicker.
     let l = scene_env::load_scene(&a.scene)?;
+    if l.scene.brdf == Brdf::Ggx {
+        bail!("--sequence plays Phong scenes; a brdf = \"ggx\" scene renders one environment at a time (its GGX bake is not live yet)");
+    }
     let gpu = render_gpu(a.device, layout == LayoutArg::Cube)?;
     // Live bakes go to the GPU only where it is real hardware (lavapipe is
     // slower than the CPU bake).

@@ -89,8 +89,8 @@ pub fn write_outputs(path: &Path, im: &Image, exposure: f64, inputs: &[PathBuf])
     Ok(written)
 }
 
-/// Writes the G-buffer: N, V, kd, ks, shininess (s in the first channel)
-/// and mask as EXR.
+/// Writes the G-buffer: N, V, kd, ks, shininess (s in the first channel),
+/// roughness (perceptual r) and mask as EXR.
 pub fn write_gbuffer(dir: &Path, g: &msenv_core::render::raster::GBuffer) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", dir.display()))?;
     let im = |data: Vec<[f32; 3]>| Image { width: g.width, height: g.height, data };
@@ -99,6 +99,7 @@ pub fn write_gbuffer(dir: &Path, g: &msenv_core::render::raster::GBuffer) -> Res
     msenv_io::save::write_exr(&dir.join("kd.exr"), &im(g.kd.clone()))?;
     msenv_io::save::write_exr(&dir.join("ks.exr"), &im(g.ks.clone()))?;
     msenv_io::save::write_exr(&dir.join("shininess.exr"), &im(g.s.iter().map(|&s| [s, s, s]).collect()))?;
+    msenv_io::save::write_exr(&dir.join("roughness.exr"), &im(g.r.iter().map(|&r| [r, r, r]).collect()))?;
     msenv_io::save::write_exr(&dir.join("mask.exr"), &im(g.mask.iter().map(|&m| [m, m, m]).collect()))?;
     Ok(())
 }

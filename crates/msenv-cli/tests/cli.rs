@@ -117,6 +117,64 @@ fn write_scene(dir: &Path, mesh: &str, extra: &str) -> PathBuf {
     p
 }
 
+/// A `brdf = "ggx"` scene (glTF metallic-roughness): the split-sum fast
+/// path against the split sum with exact parts (the maps' error) and the
+/// full GGX integral (the reference's default for such a scene), and the
+/// scene file's rules for the two kinds of material.
+#[test]
+fn ggx_scene_renders_with_the_split_sum() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ggx = |extra: &str| {
+        let p = write_scene(tmp.path(), "sphere", extra);
+        let text = std::fs::read_to_string(&p).unwrap();
+        std::fs::write(&p, format!("brdf = \"ggx\"\n{text}")).unwrap();
+        p
+    };
+    let scene = ggx("[object.material]\nbase_color = [0.9, 0.7, 0.4]\nmetallic = 1.0\nroughness = 0.35\n");
+    let s = scene.to_str().unwrap();
+    let fast = tmp.path().join("fast.exr");
+    let gb = tmp.path().join("gb");
+    let o = msenv(&["render", s, "-o", fast.to_str().unwrap(), "--device", "cpu", "--samples", "1", "--layout", "cube", "--gbuffer", gb.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("split sum: ggx cube"), "{}", stderr(&o));
+    assert!(gb.join("roughness.exr").exists());
+    let mean_vs = |model: Option<&str>| {
+        let out = tmp.path().join(format!("{}.exr", model.unwrap_or("default")));
+        let mut args = vec!["reference", s, "-o", out.to_str().unwrap()];
+        if let Some(m) = model {
+            args.extend(["--model", m]);
+        }
+        let o = msenv(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(stderr(&o).contains(&format!("{} reference", model.unwrap_or("ggx"))), "{}", stderr(&o));
+        let o = msenv(&["compare", fast.to_str().unwrap(), out.to_str().unwrap(), "--mask", gb.join("mask.exr").to_str().unwrap(), "--json"]);
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["mean_8bit"].as_array().unwrap().iter().map(|m| m.as_f64().unwrap()).fold(0.0, f64::max)
+    };
+    let (maps, truth) = (mean_vs(Some("split-sum")), mean_vs(None));
+    eprintln!("ggx scene, 256² chain: fast vs split-sum reference {maps:.3}, vs full GGX {truth:.3} (worst channel mean 8-bit)");
+    // r = 0.35 falls between the chain's levels 2 and 3 (lod 2.45), where
+    // the chain blends two lobes (measured 0.58); the volume meets 0.25
+    // (msenv-core's tests/split_sum.rs: 0.03).
+    assert!(maps <= 1.0, "{maps}");
+    assert!(truth > maps, "the split sum's own error is the larger: {truth} vs {maps}");
+    // The two kinds of material do not mix, and the brdf is named.
+    let bad = ggx("[object.material]\nks = 0.5\n");
+    let o = msenv(&["render", bad.to_str().unwrap(), "-o", fast.to_str().unwrap(), "--device", "cpu"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("material.ks") && stderr(&o).contains("base_color, metallic and roughness"), "{}", stderr(&o));
+    let bad = ggx("[object.material]\nmetallic = 1.5\n");
+    let o = msenv(&["render", bad.to_str().unwrap(), "-o", fast.to_str().unwrap(), "--device", "cpu"]);
+    assert!(stderr(&o).contains("material.metallic: 1.5 is not in [0, 1]"), "{}", stderr(&o));
+    let p = write_scene(tmp.path(), "sphere", "");
+    std::fs::write(&p, format!("brdf = \"blinn\"\n{}", std::fs::read_to_string(&p).unwrap())).unwrap();
+    let o = msenv(&["render", p.to_str().unwrap(), "-o", fast.to_str().unwrap(), "--device", "cpu"]);
+    assert!(stderr(&o).contains("brdf: \"blinn\" is neither"), "{}", stderr(&o));
+    let p = write_scene(tmp.path(), "sphere", "[object.material]\nkd = 0.1\nbase_color = 0.5\n");
+    let o = msenv(&["render", p.to_str().unwrap(), "-o", fast.to_str().unwrap(), "--device", "cpu"]);
+    assert!(stderr(&o).contains("not both"), "{}", stderr(&o));
+}
+
 #[test]
 fn render_reference_compare_on_a_tiny_scene() {
     let tmp = tempfile::tempdir().unwrap();

@@ -113,6 +113,14 @@ impl RoughnessMapping {
         }
     }
 
+    /// Code the GPU shaders switch on (`MAPPING_*` in msenv-gpu's prelude).
+    pub const fn code(self) -> u32 {
+        match self {
+            RoughnessMapping::Gltf => 0,
+            RoughnessMapping::Filament => 1,
+        }
+    }
+
     /// The formula a map's metadata states.
     pub fn formula(self) -> &'static str {
         match self {
@@ -311,6 +319,14 @@ impl RoughnessRadiusKind {
             _ => None,
         }
     }
+    /// Code the GPU shaders switch on (`GGX_RADIUS_*` in msenv-gpu's prelude).
+    pub const fn code(self) -> u32 {
+        match self {
+            RoughnessRadiusKind::Linear => 0,
+            RoughnessRadiusKind::Log => 1,
+        }
+    }
+
     /// The formula a map's metadata states.
     pub fn formula(self) -> &'static str {
         match self {

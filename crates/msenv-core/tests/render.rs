@@ -31,6 +31,7 @@ fn ortho_sphere_scene(size: usize, material: Material) -> Scene {
         objects: vec![Object { mesh: Mesh::sphere(256, 128), material }],
         env_rotation_deg: 0.0,
         exposure: 1.0,
+        brdf: Default::default(),
     }
 }
 

@@ -25,5 +25,5 @@ pub mod upload;
 pub use device::{Capabilities, Gpu};
 pub use error::GpuError;
 pub use renderer::{COLOR_FORMAT, Renderer};
-pub use upload::{AsMapRef, BackgroundRef, MapRef};
+pub use upload::{AsMapRef, BackgroundRef, MapRef, SplitSumRef};
 pub use wgpu;

@@ -105,6 +105,38 @@ fn msenv_roughness_to_s(r: f32) -> f32 {
     return max((2.0 / (a * a) - 2.0) / 4.0, 0.0);
 }
 
+// shininess::Shininess::perceptual: the inverse of msenv_roughness_to_s,
+// α = √(2/(4s + 2)), r = √α.
+fn msenv_shininess_to_roughness(s: f32) -> f32 {
+    return sqrt(sqrt(2.0 / (4.0 * max(s, 0.0) + 2.0)));
+}
+
+// ibl::RoughnessRadius::rho: the GGX volume's radius for roughness r,
+// ρ = ρ_min + (1 − ρ_min)·g(r), r clamped to [r_min, 1];
+// g = (1 − r)/(1 − r_min) (GGX_RADIUS_LINEAR) or ln r / ln r_min (GGX_RADIUS_LOG).
+fn msenv_ggx_rho(r: f32, r_min: f32, rho_min: f32, kind: u32) -> f32 {
+    let rc = clamp(r, r_min, 1.0);
+    var gg: f32;
+    if kind == GGX_RADIUS_LOG {
+        gg = log(rc) / log(r_min);
+    } else {
+        gg = (1.0 - rc) / (1.0 - r_min);
+    }
+    return rho_min + (1.0 - rho_min) * gg;
+}
+
+// ibl::RoughnessMapping::lod: the level a GGX chain of `levels` levels is
+// read at for roughness r (clamped to [0, 1]), m = levels − 1:
+// r·m (MAPPING_GLTF) or m·r·(2 − r) (MAPPING_FILAMENT).
+fn msenv_ggx_lod(r: f32, levels: f32, mapping: u32) -> f32 {
+    let m = max(levels - 1.0, 0.0);
+    let rc = clamp(r, 0.0, 1.0);
+    if mapping == MAPPING_FILAMENT {
+        return m * rc * (2.0 - rc);
+    }
+    return rc * m;
+}
+
 // render::material::exponential_shininess: g ∈ [0, 1] → s = min·(max/min)^g.
 fn msenv_exponential_shininess(g: f32, s_min: f32, s_max: f32) -> f32 {
     return s_min * pow(s_max / s_min, clamp(g, 0.0, 1.0));

@@ -1,7 +1,10 @@
 // The fast path on the GPU: L_o = kd·S(N,1) + ks·S(R,s), S read from the
 // volume (t = 0.5 + 0.5·ρ(s)·d, one trilinear fetch: the paper's 3-D texture
 // lookup) or the cube chain (textureSampleLevel at lod(s)). Mirrors
-// msenv-core's render::shade and layout samplers. The mappings are maps.wgsl's
+// msenv-core's render::shade and layout samplers. With MODEL_SPLIT_SUM
+// (glTF metallic-roughness, render::split_sum): L_o = kd·I(N) +
+// P(R, r)·(ks·A + B), P from the GGX volume or chain indexed by roughness,
+// I the irradiance cube, (A, B) the DFG table at (N·V, r). The mappings are maps.wgsl's
 // (composed ahead of this file with the generated constants, shader.rs); their
 // parameters come from the Rust definitions (layout.rs) through the uniforms.
 
@@ -22,6 +25,8 @@ struct Globals {
     mode: vec4<u32>,
     // Volume: (s_max, rho_min, -, s_bg). Cube: (s_max, ratio, levels, s_bg);
     // s_bg: the shininess at which the background reads the map.
+    // Split sum: GGX volume (r_min, rho_min, -, -), mode.y its radius kind
+    // (GGX_RADIUS_*); GGX cube (levels, -, -, -), mode.y its mapping (MAPPING_*).
     map: vec4<f32>,
 };
 
@@ -39,6 +44,8 @@ struct MaterialU {
 @group(0) @binding(2) var cube_tex: texture_cube<f32>;
 @group(0) @binding(3) var map_sampler: sampler;
 @group(0) @binding(4) var latlong_tex: texture_2d<f32>;
+@group(0) @binding(5) var irradiance_tex: texture_cube<f32>;
+@group(0) @binding(6) var dfg_tex: texture_2d<f32>;
 
 @group(1) @binding(0) var<uniform> mat: MaterialU;
 @group(1) @binding(1) var kd_tex: texture_2d<f32>;
@@ -86,6 +93,39 @@ fn lookup(d: vec3<f32>, s: f32) -> vec3<f32> {
     return textureSampleLevel(cube_tex, map_sampler, de, msenv_cube_lod(s, g.map.x, g.map.y, g.map.z)).rgb;
 }
 
+// The GGX map in world direction d at perceptual roughness r:
+// ibl::IblVolume::sample or ibl::IblChain::sample, one fetch.
+fn lookup_rough(d: vec3<f32>, r: f32) -> vec3<f32> {
+    let de = normalize((g.env_rot * vec4<f32>(d, 0.0)).xyz);
+    if g.mode.x == LAYOUT_VOLUME {
+        let t = vec3<f32>(0.5) + 0.5 * msenv_ggx_rho(r, g.map.x, g.map.y, g.mode.y) * de;
+        return textureSampleLevel(volume_tex, map_sampler, t, 0.0).rgb;
+    }
+    return textureSampleLevel(cube_tex, map_sampler, de, msenv_ggx_lod(r, g.map.x, g.mode.y)).rgb;
+}
+
+// render::split_sum::DfgTable::sample: bilinear at (N·V, r) on the table's
+// end-point grid (grid point i at i/(n−1)), clamped to the table (by hand:
+// f32 textures need no filtering feature).
+fn dfg(n_dot_v: f32, r: f32) -> vec3<f32> {
+    let n = i32(textureDimensions(dfg_tex).x);
+    let x = clamp(n_dot_v, 0.0, 1.0) * f32(n - 1);
+    let y = clamp(r, 0.0, 1.0) * f32(n - 1);
+    let x0 = floor(x);
+    let y0 = floor(y);
+    let fx = x - x0;
+    let fy = y - y0;
+    let xs = vec2<i32>(clamp(i32(x0), 0, n - 1), clamp(i32(x0) + 1, 0, n - 1));
+    let ys = vec2<i32>(clamp(i32(y0), 0, n - 1), clamp(i32(y0) + 1, 0, n - 1));
+    let a = textureLoad(dfg_tex, vec2<i32>(xs.x, ys.x), 0).rgb;
+    let b = textureLoad(dfg_tex, vec2<i32>(xs.y, ys.x), 0).rgb;
+    let c = textureLoad(dfg_tex, vec2<i32>(xs.x, ys.y), 0).rgb;
+    let d = textureLoad(dfg_tex, vec2<i32>(xs.y, ys.y), 0).rgb;
+    let top = a + fx * (b - a);
+    let bot = c + fx * (d - c);
+    return top + fy * (bot - top);
+}
+
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) pos: vec3<f32>,
@@ -123,17 +163,29 @@ fn fs_object(i: VsOut) -> @location(0) vec4<f32> {
     if mat.flags.y != 0u {
         ks = bilinear(ks_tex, i.uv, false);
     }
-    // render::material::ShininessSource::at
+    // render::material::ShininessSource::both_at: s, and the roughness
+    // through the one conversion (a roughness texture gives it directly).
     var s = mat.shin.x;
+    var rough = -1.0;
     if mat.flags.z == SHININESS_EXPONENTIAL {
         s = msenv_exponential_shininess(bilinear(s_tex, i.uv, false).r, mat.shin.y, mat.shin.z);
     } else if mat.flags.z == SHININESS_DIRECT {
         s = max(bilinear(s_tex, i.uv, false).r, 0.0);
     } else if mat.flags.z == SHININESS_ROUGHNESS {
-        s = msenv_roughness_to_s(clamp(bilinear(s_tex, i.uv, false).r, 0.0, 1.0));
+        rough = clamp(bilinear(s_tex, i.uv, false).r, 0.0, 1.0);
+        s = msenv_roughness_to_s(rough);
     }
     let ndv = dot(n, v);
     let r = 2.0 * ndv * n - v;
+    if g.mode.z == MODEL_SPLIT_SUM {
+        if rough < 0.0 {
+            rough = clamp(msenv_shininess_to_roughness(s), 0.0, 1.0);
+        }
+        let nv = clamp(ndv, MIN_N_DOT_V, 1.0);
+        let irradiance = textureSampleLevel(irradiance_tex, map_sampler, normalize((g.env_rot * vec4<f32>(n, 0.0)).xyz), 0.0).rgb;
+        let ab = dfg(nv, rough);
+        return vec4<f32>(kd * irradiance + lookup_rough(r, rough) * (ks * ab.x + ab.y), 1.0);
+    }
     let diffuse = lookup(n, 1.0);
     let spec = lookup(r, s);
     var f = 1.0;

@@ -1,15 +1,18 @@
 //! The renderer: a scene and a map on the GPU, drawn offscreen — the fast
-//! path `kd·S(N,1) + ks·S(R,s)` (render.wgsl), exactly what
-//! `msenv_core::render::shade` does on the CPU.
+//! path `kd·S(N,1) + ks·S(R,s)`, or the GGX split sum for glTF
+//! metallic-roughness (render.wgsl), exactly what `msenv_core::render::shade`
+//! and `render::split_sum` do on the CPU.
 
 use crate::readback::read_buffer;
-use crate::upload::{BackgroundRef, MapRef, background_view, float_texture, map_textures, one_texel};
+use crate::upload::{BackgroundRef, MapRef, SplitSumRef, background_view, float_texture, map_textures, one_texel, split_sum_textures};
 use crate::{Gpu, GpuError};
 use bytemuck::{Pod, Zeroable};
 use msenv_core::image::Image;
 use msenv_core::render::material::{Colour, Material, ShininessSource, Texture};
 use msenv_core::render::scene::Scene;
+use msenv_core::ibl::IblChain;
 use msenv_core::render::shade::FastModel;
+use msenv_core::render::split_sum::{CODE_SPLIT_SUM, DfgTable};
 use std::time::Instant;
 use wgpu::util::DeviceExt;
 
@@ -68,8 +71,10 @@ pub struct Renderer<'g> {
     globals_layout: wgpu::BindGroupLayout,
     globals_bind: wgpu::BindGroup,
     sampler: wgpu::Sampler,
-    /// The map's volume view, cube view and the lat-long background view.
-    views: [wgpu::TextureView; 3],
+    /// The map's volume view, cube view, the lat-long background view, and
+    /// the split sum's irradiance cube and DFG table (1-texel stand-ins for
+    /// the Phong models).
+    views: [wgpu::TextureView; 5],
     background: wgpu::RenderPipeline,
     object_pipeline: wgpu::RenderPipeline,
     targets: Targets,
@@ -158,7 +163,7 @@ fn view_globals(scene: &Scene, g: &mut Globals) {
 }
 
 
-fn globals_bind_group(dev: &wgpu::Device, layout: &wgpu::BindGroupLayout, buf: &wgpu::Buffer, views: &[wgpu::TextureView; 3], sampler: &wgpu::Sampler) -> wgpu::BindGroup {
+fn globals_bind_group(dev: &wgpu::Device, layout: &wgpu::BindGroupLayout, buf: &wgpu::Buffer, views: &[wgpu::TextureView; 5], sampler: &wgpu::Sampler) -> wgpu::BindGroup {
     dev.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("bind: globals + map"),
         layout,
@@ -168,13 +173,33 @@ fn globals_bind_group(dev: &wgpu::Device, layout: &wgpu::BindGroupLayout, buf: &
             wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&views[1]) },
             wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::Sampler(sampler) },
             wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(&views[2]) },
+            wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::TextureView(&views[3]) },
+            wgpu::BindGroupEntry { binding: 6, resource: wgpu::BindingResource::TextureView(&views[4]) },
         ],
     })
 }
 
 impl<'g> Renderer<'g> {
-    /// Checks the device can hold this job, then uploads everything.
+    /// Checks the device can hold this job, then uploads everything: a
+    /// Phong map (volume or cube, indexed by shininess) shaded with `model`.
     pub fn new(gpu: &'g Gpu, scene: &Scene, map: MapRef, background: BackgroundRef, samples: u32, model: FastModel) -> Result<Self, GpuError> {
+        if map.is_ggx() {
+            return Err(GpuError::Unsupported("a GGX map is indexed by roughness: render it with Renderer::new_split_sum".into()));
+        }
+        Self::build(gpu, scene, map, None, background, samples, model.code())
+    }
+
+    /// A `brdf = "ggx"` scene shaded by the split sum
+    /// (`msenv_core::render::split_sum`): the GGX map, the irradiance cube
+    /// and the DFG table.
+    pub fn new_split_sum(gpu: &'g Gpu, scene: &Scene, maps: SplitSumRef, background: BackgroundRef, samples: u32) -> Result<Self, GpuError> {
+        if !maps.specular.is_ggx() {
+            return Err(GpuError::Unsupported("the split sum reads a GGX map indexed by roughness, not a Phong map".into()));
+        }
+        Self::build(gpu, scene, maps.specular, Some((maps.irradiance, maps.dfg)), background, samples, CODE_SPLIT_SUM)
+    }
+
+    fn build(gpu: &'g Gpu, scene: &Scene, map: MapRef, split_sum: Option<(&IblChain, &DfgTable)>, background: BackgroundRef, samples: u32, model_code: u32) -> Result<Self, GpuError> {
         let dev = &gpu.device;
         let cam = &scene.camera;
         let (w, h) = (cam.width as u32, cam.height as u32);
@@ -186,11 +211,15 @@ impl<'g> Renderer<'g> {
         if let BackgroundRef::LatLong(im) = background {
             need("max_texture_dimension_2d", l.max_texture_dimension_2d, im.width.max(im.height) as u32)?;
         }
-        match map {
-            MapRef::Volume(v) => need("max_texture_dimension_3d", l.max_texture_dimension_3d, v.size as u32)?,
-            MapRef::Cube(c) => need("max_texture_dimension_2d", l.max_texture_dimension_2d, c.size as u32)?,
+        match map.side() {
+            (n, true) => need("max_texture_dimension_3d", l.max_texture_dimension_3d, n)?,
+            (n, false) => need("max_texture_dimension_2d", l.max_texture_dimension_2d, n)?,
         }
-        if let (MapRef::Cube(_), Some(why)) = (&map, gpu.cannot_render_cube()) {
+        if let Some((_, dfg)) = split_sum {
+            need("max_texture_dimension_2d", l.max_texture_dimension_2d, dfg.size as u32)?;
+        }
+        // The split sum's irradiance is a cube map too.
+        if let (true, Some(why)) = (map.is_cube() || split_sum.is_some(), gpu.cannot_render_cube()) {
             return Err(GpuError::Unsupported(why));
         }
         let samples = if samples >= 4 { 4 } else { 1 };
@@ -199,6 +228,7 @@ impl<'g> Renderer<'g> {
         let (vol_view, cube_view, mode_x, map_params, rho_kind) = map_textures(gpu, map);
         let float_tex = |label: &str, im_w: usize, im_h: usize, data: &[[f32; 3]]| float_texture(gpu, label, im_w, im_h, data);
         let (latlong_view, bg_mode, bg_s) = background_view(gpu, background);
+        let (irradiance_view, dfg_view) = split_sum_textures(gpu, split_sum);
         // The background's shininess when it reads the map (g.map.w).
         let mut map_params = map_params;
         map_params[3] = bg_s as f32;
@@ -216,7 +246,7 @@ impl<'g> Renderer<'g> {
 
         let mut globals = Globals::zeroed();
         view_globals(scene, &mut globals);
-        globals.mode = [mode_x, rho_kind, model.code(), bg_mode];
+        globals.mode = [mode_x, rho_kind, model_code, bg_mode];
         globals.map = map_params;
         let globals_buf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("globals"),
@@ -254,6 +284,8 @@ impl<'g> Renderer<'g> {
                     count: None,
                 },
                 tex_entry(4, wgpu::TextureViewDimension::D2, false),
+                tex_entry(5, wgpu::TextureViewDimension::Cube, true),
+                tex_entry(6, wgpu::TextureViewDimension::D2, false),
             ],
         });
         let layout1 = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -265,7 +297,7 @@ impl<'g> Renderer<'g> {
                 tex_entry(3, wgpu::TextureViewDimension::D2, false),
             ],
         });
-        let views = [vol_view, cube_view, latlong_view];
+        let views = [vol_view, cube_view, latlong_view, irradiance_view, dfg_view];
         let globals_bind = globals_bind_group(dev, &layout0, &globals_buf, &views, &sampler);
 
         let mut objects = vec![];
@@ -416,13 +448,20 @@ impl<'g> Renderer<'g> {
     }
 
     /// Replaces the multi-scale map (and the background, when given).
+    /// The map keeps its kind: a Phong map for a Phong render, a GGX map
+    /// for a split-sum one (whose irradiance and DFG table stay).
     pub fn set_map(&mut self, map: MapRef, background: Option<BackgroundRef>) -> Result<(), GpuError> {
-        if let (MapRef::Cube(_), Some(why)) = (&map, self.gpu.cannot_render_cube()) {
+        if let (true, Some(why)) = (map.is_cube(), self.gpu.cannot_render_cube()) {
             return Err(GpuError::Unsupported(why));
+        }
+        if map.is_ggx() != (self.globals.mode[2] == CODE_SPLIT_SUM) {
+            return Err(GpuError::Unsupported("set_map keeps the render's model: a GGX map for the split sum, a Phong map otherwise".into()));
         }
         let (vol_view, cube_view, mode_x, mut map_params, rho_kind) = map_textures(self.gpu, map);
         map_params[3] = self.globals.map[3];
-        let [_, _, bg_old] = std::mem::replace(&mut self.views, [vol_view, cube_view.clone(), cube_view]);
+        let [_, _, bg_old, irr, dfg] = std::mem::replace(&mut self.views, [vol_view, cube_view.clone(), cube_view.clone(), cube_view.clone(), cube_view]);
+        self.views[3] = irr;
+        self.views[4] = dfg;
         let mut bg_view = bg_old;
         if let Some(bg) = background {
             let (v, mode, s) = background_view(self.gpu, bg);

@@ -7,6 +7,7 @@
 //! Plain concatenation (no preprocessor such as naga_oil) is enough: the
 //! shared module is one file with no imports of its own.
 
+use msenv_core::ibl::{RoughnessMapping, RoughnessRadiusKind};
 use msenv_core::layout::RadiusKind;
 use msenv_core::render::material::ShininessSource;
 use msenv_core::render::shade::FastModel;
@@ -42,11 +43,17 @@ pub fn prelude() -> String {
         u("BACKGROUND_MAP", BACKGROUND_MAP),
         u("MODEL_PREFILTERED", FastModel::CODE_PREFILTERED),
         u("MODEL_MODIFIED", FastModel::CODE_MODIFIED),
+        u("MODEL_SPLIT_SUM", msenv_core::render::split_sum::CODE_SPLIT_SUM),
+        u("MAPPING_GLTF", RoughnessMapping::Gltf.code()),
+        u("MAPPING_FILAMENT", RoughnessMapping::Filament.code()),
+        u("GGX_RADIUS_LINEAR", RoughnessRadiusKind::Linear.code()),
+        u("GGX_RADIUS_LOG", RoughnessRadiusKind::Log.code()),
         u("SHININESS_CONST", ShininessSource::MODE_CONST),
         u("SHININESS_EXPONENTIAL", ShininessSource::MODE_EXPONENTIAL),
         u("SHININESS_DIRECT", ShininessSource::MODE_DIRECT),
         u("SHININESS_ROUGHNESS", ShininessSource::MODE_ROUGHNESS),
         f("ALPHA_FLOOR", msenv_core::shininess::ALPHA_FLOOR as f32),
+        f("MIN_N_DOT_V", msenv_core::render::split_sum::MIN_N_DOT_V as f32),
         f("SIGMA_S_FLOOR", msenv_core::lobe::SIGMA_S_FLOOR as f32),
         f("LUMA_R", luma[0]),
         f("LUMA_G", luma[1]),

@@ -4,14 +4,50 @@
 use crate::Gpu;
 use crate::shader;
 use msenv_core::image::Image;
+use msenv_core::ibl::{IblChain, IblVolume};
 use msenv_core::layout::{CubeChain, Volume};
+use msenv_core::render::split_sum::DfgTable;
 use msenv_core::render::material::Texture;
 use wgpu::util::DeviceExt;
 
-/// What the renderer samples: the multi-scale map and the background.
+/// What the renderer samples: the multi-scale map (indexed by shininess
+/// for the Phong models, by roughness for the split sum) and the background.
+#[derive(Clone, Copy)]
 pub enum MapRef<'a> {
     Volume(&'a Volume),
     Cube(&'a CubeChain),
+    /// The GGX volume indexed by roughness (the split sum's specular map).
+    GgxVolume(&'a IblVolume),
+    /// The GGX cube chain read at `lod(r)`.
+    GgxCube(&'a IblChain),
+}
+
+impl MapRef<'_> {
+    /// Whether the map is a cube (the renderer needs seamless cube filtering).
+    pub fn is_cube(&self) -> bool {
+        matches!(self, MapRef::Cube(_) | MapRef::GgxCube(_))
+    }
+    /// Whether the map is indexed by roughness (a GGX map).
+    pub fn is_ggx(&self) -> bool {
+        matches!(self, MapRef::GgxVolume(_) | MapRef::GgxCube(_))
+    }
+    /// The largest texture side it uploads, and whether that side is 3-D.
+    pub(crate) fn side(&self) -> (u32, bool) {
+        match self {
+            MapRef::Volume(v) => (v.size as u32, true),
+            MapRef::GgxVolume(v) => (v.size as u32, true),
+            MapRef::Cube(c) => (c.size as u32, false),
+            MapRef::GgxCube(c) => (c.size as u32, false),
+        }
+    }
+}
+
+/// The split sum's inputs (`msenv_core::render::split_sum::SplitSum`):
+/// the GGX map, the Lambertian irradiance cube and the DFG table.
+pub struct SplitSumRef<'a> {
+    pub specular: MapRef<'a>,
+    pub irradiance: &'a IblChain,
+    pub dfg: &'a DfgTable,
 }
 
 /// `map.gpu()`: the renderer's view of a map of either layout.
@@ -86,19 +122,50 @@ pub(crate) fn map_textures(gpu: &Gpu, map: MapRef) -> (wgpu::TextureView, wgpu::
     let cube_view = |t: &wgpu::Texture| {
         t.create_view(&wgpu::TextureViewDescriptor { label: Some("map: cube view"), dimension: Some(wgpu::TextureViewDimension::Cube), ..Default::default() })
     };
+    let volume = |size: usize, data: &[[f32; 3]], label: &str, params: [f32; 4], kind: u32| {
+        let t = volume_tex(dev, size as u32, data, label);
+        let c = cube_tex(dev, 1, &[vec![[0.0; 3]; 6]], "map: unused cube");
+        (t.create_view(&Default::default()), cube_view(&c), shader::LAYOUT_VOLUME, params, kind)
+    };
+    let cube = |size: usize, levels: &[Vec<[f32; 3]>], label: &str, params: [f32; 4], kind: u32| {
+        let t = cube_tex(dev, size as u32, levels, label);
+        let d = volume_tex(dev, 1, &[[0.0; 3]], "map: unused volume");
+        (d.create_view(&Default::default()), cube_view(&t), shader::LAYOUT_CUBE, params, kind)
+    };
     match map {
-        MapRef::Volume(v) => {
-            let t = volume_tex(dev, v.size as u32, &v.data, "map: volume");
-            let c = cube_tex(dev, 1, &[vec![[0.0; 3]; 6]], "map: unused cube");
-            let kind = v.map.kind.code();
-            (t.create_view(&Default::default()), cube_view(&c), shader::LAYOUT_VOLUME, [v.map.s_max as f32, v.map.rho_min as f32, 0.0, 0.0], kind)
-        }
-        MapRef::Cube(c) => {
-            let t = cube_tex(dev, c.size as u32, &c.levels, "map: cube chain");
-            let d = volume_tex(dev, 1, &[[0.0; 3]], "map: unused volume");
-            (d.create_view(&Default::default()), cube_view(&t), shader::LAYOUT_CUBE, [c.map.s_max as f32, c.map.ratio as f32, c.map.levels as f32, 0.0], 0)
-        }
+        MapRef::Volume(v) => volume(v.size, &v.data, "map: volume", [v.map.s_max as f32, v.map.rho_min as f32, 0.0, 0.0], v.map.kind.code()),
+        MapRef::Cube(c) => cube(c.size, &c.levels, "map: cube chain", [c.map.s_max as f32, c.map.ratio as f32, c.map.levels as f32, 0.0], 0),
+        // The split sum's lookup_rough reads (r_min, ρ_min) and the radius
+        // kind, or the level count and the roughness mapping.
+        MapRef::GgxVolume(v) => volume(v.size, &v.data, "map: ggx volume", [v.radius.r_min as f32, v.radius.rho_min as f32, 0.0, 0.0], v.radius.kind.code()),
+        MapRef::GgxCube(c) => cube(c.size, &c.levels, "map: ggx cube chain", [c.levels.len() as f32, 0.0, 0.0, 0.0], c.mapping.code()),
     }
+}
+
+/// The split sum's irradiance cube (f16, one level) and DFG table (f32,
+/// read by hand-written bilinear), or 1-texel stand-ins for the Phong models.
+pub(crate) fn split_sum_textures(gpu: &Gpu, ss: Option<(&IblChain, &DfgTable)>) -> (wgpu::TextureView, wgpu::TextureView) {
+    let (size, faces, dfg_size, dfg): (usize, &[[f32; 3]], usize, &[[f32; 3]]) = match ss {
+        Some((irr, dfg)) => (irr.size, &irr.levels[0], dfg.size, &dfg.data),
+        None => (1, &[[0.0; 3]; 6], 1, &[[0.0; 3]]),
+    };
+    let t = gpu.device.create_texture_with_data(
+        &gpu.queue,
+        &wgpu::TextureDescriptor {
+            label: Some("split sum: irradiance cube"),
+            size: wgpu::Extent3d { width: size as u32, height: size as u32, depth_or_array_layers: 6 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba16Float,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        },
+        wgpu::util::TextureDataOrder::MipMajor,
+        &f16_rgba(faces),
+    );
+    let irr = t.create_view(&wgpu::TextureViewDescriptor { label: Some("split sum: irradiance view"), dimension: Some(wgpu::TextureViewDimension::Cube), ..Default::default() });
+    (irr, float_texture(gpu, "split sum: DFG table", dfg_size, dfg_size, dfg))
 }
 
 pub(crate) fn float_texture(gpu: &Gpu, label: &str, im_w: usize, im_h: usize, data: &[[f32; 3]]) -> wgpu::TextureView {

@@ -8,7 +8,9 @@
 //! says SKIPPED, unless MSENV_REQUIRE_GPU=1.
 
 use msenv_core::dir;
+use msenv_core::ibl::{RoughnessMapping, RoughnessRadius, RoughnessRadiusKind};
 use msenv_core::layout::{LevelMap, RadiusKind, RadiusMap};
+use msenv_core::render::split_sum::CODE_SPLIT_SUM;
 use msenv_core::lobe;
 use msenv_core::render::material::{ShininessSource, exponential_shininess};
 use msenv_core::render::shade::FastModel;
@@ -285,6 +287,38 @@ fn every_shared_wgsl_mapping_matches_its_rust_definition() {
     let mut x: Vec<[f32; 4]> = (0..N).map(|i| [(i as f32 / (N - 1) as f32).powi(2), 0.0, 0.0, 0.0]).collect();
     x.extend([[0.003_130_8, 0.0, 0.0, 0.0], [0.003_130_9, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]]);
     check("srgb_oetf", &x, &run(&g, 13, &x), |x| vec![msenv_core::metrics::srgb_oetf(x[0])], 2e-7, 1e-6);
+
+    // Shininess → roughness (the inverse), s over [0, 10⁸].
+    let mut x: Vec<[f32; 4]> = (0..N).map(|_| [r.log_uniform(1e-3, 1e8) as f32, 0.0, 0.0, 0.0]).collect();
+    x.extend([[0.0; 4], [1.0, 0.0, 0.0, 0.0], [7.5, 0.0, 0.0, 0.0]]);
+    check("shininess_to_roughness", &x, &run(&g, 18, &x), |x| vec![msenv_core::shininess::Shininess(x[0]).perceptual().0], 1e-6, 1e-6);
+
+    // The GGX volume's radius: r beyond [r_min, 1] clamped, both kinds.
+    let ggx_kind = |k: f64| if k == 0.0 { RoughnessRadiusKind::Linear } else { RoughnessRadiusKind::Log };
+    let mut x: Vec<[f32; 4]> = (0..N)
+        .map(|i| {
+            let r_min = r.log_uniform(0.01, 0.6);
+            [(r.next_f64() * 1.2 - 0.1) as f32, r_min as f32, (r.next_f64() * 0.5) as f32, (i % 2) as f32]
+        })
+        .collect();
+    x.extend([[0.18, 0.18, 0.15, 0.0], [1.0, 0.18, 0.15, 1.0], [0.18, 0.18, 0.15, 1.0]]);
+    check(
+        "ggx_rho",
+        &x,
+        &run(&g, 19, &x),
+        |x| vec![RoughnessRadius { kind: ggx_kind(x[3]), r_min: x[1], rho_min: x[2] }.rho(x[0])],
+        2e-6,
+        1e-6,
+    );
+
+    // The GGX chain's lod for both mappings, 1 to 12 levels.
+    let x: Vec<[f32; 4]> = (0..N).map(|i| [(r.next_f64() * 1.2 - 0.1) as f32, (1 + i % 12) as f32, (i / 12 % 2) as f32, 0.0]).collect();
+    let mapping = |k: f64| if k == 0.0 { RoughnessMapping::Gltf } else { RoughnessMapping::Filament };
+    check("ggx_lod", &x, &run(&g, 20, &x), |x| vec![mapping(x[2]).lod(x[0], x[1] as usize)], 2e-6, 1e-6);
+    let c = run(&g, 21, &[[0.0f32; 4]])[0];
+    let codes = [CODE_SPLIT_SUM, RoughnessMapping::Gltf.code(), RoughnessMapping::Filament.code(), RoughnessRadiusKind::Log.code()];
+    assert_eq!(c, codes.map(|m| m as f32), "MODEL_SPLIT_SUM, MAPPING_*, GGX_RADIUS_LOG");
+    assert!(![FastModel::Prefiltered.code(), FastModel::Modified.code()].contains(&CODE_SPLIT_SUM), "the model codes are distinct");
 
     // The generated constants, read back from the shader.
     let one = [[0.0f32; 4]];

@@ -10,12 +10,14 @@ use msenv_core::image::Image;
 use msenv_core::layout::{CubeChain, LevelMap, RadiusKind, RadiusMap, Volume};
 use msenv_core::metrics::ImageDiff;
 use msenv_core::progress::NoProgress;
-use msenv_core::render::material::{Colour, Material, ShininessSource, Texture};
+use msenv_core::ibl::{IblChain, IblLobe, IblVolume, RoughnessMapping, RoughnessRadius, RoughnessRadiusKind};
+use msenv_core::render::material::{Brdf, Colour, Material, MetallicRoughness, ShininessSource, Texture};
 use msenv_core::render::mesh::{Mesh, model_matrix};
 use msenv_core::render::scene::{Camera, Object, Projection, Scene};
-use msenv_core::render::shade::{Background, FastModel, Lookup, render_cpu};
+use msenv_core::render::shade::{Background, FastModel, Lookup, Shading, render_cpu, render_cpu_with};
+use msenv_core::render::split_sum::{DfgTable, RoughLookup, SplitSum};
 use msenv_core::DVec3;
-use msenv_gpu::{BackgroundRef, Gpu, GpuError, MapRef, Renderer};
+use msenv_gpu::{BackgroundRef, Gpu, GpuError, MapRef, Renderer, SplitSumRef};
 
 fn gpu() -> Option<Gpu> {
     match Gpu::new() {
@@ -74,6 +76,7 @@ fn scene(w: usize, h: usize) -> Scene {
         ],
         env_rotation_deg: 35.0,
         exposure: 0.5,
+        brdf: Default::default(),
     }
 }
 
@@ -94,7 +97,7 @@ fn gpu_matches_cpu_for_both_layouts_and_sample_counts() {
     for samples in [1, 4] {
         for (name, map, lookup) in [("volume", MapRef::Volume(&vol), &vol as &dyn Lookup), ("cube", MapRef::Cube(&chain), &chain as &dyn Lookup)] {
             for model in [FastModel::Prefiltered, FastModel::Modified] {
-                let r = Renderer::new(&gpu, &sc, map_clone(&map), BackgroundRef::LatLong(&im), samples, model).unwrap();
+                let r = Renderer::new(&gpu, &sc, map, BackgroundRef::LatLong(&im), samples, model).unwrap();
                 let g = r.render().unwrap();
                 let c = render_cpu(&sc, lookup, &Background::LatLong(&im), samples, model);
                 let d = compare(&g, &c, &format!("{name} ×{samples} {model:?}"), sc.exposure);
@@ -108,11 +111,40 @@ fn gpu_matches_cpu_for_both_layouts_and_sample_counts() {
     }
 }
 
-fn map_clone<'a>(m: &MapRef<'a>) -> MapRef<'a> {
-    match m {
-        MapRef::Volume(v) => MapRef::Volume(v),
-        MapRef::Cube(c) => MapRef::Cube(c),
+/// The split sum (a `brdf = "ggx"` scene: metallic-roughness with a
+/// roughness texture) on the GPU against the CPU, with the GGX volume and
+/// the GGX chain: the same bar, mean 8-bit ≤ 0.1 per channel.
+#[test]
+fn gpu_matches_cpu_for_the_split_sum() {
+    let Some(gpu) = gpu() else { return };
+    let im = sky(256, 128);
+    let f = Filter::new(&im, Quality::Draft.params());
+    let radius = RoughnessRadius { kind: RoughnessRadiusKind::Linear, r_min: 0.18, rho_min: 0.15 };
+    let vol = IblVolume::bake(&f, 24, IblLobe::Ggx, radius, &NoProgress).unwrap();
+    let chain = IblChain::bake(&f, 32, IblLobe::Ggx, RoughnessMapping::Gltf, 6, &NoProgress).unwrap();
+    let irr = IblChain::bake(&f, 16, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, &NoProgress).unwrap();
+    let dfg = DfgTable::new(32);
+    let mut sc = scene(120, 90);
+    sc.brdf = Brdf::Ggx;
+    let rough = Texture { width: 8, height: 1, data: (0..8).map(|i| [0.1 + 0.12 * i as f32; 3]).collect() };
+    let metal = Colour::Texture(Texture { width: 2, height: 2, data: vec![[0.0; 3], [1.0; 3], [1.0; 3], [0.3; 3]] });
+    sc.objects[0].material = MetallicRoughness { base: Colour::Const([0.9, 0.6, 0.3]), metallic: metal, roughness: ShininessSource::Roughness(rough) }.material();
+    sc.objects[1].material = MetallicRoughness { base: Colour::Const([0.5; 3]), metallic: Colour::Const([0.0; 3]), roughness: ShininessSource::roughness(0.45) }.material();
+    for samples in [1, 4] {
+        for (name, map, lookup) in [("ggx volume", MapRef::GgxVolume(&vol), &vol as &dyn RoughLookup), ("ggx cube", MapRef::GgxCube(&chain), &chain as &dyn RoughLookup)] {
+            let r = Renderer::new_split_sum(&gpu, &sc, SplitSumRef { specular: map, irradiance: &irr, dfg: &dfg }, BackgroundRef::LatLong(&im), samples).unwrap();
+            let g = r.render().unwrap();
+            let ss = Shading::SplitSum(SplitSum { specular: lookup, irradiance: &irr, dfg: &dfg });
+            let c = render_cpu_with(&sc, &ss, &Background::LatLong(&im), samples);
+            let d = compare(&g, &c, &format!("split sum, {name} ×{samples}"), sc.exposure);
+            for ch in 0..3 {
+                assert!(d.mean[ch] <= 0.1, "{name} samples {samples}: {d:?}");
+            }
+        }
     }
+    // A Phong map cannot stand in for the GGX map, nor a GGX map for a Phong one.
+    assert!(Renderer::new_split_sum(&gpu, &sc, SplitSumRef { specular: MapRef::Volume(&Volume::bake(&f, 8, RadiusMap { kind: RadiusKind::Log, s_max: 64.0, rho_min: 0.15 }, Evaluation::TexelCentres, &NoProgress)), irradiance: &irr, dfg: &dfg }, BackgroundRef::LatLong(&im), 1).is_err());
+    assert!(Renderer::new(&gpu, &sc, MapRef::GgxVolume(&vol), BackgroundRef::LatLong(&im), 1, FastModel::Prefiltered).is_err());
 }
 
 #[test]

@@ -5,7 +5,7 @@
 use crate::error::{Error, Result};
 use glam::{Mat4, Vec2, Vec3};
 use msenv_core::image::Image;
-use msenv_core::render::material::{Colour, Material, ShininessSource, Texture, from_metallic_roughness};
+use msenv_core::render::material::{Colour, MetallicRoughness, ShininessSource, Texture};
 use msenv_core::render::mesh::Mesh;
 use std::path::Path;
 
@@ -16,7 +16,7 @@ pub const MAX_TRIANGLES: usize = 50_000_000;
 /// file) and, for glTF, the first primitive's material.
 pub struct Model {
     pub mesh: Mesh,
-    pub material: Option<Material>,
+    pub material: Option<MetallicRoughness>,
     pub warnings: Vec<String>,
 }
 
@@ -342,29 +342,33 @@ fn load_gltf(path: &Path) -> Result<Model> {
     Ok(Model { mesh, material, warnings: vec![] })
 }
 
-/// glTF metallic-roughness → Phong (`material::from_metallic_roughness`);
-/// a roughness texture (green channel of `metallicRoughnessTexture`, times
-/// `roughnessFactor`) becomes a per-texel roughness map, converted per
-/// sample by the one roughness → shininess function.
-fn gltf_material(m: &gltf::Material, images: &[gltf::image::Data], path: &Path) -> Result<Material> {
+/// A glTF material as it is: base colour (`baseColorFactor` × the sRGB-decoded
+/// `baseColorTexture`), metallic (`metallicFactor` × the blue channel of
+/// `metallicRoughnessTexture`) and perceptual roughness (`roughnessFactor`
+/// × its green channel). A Phong scene reads it through
+/// `MetallicRoughness::material` with the roughness converted per sample by
+/// the one roughness → shininess function; a GGX scene reads it as it is.
+fn gltf_material(m: &gltf::Material, images: &[gltf::image::Data], path: &Path) -> Result<MetallicRoughness> {
     let pbr = m.pbr_metallic_roughness();
     let b = pbr.base_color_factor();
-    let (kd, ks, s) = from_metallic_roughness([b[0], b[1], b[2]], pbr.metallic_factor(), pbr.roughness_factor());
-    let mut mat = Material { kd: Colour::Const(kd), ks: Colour::Const(ks), shininess: ShininessSource::Const(s.0) };
+    let (mf, rf) = (pbr.metallic_factor(), pbr.roughness_factor());
+    let mut mat = MetallicRoughness {
+        base: Colour::Const([b[0], b[1], b[2]]),
+        metallic: Colour::Const([mf; 3]),
+        roughness: ShininessSource::roughness(rf as f64),
+    };
     if let Some(info) = pbr.base_color_texture() {
         let img = images.get(info.texture().source().index()).ok_or_else(|| Error::file(path, "base colour texture image missing"))?;
         let t = image_to_texture(img, path)?;
-        let m = pbr.metallic_factor();
         let lin = |v: f32| msenv_core::metrics::srgb_eotf(v as f64) as f32;
-        let kd_t = Texture { width: t.width, height: t.height, data: t.data.iter().map(|p| std::array::from_fn(|c| lin(p[c]) * b[c] * (1.0 - m))).collect() };
-        mat.kd = Colour::Texture(kd_t);
+        mat.base = Colour::Texture(Texture { width: t.width, height: t.height, data: t.data.iter().map(|p| std::array::from_fn(|c| lin(p[c]) * b[c])).collect() });
     }
     if let Some(info) = pbr.metallic_roughness_texture() {
         let img = images.get(info.texture().source().index()).ok_or_else(|| Error::file(path, "metallic-roughness texture image missing"))?;
         let t = image_to_texture(img, path)?;
-        let f = pbr.roughness_factor();
-        let r = Texture { width: t.width, height: t.height, data: t.data.iter().map(|p| [p[1] * f; 3]).collect() };
-        mat.shininess = ShininessSource::Roughness(r);
+        let channel = |k: usize, f: f32| Texture { width: t.width, height: t.height, data: t.data.iter().map(|p| [p[k] * f; 3]).collect() };
+        mat.roughness = ShininessSource::Roughness(channel(1, rf));
+        mat.metallic = Colour::Texture(channel(2, mf));
     }
     Ok(mat)
 }

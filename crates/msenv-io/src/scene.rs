@@ -2,6 +2,7 @@
 //! or a bad value is an error naming the scene file and the key.
 //!
 //! ```toml
+//! brdf = "phong"           # optional, before any table: "phong" (default) or "ggx"
 //! [camera]                 # kind = "perspective" (fov_y_deg) or "orthographic" (view_height)
 //! kind = "perspective"
 //! position = [0, 0.5, 3]
@@ -23,8 +24,23 @@
 //! kd = [0.05, 0.05, 0.05]
 //! ks = [0.9, 0.9, 0.9]
 //! shininess = 200          # or shininess_map = { file = "rough.png", min = 1, max = 2048 }
-//!                          # or roughness = 0.3 (glTF perceptual roughness)
+//!                          # or roughness = 0.3 | { file = "rough.png" } (glTF perceptual roughness)
 //! ```
+//!
+//! With `brdf = "ggx"` the materials are glTF metallic-roughness, shaded by
+//! the GGX split sum (`render::split_sum`), each value a constant or
+//! `{ file = "…" }`:
+//!
+//! ```toml
+//! [object.material]
+//! base_color = [0.9, 0.6, 0.2]   # glTF's default 1; a texture is sRGB (PNG/JPEG) or linear
+//! metallic = 1.0                 # default 1; a texture's first channel, linear
+//! roughness = 0.3                # default 1; a texture's first channel, linear
+//! ```
+//!
+//! A glTF model brings its own metallic-roughness material; keys given here
+//! replace its values. A Phong scene may give `base_color` and `metallic`
+//! in place of kd and ks (kd = base·(1 − m), ks = 0.04 + (base − 0.04)·m).
 //!
 //! Paths are relative to the scene file. A PNG/JPEG shininess map value
 //! `g ∈ [0,1]` (linear, not sRGB-decoded) means `s = min·(max/min)^g`; an
@@ -34,7 +50,7 @@
 use crate::error::{Error, Result};
 use crate::mesh::{load_model, texture_from_image};
 use glam::Vec3;
-use msenv_core::render::material::{Colour, Material, ShininessSource};
+use msenv_core::render::material::{Brdf, Colour, Material, MetallicRoughness, ShininessSource};
 use msenv_core::render::mesh::{Mesh, model_matrix};
 use msenv_core::render::scene::{Camera, Object, Projection, Scene};
 use serde::Deserialize;
@@ -46,6 +62,8 @@ pub const MAX_TEXTURE_PIXELS: u64 = 1 << 26;
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct SceneFile {
+    #[serde(default)]
+    pub brdf: Option<String>,
     pub camera: CameraFile,
     pub environment: EnvFile,
     #[serde(default, rename = "object")]
@@ -117,6 +135,13 @@ pub struct TextureRef {
 }
 
 #[derive(Deserialize, Debug, Clone)]
+#[serde(untagged)]
+pub enum ScalarValue {
+    Number(f64),
+    Texture(TextureRef),
+}
+
+#[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct ShininessMap {
     pub file: PathBuf,
@@ -131,7 +156,9 @@ pub struct MaterialFile {
     pub ks: Option<ColourValue>,
     pub shininess: Option<f64>,
     pub shininess_map: Option<ShininessMap>,
-    pub roughness: Option<f64>,
+    pub roughness: Option<ScalarValue>,
+    pub base_color: Option<ColourValue>,
+    pub metallic: Option<ScalarValue>,
 }
 
 fn perspective() -> String {
@@ -221,6 +248,10 @@ pub fn build_scene(file: &SceneFile, base: &Path, path: &Path) -> Result<LoadedS
         return Err(bad("camera.up", "is parallel to the view direction".into()));
     }
     let camera = Camera { position: pos, target: tgt, up, projection, width: c.width, height: c.height };
+    let brdf = match file.brdf.as_deref() {
+        None => Brdf::Phong,
+        Some(b) => Brdf::from_name(b).ok_or_else(|| bad("brdf", format!("\"{b}\" is neither \"phong\" nor \"ggx\"")))?,
+    };
     let env = &file.environment;
     let environment = base.join(&env.file);
     if !environment.is_file() {
@@ -261,8 +292,12 @@ pub fn build_scene(file: &SceneFile, base: &Path, path: &Path) -> Result<LoadedS
             return Err(bad(&key("scale"), format!("{scale:?} must be finite and non-zero")));
         }
         let material = match &o.material {
-            Some(mf) => material(mf, file_mat.as_ref(), base, &|k, m| bad(&key(&format!("material.{k}")), m))?,
-            None => file_mat.unwrap_or_default(),
+            Some(mf) => material(mf, brdf, file_mat.as_ref(), base, &|k, m| bad(&key(&format!("material.{k}")), m))?,
+            None => match (file_mat, brdf) {
+                (Some(pbr), _) => pbr.material(),
+                (None, Brdf::Ggx) => MetallicRoughness::default().material(),
+                (None, Brdf::Phong) => Material::default(),
+            },
         };
         if material_uses_texture(&material) {
             mesh.ensure_uvs();
@@ -270,7 +305,7 @@ pub fn build_scene(file: &SceneFile, base: &Path, path: &Path) -> Result<LoadedS
         mesh.transform(model_matrix(o.translate, o.rotate_deg, scale));
         objects.push(Object { mesh, material });
     }
-    let scene = Scene { camera, objects, env_rotation_deg: env.rotation_deg, exposure: env.exposure.unwrap_or(1.0) };
+    let scene = Scene { camera, objects, env_rotation_deg: env.rotation_deg, exposure: env.exposure.unwrap_or(1.0), brdf };
     Ok(LoadedScene { scene, environment, exposure: env.exposure, warnings })
 }
 
@@ -282,8 +317,7 @@ fn is_8bit_image(p: &Path) -> bool {
     matches!(p.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref(), Some("png" | "jpg" | "jpeg"))
 }
 
-fn material(mf: &MaterialFile, from_file: Option<&Material>, base: &Path, bad: &dyn Fn(&str, String) -> Error) -> Result<Material> {
-    let mut m = from_file.cloned().unwrap_or_default();
+fn material(mf: &MaterialFile, brdf: Brdf, from_file: Option<&MetallicRoughness>, base: &Path, bad: &dyn Fn(&str, String) -> Error) -> Result<Material> {
     let colour = |v: &ColourValue, k: &str| -> Result<Colour> {
         Ok(match v {
             ColourValue::Grey(g) => Colour::Const([*g; 3]),
@@ -297,6 +331,56 @@ fn material(mf: &MaterialFile, from_file: Option<&Material>, base: &Path, bad: &
             Colour::Const(v) if v.iter().any(|x| !(x.is_finite() && *x >= 0.0)) => Err(bad(k, format!("{v:?} must be finite and ≥ 0"))),
             _ => Ok(c),
         })
+    };
+    // A number in [0, 1] or a data texture (first channel, not sRGB-decoded).
+    let unit = |v: &ScalarValue, k: &str| -> Result<std::result::Result<f64, msenv_core::render::material::Texture>> {
+        match v {
+            ScalarValue::Number(x) if (0.0..=1.0).contains(x) => Ok(Ok(*x)),
+            ScalarValue::Number(x) => Err(bad(k, format!("{x} is not in [0, 1]"))),
+            ScalarValue::Texture(t) => {
+                let p = base.join(&t.file);
+                Ok(Err(texture_from_image(crate::load::load_data_image(&p, MAX_TEXTURE_PIXELS).map_err(|e| bad(k, e.to_string()))?)))
+            }
+        }
+    };
+    let roughness = |v: &ScalarValue| -> Result<ShininessSource> {
+        Ok(match unit(v, "roughness")? {
+            Ok(r) => ShininessSource::roughness(r),
+            Err(t) => ShininessSource::Roughness(t),
+        })
+    };
+    let pbr_given = mf.base_color.is_some() || mf.metallic.is_some();
+    if pbr_given && (mf.kd.is_some() || mf.ks.is_some()) {
+        return Err(bad("kd", "give kd and ks, or base_color and metallic, not both".into()));
+    }
+    let pbr = || -> Result<MetallicRoughness> {
+        let mut m = from_file.cloned().unwrap_or_default();
+        if let Some(v) = &mf.base_color {
+            m.base = colour(v, "base_color")?;
+        }
+        if let Some(v) = &mf.metallic {
+            m.metallic = match unit(v, "metallic")? {
+                Ok(x) => Colour::Const([x as f32; 3]),
+                Err(t) => Colour::Texture(t),
+            };
+        }
+        if let Some(v) = &mf.roughness {
+            m.roughness = roughness(v)?;
+        }
+        Ok(m)
+    };
+    if brdf == Brdf::Ggx {
+        for (given, k) in [(mf.kd.is_some(), "kd"), (mf.ks.is_some(), "ks"), (mf.shininess.is_some(), "shininess"), (mf.shininess_map.is_some(), "shininess_map")] {
+            if given {
+                return Err(bad(k, "a brdf = \"ggx\" scene's materials give base_color, metallic and roughness".into()));
+            }
+        }
+        return Ok(pbr()?.material());
+    }
+    let mut m = match (pbr_given, from_file) {
+        (true, _) => pbr()?.material(),
+        (false, Some(f)) => f.material(),
+        (false, None) => Material::default(),
     };
     if let Some(v) = &mf.kd {
         m.kd = colour(v, "kd")?;
@@ -314,11 +398,12 @@ fn material(mf: &MaterialFile, from_file: Option<&Material>, base: &Path, bad: &
         }
         m.shininess = ShininessSource::Const(s);
     }
-    if let Some(r) = mf.roughness {
-        if !(0.0..=1.0).contains(&r) {
-            return Err(bad("roughness", format!("{r} is not in [0, 1]")));
-        }
-        m.shininess = ShininessSource::Const(msenv_core::shininess::PerceptualRoughness(r).shininess().0);
+    if let Some(r) = &mf.roughness {
+        m.shininess = match unit(r, "roughness")? {
+            // A constant stays a constant shininess (one uniform, no texture).
+            Ok(x) => ShininessSource::Const(msenv_core::shininess::PerceptualRoughness(x).shininess().0),
+            Err(t) => ShininessSource::Roughness(t),
+        };
     }
     if let Some(sm) = &mf.shininess_map {
         let p = base.join(&sm.file);

@@ -371,3 +371,48 @@ fn atomic_write_leaves_nothing_on_failure() {
     assert_eq!(names.len(), 2, "{names:?}");
     assert_eq!(std::fs::read(&p).unwrap(), b"data");
 }
+
+/// A glTF material is read as it is: base colour × factor, metallic from
+/// the blue channel × metallicFactor, roughness from the green channel ×
+/// roughnessFactor (glTF 2.0's `metallicRoughnessTexture`).
+#[test]
+fn gltf_metallic_roughness_is_read_channel_by_channel() {
+    use msenv_core::render::material::{Colour, ShininessSource};
+    let tmp = tempfile::tempdir().unwrap();
+    let mut bin = vec![];
+    for p in [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]] {
+        p.iter().for_each(|v| bin.extend(v.to_le_bytes()));
+    }
+    for t in [[0.0f32, 0.0], [1.0, 0.0], [0.0, 1.0]] {
+        t.iter().for_each(|v| bin.extend(v.to_le_bytes()));
+    }
+    for i in [0u16, 1, 2, 0] {
+        bin.extend(i.to_le_bytes());
+    }
+    std::fs::write(tmp.path().join("tri.bin"), &bin).unwrap();
+    // Texel 0: G = 255 (rough), B = 0 (dielectric); texel 1: G = 51, B = 255.
+    image::RgbImage::from_raw(2, 1, vec![0, 255, 0, 0, 51, 255]).unwrap().save(tmp.path().join("mr.png")).unwrap();
+    let doc = r#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],
+      "meshes":[{"primitives":[{"attributes":{"POSITION":0,"TEXCOORD_0":1},"indices":2,"material":0}]}],
+      "materials":[{"pbrMetallicRoughness":{"baseColorFactor":[0.8,0.6,0.4,1],"metallicFactor":0.5,"roughnessFactor":0.9,
+        "metallicRoughnessTexture":{"index":0}}}],
+      "textures":[{"source":0}],"images":[{"uri":"mr.png"}],
+      "buffers":[{"byteLength":68,"uri":"tri.bin"}],
+      "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":36},{"buffer":0,"byteOffset":36,"byteLength":24},{"buffer":0,"byteOffset":60,"byteLength":6}],
+      "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
+        {"bufferView":1,"componentType":5126,"count":3,"type":"VEC2"},{"bufferView":2,"componentType":5123,"count":3,"type":"SCALAR"}]}"#;
+    let path = tmp.path().join("tri.gltf");
+    std::fs::write(&path, doc).unwrap();
+    let m = msenv_io::mesh::load_model(&path).unwrap().material.expect("a glTF material");
+    assert_eq!(m.base, Colour::Const([0.8, 0.6, 0.4]));
+    let Colour::Texture(metal) = &m.metallic else { panic!("metallic should be a texture") };
+    assert_eq!(metal.data.iter().map(|p| p[0]).collect::<Vec<_>>(), [0.0, 0.5]);
+    let ShininessSource::Roughness(rough) = &m.roughness else { panic!("roughness should be a texture") };
+    assert!((rough.data[0][0] - 0.9).abs() < 1e-6 && (rough.data[1][0] - 0.2 * 0.9).abs() < 1e-6, "{:?}", rough.data);
+    // As the renderers read it: kd = base·(1 − m), ks = 0.04 + (base − 0.04)·m per texel.
+    let mat = m.material();
+    let Colour::Texture(kd) = &mat.kd else { panic!() };
+    assert!((kd.data[0][0] - 0.8).abs() < 1e-6 && (kd.data[1][0] - 0.4).abs() < 1e-6);
+    let Colour::Texture(ks) = &mat.ks else { panic!() };
+    assert!((ks.data[0][1] - 0.04).abs() < 1e-6 && (ks.data[1][1] - (0.04 + 0.56 * 0.5)).abs() < 1e-6);
+}

@@ -219,7 +219,7 @@ pub fn ready(py: Python<'_>, scene: &Bound<'_, PyAny>, o: &SceneOverrides) -> Py
                 None => {
                     let model = run(py, None, |_| msenv_io::mesh::load_model(std::path::Path::new(&name)))?.map_err(io_err)?;
                     warnings.extend(model.warnings);
-                    file_mat = model.material;
+                    file_mat = model.material.map(|p| p.material());
                     model.mesh
                 }
             }
@@ -273,7 +273,7 @@ pub fn ready(py: Python<'_>, scene: &Bound<'_, PyAny>, o: &SceneOverrides) -> Py
     if !(exposure > 0.0 && exposure.is_finite()) {
         return Err(value_err(format!("exposure={exposure}: must be positive")));
     }
-    let scene = Scene { camera: cam, objects, env_rotation_deg: rotation, exposure };
+    let scene = Scene { camera: cam, objects, env_rotation_deg: rotation, exposure, brdf: Default::default() };
     Ok(Ready { l: LoadedScene { scene, env_path, env, exposure, warnings: vec![] }, map })
 }
 

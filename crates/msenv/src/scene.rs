@@ -4,13 +4,16 @@
 
 use crate::bake::{Bars, with_bar};
 use crate::error::{Result, invalid};
-use crate::plan::{Layouts, Plan, evaluations};
+use crate::defaults::IRRADIANCE_SIZE;
+use crate::plan::{BakeOptions, Layouts, Plan, evaluations};
 use msenv_core::env::Environment;
 use msenv_core::filter::{Evaluation, Filter};
+use msenv_core::ibl::{IblChain, IblLobe, IblVolume};
 use msenv_core::image::Image;
 use msenv_core::layout::{CubeChain, Map, Volume};
 use msenv_core::render::scene::Scene;
 use msenv_core::render::shade::Background;
+use msenv_core::render::split_sum::{DFG_SIZE, DfgTable, RoughLookup, SplitSum};
 use std::path::{Path, PathBuf};
 
 /// What a caller may override in a scene file.
@@ -103,4 +106,80 @@ pub fn background<'a>(l: &'a LoadedScene, ll: Option<&'a Image>, map: &'a Map) -
         (Some(_), Some(im)) => Background::LatLong(im),
         _ => Background::Map(map, map.s_max()),
     }
+}
+
+/// The GGX map a split-sum render reads: the chain (read at `lod(r)`) or
+/// the volume indexed by roughness (one fetch at any r).
+pub enum GgxMap {
+    Chain(IblChain),
+    Volume(IblVolume),
+}
+
+/// What a `brdf = "ggx"` scene shades with (`render::split_sum`): the GGX
+/// map, the Lambertian irradiance cube (E/π) and the DFG table.
+pub struct SplitSumMaps {
+    pub specular: GgxMap,
+    pub irradiance: IblChain,
+    pub dfg: DfgTable,
+}
+
+impl SplitSumMaps {
+    pub fn split_sum(&self) -> SplitSum<'_> {
+        let specular: &dyn RoughLookup = match &self.specular {
+            GgxMap::Chain(c) => c,
+            GgxMap::Volume(v) => v,
+        };
+        SplitSum { specular, irradiance: &self.irradiance, dfg: &self.dfg }
+    }
+
+    /// The renderer's view of the three (`msenv_gpu::Renderer::new_split_sum`).
+    pub fn gpu(&self) -> msenv_gpu::SplitSumRef<'_> {
+        let specular = match &self.specular {
+            GgxMap::Chain(c) => msenv_gpu::MapRef::GgxCube(c),
+            GgxMap::Volume(v) => msenv_gpu::MapRef::GgxVolume(v),
+        };
+        msenv_gpu::SplitSumRef { specular, irradiance: &self.irradiance, dfg: &self.dfg }
+    }
+
+    /// "ggx volume" or "ggx cube".
+    pub fn name(&self) -> &'static str {
+        match self.specular {
+            GgxMap::Chain(_) => "ggx cube",
+            GgxMap::Volume(_) => "ggx volume",
+        }
+    }
+}
+
+/// Bakes the split sum's maps from the scene's panorama with the defaults
+/// of `bake --lobe ggx` for `layout` (the volume for `Both`), the
+/// Lambertian irradiance cube of `bake --lobe lambertian` and the DFG
+/// table of `msenv lut`, all from one pyramid.
+pub fn split_sum_maps_for(l: &LoadedScene, layout: Layouts, bars: &dyn Bars) -> Result<SplitSumMaps> {
+    let Some(env) = &l.env else {
+        invalid!(
+            "{}: a brdf = \"ggx\" scene bakes its GGX map, irradiance and DFG table from a panorama; a baked map cannot stand in for it",
+            l.env_path.display()
+        );
+    };
+    let layout = if layout == Layouts::Both { Layouts::Volume } else { layout };
+    let plan = Plan::from_options(&BakeOptions { layouts: layout, lobe: Some(IblLobe::Ggx), ..Default::default() })?;
+    let ibl = plan.ibl.expect("a microfacet plan");
+    let ll = env.to_latlong();
+    let filter = Filter::new(&ll, plan.quality.params());
+    let err = |e: msenv_core::ibl::IblError| crate::Error::Invalid(e.to_string());
+    let specular = match (ibl.volume, ibl.cube) {
+        (Some((size, radius)), _) => {
+            GgxMap::Volume(with_bar(bars, Volume::work_units(size), "ggx volume", |p| IblVolume::bake(&filter, size, IblLobe::Ggx, radius, p)).0.map_err(err)?)
+        }
+        (None, Some((size, levels))) => GgxMap::Chain(
+            with_bar(bars, IblChain::work_units(size, levels), "ggx", |p| IblChain::bake(&filter, size, IblLobe::Ggx, ibl.mapping, levels, p)).0.map_err(err)?,
+        ),
+        (None, None) => unreachable!("a GGX plan has a chain or a volume"),
+    };
+    let irradiance = with_bar(bars, IblChain::work_units(IRRADIANCE_SIZE, 1), "irradiance", |p| {
+        IblChain::bake(&filter, IRRADIANCE_SIZE, IblLobe::Lambertian, ibl.mapping, 1, p)
+    })
+    .0
+    .map_err(err)?;
+    Ok(SplitSumMaps { specular, irradiance, dfg: DfgTable::new(DFG_SIZE) })
 }

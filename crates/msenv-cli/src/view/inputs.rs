@@ -70,7 +70,7 @@ pub(crate) fn put_model(scene: &mut Scene, path: &Path) -> Result<()> {
     let dir = (scene.camera.position - scene.camera.target).try_normalize().unwrap_or(glam::Vec3::Z);
     scene.camera.target = centre;
     scene.camera.position = centre + dir * (1.3 * radius / (0.5 * fov.to_radians()).sin());
-    scene.objects = vec![Object { mesh: m.mesh, material: m.material.unwrap_or_default() }];
+    scene.objects = vec![Object { mesh: m.mesh, material: m.material.map(|p| p.material()).unwrap_or_default() }];
     Ok(())
 }
 

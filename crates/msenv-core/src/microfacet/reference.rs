@@ -51,25 +51,35 @@ impl MicrofacetReference {
         let nv = nv.min(1.0);
         let mut acc = [0.0f64; 3];
         for &(w, l) in &self.texels {
-            let nl = n.dot(w);
-            if nl <= 0.0 {
-                continue;
-            }
-            let hs = v + w;
-            let len = hs.length();
-            if len <= 1e-300 {
-                continue;
-            }
-            let h = hs / len;
-            let vh = v.dot(h).clamp(0.0, 1.0);
-            let dv = d_ggx(n.dot(h).clamp(0.0, 1.0), alpha.0) * v_smith_ggx_correlated(nv, nl, alpha.0) * nl;
-            let fc = (1.0 - vh).powi(5);
-            for c in 0..3 {
-                acc[c] += l[c] * dv * (f0[c] + (1.0 - f0[c]) * fc);
+            if let Some((dv, fc)) = ggx_term(n, v, nv, w, alpha.0) {
+                for c in 0..3 {
+                    acc[c] += l[c] * dv * (f0[c] + (1.0 - f0[c]) * fc);
+                }
             }
         }
         Ok(acc)
     }
+}
+
+/// One source direction's term of the full GGX integral: `(D·V·(N·ω),
+/// (1 − V·h)⁵)`, so the texel adds `L ΔΩ · D V (N·ω) · (F0 + (1 − F0)·fc)`;
+/// None where `ω` is below the surface (`N·ω ≤ 0`, the term is 0). `n`, `v`,
+/// `w` unit, `nv = N·V ∈ (0, 1]`, `alpha = r²` in (0, 1].
+#[inline]
+pub fn ggx_term(n: DVec3, v: DVec3, nv: f64, w: DVec3, alpha: f64) -> Option<(f64, f64)> {
+    let nl = n.dot(w);
+    if nl <= 0.0 {
+        return None;
+    }
+    let hs = v + w;
+    let len = hs.length();
+    if len <= 1e-300 {
+        return None;
+    }
+    let h = hs / len;
+    let vh = v.dot(h).clamp(0.0, 1.0);
+    let dv = d_ggx(n.dot(h).clamp(0.0, 1.0), alpha) * v_smith_ggx_correlated(nv, nl, alpha) * nl;
+    Some((dv, (1.0 - vh).powi(5)))
 }
 
 /// The split sum with exact parts: `P · (F0·A + B)`, `P` the exact

@@ -9,6 +9,21 @@
 //! L_o = kd·D + ks·P
 //! ```
 //!
+//! and for glTF metallic-roughness materials (`Brdf::Ggx`: kd = c_diff,
+//! ks = F0, perceptual roughness r, α = r²):
+//!
+//! ```text
+//! ggx        L_o = kd·D + Σⱼ Lⱼ ΔΩⱼ D(h) V(N·V, N·ωⱼ) F(V·h) max(0, N·ωⱼ)    (the truth)
+//! split-sum  L_o = kd·D + P_GGX(R, r) · (ks·A(N·V, r) + B(N·V, r))          (exact parts)
+//! ```
+//!
+//! with `D`, `V`, `F` as `microfacet::reference` defines them, `P_GGX` the
+//! exact prefilter integral (the normalised GGX kernel over every texel)
+//! and `A`, `B` integrated at the pixel's own (N·V, α), not read from a
+//! table. `ggx` against `split-sum` is the split sum's own error; the fast
+//! path against `split-sum` is the maps' and the table's. Roughness below
+//! [`REFERENCE_MIN_ROUGHNESS`] is raised to it.
+//!
 //! **What is skipped, and why that is still exact.** Texels are grouped in
 //! runs of up to 64 neighbours with a bounding cone. A run is skipped when
 //! no texel in it can be above the relevant horizon (its terms are exactly
@@ -20,8 +35,12 @@
 
 use super::raster::GBuffer;
 use super::scene::{Scene, reflect};
+use super::split_sum::MIN_N_DOT_V;
 use crate::env::Environment;
+use crate::filter::Kernel;
 use crate::lobe::pow_unit;
+use crate::microfacet::reference::{ggx_term, split_sum};
+use crate::microfacet::{LobeError, PerceptualRoughness};
 use crate::progress::Progress;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -32,6 +51,10 @@ pub enum Model {
     Exact,
     Phong,
     Modified,
+    /// The full GGX microfacet integral (glTF metallic-roughness).
+    Ggx,
+    /// The split sum with exact parts.
+    SplitSum,
 }
 
 impl Model {
@@ -40,6 +63,8 @@ impl Model {
             Model::Exact => "exact",
             Model::Phong => "phong",
             Model::Modified => "modified",
+            Model::Ggx => "ggx",
+            Model::SplitSum => "split-sum",
         }
     }
     pub fn from_name(s: &str) -> Option<Model> {
@@ -47,10 +72,27 @@ impl Model {
             "exact" => Some(Model::Exact),
             "phong" => Some(Model::Phong),
             "modified" => Some(Model::Modified),
+            "ggx" => Some(Model::Ggx),
+            "split-sum" => Some(Model::SplitSum),
             _ => None,
         }
     }
+    /// Whether the model reads the material as glTF metallic-roughness.
+    pub fn is_microfacet(self) -> bool {
+        matches!(self, Model::Ggx | Model::SplitSum)
+    }
+    /// The reference a scene of this BRDF is measured against by default.
+    pub fn default_for(brdf: crate::render::material::Brdf) -> Model {
+        match brdf {
+            crate::render::material::Brdf::Phong => Model::Exact,
+            crate::render::material::Brdf::Ggx => Model::Ggx,
+        }
+    }
 }
+
+/// The microfacet references raise roughness to this (α = 4·10⁻⁴): a
+/// narrower lobe is a delta to any panorama, and α = 0 is outside GGX.
+pub const REFERENCE_MIN_ROUGHNESS: f64 = 0.02;
 
 /// `2⁻⁶⁰`: lobe factors below this are skipped (see the module notes).
 pub const SKIP_EPSILON: f64 = 8.673617379884035e-19;
@@ -423,6 +465,84 @@ impl Reference {
         std::array::from_fn(|c| (acc[c].iter().sum::<f64>() + lin[c]) * k)
     }
 
+    /// The full GGX specular radiance (module notes) at unit normal n,
+    /// unit view v (`N·V > 0`), perceptual roughness r, Schlick F0. Runs
+    /// below the surface (every `N·ω ≤ 0`) add exactly 0 and are skipped.
+    pub fn ggx_specular(&self, n: DVec3, v: DVec3, r: PerceptualRoughness, f0: [f64; 3]) -> Result<[f64; 3], LobeError> {
+        let alpha = crate::microfacet::check_alpha(r.alpha())?;
+        let nv = n.dot(v);
+        if !(nv > 0.0 && nv <= 1.0 + 1e-12) {
+            return Err(LobeError::CosineOutOfRange(nv));
+        }
+        let nv = nv.min(1.0);
+        let mut acc = [0.0f64; 3];
+        for g in &self.groups {
+            if !self.no_skip && g.cone.max_dot(n) <= 0.0 {
+                continue;
+            }
+            for run in &self.runs[g.runs.clone()] {
+                if !self.no_skip && run.max_dot(n) <= 0.0 {
+                    continue;
+                }
+                for k in run.start..run.end {
+                    let w = DVec3::new(self.x[k], self.y[k], self.z[k]);
+                    if let Some((dv, fc)) = ggx_term(n, v, nv, w, alpha) {
+                        let l = [self.r[k], self.g[k], self.b[k]];
+                        for c in 0..3 {
+                            acc[c] += l[c] * dv * (f0[c] + (1.0 - f0[c]) * fc);
+                        }
+                    }
+                }
+            }
+        }
+        Ok(acc)
+    }
+
+    /// `P(d) = Σⱼ Lⱼ ΔΩⱼ K(d·ωⱼ)` for a kernel that is 0 at `d·ω ≤ 0` (GGX,
+    /// Charlie, Lambert: `Kernel::kernel`); runs wholly behind d skipped.
+    pub fn prefiltered(&self, d: DVec3, kernel: &Kernel) -> [f64; 3] {
+        let mut acc = [0.0f64; 3];
+        for g in &self.groups {
+            if !self.no_skip && g.cone.max_dot(d) <= 0.0 {
+                continue;
+            }
+            for run in &self.runs[g.runs.clone()] {
+                if !self.no_skip && run.max_dot(d) <= 0.0 {
+                    continue;
+                }
+                for k in run.start..run.end {
+                    let x = d.x * self.x[k] + d.y * self.y[k] + d.z * self.z[k];
+                    if x > 0.0 {
+                        let w = kernel.kernel(x);
+                        acc[0] += w * self.r[k];
+                        acc[1] += w * self.g[k];
+                        acc[2] += w * self.b[k];
+                    }
+                }
+            }
+        }
+        acc
+    }
+
+    /// The microfacet specular term of `model` (`Ggx` or `SplitSum`) at one
+    /// surface point (n, v unit, environment frame), F0 = `ks`.
+    pub fn microfacet_specular(&self, model: Model, n: DVec3, v: DVec3, r: f64, ks: [f32; 3]) -> [f64; 3] {
+        let r = PerceptualRoughness(r.clamp(REFERENCE_MIN_ROUGHNESS, 1.0));
+        let f0 = ks.map(|k| k as f64);
+        // Silhouette pixels can have N·V → 0: read them just above it.
+        let nv = n.dot(v);
+        let v = if nv < MIN_N_DOT_V { (v + (MIN_N_DOT_V - nv) * n).normalize() } else { v };
+        let nv = n.dot(v).clamp(MIN_N_DOT_V, 1.0);
+        let out = match model {
+            Model::SplitSum => {
+                let kernel = Kernel::ggx(r.alpha()).expect("roughness clamped to (0, 1]");
+                split_sum(self.prefiltered(reflect(n, v).normalize(), &kernel), nv, r, f0)
+            }
+            _ => self.ggx_specular(n, v, r, f0),
+        };
+        out.expect("roughness and N·V clamped into range")
+    }
+
     /// `(D, P)` at one surface point; n, v unit, environment frame.
     pub fn point(&self, model: Model, n: DVec3, v: DVec3, s: f64) -> ([f64; 3], [f64; 3]) {
         let r = reflect(n, v).normalize();
@@ -449,8 +569,15 @@ pub fn render_reference(
                 let i = y * g.width + x;
                 *px = if g.mask[i] > 0.5 {
                     let (n, v, p) = g.point(i);
-                    let (d, sp) = reference.point(model, rot * n, rot * v, p.s);
-                    std::array::from_fn(|c| (p.kd[c] as f64 * d[c] + p.ks[c] as f64 * sp[c]) as f32)
+                    let (n, v) = (rot * n, rot * v);
+                    if model.is_microfacet() {
+                        let d = reference.diffuse(n);
+                        let sp = reference.microfacet_specular(model, n, v, p.r, p.ks);
+                        std::array::from_fn(|c| (p.kd[c] as f64 * d[c] + sp[c]) as f32)
+                    } else {
+                        let (d, sp) = reference.point(model, n, v, p.s);
+                        std::array::from_fn(|c| (p.kd[c] as f64 * d[c] + p.ks[c] as f64 * sp[c]) as f32)
+                    }
                 } else {
                     let r = g.ray[i];
                     background(rot * DVec3::new(r[0] as f64, r[1] as f64, r[2] as f64))

@@ -1,6 +1,11 @@
-//! Materials of the prefilterable model `kd·S(N,1) + ks·S(R,s)`: each of
-//! kd, ks and s is a constant or a texture, sampled as the GPU does
-//! (bilinear, repeat, texel centres at (i+½)/W).
+//! Materials: each of kd, ks and the shininess (or roughness) is a constant
+//! or a texture, sampled as the GPU does (bilinear, repeat, texel centres at
+//! (i+½)/W). A scene's [`Brdf`] says what they mean:
+//! - `Phong`: the prefilterable model `kd·S(N,1) + ks·S(R,s)`;
+//! - `Ggx`: glTF metallic-roughness shaded by the split sum
+//!   (`render::split_sum`): `kd` is the diffuse colour `c_diff`, `ks` is F0,
+//!   and the roughness is perceptual roughness ([`ShininessSource::at`]
+//!   gives both `s` and `r`, through the one conversion).
 
 use crate::shininess::{PerceptualRoughness, Shininess};
 use glam::Vec2;
@@ -70,13 +75,32 @@ pub fn exponential_shininess(g: f64, min: f64, max: f64) -> f64 {
 }
 
 impl ShininessSource {
+    /// The shininess at uv.
     pub fn at(&self, uv: Vec2) -> f64 {
+        self.both_at(uv).0
+    }
+
+    /// `(s, r)` at uv: the shininess and the perceptual roughness. A
+    /// roughness texture gives r itself (clamped to [0, 1]) and s through
+    /// `PerceptualRoughness::shininess`; any other source gives s and r
+    /// through the inverse, `Shininess::perceptual` — one conversion both ways.
+    pub fn both_at(&self, uv: Vec2) -> (f64, f64) {
+        let from_s = |s: f64| (s, Shininess(s).perceptual().0.clamp(0.0, 1.0));
         match self {
-            ShininessSource::Const(s) => *s,
-            ShininessSource::Exponential { texture, min, max } => exponential_shininess(texture.sample(uv)[0] as f64, *min, *max),
-            ShininessSource::Direct(t) => (t.sample(uv)[0] as f64).max(0.0),
-            ShininessSource::Roughness(t) => PerceptualRoughness((t.sample(uv)[0] as f64).clamp(0.0, 1.0)).shininess().0,
+            ShininessSource::Const(s) => from_s(*s),
+            ShininessSource::Exponential { texture, min, max } => from_s(exponential_shininess(texture.sample(uv)[0] as f64, *min, *max)),
+            ShininessSource::Direct(t) => from_s((t.sample(uv)[0] as f64).max(0.0)),
+            ShininessSource::Roughness(t) => {
+                let r = (t.sample(uv)[0] as f64).clamp(0.0, 1.0);
+                (PerceptualRoughness(r).shininess().0, r)
+            }
         }
+    }
+
+    /// A constant perceptual roughness, exactly (a 1×1 roughness texture:
+    /// bilinear filtering of one texel is that texel everywhere).
+    pub fn roughness(r: f64) -> Self {
+        ShininessSource::Roughness(Texture { width: 1, height: 1, data: vec![[r as f32; 3]] })
     }
 
     pub const MODE_CONST: u32 = 0;
@@ -114,24 +138,116 @@ impl Default for Material {
 pub struct SurfaceParams {
     pub kd: [f32; 3],
     pub ks: [f32; 3],
+    /// Shininess (the Phong models).
     pub s: f64,
+    /// Perceptual roughness (the GGX split sum), the same parameter as `s`
+    /// (`ShininessSource::both_at`).
+    pub r: f64,
 }
 
 impl Material {
     pub fn at(&self, uv: Vec2) -> SurfaceParams {
-        SurfaceParams { kd: self.kd.at(uv), ks: self.ks.at(uv), s: self.shininess.at(uv) }
+        let (s, r) = self.shininess.both_at(uv);
+        SurfaceParams { kd: self.kd.at(uv), ks: self.ks.at(uv), s, r }
     }
 }
 
-/// glTF metallic-roughness to the Phong model (DESIGN §2): a dielectric
-/// reflects 4 % specularly and diffuses the rest of its base colour; a metal
-/// reflects its base colour. Roughness goes through the one conversion
-/// `Shininess::from(PerceptualRoughness)`.
-pub fn from_metallic_roughness(base: [f32; 3], metallic: f32, roughness: f32) -> ([f32; 3], [f32; 3], Shininess) {
+/// What a scene's materials mean (see the module notes).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Brdf {
+    /// `kd·S(N,1) + ks·S(R,s)`: the multi-scale map's own model (default).
+    #[default]
+    Phong,
+    /// glTF metallic-roughness: Lambertian `kd`, GGX specular with F0 `ks`,
+    /// shaded by the split sum.
+    Ggx,
+}
+
+impl Brdf {
+    pub fn name(self) -> &'static str {
+        match self {
+            Brdf::Phong => "phong",
+            Brdf::Ggx => "ggx",
+        }
+    }
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "phong" => Some(Brdf::Phong),
+            "ggx" => Some(Brdf::Ggx),
+            _ => None,
+        }
+    }
+}
+
+/// glTF metallic-roughness colours (the glTF 2.0 specification's BRDF
+/// implementation notes): a dielectric reflects F0 = 0.04 and diffuses the
+/// rest of its base colour, a metal reflects its base colour:
+/// `kd = c_diff = base·(1 − m)`, `ks = F0 = 0.04 + (base − 0.04)·m`.
+/// The GGX split sum uses them as they are; the Phong model (DESIGN §2)
+/// takes them as its kd and ks, and the roughness through the one
+/// conversion to shininess.
+pub fn metallic_colours(base: [f32; 3], metallic: f32) -> ([f32; 3], [f32; 3]) {
     let m = metallic.clamp(0.0, 1.0);
-    let kd = base.map(|b| b * (1.0 - m));
-    let ks = base.map(|b| 0.04 + (b - 0.04) * m);
-    (kd, ks, PerceptualRoughness(roughness as f64).shininess())
+    (base.map(|b| b * (1.0 - m)), base.map(|b| 0.04 + (b - 0.04) * m))
+}
+
+/// A glTF metallic-roughness material: base colour (linear), metallic
+/// (first channel), perceptual roughness; constants or textures of any
+/// sizes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MetallicRoughness {
+    pub base: Colour,
+    pub metallic: Colour,
+    pub roughness: ShininessSource,
+}
+
+impl Default for MetallicRoughness {
+    /// glTF 2.0's defaults: base colour 1, metallic 1, roughness 1.
+    fn default() -> Self {
+        Self { base: Colour::Const([1.0; 3]), metallic: Colour::Const([1.0; 3]), roughness: ShininessSource::roughness(1.0) }
+    }
+}
+
+impl MetallicRoughness {
+    /// The material either renderer reads: kd and ks are
+    /// [`metallic_colours`] per texel, on the finer of the base and
+    /// metallic grids (the other read bilinearly at its texel centres), so
+    /// the renderers read two colour textures for GGX as for Phong; the
+    /// roughness stays as it is (a Phong scene converts it to shininess
+    /// per sample, a GGX scene reads it).
+    pub fn material(&self) -> Material {
+        let (base, metallic) = (&self.base, &self.metallic);
+        let (kd, ks) = match (base, metallic) {
+            (Colour::Const(b), Colour::Const(m)) => {
+                let (kd, ks) = metallic_colours(*b, m[0]);
+                (Colour::Const(kd), Colour::Const(ks))
+            }
+            _ => {
+                let grid = |c: &Colour| match c {
+                    Colour::Texture(t) => (t.width, t.height),
+                    Colour::Const(_) => (0, 0),
+                };
+                let (gb, gm) = (grid(base), grid(metallic));
+                let (w, h) = if gb.0 * gb.1 >= gm.0 * gm.1 { gb } else { gm };
+                let n = w * h;
+                let (mut kd, mut ks) = (Vec::with_capacity(n), Vec::with_capacity(n));
+                for j in 0..h {
+                    for i in 0..w {
+                        let uv = Vec2::new((i as f32 + 0.5) / w as f32, (j as f32 + 0.5) / h as f32);
+                        let texel = |c: &Colour| match c {
+                            Colour::Texture(t) if (t.width, t.height) == (w, h) => t.data[j * w + i],
+                            c => c.at(uv),
+                        };
+                        let (d, s) = metallic_colours(texel(base), texel(metallic)[0]);
+                        kd.push(d);
+                        ks.push(s);
+                    }
+                }
+                (Colour::Texture(Texture { width: w, height: h, data: kd }), Colour::Texture(Texture { width: w, height: h, data: ks }))
+            }
+        };
+        Material { kd, ks, shininess: self.roughness.clone() }
+    }
 }
 
 #[cfg(test)]
@@ -147,6 +263,37 @@ mod tests {
         // u = 0 is half-way between the last texel and the first.
         assert!((t.sample(Vec2::new(0.0, 0.5))[0] - 0.5).abs() < 1e-6);
         assert!((t.sample(Vec2::new(1.25, 0.5))[0]).abs() < 1e-6);
+    }
+
+    /// Roughness and shininess are one parameter: a roughness source gives
+    /// r exactly, any source's (s, r) round-trip through the one conversion.
+    #[test]
+    fn both_at_is_one_conversion() {
+        for r in [0.0, 0.05, 0.3, 0.77, 1.0] {
+            let (s, back) = ShininessSource::roughness(r).both_at(Vec2::new(0.3, 0.9));
+            assert_eq!(back, r as f32 as f64);
+            assert_eq!(s, PerceptualRoughness(r as f32 as f64).shininess().0);
+        }
+        for s in [1.0, 40.0, 2048.0] {
+            let (s2, r) = ShininessSource::Const(s).both_at(Vec2::ZERO);
+            assert_eq!(s2, s);
+            assert!((PerceptualRoughness(r).shininess().0 / s - 1.0).abs() < 1e-9);
+        }
+    }
+
+    /// kd = base·(1 − m), ks = 0.04 + (base − 0.04)·m per texel, on the
+    /// finer grid.
+    #[test]
+    fn metallic_roughness_textures_combine_per_texel() {
+        let base = Colour::Texture(Texture { width: 2, height: 1, data: vec![[1.0, 0.5, 0.0], [0.2; 3]] });
+        let metallic = Colour::Const([0.25; 3]);
+        let m = MetallicRoughness { base, metallic, roughness: ShininessSource::roughness(0.4) }.material();
+        let (Colour::Texture(kd), Colour::Texture(ks)) = (&m.kd, &m.ks) else { panic!("textures expected") };
+        assert_eq!((kd.width, kd.height), (2, 1));
+        assert_eq!(kd.data[0], [0.75, 0.375, 0.0]);
+        assert!((ks.data[0][0] - (0.04 + 0.96 * 0.25)).abs() < 1e-7 && (ks.data[1][1] - (0.04 + 0.16 * 0.25)).abs() < 1e-7);
+        let c = MetallicRoughness { base: Colour::Const([0.5; 3]), metallic: Colour::Const([1.0; 3]), ..Default::default() }.material();
+        assert_eq!((c.kd.at(Vec2::ZERO), c.ks.at(Vec2::ZERO)), ([0.0; 3], [0.5; 3]));
     }
 
     #[test]

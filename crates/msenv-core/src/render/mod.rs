@@ -8,3 +8,4 @@ pub mod mesh;
 pub mod raster;
 pub mod scene;
 pub mod shade;
+pub mod split_sum;

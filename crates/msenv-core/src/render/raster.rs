@@ -214,6 +214,8 @@ pub struct GBuffer {
     pub kd: Vec<[f32; 3]>,
     pub ks: Vec<[f32; 3]>,
     pub s: Vec<f32>,
+    /// Perceptual roughness (`SurfaceParams::r`).
+    pub r: Vec<f32>,
     /// 1 where an object covers the pixel centre.
     pub mask: Vec<f32>,
     /// Direction of the camera ray through the pixel centre (background).
@@ -232,6 +234,7 @@ impl GBuffer {
             kd: vec![[0.0; 3]; w * h],
             ks: vec![[0.0; 3]; w * h],
             s: vec![0.0; w * h],
+            r: vec![0.0; w * h],
             mask: vec![0.0; w * h],
             ray: vec![[0.0; 3]; w * h],
         };
@@ -250,6 +253,7 @@ impl GBuffer {
                 g.kd[i] = p.kd;
                 g.ks[i] = p.ks;
                 g.s[i] = p.s as f32;
+                g.r[i] = p.r as f32;
                 g.mask[i] = 1.0;
             }
         }
@@ -263,7 +267,7 @@ impl GBuffer {
     /// (N, V, params) of pixel i, in f64.
     pub fn point(&self, i: usize) -> (DVec3, DVec3, SurfaceParams) {
         let d = |a: [f32; 3]| DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
-        (d(self.n[i]), d(self.v[i]), SurfaceParams { kd: self.kd[i], ks: self.ks[i], s: self.s[i] as f64 })
+        (d(self.n[i]), d(self.v[i]), SurfaceParams { kd: self.kd[i], ks: self.ks[i], s: self.s[i] as f64, r: self.r[i] as f64 })
     }
 }
 

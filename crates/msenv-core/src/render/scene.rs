@@ -1,7 +1,7 @@
 //! A scene as the renderers see it: a camera, objects already in world
 //! space, and the environment's orientation. (Parsing lives in msenv-io.)
 
-use super::material::Material;
+use super::material::{Brdf, Material};
 use super::mesh::Mesh;
 use glam::{DMat3, DVec3, Mat4, Vec3};
 
@@ -107,6 +107,9 @@ pub struct Scene {
     pub env_rotation_deg: f64,
     /// Display exposure (multiplies radiance before the sRGB curve).
     pub exposure: f64,
+    /// What the materials mean: the Phong model (default) or glTF
+    /// metallic-roughness shaded with GGX (`material` module notes).
+    pub brdf: Brdf,
 }
 
 impl Scene {

@@ -80,6 +80,24 @@ pub fn shade_point(map: &dyn Lookup, rot: &DMat3, n: DVec3, v: DVec3, p: &Surfac
     std::array::from_fn(|c| p.kd[c] * diffuse[c] + p.ks[c] * f * spec[c])
 }
 
+/// How a render shades its surfaces: the Phong family from a multi-scale
+/// map, or glTF metallic-roughness by the GGX split sum
+/// (`render::split_sum`).
+pub enum Shading<'a> {
+    Phong(&'a dyn Lookup, FastModel),
+    SplitSum(super::split_sum::SplitSum<'a>),
+}
+
+impl Shading<'_> {
+    /// One pixel; `rot` takes world directions into the environment's frame.
+    pub fn shade(&self, rot: &DMat3, n: DVec3, v: DVec3, p: &SurfaceParams) -> [f32; 3] {
+        match self {
+            Shading::Phong(map, model) => shade_point(*map, rot, n, v, p, *model),
+            Shading::SplitSum(ss) => ss.shade(rot, n, v, p),
+        }
+    }
+}
+
 /// What is seen where no object is: the panorama (bilinear, wrapping in
 /// azimuth, clamped at the poles: the GPU's sampler), a cube, or, for a
 /// baked map alone, its sharpest level.
@@ -122,11 +140,16 @@ pub fn sample_latlong_bilinear(im: &Image, d: DVec3) -> [f32; 3] {
 /// Renders the scene on the CPU: rasterise (1 or 4 samples per pixel), shade
 /// every covered sample's triangle at the pixel centre, resolve.
 pub fn render_cpu(scene: &Scene, map: &dyn Lookup, background: &Background, samples: u32, model: FastModel) -> Image {
+    render_cpu_with(scene, &Shading::Phong(map, model), background, samples)
+}
+
+/// [`render_cpu`] with any [`Shading`].
+pub fn render_cpu_with(scene: &Scene, shading: &Shading, background: &Background, samples: u32) -> Image {
     let cov = raster::rasterize(scene, samples);
     let rot = scene.env_from_world();
     let shade = |f: &raster::Fragment, p: &SurfaceParams| {
         let d = |v: glam::Vec3| DVec3::new(v.x as f64, v.y as f64, v.z as f64);
-        shade_point(map, &rot, d(f.n), d(f.v), p, model)
+        shading.shade(&rot, d(f.n), d(f.v), p)
     };
     let bg = |d: DVec3| background.sample(rot * d);
     let data = raster::resolve(scene, &cov, &shade, &bg);
@@ -136,12 +159,17 @@ pub fn render_cpu(scene: &Scene, map: &dyn Lookup, background: &Background, samp
 /// The fast path evaluated at the G-buffer's pixels (no antialiasing: the
 /// same surface points the reference integrates), background elsewhere.
 pub fn shade_gbuffer(scene: &Scene, g: &GBuffer, map: &dyn Lookup, background: &Background, model: FastModel) -> Image {
+    shade_gbuffer_with(scene, g, &Shading::Phong(map, model), background)
+}
+
+/// [`shade_gbuffer`] with any [`Shading`].
+pub fn shade_gbuffer_with(scene: &Scene, g: &GBuffer, shading: &Shading, background: &Background) -> Image {
     let rot = scene.env_from_world();
     let mut data = vec![[0.0f32; 3]; g.width * g.height];
     data.par_iter_mut().enumerate().for_each(|(i, px)| {
         *px = if g.mask[i] > 0.5 {
             let (n, v, p) = g.point(i);
-            shade_point(map, &rot, n, v, &p, model)
+            shading.shade(&rot, n, v, &p)
         } else {
             let r = g.ray[i];
             background.sample(rot * DVec3::new(r[0] as f64, r[1] as f64, r[2] as f64))

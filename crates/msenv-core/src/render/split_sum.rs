@@ -1,0 +1,179 @@
+//! The fast path for glTF metallic-roughness materials (issue 12): the GGX
+//! split sum, as every engine that shades glTF shades it (Karis 2013; the
+//! glTF Sample Viewer, Filament, three.js), exactly as msenv-gpu's
+//! `render.wgsl` does it on the GPU:
+//!
+//! ```text
+//! L_o = c_diff · I(N) + P(R, r) · (F0·A(N·V, r) + B(N·V, r)),   R = 2(N·V)N − V
+//! ```
+//!
+//! - `I(N) = E(N)/π`, the Lambertian irradiance cube (`IblChain` of the
+//!   Lambertian lobe): the diffuse term's exact value is `c_diff/π ∫ L (N·ω)⁺ dω`;
+//! - `P(R, r)`, the GGX-prefiltered radiance (`IblChain` read at
+//!   `lod(r)`, or `IblVolume` at radius `ρ(r)`: one fetch per pixel at any
+//!   roughness);
+//! - `A`, `B` from the DFG table (`microfacet::dfg`), read bilinearly at
+//!   (N·V, r) as a GPU reads a texture ([`DfgTable::sample`]).
+//!
+//! `c_diff = kd`, `F0 = ks` and `r` come from the material
+//! (`material::metallic_roughness_material`). What this leaves out of the
+//! full microfacet integral is the split sum's own approximation; the
+//! references (`brute::Model::Ggx`, `brute::Model::SplitSum`) measure it
+//! and the map's error apart.
+
+use super::material::SurfaceParams;
+use super::scene::reflect;
+use crate::ibl::{IblChain, IblVolume};
+use crate::microfacet::dfg;
+use glam::{DMat3, DVec3};
+
+/// A baked microfacet map the split sum can read: `P(d, r)`.
+pub trait RoughLookup: Sync {
+    fn lookup(&self, d: DVec3, r: f64) -> [f32; 3];
+}
+
+impl RoughLookup for IblChain {
+    fn lookup(&self, d: DVec3, r: f64) -> [f32; 3] {
+        self.sample(d, r)
+    }
+}
+
+impl RoughLookup for IblVolume {
+    fn lookup(&self, d: DVec3, r: f64) -> [f32; 3] {
+        self.sample(d, r)
+    }
+}
+
+/// The split sum's DFG table as the renderers read it: `[A, B, C]`
+/// (`microfacet::dfg`) on an end-point grid, column i at
+/// `N·V = max(i/(n−1), MIN_N_DOT_V)`, row j at `r = max(j/(n−1),
+/// TABLE_MIN_ROUGHNESS)`, read bilinearly at (N·V, r) ([`DfgTable::sample`]).
+///
+/// Why not the engines' texel-centre grid (`dfg::dfg_table`, `msenv lut`'s
+/// file, centres at (i+½)/n): clamped at its last centre, a read at r = 1
+/// takes r = 1 − 1/2n, and A + B falls steeply there (at N·V = ½, 0.4540
+/// against 0.4507 at n = 128: 0.7 % too bright, the white-furnace test's
+/// finding). The end-point grid holds both ends of both axes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DfgTable {
+    pub size: usize,
+    pub data: Vec<[f32; 3]>,
+}
+
+/// The table size the renderers compute (`msenv lut`'s default too).
+pub const DFG_SIZE: usize = 128;
+
+/// The table's first row: `α = 10⁻⁴` (the integrals need α > 0; A + B
+/// there is the mirror's to 10⁻⁴).
+pub const TABLE_MIN_ROUGHNESS: f64 = 0.01;
+
+impl DfgTable {
+    /// `(N·V, r)` at grid point `(i, j)` of a `size²` table.
+    pub fn coords(i: usize, j: usize, size: usize) -> (f64, f64) {
+        let t = |k: usize| k as f64 / (size.max(2) - 1) as f64;
+        (t(i).max(MIN_N_DOT_V), t(j).max(TABLE_MIN_ROUGHNESS))
+    }
+
+    /// Integrates the table (`DfgQuadrature::standard`, all cores).
+    pub fn new(size: usize) -> Self {
+        use rayon::prelude::*;
+        let size = size.max(2);
+        let q = dfg::DfgQuadrature::standard();
+        let data = (0..size * size)
+            .into_par_iter()
+            .map(|k| {
+                let (nv, r) = Self::coords(k % size, k / size, size);
+                let alpha = crate::microfacet::PerceptualRoughness(r).alpha();
+                let (a, b) = q.ggx_dfg(nv, alpha).expect("N·V and r within the table's range");
+                let c = q.charlie_dg(nv, alpha).expect("N·V and r within the table's range");
+                [a as f32, b as f32, c as f32]
+            })
+            .collect();
+        Self { size, data }
+    }
+
+    /// Bilinear at `(N·V, r)` on the end-point grid, clamped to the table
+    /// (render.wgsl's `dfg` does the same).
+    pub fn sample(&self, n_dot_v: f64, r: f64) -> [f32; 3] {
+        let n = self.size as i64;
+        let m = (n - 1) as f32;
+        let x = (n_dot_v as f32).clamp(0.0, 1.0) * m;
+        let y = (r as f32).clamp(0.0, 1.0) * m;
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let (x0, y0) = (x0 as i64, y0 as i64);
+        let at = |xi: i64, yi: i64| self.data[(yi.min(n - 1) * n + xi.min(n - 1)) as usize];
+        let (a, b, c, d) = (at(x0, y0), at(x0 + 1, y0), at(x0, y0 + 1), at(x0 + 1, y0 + 1));
+        std::array::from_fn(|k| {
+            let top = a[k] + fx * (b[k] - a[k]);
+            let bot = c[k] + fx * (d[k] - c[k]);
+            top + fy * (bot - top)
+        })
+    }
+}
+
+/// Code the GPU shader switches on for the split sum (`MODEL_SPLIT_SUM`
+/// in msenv-gpu's prelude, beside `FastModel`'s codes).
+pub const CODE_SPLIT_SUM: u32 = 2;
+
+/// The three inputs of the split sum.
+pub struct SplitSum<'a> {
+    /// The GGX map, `P(d, r)`.
+    pub specular: &'a dyn RoughLookup,
+    /// The Lambertian irradiance over π, `I(d)` (a lookup whose roughness
+    /// is ignored).
+    pub irradiance: &'a dyn RoughLookup,
+    pub dfg: &'a DfgTable,
+}
+
+/// The smallest `N·V` the split sum reads: the G-buffer turns normals to
+/// face the viewer, so `N·V ≥ 0`, and the DFG table's first column is
+/// clamped there anyway.
+pub const MIN_N_DOT_V: f64 = 1e-4;
+
+impl SplitSum<'_> {
+    /// One pixel; `rot` takes world directions into the environment's frame.
+    pub fn shade(&self, rot: &DMat3, n: DVec3, v: DVec3, p: &SurfaceParams) -> [f32; 3] {
+        let nv = n.dot(v).clamp(MIN_N_DOT_V, 1.0);
+        let r = reflect(n, v);
+        let diffuse = self.irradiance.lookup(*rot * n, 1.0);
+        let spec = self.specular.lookup(*rot * r, p.r);
+        let [a, b, _] = self.dfg.sample(nv, p.r);
+        std::array::from_fn(|c| p.kd[c] * diffuse[c] + spec[c] * (p.ks[c] * a + b))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Grid points give the table's values; between them the blend is
+    /// linear; outside, the edges.
+    #[test]
+    fn dfg_sample_is_bilinear_and_clamped() {
+        let n = 4;
+        let data = (0..n * n).map(|k| [(k % n) as f32, (k / n) as f32, 0.0]).collect();
+        let t = DfgTable { size: n, data };
+        let c = |i: usize| i as f64 / (n - 1) as f64;
+        assert_eq!(t.sample(c(2), c(1)), [2.0, 1.0, 0.0]);
+        let m = t.sample(0.5 * (c(1) + c(2)), c(3));
+        assert!((m[0] - 1.5).abs() < 1e-6 && m[1] == 3.0);
+        assert_eq!(t.sample(0.0, 1.0), [0.0, 3.0, 0.0]);
+        assert_eq!(t.sample(1.0, 0.0), [3.0, 0.0, 0.0]);
+        assert_eq!(t.sample(-1.0, 2.0), [0.0, 3.0, 0.0]);
+    }
+
+    /// The table holds the integrals at its grid points, both ends
+    /// included, and agrees with the engines' texel-centre table where both
+    /// have a texel.
+    #[test]
+    fn table_holds_the_integrals_at_its_ends() {
+        let t = DfgTable::new(17);
+        for (nv, r) in [(1.0, 1.0), (0.5, 1.0), (1.0, 0.5), (0.2, 0.6)] {
+            let (a, b) = dfg::ggx_dfg(nv, crate::microfacet::PerceptualRoughness(r).alpha()).unwrap();
+            let s = t.sample(nv, r);
+            let tol = if (nv, r) == (0.2, 0.6) { 2e-3 } else { 1e-6 };
+            assert!((s[0] as f64 - a).abs() < tol && (s[1] as f64 - b).abs() < tol, "({nv}, {r}): {s:?} vs {a} {b}");
+        }
+    }
+}
