@@ -2,7 +2,7 @@
 //! values people see (DESIGN §2) and perceptually (FLIP).
 
 use anyhow::{Result, bail};
-pub use msenv::compare::{Comparison, compare_8bit, heatmap};
+pub use msenv::compare::{BAND_EDGES, Bands, Comparison, bands, compare_8bit, heatmap};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
@@ -15,6 +15,11 @@ pub struct Args {
     /// Compare only where this image's first channel is > 0.5 (e.g. a G-buffer's mask.exr).
     #[arg(long)]
     pub mask: Option<PathBuf>,
+    /// A G-buffer directory (`render --gbuffer`): compare inside its mask
+    /// (unless --mask is given) and break the difference down by roughness
+    /// and N·V (N.exr, V.exr, roughness.exr).
+    #[arg(long)]
+    pub gbuffer: Option<PathBuf>,
     /// Exposure applied to linear inputs before the sRGB curve.
     #[arg(long, default_value_t = 1.0)]
     pub exposure: f64,
@@ -146,22 +151,86 @@ pub fn run(a: Args) -> Result<()> {
     if !(a.exposure > 0.0 && a.exposure.is_finite()) {
         bail!("--exposure {}: must be positive", a.exposure);
     }
-    let c = compare_files(&a.a, &a.b, a.mask.as_deref(), a.exposure)?;
+    let mask = a.mask.clone().or_else(|| a.gbuffer.as_ref().map(|g| g.join("mask.exr")));
+    let c = compare_files(&a.a, &a.b, mask.as_deref(), a.exposure)?;
+    let banded = a.gbuffer.as_ref().map(|g| gbuffer_bands(&c, g)).transpose()?;
     if let Some(h) = &a.heatmap {
         crate::common::check_not_input(h, &[a.a.clone(), a.b.clone()])?;
         msenv_io::save::write_png_rgb8(h, c.width, c.height, &heatmap(&c, a.heat_scale))?;
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&json(&c))?);
+        let mut v = json(&c);
+        if let Some(b) = &banded {
+            v["bands"] = bands_json(b);
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
     let d = &c.diff;
-    println!("{} vs {}: {} pixels compared{}", a.a.display(), a.b.display(), d.pixels, if a.mask.is_some() { " (inside the mask)" } else { "" });
+    println!("{} vs {}: {} pixels compared{}", a.a.display(), a.b.display(), d.pixels, if mask.is_some() { " (inside the mask)" } else { "" });
     println!("  8-bit |difference|   R       G       B");
     println!("  mean             {:7.3} {:7.3} {:7.3}", d.mean[0], d.mean[1], d.mean[2]);
     println!("  p99              {:7.0} {:7.0} {:7.0}", d.p99[0], d.p99[1], d.p99[2]);
     println!("  p99.9            {:7.0} {:7.0} {:7.0}", d.p999[0], d.p999[1], d.p999[2]);
     println!("  max              {:7} {:7} {:7}", d.max[0], d.max[1], d.max[2]);
     println!("  PSNR {:.2} dB, FLIP mean {:.4}", d.psnr, c.flip_mean);
+    if let Some(b) = &banded {
+        print_bands(b);
+    }
     Ok(())
+}
+
+/// The G-buffer's per-pixel roughness and N·V, and the comparison broken
+/// down by them.
+fn gbuffer_bands(c: &Comparison, dir: &Path) -> Result<Bands> {
+    let read = |name: &str| -> Result<Vec<[f32; 3]>> {
+        let p = dir.join(name);
+        let im = msenv_io::load::load_image(&p, 1 << 28).map_err(|e| anyhow::anyhow!("--gbuffer: {e} (write it with render --gbuffer)"))?;
+        if (im.width, im.height) != (c.width, c.height) {
+            bail!("{}: G-buffer is {}×{}, images are {}×{}", p.display(), im.width, im.height, c.width, c.height);
+        }
+        Ok(im.data)
+    };
+    let (n, v, r) = (read("N.exr")?, read("V.exr")?, read("roughness.exr")?);
+    let nv: Vec<f32> = n.iter().zip(&v).map(|(n, v)| n[0] * v[0] + n[1] * v[1] + n[2] * v[2]).collect();
+    let r: Vec<f32> = r.iter().map(|p| p[0]).collect();
+    Ok(bands(c, &r, &nv, &BAND_EDGES, &BAND_EDGES))
+}
+
+fn bands_json(b: &Bands) -> serde_json::Value {
+    let cell = |c: &msenv::compare::Cell| serde_json::json!({ "pixels": c.pixels, "mean_8bit": c.mean });
+    serde_json::json!({
+        "roughness_edges": b.r_edges,
+        "n_dot_v_edges": b.nv_edges,
+        "cells": b.cells.iter().map(|row| row.iter().map(cell).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        "by_roughness": b.by_roughness.iter().map(cell).collect::<Vec<_>>(),
+        "by_n_dot_v": b.by_nv.iter().map(cell).collect::<Vec<_>>(),
+    })
+}
+
+/// The breakdown as a table: the worst channel's mean 8-bit |difference|
+/// (pixels in brackets) per roughness band (with the shininess it is for
+/// the Phong models) and N·V band.
+fn print_bands(b: &Bands) {
+    use msenv_core::shininess::PerceptualRoughness;
+    let fmt = |c: &msenv::compare::Cell| if c.pixels == 0 { format!("{:>14}", "—") } else { format!("{:>7.3} ({:>5})", c.worst(), c.pixels) };
+    println!("  mean 8-bit |difference| (worst channel; pixels) by roughness r and N·V:");
+    let mut head = format!("  {:<26}", "r (s)  \\  N·V");
+    for j in 0..b.by_nv.len() {
+        head += &format!(" {:>14}", format!("{:.1}–{:.1}", b.nv_edges[j], b.nv_edges[j + 1]));
+    }
+    println!("{head} {:>14}", "all");
+    for (i, row) in b.cells.iter().enumerate() {
+        let (r0, r1) = (b.r_edges[i], b.r_edges[i + 1]);
+        let s = |r: f64| match PerceptualRoughness(r).shininess().0 {
+            _ if r <= 0.0 => "∞".to_string(),
+            v if v >= 10.0 => format!("{v:.0}"),
+            v => format!("{v:.2}"),
+        };
+        let label = format!("{r0:.1}–{r1:.1} (s {}–{})", s(r1), s(r0));
+        let cells: String = row.iter().map(|c| format!(" {}", fmt(c))).collect();
+        println!("  {label:<26}{cells} {}", fmt(&b.by_roughness[i]));
+    }
+    let all: String = b.by_nv.iter().map(|c| format!(" {}", fmt(c))).collect();
+    println!("  {:<26}{all}", "all");
 }

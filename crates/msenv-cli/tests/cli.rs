@@ -147,8 +147,13 @@ fn ggx_scene_renders_with_the_split_sum() {
         let o = msenv(&args);
         assert!(o.status.success(), "{}", stderr(&o));
         assert!(stderr(&o).contains(&format!("{} reference", model.unwrap_or("ggx"))), "{}", stderr(&o));
-        let o = msenv(&["compare", fast.to_str().unwrap(), out.to_str().unwrap(), "--mask", gb.join("mask.exr").to_str().unwrap(), "--json"]);
+        let o = msenv(&["compare", fast.to_str().unwrap(), out.to_str().unwrap(), "--gbuffer", gb.to_str().unwrap(), "--json"]);
+        assert!(o.status.success(), "{}", stderr(&o));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        // By roughness and N·V: the one roughness lands in band 0.2–0.4.
+        let by_r = v["bands"]["by_roughness"].as_array().unwrap();
+        assert_eq!(by_r.len(), 5);
+        assert_eq!(by_r[1]["pixels"], v["pixels"], "{v}");
         v["mean_8bit"].as_array().unwrap().iter().map(|m| m.as_f64().unwrap()).fold(0.0, f64::max)
     };
     let (maps, truth) = (mean_vs(Some("split-sum")), mean_vs(None));
