@@ -153,7 +153,9 @@ pub fn run(a: Args) -> Result<()> {
     };
     let fast_vol = shade(&vol, FastModel::Prefiltered, "volume", &mut times);
     let fast_cube = shade(&cube, FastModel::Prefiltered, "cube", &mut times);
-    let fast_vol_corr = shade(&vol, FastModel::Modified, "volume + correction", &mut times);
+    // The Phong models' factors from the horizon table (render::horizon).
+    let fast_vol_phong = shade(&vol, FastModel::Phong, "volume, phong table", &mut times);
+    let fast_vol_corr = shade(&vol, FastModel::Modified, "volume, modified table", &mut times);
 
     // The GPU render (antialiased display image) where there is a device.
     let mut gpu_note = String::from("no GPU adapter: the fast path ran on the CPU only");
@@ -186,7 +188,8 @@ pub fn run(a: Args) -> Result<()> {
     }
     save_png(dir, "fast_volume.png", &fast_vol, e)?;
     save_png(dir, "fast_cube.png", &fast_cube, e)?;
-    save_png(dir, "fast_volume_corrected.png", &fast_vol_corr, e)?;
+    save_png(dir, "fast_volume_phong.png", &fast_vol_phong, e)?;
+    save_png(dir, "fast_volume_modified.png", &fast_vol_corr, e)?;
     msenv_io::save::write_exr(&dir.join("fast_volume.exr"), &fast_vol)?;
     msenv_io::save::write_exr(&dir.join("fast_cube.exr"), &fast_cube)?;
 
@@ -198,7 +201,8 @@ pub fn run(a: Args) -> Result<()> {
         pairs.push(("volume vs phong", &fast_vol, Model::Phong, "heat_volume_phong.png"));
         pairs.push(("cube vs phong", &fast_cube, Model::Phong, "heat_cube_phong.png"));
         pairs.push(("volume vs modified", &fast_vol, Model::Modified, "heat_volume_modified.png"));
-        pairs.push(("volume + correction vs modified", &fast_vol_corr, Model::Modified, "heat_volume_corrected_modified.png"));
+        pairs.push(("volume, phong table vs phong", &fast_vol_phong, Model::Phong, "heat_volume_table_phong.png"));
+        pairs.push(("volume, modified table vs modified", &fast_vol_corr, Model::Modified, "heat_volume_table_modified.png"));
     }
     for (name, im, m, heat) in pairs {
         let r = get(m).unwrap();
@@ -214,7 +218,8 @@ pub fn run(a: Args) -> Result<()> {
         let bs = [
             ("volume vs phong", by_shininess(&fast_vol, ph, &g, e, &s_bins)),
             ("volume vs modified", by_shininess(&fast_vol, mo, &g, e, &s_bins)),
-            ("volume + correction vs modified", by_shininess(&fast_vol_corr, mo, &g, e, &s_bins)),
+            ("volume, phong table vs phong", by_shininess(&fast_vol_phong, ph, &g, e, &s_bins)),
+            ("volume, modified table vs modified", by_shininess(&fast_vol_corr, mo, &g, e, &s_bins)),
             ("volume vs exact", by_shininess(&fast_vol, get(Model::Exact).unwrap(), &g, e, &s_bins)),
         ];
         let _ = writeln!(breakdown, "mean 8-bit difference (max over channels) by shininess s:");
@@ -236,9 +241,10 @@ pub fn run(a: Args) -> Result<()> {
         }
         let _ = writeln!(breakdown);
         let bn = by_ndotv(&fast_vol, ph, &g, e, &ndv_bins);
-        let _ = writeln!(breakdown, "volume vs phong by N·V (the horizon the prefiltered lobe ignores bites at grazing views):");
+        let bt = by_ndotv(&fast_vol_phong, ph, &g, e, &ndv_bins);
+        let _ = writeln!(breakdown, "volume vs phong by N·V (the horizon the prefiltered lobe ignores bites at grazing views), without | with the horizon table:");
         for k in 0..ndv_bins.len() - 1 {
-            let _ = writeln!(breakdown, "  N·V in [{:.1}, {:.1}): {:>7} pixels, mean {:.3}", ndv_bins[k], ndv_bins[k + 1].min(1.0), bn[k].0, bn[k].1);
+            let _ = writeln!(breakdown, "  N·V in [{:.1}, {:.1}): {:>7} pixels, mean {:.3} | {:.3}", ndv_bins[k], ndv_bins[k + 1].min(1.0), bn[k].0, bn[k].1, bt[k].1);
         }
     }
 
@@ -303,7 +309,8 @@ Fast path = kd·S(N,1) + ks·S(R,s) from the baked map; references = brute force
     }
     html.push_str(&fig("fast_volume.png", "fast path: volume"));
     html.push_str(&fig("fast_cube.png", "fast path: cube chain"));
-    html.push_str(&fig("fast_volume_corrected.png", "volume + (s+2)/(s+1)·N·R"));
+    html.push_str(&fig("fast_volume_phong.png", "volume × H(s, N·V) (horizon table)"));
+    html.push_str(&fig("fast_volume_modified.png", "volume × M(s, N·V) (cosine table)"));
     if dir.join("gpu_volume_msaa4.png").exists() {
         html.push_str(&fig("gpu_volume_msaa4.png", "GPU, volume, ×4 MSAA"));
     }

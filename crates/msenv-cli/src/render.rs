@@ -46,9 +46,13 @@ pub fn render_gpu(device: DeviceArg, cube: bool) -> Result<Option<msenv_gpu::Gpu
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum ModelArg {
-    /// kd·S(N,1) + ks·S(R,s): the prefilterable model.
+    /// kd·S(N,1) + ks·S(R,s): the prefilterable model (`reference --model exact`).
     Prefiltered,
-    /// Specular × (s+2)/(s+1)·max(0,N·R): towards the energy-normalised Phong model.
+    /// Specular × H(s, N·V), the lobe's share above the surface: towards the
+    /// paper's Phong model (`reference --model phong`).
+    Phong,
+    /// Specular × M(s, N·V), the cosine inside the lobe: towards the
+    /// energy-normalised Phong model (`reference --model modified`).
     Modified,
 }
 
@@ -56,6 +60,7 @@ impl ModelArg {
     pub fn fast(self) -> FastModel {
         match self {
             ModelArg::Prefiltered => FastModel::Prefiltered,
+            ModelArg::Phong => FastModel::Phong,
             ModelArg::Modified => FastModel::Modified,
         }
     }
@@ -190,7 +195,8 @@ fn run_split_sum(a: &Args, l: &msenv::scene::LoadedScene) -> Result<()> {
     eprintln!("msenv: baked the {} map, the irradiance cube and the DFG table from {} in {:.2} s", maps.name(), l.env_path.display(), t.elapsed().as_secs_f64());
     let ll = l.env.as_ref().map(|e| e.to_latlong().into_owned()).expect("a split-sum scene has a panorama");
     let inputs = vec![a.scene.scene.clone(), l.env_path.clone()];
-    let gpu = render_gpu(a.device, matches!(maps.specular, msenv::scene::GgxMap::Chain(_)))?;
+    // The irradiance is a cube map whatever the GGX map's layout.
+    let gpu = render_gpu(a.device, true)?;
     let t = Instant::now();
     let (img, device) = match &gpu {
         Some(gpu) => {

@@ -16,6 +16,12 @@
 /// The smallest α the conversion to shininess takes (a mirror: s ≈ 5·10⁷).
 pub const ALPHA_FLOOR: f64 = 1e-4;
 
+/// The smallest perceptual roughness anything microfacet reads:
+/// `√ALPHA_FLOOR` (α = r² = 10⁻⁴). The GGX references raise r to it (α = 0
+/// is outside GGX, and a narrower lobe is a delta to any panorama), and the
+/// split sum's DFG table starts there.
+pub const MIN_ROUGHNESS: f64 = 0.01;
+
 #[derive(Clone, Copy, Debug, PartialEq, PartialOrd)]
 pub struct Shininess(pub f64);
 
@@ -69,6 +75,7 @@ mod tests {
         // Fully rough is s = 0 (the hemisphere mean); r = 0.5 is s = 7.5.
         assert_eq!(PerceptualRoughness(1.0).shininess().0, 0.0);
         assert!((PerceptualRoughness(0.5).shininess().0 - 7.5).abs() < 1e-12);
+        assert_eq!(MIN_ROUGHNESS, ALPHA_FLOOR.sqrt());
         // Monotone: rougher means a smaller exponent.
         assert!(PerceptualRoughness(0.2).shininess() > PerceptualRoughness(0.3).shininess());
     }

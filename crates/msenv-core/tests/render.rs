@@ -214,3 +214,55 @@ fn uv_projection_for_meshes_without_uvs() {
     let _ = Vec2::ZERO;
 }
 
+
+/// The Phong models' tables (render::horizon) in the fast path: under a
+/// uniform sky `ks·H·S` and `ks·M·S` are the phong and modified references
+/// (to the table's interpolation and the sky's texel sums); under a real
+/// sky they bring the fast path closer to those references than the
+/// prefilterable model alone, every shininess band.
+#[test]
+fn horizon_tables_bring_the_fast_path_to_the_phong_models() {
+    let c = 0.6f32;
+    let flat = Image::filled(256, 128, [c; 3]);
+    let reference = Reference::new(&Environment::LatLong(flat.clone()));
+    let f = Filter::new(&flat, Quality::Default.params());
+    let vol = Volume::bake(&f, 24, RadiusMap { kind: RadiusKind::Log, s_max: 256.0, rho_min: 0.2 }, Evaluation::TexelCentres, &NoProgress);
+    let mut rng = msenv_core::rng::SplitMix64(9);
+    for _ in 0..200 {
+        let n = rng.unit_vector();
+        let v = (n + 1.2 * rng.unit_vector()).normalize();
+        if n.dot(v) <= 0.0 {
+            continue;
+        }
+        let s = rng.log_uniform(0.5, 200.0);
+        let p = msenv_core::render::material::SurfaceParams { kd: [0.0; 3], ks: [1.0; 3], s, r: 0.0 };
+        for (fm, m) in [(FastModel::Phong, Model::Phong), (FastModel::Modified, Model::Modified)] {
+            let fast = msenv_core::render::shade::shade_point(&vol, &glam::DMat3::IDENTITY, n, v, &p, fm)[0] as f64;
+            let want = reference.point(m, n, v, s).1[0];
+            assert!((fast - want).abs() < 8e-3 * c as f64, "{fm:?} s={s} N·V={}: {fast} vs {want}", n.dot(v));
+        }
+    }
+    // A real sky, a sphere with shininess in bands from 1 to 256.
+    let im = sky(256, 128, 300.0);
+    let env = Environment::LatLong(im.clone());
+    let mat = Material { kd: Colour::Const([0.1; 3]), ks: Colour::Const([0.8; 3]), shininess: ShininessSource::Exponential { texture: bands(), min: 1.0, max: 256.0 } };
+    let mut scene = ortho_sphere_scene(48, mat);
+    scene.camera.projection = Projection::Perspective { fov_y_deg: 30.0 };
+    scene.camera.position = Vec3::new(0.0, 1.0, 4.5);
+    let g = GBuffer::new(&scene);
+    let reference = Reference::new(&env);
+    let bg = |d: DVec3| msenv_core::render::shade::sample_latlong_bilinear(&im, d);
+    let f = Filter::new(&im, Quality::Default.params());
+    let vol = Volume::bake(&f, 64, RadiusMap { kind: RadiusKind::Log, s_max: 256.0, rho_min: 0.15 }, Evaluation::TexelCentres, &NoProgress);
+    let mask: Vec<bool> = g.mask.iter().map(|&m| m > 0.5).collect();
+    for m in [Model::Phong, Model::Modified] {
+        let truth = render_reference(&scene, &g, &reference, m, &bg, &NoProgress);
+        let table = if m == Model::Phong { FastModel::Phong } else { FastModel::Modified };
+        let mean = |fm: FastModel| ImageDiff::from_linear(&shade_gbuffer(&scene, &g, &vol, &Background::LatLong(&im), fm).data, &truth.data, Some(&mask), 0.5).mean_max_channel();
+        let (without, with) = (mean(FastModel::Prefiltered), mean(table));
+        eprintln!("vs {}: prefiltered {without:.3}, with the table {with:.3}", m.name());
+        // Measured: phong 6.18 → 1.51, modified 23.7 → 0.42 (this sky's sun is 300× the sky:
+        // what the table cannot know is where the light is below the horizon).
+        assert!(with < 0.5 * without, "{m:?}: {with} vs {without}");
+    }
+}

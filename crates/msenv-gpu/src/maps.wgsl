@@ -142,10 +142,29 @@ fn msenv_exponential_shininess(g: f32, s_min: f32, s_max: f32) -> f32 {
     return s_min * pow(s_max / s_min, clamp(g, 0.0, 1.0));
 }
 
-// render::shade::FastModel::factor (MODEL_MODIFIED): the specular term's
-// factor (s+2)/(s+1)·max(0, N·V) towards the energy-normalised Phong model.
-fn msenv_modified_factor(n_dot_v: f32, s: f32) -> f32 {
-    return (s + 2.0) / (s + 1.0) * max(n_dot_v, 0.0);
+// render::horizon::bend: R turned towards N by `angle`, in their plane; R
+// itself where N ∥ R.
+fn msenv_bend(r: vec3<f32>, n: vec3<f32>, angle: f32) -> vec3<f32> {
+    let t = n - dot(n, r) * r;
+    let len = length(t);
+    if len < 1e-9 || angle == 0.0 {
+        return r;
+    }
+    return cos(angle) * r + sin(angle) * (t / len);
+}
+
+// render::horizon::HorizonTable::coords: the horizon table's coordinates of
+// shininess s and c = N·V, (c clamped to [0, 1], q = 1/√(s+1)).
+fn msenv_horizon_coords(s: f32, c: f32) -> vec2<f32> {
+    return vec2<f32>(clamp(c, 0.0, 1.0), 1.0 / sqrt(max(s, 0.0) + 1.0));
+}
+
+// render::horizon::s_of_q: s = 1/q² − 1 (the largest f32 at q = 0).
+fn msenv_s_of_q(q: f32) -> f32 {
+    if q <= 0.0 {
+        return 3.4e38;
+    }
+    return max(1.0 / (q * q) - 1.0, 0.0);
 }
 
 // image::luminance: Rec. 709 / sRGB weights.

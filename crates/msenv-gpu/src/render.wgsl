@@ -4,7 +4,9 @@
 // msenv-core's render::shade and layout samplers. With MODEL_SPLIT_SUM
 // (glTF metallic-roughness, render::split_sum): L_o = kd·I(N) +
 // P(R, r)·(ks·A + B), P from the GGX volume or chain indexed by roughness,
-// I the irradiance cube, (A, B) the DFG table at (N·V, r). The mappings are maps.wgsl's
+// I the irradiance cube, (A, B) the DFG table at (N·V, r). MODEL_PHONG and
+// MODEL_MODIFIED scale the specular term by the horizon table's H or M at
+// (s, N·V) (render::horizon). The mappings are maps.wgsl's
 // (composed ahead of this file with the generated constants, shader.rs); their
 // parameters come from the Rust definitions (layout.rs) through the uniforms.
 
@@ -45,7 +47,8 @@ struct MaterialU {
 @group(0) @binding(3) var map_sampler: sampler;
 @group(0) @binding(4) var latlong_tex: texture_2d<f32>;
 @group(0) @binding(5) var irradiance_tex: texture_cube<f32>;
-@group(0) @binding(6) var dfg_tex: texture_2d<f32>;
+@group(0) @binding(6) var model_tex: texture_2d<f32>;
+@group(0) @binding(7) var model_tex2: texture_2d<f32>;
 
 @group(1) @binding(0) var<uniform> mat: MaterialU;
 @group(1) @binding(1) var kd_tex: texture_2d<f32>;
@@ -104,23 +107,25 @@ fn lookup_rough(d: vec3<f32>, r: f32) -> vec3<f32> {
     return textureSampleLevel(cube_tex, map_sampler, de, msenv_ggx_lod(r, g.map.x, g.mode.y)).rgb;
 }
 
-// render::split_sum::DfgTable::sample: bilinear at (N·V, r) on the table's
-// end-point grid (grid point i at i/(n−1)), clamped to the table (by hand:
-// f32 textures need no filtering feature).
-fn dfg(n_dot_v: f32, r: f32) -> vec3<f32> {
-    let n = i32(textureDimensions(dfg_tex).x);
-    let x = clamp(n_dot_v, 0.0, 1.0) * f32(n - 1);
-    let y = clamp(r, 0.0, 1.0) * f32(n - 1);
+// render::split_sum::grid_bilinear: a 2-D table read bilinearly at (x, y)
+// on its end-point grid (grid point i at i/(n−1)), clamped (by hand: f32
+// textures need no filtering feature). The model's tables: binding 6 the
+// DFG table (split sum) or the horizon table's factors and bends (Phong
+// models), binding 7 the horizon table's spreads.
+fn grid_bilinear(t: texture_2d<f32>, xy: vec2<f32>) -> vec4<f32> {
+    let n = i32(textureDimensions(t).x);
+    let x = clamp(xy.x, 0.0, 1.0) * f32(n - 1);
+    let y = clamp(xy.y, 0.0, 1.0) * f32(n - 1);
     let x0 = floor(x);
     let y0 = floor(y);
     let fx = x - x0;
     let fy = y - y0;
     let xs = vec2<i32>(clamp(i32(x0), 0, n - 1), clamp(i32(x0) + 1, 0, n - 1));
     let ys = vec2<i32>(clamp(i32(y0), 0, n - 1), clamp(i32(y0) + 1, 0, n - 1));
-    let a = textureLoad(dfg_tex, vec2<i32>(xs.x, ys.x), 0).rgb;
-    let b = textureLoad(dfg_tex, vec2<i32>(xs.y, ys.x), 0).rgb;
-    let c = textureLoad(dfg_tex, vec2<i32>(xs.x, ys.y), 0).rgb;
-    let d = textureLoad(dfg_tex, vec2<i32>(xs.y, ys.y), 0).rgb;
+    let a = textureLoad(t, vec2<i32>(xs.x, ys.x), 0);
+    let b = textureLoad(t, vec2<i32>(xs.y, ys.x), 0);
+    let c = textureLoad(t, vec2<i32>(xs.x, ys.y), 0);
+    let d = textureLoad(t, vec2<i32>(xs.y, ys.y), 0);
     let top = a + fx * (b - a);
     let bot = c + fx * (d - c);
     return top + fy * (bot - top);
@@ -183,15 +188,32 @@ fn fs_object(i: VsOut) -> @location(0) vec4<f32> {
         }
         let nv = clamp(ndv, MIN_N_DOT_V, 1.0);
         let irradiance = textureSampleLevel(irradiance_tex, map_sampler, normalize((g.env_rot * vec4<f32>(n, 0.0)).xyz), 0.0).rgb;
-        let ab = dfg(nv, rough);
+        let ab = grid_bilinear(model_tex, vec2<f32>(nv, rough));
         return vec4<f32>(kd * irradiance + lookup_rough(r, rough) * (ks * ab.x + ab.y), 1.0);
     }
     let diffuse = lookup(n, 1.0);
-    let spec = lookup(r, s);
+    // render::shade::FastModel::factor: H or M of render::horizon, and the
+    // lobe read where its clipped or cosine-weighted centroid is.
+    // render::horizon::HorizonTable::fix: the factor, the bend and the
+    // spread (as q = 1/√(s'+1)) of the phong or modified lobe.
     var f = 1.0;
-    if g.mode.z == MODEL_MODIFIED {
-        f = msenv_modified_factor(ndv, s);
+    var dir = r;
+    var s_read = s;
+    if g.mode.z == MODEL_PHONG || g.mode.z == MODEL_MODIFIED {
+        let at = msenv_horizon_coords(s, ndv);
+        let t = grid_bilinear(model_tex, at);
+        let u = grid_bilinear(model_tex2, at);
+        if g.mode.z == MODEL_PHONG {
+            f = t.x;
+            dir = msenv_bend(r, n, t.z);
+            s_read = msenv_s_of_q(u.x);
+        } else {
+            f = t.y;
+            dir = msenv_bend(r, n, t.w);
+            s_read = msenv_s_of_q(u.y);
+        }
     }
+    let spec = lookup(dir, s_read);
     return vec4<f32>(kd * diffuse + ks * f * spec, 1.0);
 }
 

@@ -4,7 +4,7 @@
 //! and `render::split_sum` do on the CPU.
 
 use crate::readback::read_buffer;
-use crate::upload::{BackgroundRef, MapRef, SplitSumRef, background_view, float_texture, map_textures, one_texel, split_sum_textures};
+use crate::upload::{BackgroundRef, MapRef, SplitSumRef, background_view, float_texture, map_textures, one_texel, model_textures};
 use crate::{Gpu, GpuError};
 use bytemuck::{Pod, Zeroable};
 use msenv_core::image::Image;
@@ -72,9 +72,9 @@ pub struct Renderer<'g> {
     globals_bind: wgpu::BindGroup,
     sampler: wgpu::Sampler,
     /// The map's volume view, cube view, the lat-long background view, and
-    /// the split sum's irradiance cube and DFG table (1-texel stand-ins for
-    /// the Phong models).
-    views: [wgpu::TextureView; 5],
+    /// the model's: the split sum's irradiance cube and DFG table, or a
+    /// stand-in cube and the horizon table for the Phong models.
+    views: [wgpu::TextureView; 6],
     background: wgpu::RenderPipeline,
     object_pipeline: wgpu::RenderPipeline,
     targets: Targets,
@@ -163,7 +163,7 @@ fn view_globals(scene: &Scene, g: &mut Globals) {
 }
 
 
-fn globals_bind_group(dev: &wgpu::Device, layout: &wgpu::BindGroupLayout, buf: &wgpu::Buffer, views: &[wgpu::TextureView; 5], sampler: &wgpu::Sampler) -> wgpu::BindGroup {
+fn globals_bind_group(dev: &wgpu::Device, layout: &wgpu::BindGroupLayout, buf: &wgpu::Buffer, views: &[wgpu::TextureView; 6], sampler: &wgpu::Sampler) -> wgpu::BindGroup {
     dev.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("bind: globals + map"),
         layout,
@@ -175,6 +175,7 @@ fn globals_bind_group(dev: &wgpu::Device, layout: &wgpu::BindGroupLayout, buf: &
             wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(&views[2]) },
             wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::TextureView(&views[3]) },
             wgpu::BindGroupEntry { binding: 6, resource: wgpu::BindingResource::TextureView(&views[4]) },
+            wgpu::BindGroupEntry { binding: 7, resource: wgpu::BindingResource::TextureView(&views[5]) },
         ],
     })
 }
@@ -200,6 +201,9 @@ impl<'g> Renderer<'g> {
     }
 
     fn build(gpu: &'g Gpu, scene: &Scene, map: MapRef, split_sum: Option<(&IblChain, &DfgTable)>, background: BackgroundRef, samples: u32, model_code: u32) -> Result<Self, GpuError> {
+        if split_sum.is_some() && matches!(background, BackgroundRef::Map(_)) {
+            return Err(GpuError::Unsupported("the split sum shows the panorama behind the objects; a GGX map indexed by roughness cannot stand in for it".into()));
+        }
         let dev = &gpu.device;
         let cam = &scene.camera;
         let (w, h) = (cam.width as u32, cam.height as u32);
@@ -228,7 +232,7 @@ impl<'g> Renderer<'g> {
         let (vol_view, cube_view, mode_x, map_params, rho_kind) = map_textures(gpu, map);
         let float_tex = |label: &str, im_w: usize, im_h: usize, data: &[[f32; 3]]| float_texture(gpu, label, im_w, im_h, data);
         let (latlong_view, bg_mode, bg_s) = background_view(gpu, background);
-        let (irradiance_view, dfg_view) = split_sum_textures(gpu, split_sum);
+        let [irradiance_view, table_view, table2_view] = model_textures(gpu, split_sum);
         // The background's shininess when it reads the map (g.map.w).
         let mut map_params = map_params;
         map_params[3] = bg_s as f32;
@@ -286,6 +290,7 @@ impl<'g> Renderer<'g> {
                 tex_entry(4, wgpu::TextureViewDimension::D2, false),
                 tex_entry(5, wgpu::TextureViewDimension::Cube, true),
                 tex_entry(6, wgpu::TextureViewDimension::D2, false),
+                tex_entry(7, wgpu::TextureViewDimension::D2, false),
             ],
         });
         let layout1 = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -297,7 +302,7 @@ impl<'g> Renderer<'g> {
                 tex_entry(3, wgpu::TextureViewDimension::D2, false),
             ],
         });
-        let views = [vol_view, cube_view, latlong_view, irradiance_view, dfg_view];
+        let views = [vol_view, cube_view, latlong_view, irradiance_view, table_view, table2_view];
         let globals_bind = globals_bind_group(dev, &layout0, &globals_buf, &views, &sampler);
 
         let mut objects = vec![];
@@ -447,6 +452,17 @@ impl<'g> Renderer<'g> {
         }
     }
 
+    /// Switches between the Phong models (the map and its tables stay; a
+    /// split-sum render keeps the split sum).
+    pub fn set_model(&mut self, model: FastModel) -> Result<(), GpuError> {
+        if self.globals.mode[2] == CODE_SPLIT_SUM {
+            return Err(GpuError::Unsupported("a split-sum render has no Phong model to switch to".into()));
+        }
+        self.globals.mode[2] = model.code();
+        self.gpu.queue.write_buffer(&self.globals_buf, 0, bytemuck::bytes_of(&self.globals));
+        Ok(())
+    }
+
     /// Replaces the multi-scale map (and the background, when given).
     /// The map keeps its kind: a Phong map for a Phong render, a GGX map
     /// for a split-sum one (whose irradiance and DFG table stay).
@@ -457,11 +473,15 @@ impl<'g> Renderer<'g> {
         if map.is_ggx() != (self.globals.mode[2] == CODE_SPLIT_SUM) {
             return Err(GpuError::Unsupported("set_map keeps the render's model: a GGX map for the split sum, a Phong map otherwise".into()));
         }
+        if map.is_ggx() && matches!(background, Some(BackgroundRef::Map(_))) {
+            return Err(GpuError::Unsupported("the split sum shows the panorama behind the objects, not the map".into()));
+        }
         let (vol_view, cube_view, mode_x, mut map_params, rho_kind) = map_textures(self.gpu, map);
         map_params[3] = self.globals.map[3];
-        let [_, _, bg_old, irr, dfg] = std::mem::replace(&mut self.views, [vol_view, cube_view.clone(), cube_view.clone(), cube_view.clone(), cube_view]);
+        let [_, _, bg_old, irr, table, table2] = std::mem::replace(&mut self.views, [vol_view, cube_view.clone(), cube_view.clone(), cube_view.clone(), cube_view.clone(), cube_view]);
         self.views[3] = irr;
-        self.views[4] = dfg;
+        self.views[4] = table;
+        self.views[5] = table2;
         let mut bg_view = bg_old;
         if let Some(bg) = background {
             let (v, mode, s) = background_view(self.gpu, bg);

@@ -43,6 +43,7 @@ pub fn prelude() -> String {
         u("BACKGROUND_MAP", BACKGROUND_MAP),
         u("MODEL_PREFILTERED", FastModel::CODE_PREFILTERED),
         u("MODEL_MODIFIED", FastModel::CODE_MODIFIED),
+        u("MODEL_PHONG", FastModel::CODE_PHONG),
         u("MODEL_SPLIT_SUM", msenv_core::render::split_sum::CODE_SPLIT_SUM),
         u("MAPPING_GLTF", RoughnessMapping::Gltf.code()),
         u("MAPPING_FILAMENT", RoughnessMapping::Filament.code()),

@@ -97,28 +97,7 @@ pub(crate) fn map_textures(gpu: &Gpu, map: MapRef) -> (wgpu::TextureView, wgpu::
             &f16_rgba(data),
         )
     };
-    let cube_tex = |dev: &wgpu::Device, size: u32, levels: &[Vec<[f32; 3]>], label: &str| {
-        let mut bytes = vec![];
-        // MipMajor order: level 0 all faces, level 1 all faces, …
-        for lv in levels {
-            bytes.extend(f16_rgba(lv));
-        }
-        dev.create_texture_with_data(
-            &gpu.queue,
-            &wgpu::TextureDescriptor {
-                label: Some(label),
-                size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 6 },
-                mip_level_count: levels.len() as u32,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: wgpu::TextureFormat::Rgba16Float,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            },
-            wgpu::util::TextureDataOrder::MipMajor,
-            &bytes,
-        )
-    };
+    let cube_tex = |_: &wgpu::Device, size: u32, levels: &[Vec<[f32; 3]>], label: &str| cube_texture(gpu, size, levels, label);
     let cube_view = |t: &wgpu::Texture| {
         t.create_view(&wgpu::TextureViewDescriptor { label: Some("map: cube view"), dimension: Some(wgpu::TextureViewDimension::Cube), ..Default::default() })
     };
@@ -142,19 +121,40 @@ pub(crate) fn map_textures(gpu: &Gpu, map: MapRef) -> (wgpu::TextureView, wgpu::
     }
 }
 
-/// The split sum's irradiance cube (f16, one level) and DFG table (f32,
-/// read by hand-written bilinear), or 1-texel stand-ins for the Phong models.
-pub(crate) fn split_sum_textures(gpu: &Gpu, ss: Option<(&IblChain, &DfgTable)>) -> (wgpu::TextureView, wgpu::TextureView) {
-    let (size, faces, dfg_size, dfg): (usize, &[[f32; 3]], usize, &[[f32; 3]]) = match ss {
-        Some((irr, dfg)) => (irr.size, &irr.levels[0], dfg.size, &dfg.data),
-        None => (1, &[[0.0; 3]; 6], 1, &[[0.0; 3]]),
+/// The model's textures: for the split sum its irradiance cube (f16, one
+/// level) and DFG table; for the Phong models a 1-texel stand-in cube and
+/// the horizon table (`render::horizon`). Tables are f32, read by
+/// hand-written bilinear.
+pub(crate) fn model_textures(gpu: &Gpu, ss: Option<(&IblChain, &DfgTable)>) -> [wgpu::TextureView; 3] {
+    let horizon = msenv_core::render::horizon::HorizonTable::standard();
+    let (size, faces, table, table2) = match ss {
+        Some((irr, dfg)) => (irr.size, irr.levels[0].clone(), float_texture(gpu, "model: DFG table", dfg.size, dfg.size, &dfg.data), rgba_f32_texture(gpu, "model: unused", 1, 1, &[[0.0; 4]])),
+        None => {
+            // The horizon table's eight channels as two RGBA textures.
+            let half = |k: usize| -> Vec<[f32; 4]> { horizon.data.iter().map(|v| [v[k], v[k + 1], v[k + 2], v[k + 3]]).collect() };
+            let n = horizon.size;
+            (1, vec![[0.0; 3]; 6], rgba_f32_texture(gpu, "model: horizon table, factors and bends", n, n, &half(0)), rgba_f32_texture(gpu, "model: horizon table, spreads", n, n, &half(4)))
+        }
     };
-    let t = gpu.device.create_texture_with_data(
+    let t = cube_texture(gpu, size as u32, &[faces], "model: irradiance cube");
+    let irr = t.create_view(&wgpu::TextureViewDescriptor { label: Some("model: irradiance view"), dimension: Some(wgpu::TextureViewDimension::Cube), ..Default::default() });
+    [irr, table, table2]
+}
+
+/// An f16 RGBA cube texture with a mip chain (level k: `levels[k]`, six
+/// faces of `max(1, size >> k)`², face-major).
+fn cube_texture(gpu: &Gpu, size: u32, levels: &[Vec<[f32; 3]>], label: &str) -> wgpu::Texture {
+    let mut bytes = vec![];
+    // MipMajor order: level 0 all faces, level 1 all faces, …
+    for lv in levels {
+        bytes.extend(f16_rgba(lv));
+    }
+    gpu.device.create_texture_with_data(
         &gpu.queue,
         &wgpu::TextureDescriptor {
-            label: Some("split sum: irradiance cube"),
-            size: wgpu::Extent3d { width: size as u32, height: size as u32, depth_or_array_layers: 6 },
-            mip_level_count: 1,
+            label: Some(label),
+            size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 6 },
+            mip_level_count: levels.len() as u32,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format: wgpu::TextureFormat::Rgba16Float,
@@ -162,13 +162,17 @@ pub(crate) fn split_sum_textures(gpu: &Gpu, ss: Option<(&IblChain, &DfgTable)>) 
             view_formats: &[],
         },
         wgpu::util::TextureDataOrder::MipMajor,
-        &f16_rgba(faces),
-    );
-    let irr = t.create_view(&wgpu::TextureViewDescriptor { label: Some("split sum: irradiance view"), dimension: Some(wgpu::TextureViewDimension::Cube), ..Default::default() });
-    (irr, float_texture(gpu, "split sum: DFG table", dfg_size, dfg_size, dfg))
+        &bytes,
+    )
 }
 
 pub(crate) fn float_texture(gpu: &Gpu, label: &str, im_w: usize, im_h: usize, data: &[[f32; 3]]) -> wgpu::TextureView {
+    let rgba: Vec<[f32; 4]> = data.iter().map(|p| [p[0], p[1], p[2], 1.0]).collect();
+    rgba_f32_texture(gpu, label, im_w, im_h, &rgba)
+}
+
+/// An RGBA32F 2-D texture of four channels per texel.
+pub(crate) fn rgba_f32_texture(gpu: &Gpu, label: &str, im_w: usize, im_h: usize, data: &[[f32; 4]]) -> wgpu::TextureView {
     gpu.device
         .create_texture_with_data(
             &gpu.queue,
@@ -183,7 +187,7 @@ pub(crate) fn float_texture(gpu: &Gpu, label: &str, im_w: usize, im_h: usize, da
                 view_formats: &[],
             },
             wgpu::util::TextureDataOrder::LayerMajor,
-            &f32_rgba(data),
+            bytemuck::cast_slice(data),
         )
         .create_view(&Default::default())
 }
@@ -209,10 +213,6 @@ fn rgba_bytes<const N: usize>(data: &[[f32; 3]], put: impl Fn(f32) -> [u8; N]) -
 
 pub(crate) fn f16_rgba(data: &[[f32; 3]]) -> Vec<u8> {
     rgba_bytes(data, |v| half::f16::from_f32(v).to_le_bytes())
-}
-
-pub(crate) fn f32_rgba(data: &[[f32; 3]]) -> Vec<u8> {
-    rgba_bytes(data, f32::to_le_bytes)
 }
 
 /// A 1×1 black texture, bound where a material has a constant.

@@ -10,6 +10,7 @@
 use msenv_core::dir;
 use msenv_core::ibl::{RoughnessMapping, RoughnessRadius, RoughnessRadiusKind};
 use msenv_core::layout::{LevelMap, RadiusKind, RadiusMap};
+use msenv_core::render::horizon::HorizonTable;
 use msenv_core::render::split_sum::CODE_SPLIT_SUM;
 use msenv_core::lobe;
 use msenv_core::render::material::{ShininessSource, exponential_shininess};
@@ -276,9 +277,12 @@ fn every_shared_wgsl_mapping_matches_its_rust_definition() {
         .collect();
     check("exponential_shininess", &x, &run(&g, 10, &x), |x| vec![exponential_shininess(x[0], x[1], x[2])], 1e-6, 1e-5);
 
-    // The modified model's factor: N·V in [−1, 1], s in [0, 10⁵].
-    let x: Vec<[f32; 4]> = (0..N).map(|_| [(r.next_f64() * 2.0 - 1.0) as f32, r.log_uniform(1e-3, 1e5) as f32 - 1e-3, 0.0, 0.0]).collect();
-    check("modified_factor", &x, &run(&g, 11, &x), |x| vec![FastModel::Modified.factor(x[0], x[1])], 1e-7, 1e-6);
+    // The horizon table's coordinates: s in [0, 10⁵], N·V in [−1, 1].
+    let x: Vec<[f32; 4]> = (0..N).map(|_| [r.log_uniform(1e-3, 1e5) as f32 - 1e-3, (r.next_f64() * 2.0 - 1.0) as f32, 0.0, 0.0]).collect();
+    check("horizon_coords", &x, &run(&g, 11, &x), |x| {
+        let (c, q) = HorizonTable::coords(x[0], x[1]);
+        vec![c, q]
+    }, 1e-7, 1e-6);
 
     // Luminance of colours over six decades; the sRGB curve over [0, 1]
     // (the linear toe and the knee at 0.0031308 included).
@@ -318,7 +322,22 @@ fn every_shared_wgsl_mapping_matches_its_rust_definition() {
     let c = run(&g, 21, &[[0.0f32; 4]])[0];
     let codes = [CODE_SPLIT_SUM, RoughnessMapping::Gltf.code(), RoughnessMapping::Filament.code(), RoughnessRadiusKind::Log.code()];
     assert_eq!(c, codes.map(|m| m as f32), "MODEL_SPLIT_SUM, MAPPING_*, GGX_RADIUS_LOG");
-    assert!(![FastModel::Prefiltered.code(), FastModel::Modified.code()].contains(&CODE_SPLIT_SUM), "the model codes are distinct");
+    assert_eq!(run(&g, 22, &[[0.0f32; 4]])[0][0], FastModel::Phong.code() as f32, "MODEL_PHONG");
+    // The spread's shininess from q, q in (0, 1].
+    let x: Vec<[f32; 4]> = (0..N).map(|i| [((i + 1) as f64 / N as f64) as f32, 0.0, 0.0, 0.0]).collect();
+    check("s_of_q", &x, &run(&g, 24, &x), |x| vec![msenv_core::render::horizon::s_of_q(x[0])], 1e-5, 2e-6);
+    // The bend towards N: R and N from the inputs (as the probe builds them
+    // in f32), angles in [0, 1.6] rad.
+    let mut x: Vec<[f32; 4]> = (0..N).map(|_| [(r.next_f64() * 2.0 - 1.0) as f32, (r.next_f64() * 2.0 - 1.0) as f32, (r.next_f64() * 2.0 - 1.0) as f32, (r.next_f64() * 1.6) as f32]).collect();
+    x.push([0.0, 0.3, 0.0, 0.5]);
+    check("bend", &x, &run(&g, 23, &x), |x| {
+        let f = |v: DVec3| v.as_vec3().normalize().as_dvec3();
+        let (rr, nn) = (f(DVec3::new(x[0], x[1], 0.0)), f(DVec3::new(x[2], 0.3, 1.0)));
+        let d = msenv_core::render::horizon::bend(rr, nn, x[3]);
+        vec![d.x, d.y, d.z]
+    }, 2e-6, 0.0);
+    let codes = [FastModel::Prefiltered.code(), FastModel::Modified.code(), FastModel::Phong.code(), CODE_SPLIT_SUM];
+    assert!((1..codes.len()).all(|i| !codes[..i].contains(&codes[i])), "the model codes are distinct: {codes:?}");
 
     // The generated constants, read back from the shader.
     let one = [[0.0f32; 4]];

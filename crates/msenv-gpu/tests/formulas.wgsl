@@ -26,13 +26,16 @@ fn eval(m: u32, x: vec4<f32>) -> vec4<f32> {
         case 8u: { return vec4<f32>(msenv_cube_point(u32(x.x), x.y, x.z), 0.0); }
         case 9u: { return vec4<f32>(msenv_roughness_to_s(x.x), 0.0, 0.0, 0.0); }
         case 10u: { return vec4<f32>(msenv_exponential_shininess(x.x, x.y, x.z), 0.0, 0.0, 0.0); }
-        case 11u: { return vec4<f32>(msenv_modified_factor(x.x, x.y), 0.0, 0.0, 0.0); }
+        case 11u: { return vec4<f32>(msenv_horizon_coords(x.x, x.y), 0.0, 0.0); }
         case 12u: { return vec4<f32>(msenv_luminance(x.xyz), 0.0, 0.0, 0.0); }
         case 13u: { return vec4<f32>(msenv_srgb_oetf(x.x), 0.0, 0.0, 0.0); }
         case 18u: { return vec4<f32>(msenv_shininess_to_roughness(x.x), 0.0, 0.0, 0.0); }
         case 19u: { return vec4<f32>(msenv_ggx_rho(x.x, x.y, x.z, u32(x.w)), 0.0, 0.0, 0.0); }
         case 20u: { return vec4<f32>(msenv_ggx_lod(x.x, x.y, u32(x.z)), 0.0, 0.0, 0.0); }
         case 21u: { return vec4<f32>(f32(MODEL_SPLIT_SUM), f32(MAPPING_GLTF), f32(MAPPING_FILAMENT), f32(GGX_RADIUS_LOG)); }
+        case 22u: { return vec4<f32>(f32(MODEL_PHONG), 0.0, 0.0, 0.0); }
+        case 24u: { return vec4<f32>(msenv_s_of_q(x.x), 0.0, 0.0, 0.0); }
+        case 23u: { return vec4<f32>(msenv_bend(normalize(vec3<f32>(x.x, x.y, 0.0)), normalize(vec3<f32>(x.z, 0.3, 1.0)), x.w), 0.0); }
         // The generated constants, as the shaders see them.
         case 14u: { return vec4<f32>(PI, ALPHA_FLOOR, SIGMA_S_FLOOR, f32(NO_CEN == 0xffffffffu)); }
         case 15u: { return vec4<f32>(f32(RADIUS_SQRT), f32(RADIUS_LOG), f32(LAYOUT_VOLUME), f32(LAYOUT_CUBE)); }

@@ -96,7 +96,7 @@ fn gpu_matches_cpu_for_both_layouts_and_sample_counts() {
     let sc = scene(120, 90);
     for samples in [1, 4] {
         for (name, map, lookup) in [("volume", MapRef::Volume(&vol), &vol as &dyn Lookup), ("cube", MapRef::Cube(&chain), &chain as &dyn Lookup)] {
-            for model in [FastModel::Prefiltered, FastModel::Modified] {
+            for model in [FastModel::Prefiltered, FastModel::Phong, FastModel::Modified] {
                 let r = Renderer::new(&gpu, &sc, map, BackgroundRef::LatLong(&im), samples, model).unwrap();
                 let g = r.render().unwrap();
                 let c = render_cpu(&sc, lookup, &Background::LatLong(&im), samples, model);

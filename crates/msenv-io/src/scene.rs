@@ -310,7 +310,7 @@ pub fn build_scene(file: &SceneFile, base: &Path, path: &Path) -> Result<LoadedS
 }
 
 fn material_uses_texture(m: &Material) -> bool {
-    matches!(m.kd, Colour::Texture(_)) || matches!(m.ks, Colour::Texture(_)) || !matches!(m.shininess, ShininessSource::Const(_))
+    m.kd.is_textured() || m.ks.is_textured() || m.shininess.is_textured()
 }
 
 fn is_8bit_image(p: &Path) -> bool {
@@ -351,12 +351,20 @@ fn material(mf: &MaterialFile, brdf: Brdf, from_file: Option<&MetallicRoughness>
     };
     let pbr_given = mf.base_color.is_some() || mf.metallic.is_some();
     if pbr_given && (mf.kd.is_some() || mf.ks.is_some()) {
-        return Err(bad("kd", "give kd and ks, or base_color and metallic, not both".into()));
+        let k = if mf.kd.is_some() { "kd" } else { "ks" };
+        return Err(bad(k, "give kd and ks, or base_color and metallic, not both".into()));
     }
-    let pbr = || -> Result<MetallicRoughness> {
+    // The roughness, in a GGX scene or a Phong one, read once.
+    let pbr = |with_roughness: bool| -> Result<MetallicRoughness> {
         let mut m = from_file.cloned().unwrap_or_default();
         if let Some(v) = &mf.base_color {
             m.base = colour(v, "base_color")?;
+            // F0 and the diffuse albedo cannot exceed 1.
+            if let Colour::Const(b) = m.base
+                && b.iter().any(|x| *x > 1.0)
+            {
+                return Err(bad("base_color", format!("{b:?} must be in [0, 1] (it is an albedo and F0)")));
+            }
         }
         if let Some(v) = &mf.metallic {
             m.metallic = match unit(v, "metallic")? {
@@ -364,7 +372,7 @@ fn material(mf: &MaterialFile, brdf: Brdf, from_file: Option<&MetallicRoughness>
                 Err(t) => Colour::Texture(t),
             };
         }
-        if let Some(v) = &mf.roughness {
+        if with_roughness && let Some(v) = &mf.roughness {
             m.roughness = roughness(v)?;
         }
         Ok(m)
@@ -375,10 +383,11 @@ fn material(mf: &MaterialFile, brdf: Brdf, from_file: Option<&MetallicRoughness>
                 return Err(bad(k, "a brdf = \"ggx\" scene's materials give base_color, metallic and roughness".into()));
             }
         }
-        return Ok(pbr()?.material());
+        return Ok(pbr(true)?.material());
     }
     let mut m = match (pbr_given, from_file) {
-        (true, _) => pbr()?.material(),
+        // The roughness is read below, as a Phong scene reads it.
+        (true, _) => pbr(false)?.material(),
         (false, Some(f)) => f.material(),
         (false, None) => Material::default(),
     };

@@ -8,13 +8,12 @@ use glam::{Vec2, Vec3};
 use msenv::scene::{LoadedScene, SceneOverrides};
 use msenv_core::image::Image;
 use msenv_core::layout::Map;
-use msenv_core::render::brute::{Model, Reference};
-use rayon::prelude::*;
-use msenv_core::render::material::{Colour, Material, ShininessSource};
+use msenv_core::render::brute::{Model, Reference, render_reference};
+use msenv_core::render::material::{Brdf, Colour, Material, MetallicRoughness, ShininessSource, Texture};
 use msenv_core::render::mesh::{Mesh, model_matrix};
 use msenv_core::render::raster::GBuffer;
 use msenv_core::render::scene::{Camera, Object, Projection, Scene};
-use msenv_core::render::shade::{Background, FastModel, render_cpu, sample_latlong_bilinear};
+use msenv_core::render::shade::{Background, FastModel, Shading, render_cpu, render_cpu_with, sample_latlong_bilinear};
 use numpy::{PyArrayDescrMethods, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
@@ -116,7 +115,53 @@ fn colour(v: &Bound<'_, PyAny>, key: &str) -> PyResult<Colour> {
     Ok(Colour::Texture(texture(v, key)?))
 }
 
+/// A number in [0, 1] or a texture (first channel).
+fn unit_or_texture(v: &Bound<'_, PyAny>, key: &str) -> PyResult<Result<f64, Texture>> {
+    match v.extract::<f64>() {
+        Ok(x) if (0.0..=1.0).contains(&x) => Ok(Ok(x)),
+        Ok(x) => Err(value_err(format!("{key}: {x} is not in [0, 1]"))),
+        Err(_) => Ok(Err(texture(v, key)?)),
+    }
+}
+
+/// A glTF metallic-roughness material (a `brdf="ggx"` scene), as the scene
+/// file's `base_color`, `metallic`, `roughness` read.
+fn ggx_material(m: &Bound<'_, PyAny>, key: &str) -> PyResult<Material> {
+    for k in ["kd", "ks", "shininess", "shininess_map"] {
+        if get(m, k)?.is_some() {
+            return Err(value_err(format!("{key}.{k}: a brdf='ggx' scene's materials give base_color, metallic and roughness")));
+        }
+    }
+    let mut pbr = MetallicRoughness::default();
+    if let Some(v) = get(m, "base_color")? {
+        pbr.base = colour(&v, &format!("{key}.base_color"))?;
+        if let Colour::Const(b) = pbr.base
+            && b.iter().any(|x| *x > 1.0)
+        {
+            return Err(value_err(format!("{key}.base_color: {b:?} must be in [0, 1] (it is an albedo and F0)")));
+        }
+    }
+    if let Some(v) = get(m, "metallic")? {
+        pbr.metallic = match unit_or_texture(&v, &format!("{key}.metallic"))? {
+            Ok(x) => Colour::Const([x as f32; 3]),
+            Err(t) => Colour::Texture(t),
+        };
+    }
+    if let Some(v) = get(m, "roughness")? {
+        pbr.roughness = match unit_or_texture(&v, &format!("{key}.roughness"))? {
+            Ok(x) => ShininessSource::roughness(x),
+            Err(t) => ShininessSource::Roughness(t),
+        };
+    }
+    Ok(pbr.material())
+}
+
 fn material(m: &Bound<'_, PyAny>, key: &str) -> PyResult<Material> {
+    for k in ["base_color", "metallic"] {
+        if get(m, k)?.is_some() {
+            return Err(value_err(format!("{key}.{k}: for a brdf='ggx' scene (this one's materials are kd, ks and a shininess)")));
+        }
+    }
     let mut out = Material::default();
     if let Some(v) = get(m, "kd")? {
         out.kd = colour(&v, &format!("{key}.kd"))?;
@@ -204,6 +249,13 @@ pub fn ready(py: Python<'_>, scene: &Bound<'_, PyAny>, o: &SceneOverrides) -> Py
         return Ok(Ready { l, map: None });
     }
     let cam = camera(&get(scene, "camera")?.ok_or_else(|| value_err("scene.camera: required"))?, o)?;
+    let brdf = match get(scene, "brdf")? {
+        None => Brdf::Phong,
+        Some(b) => {
+            let name: String = b.extract().map_err(|_| value_err("scene.brdf: must be 'phong' or 'ggx'"))?;
+            Brdf::from_name(&name).ok_or_else(|| value_err(format!("scene.brdf='{name}': must be 'phong' or 'ggx'")))?
+        }
+    };
     let objs = get(scene, "objects")?.ok_or_else(|| value_err("scene.objects: required"))?;
     let mut objects = vec![];
     let mut warnings = vec![];
@@ -219,7 +271,7 @@ pub fn ready(py: Python<'_>, scene: &Bound<'_, PyAny>, o: &SceneOverrides) -> Py
                 None => {
                     let model = run(py, None, |_| msenv_io::mesh::load_model(std::path::Path::new(&name)))?.map_err(io_err)?;
                     warnings.extend(model.warnings);
-                    file_mat = model.material.map(|p| p.material());
+                    file_mat = model.material;
                     model.mesh
                 }
             }
@@ -228,11 +280,13 @@ pub fn ready(py: Python<'_>, scene: &Bound<'_, PyAny>, o: &SceneOverrides) -> Py
             warnings.extend(w);
             m
         };
-        let material = match get(&ob, "material")? {
-            Some(mt) => material(&mt, &format!("{key}.material"))?,
-            None => file_mat.unwrap_or_default(),
+        let material = match (get(&ob, "material")?, brdf) {
+            (Some(mt), Brdf::Ggx) => ggx_material(&mt, &format!("{key}.material"))?,
+            (Some(mt), Brdf::Phong) => material(&mt, &format!("{key}.material"))?,
+            (None, Brdf::Ggx) => file_mat.unwrap_or_default().material(),
+            (None, Brdf::Phong) => file_mat.map(|p| p.material()).unwrap_or_default(),
         };
-        let uses_tex = matches!(material.kd, Colour::Texture(_)) || matches!(material.ks, Colour::Texture(_)) || !matches!(material.shininess, ShininessSource::Const(_));
+        let uses_tex = material.kd.is_textured() || material.ks.is_textured() || material.shininess.is_textured();
         if uses_tex {
             mesh.ensure_uvs();
         }
@@ -273,7 +327,7 @@ pub fn ready(py: Python<'_>, scene: &Bound<'_, PyAny>, o: &SceneOverrides) -> Py
     if !(exposure > 0.0 && exposure.is_finite()) {
         return Err(value_err(format!("exposure={exposure}: must be positive")));
     }
-    let scene = Scene { camera: cam, objects, env_rotation_deg: rotation, exposure, brdf: Default::default() };
+    let scene = Scene { camera: cam, objects, env_rotation_deg: rotation, exposure, brdf };
     Ok(Ready { l: LoadedScene { scene, env_path, env, exposure, warnings: vec![] }, map })
 }
 
@@ -309,8 +363,12 @@ fn with_gbuffer<'py>(py: Python<'py>, im: &Image, g: Option<GBuffer>) -> PyResul
 ///   layout: 'volume' (default) or 'cube': the map baked and sampled.
 ///   eval: filter evaluation of that bake ('auto', 'texel', 'rows', 'domes').
 ///   samples: 4 (MSAA, antialiased edges) or 1.
-///   model: 'prefiltered' (kd·S(N,1) + ks·S(R,s)) or 'modified'
-///     (the specular term × (s+2)/(s+1)·max(0, N·R)).
+///   model: 'prefiltered' (kd·S(N,1) + ks·S(R,s)), 'phong' or 'modified'
+///     (the specular term × the horizon table's H or M at (s, N·V), towards
+///     the paper's Phong or the energy-normalised model; `render --model`).
+///     A brdf='ggx' scene is shaded by the GGX split sum instead (its GGX
+///     map, irradiance cube and DFG table baked from the panorama, as
+///     `msenv render` does); model stays 'prefiltered' there.
 ///   device: 'cpu' (default), 'gpu' (wgpu: Vulkan, Metal, DX12 or GL;
 ///     RuntimeError when there is none, or when it cannot sample a cube map
 ///     seamlessly) or 'auto' (the GPU when one can render this map, else the
@@ -346,17 +404,22 @@ pub fn render(
     if samples != 1 && samples != 4 {
         return Err(value_err(format!("samples={samples}: must be 1 or 4")));
     }
-    let model = match model {
-        "prefiltered" => FastModel::Prefiltered,
-        "modified" => FastModel::Modified,
-        _ => return Err(value_err(format!("model='{model}': must be 'prefiltered' or 'modified'"))),
-    };
+    let model = FastModel::from_name(model).ok_or_else(|| value_err(format!("model='{model}': must be 'prefiltered', 'phong' or 'modified'")))?;
     if !matches!(device, "cpu" | "gpu" | "auto") {
         return Err(value_err(format!("device='{device}': must be 'cpu', 'gpu' or 'auto'")));
     }
     let layouts = layouts_of(layout)?;
     let eval = eval_of(eval)?;
     let r = ready(py, scene, &SceneOverrides { width, height, exposure })?;
+    if r.l.scene.brdf == Brdf::Ggx {
+        if r.map.is_some() {
+            return Err(value_err("scene.environment: a brdf='ggx' scene bakes its GGX map, irradiance and DFG table from a panorama; a Map cannot stand in for it"));
+        }
+        if model != FastModel::Prefiltered {
+            return Err(value_err(format!("model='{}': for the Phong scenes; a brdf='ggx' scene is shaded by the split sum", model.name())));
+        }
+        return render_split_sum(py, &r, layouts, samples, device, gbuffer, threads);
+    }
     let given = r.map.as_ref().map(|m| m.bind(py).get());
     let mut on_cpu_because: Option<String> = None;
     let (img, g) = run(py, threads, |w| -> msenv::Result<(Image, Option<GBuffer>)> {
@@ -412,19 +475,64 @@ pub fn render(
     with_gbuffer(py, &img, g)
 }
 
+/// `render` of a `brdf="ggx"` scene: the split sum's maps baked from the
+/// panorama (`msenv::scene::split_sum_maps_for`, as `msenv render` does),
+/// shaded on the GPU (`new_split_sum`) or the CPU.
+fn render_split_sum(py: Python<'_>, r: &Ready, layouts: msenv::Layouts, samples: u32, device: &str, gbuffer: bool, threads: Option<usize>) -> PyResult<Py<PyAny>> {
+    let mut on_cpu_because: Option<String> = None;
+    let (img, g) = run(py, threads, |w| -> msenv::Result<(Image, Option<GBuffer>)> {
+        let maps = msenv::scene::split_sum_maps_for(&r.l, layouts, &crate::run::WatchBars(w))?;
+        let ll = r.l.env.as_ref().expect("split_sum_maps_for checked the panorama").to_latlong().into_owned();
+        // The irradiance is a cube map whatever the GGX map's layout.
+        let gpu = match device {
+            "cpu" => None,
+            _ => match msenv_gpu::Gpu::new() {
+                Ok(g) => match g.cannot_render_cube() {
+                    None => Some(g),
+                    Some(why) if device == "gpu" => return Err(msenv::Error::Gpu(msenv_gpu::GpuError::Unsupported(why))),
+                    Some(why) => {
+                        on_cpu_because = Some(why);
+                        None
+                    }
+                },
+                Err(e) if device == "gpu" => return Err(e.into()),
+                Err(e) => {
+                    on_cpu_because = Some(e.to_string());
+                    None
+                }
+            },
+        };
+        let img = match &gpu {
+            Some(g) => msenv_gpu::Renderer::new_split_sum(g, &r.l.scene, maps.gpu(), msenv_gpu::BackgroundRef::LatLong(&ll), samples)?.render()?,
+            None => render_cpu_with(&r.l.scene, &Shading::SplitSum(maps.split_sum()), &Background::LatLong(&ll), samples),
+        };
+        Ok((img, gbuffer.then(|| GBuffer::new(&r.l.scene))))
+    })?
+    .map_err(err)?;
+    if let Some(why) = on_cpu_because {
+        warn_all(py, &[format!("device='auto': {why}; rendered on the CPU")])?;
+    }
+    with_gbuffer(py, &img, g)
+}
+
 /// The brute-force reference image of a scene, as `msenv reference` renders
 /// it: every G-buffer pixel integrated over every texel of the panorama in
 /// f64. `model`: 'exact' (the prefilterable model integrated exactly: it
 /// isolates the map's error), 'phong' (the paper's Phong model, both
-/// integrals over the upper hemisphere) or 'modified' (energy-normalised
-/// Phong). The scene's environment must be a panorama (path or array), not
+/// integrals over the upper hemisphere), 'modified' (energy-normalised
+/// Phong), 'ggx' (glTF metallic-roughness: the full GGX microfacet
+/// integral) or 'split-sum' (the split sum with exact parts); None: 'exact'
+/// for a Phong scene, 'ggx' for a brdf='ggx' one. The scene's environment must be a panorama (path or array), not
 /// a Map. Returns the (H, W, 3) float32 image, or (image, gbuffer).
 /// All cores, GIL released, Ctrl-C interrupts.
 #[pyfunction]
-#[pyo3(signature = (scene, *, model="exact", width=None, height=None, gbuffer=false, threads=None))]
-pub fn reference(py: Python<'_>, scene: &Bound<'_, PyAny>, model: &str, width: Option<usize>, height: Option<usize>, gbuffer: bool, threads: Option<usize>) -> PyResult<Py<PyAny>> {
-    let model = Model::from_name(model).ok_or_else(|| value_err(format!("model='{model}': must be 'exact', 'phong' or 'modified'")))?;
+#[pyo3(signature = (scene, *, model=None, width=None, height=None, gbuffer=false, threads=None))]
+pub fn reference(py: Python<'_>, scene: &Bound<'_, PyAny>, model: Option<&str>, width: Option<usize>, height: Option<usize>, gbuffer: bool, threads: Option<usize>) -> PyResult<Py<PyAny>> {
     let r = ready(py, scene, &SceneOverrides { width, height, exposure: None })?;
+    let model = match model {
+        None => Model::default_for(r.l.scene.brdf),
+        Some(m) => Model::from_name(m).ok_or_else(|| value_err(format!("model='{m}': must be 'exact', 'phong', 'modified', 'ggx' or 'split-sum'")))?,
+    };
     let Some(env) = &r.l.env else {
         return Err(value_err(format!(
             "scene: {}: the reference integrates the captured panorama; a baked map cannot stand in for it",
@@ -436,7 +544,8 @@ pub fn reference(py: Python<'_>, scene: &Bound<'_, PyAny>, model: &str, width: O
         let reference = Reference::new(env);
         let ll = env.to_latlong();
         let bg = |d: msenv_core::DVec3| sample_latlong_bilinear(&ll, d);
-        let img = reference_image(&r.l.scene, &g, &reference, model, &bg, w);
+        // The CLI's loop (`render_reference`); the Watch stops it on Ctrl-C, row by row.
+        let img = render_reference(&r.l.scene, &g, &reference, model, &bg, w);
         (img, g)
     })?;
     with_gbuffer(py, &img, gbuffer.then_some(g))
@@ -543,37 +652,4 @@ pub fn compare<'py>(
         }
     }
     Ok(d)
-}
-
-/// `msenv_core::render::brute::render_reference`, with the cancel checked
-/// before each row rather than after it (a row of a reference can take a
-/// second; the library's version finishes every row rayon has started).
-/// The arithmetic is the library's: `Reference::point` per pixel, in the
-/// environment's frame, `kd·D + ks·P` in f64. Belongs in msenv-core as a
-/// `Progress` that can stop work.
-fn reference_image(
-    scene: &Scene,
-    g: &GBuffer,
-    reference: &Reference,
-    model: Model,
-    background: &(dyn Fn(msenv_core::DVec3) -> [f32; 3] + Sync),
-    w: &crate::run::Watch,
-) -> Image {
-    let rot = scene.env_from_world();
-    let mut data = vec![[0.0f32; 3]; g.width * g.height];
-    data.par_chunks_mut(g.width).enumerate().for_each(|(y, row)| {
-        w.check();
-        for (x, px) in row.iter_mut().enumerate() {
-            let i = y * g.width + x;
-            *px = if g.mask[i] > 0.5 {
-                let (n, v, p) = g.point(i);
-                let (d, sp) = reference.point(model, rot * n, rot * v, p.s);
-                std::array::from_fn(|c| (p.kd[c] as f64 * d[c] + p.ks[c] as f64 * sp[c]) as f32)
-            } else {
-                let r = g.ray[i];
-                background(rot * msenv_core::DVec3::new(r[0] as f64, r[1] as f64, r[2] as f64))
-            };
-        }
-    });
-    Image { width: g.width, height: g.height, data }
 }

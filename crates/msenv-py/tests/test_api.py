@@ -279,6 +279,40 @@ def test_white_furnace_render_of_a_scene_built_in_python():
         msenv.reference(scene)
 
 
+def test_ggx_scene_built_in_python_is_shaded_by_the_split_sum():
+    # glTF metallic-roughness under a constant sky: the split sum is exact
+    # there (its DFG table the only approximation), so the fast path, the
+    # split-sum reference and the full GGX integral all give the constant
+    # times c_diff + F0·A + B; a metal (base 1, metallic 1) reflects F0 = 1.
+    c = 0.8
+    pos, idx = sphere_arrays()
+    rough = np.linspace(0.3, 0.9, 16, dtype=np.float32)[None, :].repeat(4, 0)
+    scene = msenv.Scene(
+        camera=msenv.Camera(position=(0, 0.3, 3), width=40, height=30),
+        environment=np.full((64, 128, 3), c, np.float32),
+        objects=[msenv.Object(msenv.Mesh(pos, idx), msenv.Material(base_color=1.0, metallic=1.0, roughness=rough), scale=0.8)],
+        brdf="ggx",
+    )
+    img, gb = msenv.render(scene, layout="cube", gbuffer=True, samples=1)
+    m = gb["mask"] > 0.5
+    assert m.sum() > 100
+    ss = msenv.reference(scene, model="split-sum")
+    truth = msenv.reference(scene)  # the full GGX integral, the default for such a scene
+    np.testing.assert_allclose(img[m], ss[m], rtol=5e-3)
+    np.testing.assert_allclose(truth[m], ss[m], rtol=5e-3)
+    # The specular albedo is below 1 (single scattering loses energy: most
+    # at high roughness and grazing views, down to ~0.6 here).
+    assert (img[m] < c * 1.0001).all() and (img[m] > 0.5 * c).any() and img[m].min() > 0.25 * c
+    # The materials' rules: Phong keys are refused in a GGX scene, and the
+    # brdf is named.
+    scene.objects[0].material = msenv.Material(kd=0.5)
+    with pytest.raises(ValueError, match="base_color, metallic and roughness"):
+        msenv.render(scene)
+    scene.brdf = "blinn"
+    with pytest.raises(ValueError, match="must be 'phong' or 'ggx'"):
+        msenv.render(scene)
+
+
 def test_help_explains_every_bake_argument():
     doc = msenv.bake.__doc__
     for kw in ("source", "layout", "size", "cube_size", "volume_size", "levels", "shininess_max", "quality", "format",

@@ -61,6 +61,10 @@ pub struct Args {
     /// MSAA samples (1 or 4).
     #[arg(long, default_value_t = 4)]
     pub samples: u32,
+    /// The Phong model the specular term is shaded towards, as `render
+    /// --model` (switch with M).
+    #[arg(long, value_enum, default_value = "prefiltered")]
+    pub model: crate::render::ModelArg,
     /// Render --frames frames, save the 3-D view of the last as PNG here, exit.
     #[arg(long)]
     pub screenshot: Option<PathBuf>,

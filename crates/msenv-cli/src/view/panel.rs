@@ -5,6 +5,7 @@ use super::ViewLayout;
 use crate::common::QualityArg;
 use msenv::Map;
 use msenv_core::render::material::ShininessSource;
+use msenv_core::render::shade::FastModel;
 use std::path::PathBuf;
 use super::viewer::Viewer;
 
@@ -27,11 +28,19 @@ impl Viewer {
                 k(egui::Key::Space),
                 k(egui::Key::ArrowRight),
                 k(egui::Key::ArrowLeft),
+                k(egui::Key::M),
             ]
         });
         let typing = ctx.egui_wants_keyboard_input();
         if !typing {
-            let [help, reset, layout, quality, texture, brighter, darker, rot_l, rot_r, play, next, prev] = keys;
+            let [help, reset, layout, quality, texture, brighter, darker, rot_l, rot_r, play, next, prev, model] = keys;
+            if model {
+                self.c.model = match self.c.model {
+                    FastModel::Prefiltered => FastModel::Phong,
+                    FastModel::Phong => FastModel::Modified,
+                    FastModel::Modified => FastModel::Prefiltered,
+                };
+            }
             if help {
                 self.c.help = !self.c.help;
             }
@@ -152,6 +161,12 @@ impl Viewer {
                     ui.checkbox(&mut self.c.override_ks, "ks");
                     ui.color_edit_button_rgb(&mut self.c.ks);
                 });
+                ui.label("specular model (M)");
+                ui.horizontal(|ui| {
+                    ui.selectable_value(&mut self.c.model, FastModel::Prefiltered, "prefiltered");
+                    ui.selectable_value(&mut self.c.model, FastModel::Phong, "phong");
+                    ui.selectable_value(&mut self.c.model, FastModel::Modified, "modified");
+                });
                 ui.separator();
                 ui.heading("Open");
                 ui.label("a panorama, sequence, model or scene (or drop a file on the window)");
@@ -210,6 +225,7 @@ impl Viewer {
                     ("R", "reset the view"),
                     ("L", "switch layout (volume / cube): re-bakes"),
                     ("Q", "cycle bake quality: re-bakes"),
+                    ("M", "cycle the specular model: prefiltered, phong (horizon table), modified (cosine table)"),
                     ("T", "shininess texture on / off"),
                     ("+ / −", "exposure ± ½ stop"),
                     ("[ / ]", "rotate the environment ∓ 15°"),

@@ -2,6 +2,7 @@
 //! frames, bake results, sequence playback.
 
 use super::inputs::{Inputs, put_model};
+use msenv_core::render::shade::FastModel;
 use super::orbit::Orbit;
 use super::worker::{BakeDone, Job, bake_env, gpu_baker, plan_for, worker};
 use super::{Args, ViewLayout};
@@ -38,6 +39,8 @@ pub(super) struct Controls {
     pub(super) help: bool,
     pub(super) playing: bool,
     pub(super) open_path: String,
+    /// The Phong model the specular term is shaded towards (render --model).
+    pub(super) model: FastModel,
 }
 
 pub(super) struct Sequence {
@@ -97,6 +100,7 @@ impl Viewer {
         // window shows, so the first frame already has it).
         let sa = SceneArgs { scene: inputs.scene.clone(), width: None, height: None, exposure: a.exposure };
         let mut l = scene_env::load_scene(&sa)?;
+        refuse_split_sum(&l.scene, &inputs.scene)?;
         if let Some(m) = &inputs.model {
             put_model(&mut l.scene, m)?;
         }
@@ -169,7 +173,7 @@ impl Viewer {
             Some(im) => BackgroundRef::LatLong(im),
             None => BackgroundRef::Map(map.s_max()),
         };
-        let renderer = Renderer::new(gpu, &l.scene, map.gpu(), bg, a.samples, msenv_core::render::shade::FastModel::Prefiltered)
+        let renderer = Renderer::new(gpu, &l.scene, map.gpu(), bg, a.samples, a.model.fast())
             .map_err(|e| anyhow!("GPU renderer: {e}"))?;
         let display = Display::new(gpu, l.scene.camera.width as u32, l.scene.camera.height as u32);
 
@@ -240,6 +244,7 @@ impl Viewer {
                 help: false,
                 playing,
                 open_path: String::new(),
+                model: a.model.fast(),
             },
             applied: (a.layout, a.quality),
             scene: l.scene,
@@ -296,6 +301,7 @@ impl Viewer {
                 "toml" => {
                     let sa = SceneArgs { scene: path.to_path_buf(), width: None, height: None, exposure: None };
                     let l = scene_env::load_scene(&sa)?;
+                    refuse_split_sum(&l.scene, path)?;
                     self.c.base_exposure = l.exposure;
                     self.c.env_rotation = l.scene.env_rotation_deg;
                     self.install_scene(l.scene)?;
@@ -345,7 +351,7 @@ impl Viewer {
             Some(im) => BackgroundRef::LatLong(im),
             None => BackgroundRef::Map(self.map.s_max()),
         };
-        self.renderer = Renderer::new(self.gpu, &scene, self.map.gpu(), bg, self.renderer.samples(), msenv_core::render::shade::FastModel::Prefiltered)
+        self.renderer = Renderer::new(self.gpu, &scene, self.map.gpu(), bg, self.renderer.samples(), self.c.model)
             .map_err(|e| anyhow!("GPU renderer: {e}"))?;
         self.original = scene.objects.iter().map(|o| o.material.clone()).collect();
         self.c.use_texture = scene.objects.iter().any(|o| !matches!(o.material.shininess, ShininessSource::Const(_)));
@@ -522,6 +528,7 @@ impl Viewer {
         for (o, m) in self.scene.objects.iter_mut().zip(mats) {
             o.material = m;
         }
+        self.renderer.set_model(self.c.model).map_err(|e| anyhow!(e))?;
         self.renderer.set_view(&self.scene).map_err(|e| anyhow!(e))?;
         self.renderer.set_materials(&self.scene);
 
@@ -611,4 +618,13 @@ impl Viewer {
         }
         Ok(false)
     }
+}
+
+/// The viewer shades the Phong models; a `brdf = "ggx"` scene is refused by
+/// name rather than shown as something it is not.
+fn refuse_split_sum(scene: &msenv_core::render::scene::Scene, path: &Path) -> Result<()> {
+    if scene.brdf == msenv_core::render::material::Brdf::Ggx {
+        bail!("{}: a brdf = \"ggx\" scene is shaded by the split sum, which the viewer does not do yet; render it with `msenv render`", path.display());
+    }
+    Ok(())
 }

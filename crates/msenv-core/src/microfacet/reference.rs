@@ -41,24 +41,30 @@ impl MicrofacetReference {
     /// module notes). `n`, `v` need not be unit; `v` must be above the
     /// surface (`N·V > 0`).
     pub fn ggx_specular(&self, n: DVec3, v: DVec3, r: PerceptualRoughness, f0: [f64; 3]) -> Result<[f64; 3], LobeError> {
-        let alpha = r.alpha();
-        super::check_alpha(alpha)?;
-        let (n, v) = (n.normalize(), v.normalize());
-        let nv = n.dot(v);
-        if !(nv > 0.0 && nv <= 1.0 + 1e-12) {
-            return Err(LobeError::CosineOutOfRange(nv));
-        }
-        let nv = nv.min(1.0);
-        let mut acc = [0.0f64; 3];
-        for &(w, l) in &self.texels {
-            if let Some((dv, fc)) = ggx_term(n, v, nv, w, alpha.0) {
-                for c in 0..3 {
-                    acc[c] += l[c] * dv * (f0[c] + (1.0 - f0[c]) * fc);
-                }
+        ggx_specular_sum(n.normalize(), v.normalize(), r, f0, self.texels.iter().copied())
+    }
+}
+
+/// `Σⱼ Lⱼ ΔΩⱼ D V F (N·ωⱼ)⁺` over `texels` (direction, `L·ΔΩ`): the one sum
+/// both references run (`MicrofacetReference` over every texel,
+/// `render::brute::Reference` over the runs above the surface). `n`, `v`
+/// unit, `N·V` in (0, 1].
+pub fn ggx_specular_sum(n: DVec3, v: DVec3, r: PerceptualRoughness, f0: [f64; 3], texels: impl IntoIterator<Item = (DVec3, [f64; 3])>) -> Result<[f64; 3], LobeError> {
+    let alpha = super::check_alpha(r.alpha())?;
+    let nv = n.dot(v);
+    if !(nv > 0.0 && nv <= 1.0 + 1e-12) {
+        return Err(LobeError::CosineOutOfRange(nv));
+    }
+    let nv = nv.min(1.0);
+    let mut acc = [0.0f64; 3];
+    for (w, l) in texels {
+        if let Some((dv, fc)) = ggx_term(n, v, nv, w, alpha) {
+            for c in 0..3 {
+                acc[c] += l[c] * dv * (f0[c] + (1.0 - f0[c]) * fc);
             }
         }
-        Ok(acc)
     }
+    Ok(acc)
 }
 
 /// One source direction's term of the full GGX integral: `(D·V·(N·ω),

@@ -22,7 +22,7 @@
 //! and `A`, `B` integrated at the pixel's own (N·V, α), not read from a
 //! table. `ggx` against `split-sum` is the split sum's own error; the fast
 //! path against `split-sum` is the maps' and the table's. Roughness below
-//! [`REFERENCE_MIN_ROUGHNESS`] is raised to it.
+//! [`MIN_ROUGHNESS`] is raised to it.
 //!
 //! **What is skipped, and why that is still exact.** Texels are grouped in
 //! runs of up to 64 neighbours with a bounding cone. A run is skipped when
@@ -39,8 +39,9 @@ use super::split_sum::MIN_N_DOT_V;
 use crate::env::Environment;
 use crate::filter::Kernel;
 use crate::lobe::pow_unit;
-use crate::microfacet::reference::{ggx_term, split_sum};
+use crate::microfacet::reference::{ggx_specular_sum, split_sum};
 use crate::microfacet::{LobeError, PerceptualRoughness};
+use crate::shininess::MIN_ROUGHNESS;
 use crate::progress::Progress;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -90,9 +91,7 @@ impl Model {
     }
 }
 
-/// The microfacet references raise roughness to this (α = 4·10⁻⁴): a
-/// narrower lobe is a delta to any panorama, and α = 0 is outside GGX.
-pub const REFERENCE_MIN_ROUGHNESS: f64 = 0.02;
+
 
 /// `2⁻⁶⁰`: lobe factors below this are skipped (see the module notes).
 pub const SKIP_EPSILON: f64 = 8.673617379884035e-19;
@@ -469,33 +468,15 @@ impl Reference {
     /// unit view v (`N·V > 0`), perceptual roughness r, Schlick F0. Runs
     /// below the surface (every `N·ω ≤ 0`) add exactly 0 and are skipped.
     pub fn ggx_specular(&self, n: DVec3, v: DVec3, r: PerceptualRoughness, f0: [f64; 3]) -> Result<[f64; 3], LobeError> {
-        let alpha = crate::microfacet::check_alpha(r.alpha())?;
-        let nv = n.dot(v);
-        if !(nv > 0.0 && nv <= 1.0 + 1e-12) {
-            return Err(LobeError::CosineOutOfRange(nv));
-        }
-        let nv = nv.min(1.0);
-        let mut acc = [0.0f64; 3];
-        for g in &self.groups {
-            if !self.no_skip && g.cone.max_dot(n) <= 0.0 {
-                continue;
-            }
-            for run in &self.runs[g.runs.clone()] {
-                if !self.no_skip && run.max_dot(n) <= 0.0 {
-                    continue;
-                }
-                for k in run.start..run.end {
-                    let w = DVec3::new(self.x[k], self.y[k], self.z[k]);
-                    if let Some((dv, fc)) = ggx_term(n, v, nv, w, alpha) {
-                        let l = [self.r[k], self.g[k], self.b[k]];
-                        for c in 0..3 {
-                            acc[c] += l[c] * dv * (f0[c] + (1.0 - f0[c]) * fc);
-                        }
-                    }
-                }
-            }
-        }
-        Ok(acc)
+        let above = |c: &Run| self.no_skip || c.max_dot(n) > 0.0;
+        let texels = self
+            .groups
+            .iter()
+            .filter(|g| above(&g.cone))
+            .flat_map(|g| self.runs[g.runs.clone()].iter())
+            .filter(|run| above(run))
+            .flat_map(|run| (run.start..run.end).map(|k| (DVec3::new(self.x[k], self.y[k], self.z[k]), [self.r[k], self.g[k], self.b[k]])));
+        ggx_specular_sum(n, v, r, f0, texels)
     }
 
     /// `P(d) = Σⱼ Lⱼ ΔΩⱼ K(d·ωⱼ)` for a kernel that is 0 at `d·ω ≤ 0` (GGX,
@@ -527,7 +508,7 @@ impl Reference {
     /// The microfacet specular term of `model` (`Ggx` or `SplitSum`) at one
     /// surface point (n, v unit, environment frame), F0 = `ks`.
     pub fn microfacet_specular(&self, model: Model, n: DVec3, v: DVec3, r: f64, ks: [f32; 3]) -> [f64; 3] {
-        let r = PerceptualRoughness(r.clamp(REFERENCE_MIN_ROUGHNESS, 1.0));
+        let r = PerceptualRoughness(r.clamp(MIN_ROUGHNESS, 1.0));
         let f0 = ks.map(|k| k as f64);
         // Silhouette pixels can have N·V → 0: read them just above it.
         let nv = n.dot(v);
@@ -565,6 +546,9 @@ pub fn render_reference(
     data.par_chunks_mut(g.width)
         .enumerate()
         .for_each(|(y, row)| {
+            // A progress that can stop the work (Python's Ctrl-C) sees each
+            // row start too: a row of a reference can take a second.
+            progress.inc(0);
             for (x, px) in row.iter_mut().enumerate() {
                 let i = y * g.width + x;
                 *px = if g.mask[i] > 0.5 {

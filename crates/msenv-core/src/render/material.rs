@@ -51,6 +51,11 @@ impl Colour {
             Colour::Texture(t) => t.sample(uv),
         }
     }
+
+    /// Whether it varies over the surface (a 1×1 texture does not).
+    pub fn is_textured(&self) -> bool {
+        matches!(self, Colour::Texture(t) if t.width * t.height > 1)
+    }
 }
 
 /// Where the shininess of a surface point comes from.
@@ -94,6 +99,15 @@ impl ShininessSource {
                 let r = (t.sample(uv)[0] as f64).clamp(0.0, 1.0);
                 (PerceptualRoughness(r).shininess().0, r)
             }
+        }
+    }
+
+    /// Whether it varies over the surface (a 1×1 texture does not: a
+    /// constant roughness is one, [`ShininessSource::roughness`]).
+    pub fn is_textured(&self) -> bool {
+        match self {
+            ShininessSource::Const(_) => false,
+            ShininessSource::Exponential { texture: t, .. } | ShininessSource::Direct(t) | ShininessSource::Roughness(t) => t.width * t.height > 1,
         }
     }
 
@@ -217,35 +231,46 @@ impl MetallicRoughness {
     /// per sample, a GGX scene reads it).
     pub fn material(&self) -> Material {
         let (base, metallic) = (&self.base, &self.metallic);
-        let (kd, ks) = match (base, metallic) {
-            (Colour::Const(b), Colour::Const(m)) => {
-                let (kd, ks) = metallic_colours(*b, m[0]);
-                (Colour::Const(kd), Colour::Const(ks))
-            }
-            _ => {
-                let grid = |c: &Colour| match c {
-                    Colour::Texture(t) => (t.width, t.height),
-                    Colour::Const(_) => (0, 0),
-                };
-                let (gb, gm) = (grid(base), grid(metallic));
-                let (w, h) = if gb.0 * gb.1 >= gm.0 * gm.1 { gb } else { gm };
-                let n = w * h;
-                let (mut kd, mut ks) = (Vec::with_capacity(n), Vec::with_capacity(n));
-                for j in 0..h {
-                    for i in 0..w {
-                        let uv = Vec2::new((i as f32 + 0.5) / w as f32, (j as f32 + 0.5) / h as f32);
-                        let texel = |c: &Colour| match c {
-                            Colour::Texture(t) if (t.width, t.height) == (w, h) => t.data[j * w + i],
-                            c => c.at(uv),
-                        };
-                        let (d, s) = metallic_colours(texel(base), texel(metallic)[0]);
-                        kd.push(d);
-                        ks.push(s);
-                    }
-                }
-                (Colour::Texture(Texture { width: w, height: h, data: kd }), Colour::Texture(Texture { width: w, height: h, data: ks }))
-            }
+        let metal_const = match metallic {
+            Colour::Const(m) => Some(m[0].clamp(0.0, 1.0)),
+            Colour::Texture(t) if t.width * t.height == 1 => Some(t.data[0][0].clamp(0.0, 1.0)),
+            Colour::Texture(_) => None,
         };
+        let base_const = match base {
+            Colour::Const(b) => Some(*b),
+            Colour::Texture(t) if t.width * t.height == 1 => Some(t.data[0]),
+            Colour::Texture(_) => None,
+        };
+        if let (Some(b), Some(m)) = (base_const, metal_const) {
+            let (kd, ks) = metallic_colours(b, m);
+            return Material { kd: Colour::Const(kd), ks: Colour::Const(ks), shininess: self.roughness.clone() };
+        }
+        // One grid for both: the larger side of each axis (neither texture
+        // is read below its own resolution).
+        let grid = |c: &Colour| match c {
+            Colour::Texture(t) => (t.width, t.height),
+            Colour::Const(_) => (1, 1),
+        };
+        let (gb, gm) = (grid(base), grid(metallic));
+        let (w, h) = (gb.0.max(gm.0), gb.1.max(gm.1));
+        let (mut kd, mut ks) = (Vec::with_capacity(w * h), Vec::with_capacity(w * h));
+        for j in 0..h {
+            for i in 0..w {
+                let uv = Vec2::new((i as f32 + 0.5) / w as f32, (j as f32 + 0.5) / h as f32);
+                let texel = |c: &Colour| match c {
+                    Colour::Texture(t) if (t.width, t.height) == (w, h) => t.data[j * w + i],
+                    c => c.at(uv),
+                };
+                let (d, s) = metallic_colours(texel(base), texel(metallic)[0]);
+                kd.push(d);
+                ks.push(s);
+            }
+        }
+        let tex = |data: Vec<[f32; 3]>| Colour::Texture(Texture { width: w, height: h, data });
+        // A constant metalness of 0 or 1 leaves one of the two constant:
+        // a dielectric's F0 is 0.04, a metal diffuses nothing.
+        let kd = if metal_const == Some(1.0) { Colour::Const([0.0; 3]) } else { tex(kd) };
+        let ks = if metal_const == Some(0.0) { Colour::Const([0.04; 3]) } else { tex(ks) };
         Material { kd, ks, shininess: self.roughness.clone() }
     }
 }
@@ -294,6 +319,18 @@ mod tests {
         assert!((ks.data[0][0] - (0.04 + 0.96 * 0.25)).abs() < 1e-7 && (ks.data[1][1] - (0.04 + 0.16 * 0.25)).abs() < 1e-7);
         let c = MetallicRoughness { base: Colour::Const([0.5; 3]), metallic: Colour::Const([1.0; 3]), ..Default::default() }.material();
         assert_eq!((c.kd.at(Vec2::ZERO), c.ks.at(Vec2::ZERO)), ([0.0; 3], [0.5; 3]));
+        // A textured dielectric keeps F0 constant, a textured metal kd.
+        let tex = Colour::Texture(Texture { width: 4, height: 1, data: vec![[0.5; 3]; 4] });
+        let d = MetallicRoughness { base: tex.clone(), metallic: Colour::Const([0.0; 3]), ..Default::default() }.material();
+        assert!(d.kd.is_textured() && d.ks == Colour::Const([0.04; 3]));
+        let m = MetallicRoughness { base: tex, metallic: Colour::Const([1.0; 3]), ..Default::default() }.material();
+        assert!(m.kd == Colour::Const([0.0; 3]) && m.ks.is_textured());
+        // Textures of different shapes meet on the larger side of each axis.
+        let wide = Colour::Texture(Texture { width: 8, height: 1, data: vec![[0.5; 3]; 8] });
+        let tall = Colour::Texture(Texture { width: 1, height: 4, data: vec![[0.5; 3]; 4] });
+        let Colour::Texture(kd) = MetallicRoughness { base: wide, metallic: tall, ..Default::default() }.material().kd else { panic!() };
+        assert_eq!((kd.width, kd.height), (8, 4));
+        assert!(!ShininessSource::roughness(0.3).is_textured() && !Colour::Const([1.0; 3]).is_textured());
     }
 
     #[test]

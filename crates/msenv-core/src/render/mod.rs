@@ -3,6 +3,7 @@
 //! G-buffer, and the brute-force references that prove the fast path right.
 
 pub mod brute;
+pub mod horizon;
 pub mod material;
 pub mod mesh;
 pub mod raster;

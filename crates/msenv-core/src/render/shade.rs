@@ -3,6 +3,7 @@
 
 use super::material::SurfaceParams;
 use super::raster::{self, GBuffer};
+use super::horizon::{HorizonTable, LobeFix, bend};
 use super::scene::{Scene, reflect};
 use crate::image::Image;
 use crate::layout::{CubeChain, Map, Volume};
@@ -40,32 +41,66 @@ impl Map {
     }
 }
 
-/// How the specular term is formed.
+/// How the specular term is formed: `ks·T·S(R, s)`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FastModel {
-    /// `ks·S(R, s)`: the prefilterable model itself.
+    /// T = 1: the prefilterable model itself (`reference --model exact`).
     Prefiltered,
-    /// `ks·(s+2)/(s+1)·max(0, N·R)·S(R, s)`: the free correction towards
-    /// the energy-normalised ("modified") Phong model (DESIGN §2). Since
-    /// `R = 2(N·V)N − V`, `N·R = N·V`.
+    /// T = H(s, N·V), the share of the lobe above the surface under a
+    /// uniform sky, read where the kept part's centroid is: towards the
+    /// paper's Phong model, whose lobe the horizon clips (`reference
+    /// --model phong`; `render::horizon`).
+    Phong,
+    /// T = M(s, N·V), the cosine inside the lobe under a uniform sky, read
+    /// where the cosine-weighted lobe's centroid is: towards the
+    /// energy-normalised ("modified") Phong model (`reference --model
+    /// modified`; `render::horizon`). Where the lobe is wholly
+    /// above the surface M = N·V; the free correction `(s+2)/(s+1)·N·V`
+    /// this replaces overshot that by 1/(s+1).
     Modified,
 }
 
 impl FastModel {
-    pub fn factor(self, n_dot_v: f64, s: f64) -> f64 {
+    /// What the specular term reads at `N·V` and shininess s: it is
+    /// `ks·T·S(D, s')`, D the reflection R turned towards N by the bend
+    /// (`horizon::bend`) and s' the shininess of the clipped or
+    /// cosine-weighted lobe's spread — where that lobe is and how wide
+    /// (`HorizonTable::fix`). The prefilterable model reads R at s.
+    pub fn fix(self, n_dot_v: f64, s: f64) -> LobeFix {
         match self {
-            FastModel::Prefiltered => 1.0,
-            FastModel::Modified => (s + 2.0) / (s + 1.0) * n_dot_v.max(0.0),
+            FastModel::Prefiltered => LobeFix { factor: 1.0, bend: 0.0, s },
+            FastModel::Phong => HorizonTable::standard().fix(s, n_dot_v, false),
+            FastModel::Modified => HorizonTable::standard().fix(s, n_dot_v, true),
         }
     }
     pub const CODE_PREFILTERED: u32 = 0;
     pub const CODE_MODIFIED: u32 = 1;
+    /// (2 is the split sum's, `split_sum::CODE_SPLIT_SUM`.)
+    pub const CODE_PHONG: u32 = 3;
 
     /// Code the GPU shader switches on (`MODEL_*` in msenv-gpu's prelude).
     pub fn code(self) -> u32 {
         match self {
             FastModel::Prefiltered => Self::CODE_PREFILTERED,
+            FastModel::Phong => Self::CODE_PHONG,
             FastModel::Modified => Self::CODE_MODIFIED,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            FastModel::Prefiltered => "prefiltered",
+            FastModel::Phong => "phong",
+            FastModel::Modified => "modified",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "prefiltered" => Some(FastModel::Prefiltered),
+            "phong" => Some(FastModel::Phong),
+            "modified" => Some(FastModel::Modified),
+            _ => None,
         }
     }
 }
@@ -75,8 +110,9 @@ impl FastModel {
 pub fn shade_point(map: &dyn Lookup, rot: &DMat3, n: DVec3, v: DVec3, p: &SurfaceParams, model: FastModel) -> [f32; 3] {
     let r = reflect(n, v);
     let diffuse = map.lookup(*rot * n, 1.0);
-    let spec = map.lookup(*rot * r, p.s);
-    let f = model.factor(n.dot(v), p.s) as f32;
+    let fix = model.fix(n.dot(v), p.s);
+    let spec = map.lookup(*rot * bend(r, n, fix.bend), fix.s);
+    let f = fix.factor as f32;
     std::array::from_fn(|c| p.kd[c] * diffuse[c] + p.ks[c] * f * spec[c])
 }
 

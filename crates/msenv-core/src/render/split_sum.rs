@@ -25,6 +25,7 @@ use super::material::SurfaceParams;
 use super::scene::reflect;
 use crate::ibl::{IblChain, IblVolume};
 use crate::microfacet::dfg;
+use crate::shininess::MIN_ROUGHNESS;
 use glam::{DMat3, DVec3};
 
 /// A baked microfacet map the split sum can read: `P(d, r)`.
@@ -47,7 +48,7 @@ impl RoughLookup for IblVolume {
 /// The split sum's DFG table as the renderers read it: `[A, B, C]`
 /// (`microfacet::dfg`) on an end-point grid, column i at
 /// `N·V = max(i/(n−1), MIN_N_DOT_V)`, row j at `r = max(j/(n−1),
-/// TABLE_MIN_ROUGHNESS)`, read bilinearly at (N·V, r) ([`DfgTable::sample`]).
+/// MIN_ROUGHNESS)`, read bilinearly at (N·V, r) ([`DfgTable::sample`]).
 ///
 /// Why not the engines' texel-centre grid (`dfg::dfg_table`, `msenv lut`'s
 /// file, centres at (i+½)/n): clamped at its last centre, a read at r = 1
@@ -63,15 +64,12 @@ pub struct DfgTable {
 /// The table size the renderers compute (`msenv lut`'s default too).
 pub const DFG_SIZE: usize = 128;
 
-/// The table's first row: `α = 10⁻⁴` (the integrals need α > 0; A + B
-/// there is the mirror's to 10⁻⁴).
-pub const TABLE_MIN_ROUGHNESS: f64 = 0.01;
 
 impl DfgTable {
     /// `(N·V, r)` at grid point `(i, j)` of a `size²` table.
     pub fn coords(i: usize, j: usize, size: usize) -> (f64, f64) {
         let t = |k: usize| k as f64 / (size.max(2) - 1) as f64;
-        (t(i).max(MIN_N_DOT_V), t(j).max(TABLE_MIN_ROUGHNESS))
+        (t(i).max(MIN_N_DOT_V), t(j).max(MIN_ROUGHNESS))
     }
 
     /// Integrates the table (`DfgQuadrature::standard`, all cores).
@@ -95,21 +93,29 @@ impl DfgTable {
     /// Bilinear at `(N·V, r)` on the end-point grid, clamped to the table
     /// (render.wgsl's `dfg` does the same).
     pub fn sample(&self, n_dot_v: f64, r: f64) -> [f32; 3] {
-        let n = self.size as i64;
-        let m = (n - 1) as f32;
-        let x = (n_dot_v as f32).clamp(0.0, 1.0) * m;
-        let y = (r as f32).clamp(0.0, 1.0) * m;
-        let (x0, y0) = (x.floor(), y.floor());
-        let (fx, fy) = (x - x0, y - y0);
-        let (x0, y0) = (x0 as i64, y0 as i64);
-        let at = |xi: i64, yi: i64| self.data[(yi.min(n - 1) * n + xi.min(n - 1)) as usize];
-        let (a, b, c, d) = (at(x0, y0), at(x0 + 1, y0), at(x0, y0 + 1), at(x0 + 1, y0 + 1));
-        std::array::from_fn(|k| {
-            let top = a[k] + fx * (b[k] - a[k]);
-            let bot = c[k] + fx * (d[k] - c[k]);
-            top + fy * (bot - top)
-        })
+        grid_bilinear(&self.data, self.size, n_dot_v, r)
     }
+}
+
+/// Bilinear on a `size²` end-point grid (grid point `(i, j)` at
+/// `(i/(size−1), j/(size−1))`, row-major, row j at y), `(x, y)` clamped to
+/// [0, 1]: how the renderers read their 2-D tables (the DFG table, the
+/// horizon table; render.wgsl's `table2d`).
+pub fn grid_bilinear<const N: usize>(data: &[[f32; N]], size: usize, x: f64, y: f64) -> [f32; N] {
+    let n = size as i64;
+    let m = (n - 1) as f32;
+    let x = (x as f32).clamp(0.0, 1.0) * m;
+    let y = (y as f32).clamp(0.0, 1.0) * m;
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = (x - x0, y - y0);
+    let (x0, y0) = (x0 as i64, y0 as i64);
+    let at = |xi: i64, yi: i64| data[(yi.min(n - 1) * n + xi.min(n - 1)) as usize];
+    let (a, b, c, d) = (at(x0, y0), at(x0 + 1, y0), at(x0, y0 + 1), at(x0 + 1, y0 + 1));
+    std::array::from_fn(|k| {
+        let top = a[k] + fx * (b[k] - a[k]);
+        let bot = c[k] + fx * (d[k] - c[k]);
+        top + fy * (bot - top)
+    })
 }
 
 /// Code the GPU shader switches on for the split sum (`MODEL_SPLIT_SUM`

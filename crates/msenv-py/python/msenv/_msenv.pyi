@@ -184,11 +184,11 @@ def latlong_dirs(width: int, height: int) -> npt.NDArray[np.float64]: ...
 def load_mesh(path: PathLike) -> Dict[str, Any]: ...
 def render(
     scene: Union[PathLike, Scene], *, layout: Literal["volume", "cube"] = "volume", eval: Eval = "auto", samples: Literal[1, 4] = 4,
-    model: Literal["prefiltered", "modified"] = "prefiltered", width: Optional[int] = None, height: Optional[int] = None,
+    model: Literal["prefiltered", "phong", "modified"] = "prefiltered", width: Optional[int] = None, height: Optional[int] = None,
     exposure: Optional[float] = None, gbuffer: bool = False, threads: Optional[int] = None,
 ) -> Union[Floats, Tuple[Floats, Dict[str, Floats]]]: ...
 def reference(
-    scene: Union[PathLike, Scene], *, model: Literal["exact", "phong", "modified"] = "exact", width: Optional[int] = None,
+    scene: Union[PathLike, Scene], *, model: Optional[Literal["exact", "phong", "modified", "ggx", "split-sum"]] = None, width: Optional[int] = None,
     height: Optional[int] = None, gbuffer: bool = False, threads: Optional[int] = None,
 ) -> Union[Floats, Tuple[Floats, Dict[str, Floats]]]: ...
 def compare(

@@ -66,6 +66,11 @@ class Material:
     a PNG shininess map in a scene file) or ``roughness`` (glTF perceptual
     roughness, a number or a texture). None everywhere: kd 0.05, ks 0.9,
     s 200 (the scene file's defaults).
+
+    In a ``Scene(brdf="ggx")`` the material is glTF metallic-roughness,
+    shaded by the GGX split sum: ``base_color`` (grey, RGB or texture; glTF's
+    default 1), ``metallic`` and ``roughness`` (numbers in [0, 1] or (H, W)
+    textures; default 1); kd, ks and the shininess keys are refused there.
     """
 
     kd: Any = None
@@ -75,6 +80,8 @@ class Material:
     shininess_min: float = 1.0
     shininess_max: float = 2048.0
     roughness: Any = None
+    base_color: Any = None
+    metallic: Any = None
 
 
 @dataclass
@@ -101,7 +108,9 @@ class Scene:
     :class:`msenv.Map` (rendered with as it is; the background is its
     sharpest level), or None for the embedded sunset. env_rotation_deg turns
     the environment about +Y. exposure: the display exposure (None:
-    automatic from the environment).
+    automatic from the environment). brdf: "phong" (the materials are the
+    prefilterable model's) or "ggx" (glTF metallic-roughness, the split sum;
+    the environment must then be a panorama).
     """
 
     camera: Camera = field(default_factory=Camera)
@@ -109,6 +118,7 @@ class Scene:
     objects: Sequence[Object] = field(default_factory=list)
     env_rotation_deg: float = 0.0
     exposure: Optional[float] = None
+    brdf: str = "phong"
 
 
 __all__ = ["Camera", "Material", "Mesh", "Object", "Scene"]
