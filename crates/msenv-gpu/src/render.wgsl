@@ -192,8 +192,6 @@ fn fs_object(i: VsOut) -> @location(0) vec4<f32> {
         return vec4<f32>(kd * irradiance + lookup_rough(r, rough) * (ks * ab.x + ab.y), 1.0);
     }
     let diffuse = lookup(n, 1.0);
-    // render::shade::FastModel::factor: H or M of render::horizon, and the
-    // lobe read where its clipped or cosine-weighted centroid is.
     // render::horizon::HorizonTable::fix: the factor, the bend and the
     // spread (as q = 1/√(s'+1)) of the phong or modified lobe.
     var f = 1.0;

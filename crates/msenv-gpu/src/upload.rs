@@ -126,11 +126,11 @@ pub(crate) fn map_textures(gpu: &Gpu, map: MapRef) -> (wgpu::TextureView, wgpu::
 /// the horizon table (`render::horizon`). Tables are f32, read by
 /// hand-written bilinear.
 pub(crate) fn model_textures(gpu: &Gpu, ss: Option<(&IblChain, &DfgTable)>) -> [wgpu::TextureView; 3] {
-    let horizon = msenv_core::render::horizon::HorizonTable::standard();
     let (size, faces, table, table2) = match ss {
         Some((irr, dfg)) => (irr.size, irr.levels[0].clone(), float_texture(gpu, "model: DFG table", dfg.size, dfg.size, &dfg.data), rgba_f32_texture(gpu, "model: unused", 1, 1, &[[0.0; 4]])),
         None => {
             // The horizon table's eight channels as two RGBA textures.
+            let horizon = msenv_core::render::horizon::HorizonTable::standard();
             let half = |k: usize| -> Vec<[f32; 4]> { horizon.data.iter().map(|v| [v[k], v[k + 1], v[k + 2], v[k + 3]]).collect() };
             let n = horizon.size;
             (1, vec![[0.0; 3]; 6], rgba_f32_texture(gpu, "model: horizon table, factors and bends", n, n, &half(0)), rgba_f32_texture(gpu, "model: horizon table, spreads", n, n, &half(4)))

@@ -359,8 +359,10 @@ fn material(mf: &MaterialFile, brdf: Brdf, from_file: Option<&MetallicRoughness>
         let mut m = from_file.cloned().unwrap_or_default();
         if let Some(v) = &mf.base_color {
             m.base = colour(v, "base_color")?;
-            // F0 and the diffuse albedo cannot exceed 1.
-            if let Colour::Const(b) = m.base
+            // In a GGX scene F0 and the diffuse albedo cannot exceed 1 (a
+            // Phong scene's kd and ks may, as they always could).
+            if brdf == Brdf::Ggx
+                && let Colour::Const(b) = m.base
                 && b.iter().any(|x| *x > 1.0)
             {
                 return Err(bad("base_color", format!("{b:?} must be in [0, 1] (it is an albedo and F0)")));

@@ -108,15 +108,20 @@ pub fn shininess_of_mean_cos(mu: f64) -> f64 {
     (2.0 * mu - 1.0) / (1.0 - mu)
 }
 
-/// [`Horizon`] at `(s, c)` by quadrature (module notes); `s ≥ 0`,
-/// `c = N·R` clamped to [0, 1].
+/// [`Horizon`] at `(s, c)` by quadrature (module notes); `s ≥ 0` (∞: the
+/// mirror limit), `c = N·R` clamped to [0, 1].
 pub fn horizon_integrals(s: f64, c: f64) -> Horizon {
     horizon_integrals_with(s, c, rule())
 }
 
 fn horizon_integrals_with(s: f64, c: f64, (xs, ws): &(Vec<f64>, Vec<f64>)) -> Horizon {
-    let s = if s.is_finite() { s.max(0.0) } else { 0.0 };
     let c = c.clamp(0.0, 1.0);
+    if s == f64::INFINITY {
+        // The mirror limit: a delta at R, above the surface unless R lies
+        // on it; nothing bends or spreads.
+        return Horizon { h: if c > 0.0 { 1.0 } else { 0.5 }, m: c, bend_h: 0.0, bend_m: 0.0, s_h: f64::INFINITY, s_m: f64::INFINITY };
+    }
+    let s = if s.is_finite() { s.max(0.0) } else { 0.0 };
     let sc = (1.0 - c * c).max(0.0).sqrt();
     // [H, M, m_z(H), m_⊥(H), m_z(M), m_⊥(M)] integrands at u.
     let at_u = |u: f64| {
@@ -192,30 +197,48 @@ impl HorizonTable {
         (c.clamp(0.0, 1.0), q_of(s))
     }
 
+    /// The table on all cores (of the current rayon pool).
     pub fn new(size: usize) -> Self {
         use rayon::prelude::*;
         let size = size.max(2);
-        let t = |k: usize| k as f64 / (size - 1) as f64;
-        let data = (0..size * size)
-            .into_par_iter()
-            .map(|k| {
-                let (c, q) = (t(k % size), t(k / size));
-                let h = if q == 0.0 {
-                    // The mirror limit s → ∞: nothing bends or spreads.
-                    Horizon { h: if c > 0.0 { 1.0 } else { 0.5 }, m: c, bend_h: 0.0, bend_m: 0.0, s_h: f64::INFINITY, s_m: f64::INFINITY }
-                } else {
-                    horizon_integrals(1.0 / (q * q) - 1.0, c)
-                };
-                [h.h, h.m, h.bend_h, h.bend_m, q_of(h.s_h), q_of(h.s_m), 0.0, 0.0].map(|v| v as f32)
-            })
-            .collect();
-        Self { size, data }
+        Self { size, data: (0..size * size).into_par_iter().map(|k| Self::point(k, size)).collect() }
     }
 
-    /// The table every renderer shares (computed once per process).
+    /// Grid point k: column `c = (k mod n)/(n−1)`, row `q = (k div n)/(n−1)`.
+    fn point(k: usize, size: usize) -> [f32; 8] {
+        let t = |k: usize| k as f64 / (size - 1) as f64;
+        let (c, q) = (t(k % size), t(k / size));
+        let h = horizon_integrals(s_of_q(q), c);
+        [h.h, h.m, h.bend_h, h.bend_m, q_of(h.s_h), q_of(h.s_m), 0.0, 0.0].map(|v| v as f32)
+    }
+
+    /// The table every renderer shares (computed once per process). Its
+    /// first caller is usually a rayon worker shading a row: a worker that
+    /// waits on rayon work keeps stealing, so it could pick up another row
+    /// that waits on this same `OnceLock` (rayon#1251). So the table is
+    /// built on a plain thread, on a pool of its own, while the caller
+    /// blocks in `join` (which steals nothing).
     pub fn standard() -> &'static Self {
         static T: OnceLock<HorizonTable> = OnceLock::new();
-        T.get_or_init(|| HorizonTable::new(HORIZON_SIZE))
+        T.get_or_init(|| {
+            std::thread::scope(|scope| {
+                let build = || match rayon::ThreadPoolBuilder::new().thread_name(|i| format!("msenv horizon table {i}")).build() {
+                    Ok(pool) => pool.install(|| HorizonTable::new(HORIZON_SIZE)),
+                    // No threads to be had: build it on this one (about twice as long).
+                    Err(_) => HorizonTable::new_serial(HORIZON_SIZE),
+                };
+                match std::thread::Builder::new().name("msenv horizon table".into()).spawn_scoped(scope, build) {
+                    Ok(t) => t.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
+                    Err(_) => HorizonTable::new_serial(HORIZON_SIZE),
+                }
+            })
+        })
+    }
+
+    /// [`HorizonTable::new`] on the calling thread alone.
+    pub fn new_serial(size: usize) -> Self {
+        let size = size.max(2);
+        Self { size, data: (0..size * size).map(|k| Self::point(k, size)).collect() }
     }
 
     /// The eight channels at shininess s and `c = N·V`, read bilinearly.
@@ -276,6 +299,17 @@ mod tests {
         for s in [1.0, 10.0, 500.0] {
             assert!((horizon_integrals(s, 0.0).h - 0.5).abs() < 1e-9);
         }
+    }
+
+    /// The pool the shared table is built on cannot deadlock the shading
+    /// that asks for it first: every row of a parallel loop asks at once.
+    #[test]
+    fn standard_table_from_inside_a_parallel_loop() {
+        use rayon::prelude::*;
+        let v: Vec<f32> = (0..64).into_par_iter().map(|i| HorizonTable::standard().sample(i as f64, 0.5)[0]).collect();
+        assert!(v.iter().all(|h| *h > 0.0 && *h <= 1.0));
+        assert_eq!(HorizonTable::new_serial(8), HorizonTable::new(8));
+        assert_eq!(horizon_integrals(f64::INFINITY, 0.3).m, 0.3);
     }
 
     /// Independent check: a direct sum over a fine (θ, φ) grid about R.
