@@ -266,3 +266,26 @@ fn horizon_tables_bring_the_fast_path_to_the_phong_models() {
         assert!(with < 0.5 * without, "{m:?}: {with} vs {without}");
     }
 }
+
+/// The diffuse term of a lat-long panorama in closed form per row (prefix
+/// sums over the run of texels above the surface) is the texel sum: on
+/// noise (every texel different), at random normals and at the awkward
+/// ones — the poles, the seam (φ_N = ±π), a normal in the equator's plane.
+#[test]
+fn diffuse_rows_are_the_texel_sum() {
+    let mut rng = msenv_core::rng::SplitMix64(21);
+    let (w, h) = (96, 48);
+    let im = Image::from_fn(w, h, |_, _| [rng.next_f64() as f32, 2.0 * rng.next_f64() as f32, 0.0]);
+    let env = Environment::LatLong(im);
+    let rows = Reference::new(&env);
+    let mut texels = Reference::new(&env);
+    texels.no_skip = true;
+    let mut normals: Vec<DVec3> = (0..300).map(|_| rng.unit_vector()).collect();
+    normals.extend([DVec3::Y, -DVec3::Y, DVec3::new(0.0, 0.3, 1.0).normalize(), DVec3::new(1e-12, 0.2, 1.0).normalize(), DVec3::new(-1e-12, -0.4, 1.0).normalize(), DVec3::X, DVec3::new(0.0, 0.0, -1.0)]);
+    for n in normals {
+        let (a, b) = (rows.diffuse(n), texels.diffuse(n));
+        for c in 0..2 {
+            assert!((a[c] - b[c]).abs() <= 1e-12 * b[c].abs().max(1e-300), "n = {n}: {a:?} vs {b:?}");
+        }
+    }
+}

@@ -163,8 +163,132 @@ pub struct Reference {
     runs: Vec<Run>,
     groups: Vec<Group>,
     total: f64,
+    /// A lat-long environment's rows, for the diffuse term in closed form.
+    rows: Option<LatLongRows>,
     /// Skip nothing (for the test of the skipping).
     pub no_skip: bool,
+}
+
+/// A lat-long environment as rows of constant polar angle, with per-row
+/// prefix sums of `L ΔΩ`, `L ΔΩ cos φ` and `L ΔΩ sin φ`, so that the diffuse
+/// term's sum over a row's texels above the surface is three differences.
+///
+/// **Why this is the same sum.** A texel of row θ, column φ has direction
+/// `(sin θ sin φ, cos θ, −sin θ cos φ)`, so `N·ω = a + b cos(φ − φ_N)` with
+/// `a = N_y cos θ`, `b = sin θ·√(N_x² + N_z²)`, `(cos φ_N, sin φ_N) ∝ (−N_z,
+/// N_x)`. The texels with `N·ω > 0` are one cyclic run of columns (all,
+/// none, or those within `acos(−a/b)` of φ_N), and over them
+/// `Σ L ΔΩ (N·ω) = a·ΣLΔΩ + b·(cos φ_N·ΣLΔΩ cos φ + sin φ_N·ΣLΔΩ sin φ)` —
+/// the texel sum reassociated, with the run's ends checked texel by texel
+/// against the same predicate. Cost: O(rows) per pixel instead of the
+/// texels near the horizon (a fifth of the panorama with 64-texel runs).
+/// Memory: 9 f64 per texel beside the runs' 6 (38 MB at 1024×512).
+struct LatLongRows {
+    width: usize,
+    /// `(cos θ, sin θ)` per row.
+    theta: Vec<(f64, f64)>,
+    /// `(cos φ, sin φ)` per column.
+    phi: Vec<(f64, f64)>,
+    /// Per row, `width + 1` prefix sums of `[L, L cos φ, L sin φ]` per channel (L·ΔΩ).
+    prefix: Vec<[f64; 9]>,
+}
+
+impl LatLongRows {
+    fn new(im: &crate::image::Image) -> Self {
+        let (w, h) = (im.width, im.height);
+        let theta = (0..h).map(|y| {
+            let t = crate::dir::latlong_row_theta(y, h);
+            (t.cos(), t.sin())
+        });
+        let phi: Vec<(f64, f64)> = (0..w).map(|x| {
+            let p = crate::dir::latlong_col_phi(x, w);
+            (p.cos(), p.sin())
+        }).collect();
+        let mut prefix = Vec::with_capacity((w + 1) * h);
+        for y in 0..h {
+            let da = crate::dir::latlong_texel_solid_angle(y, w, h);
+            let mut acc = [0.0f64; 9];
+            prefix.push(acc);
+            for (x, &(c, s)) in phi.iter().enumerate() {
+                let l = im.get(x, y);
+                for k in 0..3 {
+                    let v = l[k] as f64 * da;
+                    acc[k] += v;
+                    acc[3 + k] += v * c;
+                    acc[6 + k] += v * s;
+                }
+                prefix.push(acc);
+            }
+        }
+        Self { width: w, theta: theta.collect(), phi, prefix }
+    }
+
+    /// `Σ L ΔΩ max(0, N·ω)` over every texel (unit n).
+    fn diffuse_sum(&self, n: DVec3) -> [f64; 3] {
+        let w = self.width;
+        let rho = (n.x * n.x + n.z * n.z).sqrt();
+        let (cn, sn) = if rho > 0.0 { (-n.z / rho, n.x / rho) } else { (1.0, 0.0) };
+        // φ_N, and the column whose centre is nearest it.
+        let phi_n = sn.atan2(cn);
+        let step = 2.0 * std::f64::consts::PI / w as f64;
+        let mut acc = [0.0f64; 3];
+        for (y, &(ct, st)) in self.theta.iter().enumerate() {
+            let (a, b) = (n.y * ct, st * rho);
+            let x_of = |j: i64| {
+                let (c, s) = self.phi[j.rem_euclid(w as i64) as usize];
+                a + b * (cn * c + sn * s)
+            };
+            let row = &self.prefix[y * (w + 1)..(y + 1) * (w + 1)];
+            // The cyclic run [lo, hi] of columns with N·ω > 0.
+            let (lo, hi) = if a - b > 0.0 {
+                (0, w as i64 - 1)
+            } else if a + b <= 0.0 {
+                continue;
+            } else {
+                let delta = (-a / b).clamp(-1.0, 1.0).acos();
+                let centre = (phi_n + std::f64::consts::PI) / step - 0.5;
+                let (mut lo, mut hi) = ((centre - delta / step).ceil() as i64, (centre + delta / step).floor() as i64);
+                // The ends by the texel predicate itself (rounding in the
+                // estimate moves them by at most one).
+                while hi - lo + 1 < w as i64 && x_of(lo - 1) > 0.0 {
+                    lo -= 1;
+                }
+                while lo <= hi && x_of(lo) <= 0.0 {
+                    lo += 1;
+                }
+                while hi - lo + 1 < w as i64 && x_of(hi + 1) > 0.0 {
+                    hi += 1;
+                }
+                while hi >= lo && x_of(hi) <= 0.0 {
+                    hi -= 1;
+                }
+                if hi < lo {
+                    continue;
+                }
+                (lo, hi)
+            };
+            // Sum of the prefix differences over [lo, hi], wrapping.
+            let mut s = [0.0f64; 9];
+            let mut add = |from: usize, to: usize| {
+                for k in 0..9 {
+                    s[k] += row[to][k] - row[from][k];
+                }
+            };
+            let (l0, h0) = (lo.rem_euclid(w as i64) as usize, hi.rem_euclid(w as i64) as usize);
+            if hi - lo + 1 >= w as i64 {
+                add(0, w);
+            } else if l0 <= h0 {
+                add(l0, h0 + 1);
+            } else {
+                add(l0, w);
+                add(0, h0 + 1);
+            }
+            for k in 0..3 {
+                acc[k] += a * s[k] + b * (cn * s[3 + k] + sn * s[6 + k]);
+            }
+        }
+        acc
+    }
 }
 
 impl Reference {
@@ -180,6 +304,10 @@ impl Reference {
             runs: vec![],
             groups: vec![],
             total: 0.0,
+            rows: match env {
+                Environment::LatLong(im) => Some(LatLongRows::new(im)),
+                _ => None,
+            },
             no_skip: false,
         };
         // Runs never straddle a row (lat-long) or a face row (cube): both
@@ -308,6 +436,9 @@ impl Reference {
 
     /// `D` (the diffuse integral, = S(N,1)) at unit normal n.
     pub fn diffuse(&self, n: DVec3) -> [f64; 3] {
+        if let (Some(rows), false) = (&self.rows, self.no_skip) {
+            return rows.diffuse_sum(n).map(|v| v / std::f64::consts::PI);
+        }
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx2") {
