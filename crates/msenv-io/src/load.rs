@@ -389,7 +389,11 @@ fn decode_image<R: BufRead + Seek + Send>(path: &Path, src: &mut R, max_pixels: 
     limits.max_image_height = Some(h);
     limits.max_alloc = Some((max_pixels * 32).max(1 << 20));
     r.limits(limits);
-    let decoded = r.decode().map_err(|e| Error::file(path, format!("cannot decode {format:?}: {e}")))?;
+    // The decoders are dependencies: a panic of one on a hostile file is
+    // this file's error, not msenv's crash (no half-written output follows).
+    let decoded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| r.decode()))
+        .map_err(|_| Error::file(path, format!("cannot decode {format:?}: the decoder failed on this file (corrupt or hostile data)")))?
+        .map_err(|e| Error::file(path, format!("cannot decode {format:?}: {e}")))?;
     let srgb = decode_srgb && matches!(format, image::ImageFormat::Png | image::ImageFormat::Jpeg);
     let rgb = decoded.into_rgb32f();
     let (w, h) = (rgb.width() as usize, rgb.height() as usize);

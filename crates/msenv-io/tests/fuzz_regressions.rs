@@ -316,3 +316,15 @@ fn gltf_image_without_its_source_fields_is_an_error() {
     let e = model_err("gltf", doc.as_bytes());
     assert!(e.contains("image 0 has neither a uri nor a bufferView"), "{e}");
 }
+
+/// zune-jpeg 0.5.15's `i32` overflow (`dc_prediction * qt_table[0]`) on a
+/// hostile DC coefficient: built as it ships (no overflow checks, the
+/// workspace's `Cargo.toml`), it decodes to garbage or an error; no panic
+/// either way, and a panic of any decoder would be the file's error.
+#[test]
+fn zune_jpeg_dc_overflow_is_no_panic() {
+    let bytes = std::fs::read(repo("tests/data/fuzz/image_png_jpg/zune-jpeg-dc-overflow.jpg")).unwrap();
+    let r = std::panic::catch_unwind(|| load_image_bytes("zune-jpeg-dc-overflow.jpg", &bytes, MAX_PIXELS).map(|im| (im.width, im.height)));
+    assert!(r.is_ok(), "the JPEG decoder panicked");
+    load_bytes_every_layout(&bytes);
+}
