@@ -2,8 +2,9 @@
 //! default — a glossy bunny whose shininess comes from a texture, rendered
 //! by brute force (three models), by the fast path with the volume and with
 //! the cube chain, difference heat maps, a table of differences and times,
-//! and a short dynamic sequence with a map baked per frame; all of it in
-//! DIR/index.html.
+//! the same bunny as glTF metallic-roughness shaded by the GGX split sum
+//! (`demo_ggx`), and a short dynamic sequence with a map baked per frame;
+//! all of it in DIR/index.html.
 
 use msenv::Plan;
 use crate::common::Bar;
@@ -248,6 +249,12 @@ pub fn run(a: Args) -> Result<()> {
         }
     }
 
+    // glTF metallic-roughness: the split sum against its two references.
+    let ggx = if a.exact_only { None } else { Some(crate::demo_ggx::run(&l, dir, e)?) };
+    if let Some(gs) = &ggx {
+        times.extend(gs.times.iter().cloned());
+    }
+
     // The dynamic sequence: a map baked per frame.
     let mut seq_html = String::new();
     if a.frames > 0 {
@@ -288,7 +295,7 @@ pub fn run(a: Args) -> Result<()> {
         let _ = writeln!(ttable, "{n:<70} {t:>9.3} s");
     }
     println!("msenv demo: {}×{}, {} covered pixels, panorama {}, exposure {e:.3}", a.width, a.height, g.covered(), l.env_path.display());
-    print!("{table}\n{breakdown}\n{ttable}");
+    print!("{table}\n{breakdown}\n{}{ttable}", ggx.as_ref().map(|g| format!("{}\n", g.text)).unwrap_or_default());
     println!("{gpu_note}");
     let mut html = String::new();
     let _ = write!(
@@ -318,7 +325,11 @@ Fast path = kd·S(N,1) + ks·S(R,s) from the baked map; references = brute force
     for r in &rows {
         html.push_str(&fig(&r.heat, &r.name));
     }
-    let _ = write!(html, "<h2>Table</h2><pre>{table}</pre><pre>{breakdown}</pre><h2>Times</h2><pre>{ttable}</pre><p>{gpu_note}</p>");
+    let _ = write!(html, "<h2>Table</h2><pre>{table}</pre><pre>{breakdown}</pre>");
+    if let Some(gs) = &ggx {
+        html.push_str(&gs.html);
+    }
+    let _ = write!(html, "<h2>Times</h2><pre>{ttable}</pre><p>{gpu_note}</p>");
     if !seq_html.is_empty() {
         let _ = write!(html, "<h2>Dynamic sequence</h2><p>{} frames from the still panorama (rotation, a moving bright light, exposure drift), a 128² cube chain baked per frame.</p>{seq_html}", a.frames);
     }

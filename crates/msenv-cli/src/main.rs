@@ -6,6 +6,7 @@ mod bench_ibl;
 mod common;
 mod compare;
 mod demo;
+mod demo_ggx;
 mod info;
 mod lut;
 mod opts;

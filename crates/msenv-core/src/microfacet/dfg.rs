@@ -102,9 +102,21 @@ use std::sync::OnceLock;
 #[inline]
 pub fn v_smith_ggx_correlated(n_dot_v: f64, n_dot_l: f64, alpha: f64) -> f64 {
     let a = alpha * alpha;
-    let gv = n_dot_l * (n_dot_v * n_dot_v * (1.0 - a) + a).sqrt();
-    let gl = n_dot_v * (n_dot_l * n_dot_l * (1.0 - a) + a).sqrt();
-    0.5 / (gv + gl)
+    v_smith_ggx_correlated_with(smith_root(n_dot_v, a), n_dot_v, n_dot_l, a)
+}
+
+/// `√(c²(1 − a) + a)`, `a = α²`: the root of `V` for one side (a caller
+/// with one N·V for many N·L computes it once).
+#[inline(always)]
+pub fn smith_root(c: f64, a: f64) -> f64 {
+    (c * c * (1.0 - a) + a).sqrt()
+}
+
+/// [`v_smith_ggx_correlated`] with the view side's root given
+/// (`root_v = smith_root(n_dot_v, a)`), `a = α²`.
+#[inline(always)]
+pub fn v_smith_ggx_correlated_with(root_v: f64, n_dot_v: f64, n_dot_l: f64, a: f64) -> f64 {
+    0.5 / (n_dot_l * root_v + n_dot_v * smith_root(n_dot_l, a))
 }
 
 /// Neubelt & Pettineo 2013 visibility for cloth, `1/(4(N·L + N·V − N·L N·V))`

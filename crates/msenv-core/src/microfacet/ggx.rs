@@ -107,8 +107,13 @@ pub fn normalization(alpha: Alpha) -> Result<f64, LobeError> {
 /// `a / (π ((n·h)²(a − 1) + 1)²)`, evaluated as `a/(π (1 − c² + a c²)²)`.
 #[inline]
 pub fn d_ggx(n_dot_h: f64, alpha: f64) -> f64 {
-    let a = alpha * alpha;
-    let c2 = n_dot_h * n_dot_h;
+    d_ggx_sq(n_dot_h * n_dot_h, alpha * alpha)
+}
+
+/// [`d_ggx`] from `c2 = (n·h)²` and `a = α²` (what a caller that never
+/// forms h has: `microfacet::reference::ggx_term`).
+#[inline(always)]
+pub fn d_ggx_sq(c2: f64, a: f64) -> f64 {
     let t = (1.0 - c2) + a * c2;
     a / (PI * t * t)
 }

@@ -18,8 +18,8 @@
 //! `L·(F0·A + B)` — the split sum is exact there, by construction of `A`
 //! and `B` — which the tests check against the discrete sum.
 
-use super::dfg::{ggx_dfg, v_smith_ggx_correlated};
-use super::ggx::d_ggx;
+use super::dfg::{ggx_dfg, smith_root, v_smith_ggx_correlated_with};
+use super::ggx::d_ggx_sq;
 use super::{Alpha, LobeError, PerceptualRoughness};
 use crate::env::Environment;
 use glam::DVec3;
@@ -45,47 +45,72 @@ impl MicrofacetReference {
     }
 }
 
-/// `Σⱼ Lⱼ ΔΩⱼ D V F (N·ωⱼ)⁺` over `texels` (direction, `L·ΔΩ`): the one sum
-/// both references run (`MicrofacetReference` over every texel,
-/// `render::brute::Reference` over the runs above the surface). `n`, `v`
-/// unit, `N·V` in (0, 1].
+/// `Σⱼ Lⱼ ΔΩⱼ D V F (N·ωⱼ)⁺` over `texels` (direction, `L·ΔΩ`), the sum
+/// `MicrofacetReference` runs over every texel (`render::brute::Reference`
+/// runs the same terms, [`GgxView::term`], lane by lane over the runs above
+/// the surface). `n`, `v` unit, `N·V` in (0, 1].
 pub fn ggx_specular_sum(n: DVec3, v: DVec3, r: PerceptualRoughness, f0: [f64; 3], texels: impl IntoIterator<Item = (DVec3, [f64; 3])>) -> Result<[f64; 3], LobeError> {
-    let alpha = super::check_alpha(r.alpha())?;
-    let nv = n.dot(v);
-    if !(nv > 0.0 && nv <= 1.0 + 1e-12) {
-        return Err(LobeError::CosineOutOfRange(nv));
-    }
-    let nv = nv.min(1.0);
-    let mut acc = [0.0f64; 3];
+    let g = GgxView::new(n, v, r)?;
+    let (mut a, mut b) = ([0.0f64; 3], [0.0f64; 3]);
     for (w, l) in texels {
-        if let Some((dv, fc)) = ggx_term(n, v, nv, w, alpha) {
-            for c in 0..3 {
-                acc[c] += l[c] * dv * (f0[c] + (1.0 - f0[c]) * fc);
-            }
+        let (dv, fc) = g.term(n.dot(w), v.dot(w));
+        for c in 0..3 {
+            a[c] += l[c] * dv * (1.0 - fc);
+            b[c] += l[c] * dv * fc;
         }
     }
-    Ok(acc)
+    Ok(GgxView::combine(a, b, f0))
 }
 
-/// One source direction's term of the full GGX integral: `(D·V·(N·ω),
-/// (1 − V·h)⁵)`, so the texel adds `L ΔΩ · D V (N·ω) · (F0 + (1 − F0)·fc)`;
-/// None where `ω` is below the surface (`N·ω ≤ 0`, the term is 0). `n`, `v`,
-/// `w` unit, `nv = N·V ∈ (0, 1]`, `alpha = r²` in (0, 1].
-#[inline]
-pub fn ggx_term(n: DVec3, v: DVec3, nv: f64, w: DVec3, alpha: f64) -> Option<(f64, f64)> {
-    let nl = n.dot(w);
-    if nl <= 0.0 {
-        return None;
+/// One view of the full GGX integral: what is constant over its texels.
+#[derive(Clone, Copy, Debug)]
+pub struct GgxView {
+    /// `N·V`, in (0, 1].
+    pub nv: f64,
+    /// `a = α²`.
+    pub a: f64,
+    /// `smith_root(N·V, a)`.
+    pub root_v: f64,
+}
+
+impl GgxView {
+    /// `n`, `v` unit, `v` above the surface (`N·V > 0`).
+    pub fn new(n: DVec3, v: DVec3, r: PerceptualRoughness) -> Result<Self, LobeError> {
+        let alpha = super::check_alpha(r.alpha())?;
+        let nv = n.dot(v);
+        if !(nv > 0.0 && nv <= 1.0 + 1e-12) {
+            return Err(LobeError::CosineOutOfRange(nv));
+        }
+        let nv = nv.min(1.0);
+        let a = alpha * alpha;
+        Ok(Self { nv, a, root_v: smith_root(nv, a) })
     }
-    let hs = v + w;
-    let len = hs.length();
-    if len <= 1e-300 {
-        return None;
+
+    /// One source direction's term, from `N·ω` and `V·ω`: `(D·V·(N·ω),
+    /// (1 − V·h)⁵)`, so the texel adds `L ΔΩ · dv · (F0 (1 − fc) + fc)` —
+    /// Schlick's `F0 + (1 − F0) fc`; dv = 0 below the surface (`N·ω ≤ 0`)
+    /// or where `ω = −V` (no half vector). With `h = (V + ω)/|V + ω|`:
+    /// `(N·h)² = (N·V + N·ω)²/(2(1 + V·ω))` and `V·h = √((1 + V·ω)/2)`, so h
+    /// is never formed. Branch-free: it vectorises in the reference's lanes.
+    #[inline(always)]
+    pub fn term(&self, nl: f64, vw: f64) -> (f64, f64) {
+        let one_vw = 1.0 + vw;
+        let ok = nl > 0.0 && one_vw > 1e-300;
+        let one_vw = if ok { one_vw } else { 1.0 };
+        let nl_ok = if ok { nl } else { 1.0 };
+        let s = self.nv + nl_ok;
+        let nh2 = (s * s / (2.0 * one_vw)).min(1.0);
+        let dv = d_ggx_sq(nh2, self.a) * v_smith_ggx_correlated_with(self.root_v, self.nv, nl_ok, self.a) * nl_ok;
+        let vh = (0.5 * one_vw).sqrt().min(1.0);
+        let t = 1.0 - vh;
+        let t2 = t * t;
+        (if ok { dv } else { 0.0 }, t2 * t2 * t)
     }
-    let h = hs / len;
-    let vh = v.dot(h).clamp(0.0, 1.0);
-    let dv = d_ggx(n.dot(h).clamp(0.0, 1.0), alpha) * v_smith_ggx_correlated(nv, nl, alpha) * nl;
-    Some((dv, (1.0 - vh).powi(5)))
+
+    /// `F0·A + B` per channel from `A = Σ L dv (1 − fc)`, `B = Σ L dv fc`.
+    pub fn combine(a: [f64; 3], b: [f64; 3], f0: [f64; 3]) -> [f64; 3] {
+        [0, 1, 2].map(|c| f0[c] * a[c] + b[c])
+    }
 }
 
 /// The split sum with exact parts: `P · (F0·A + B)`, `P` the exact

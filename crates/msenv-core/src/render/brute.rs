@@ -39,7 +39,7 @@ use super::split_sum::MIN_N_DOT_V;
 use crate::env::Environment;
 use crate::filter::Kernel;
 use crate::lobe::pow_unit;
-use crate::microfacet::reference::{ggx_specular_sum, split_sum};
+use crate::microfacet::reference::{GgxView, split_sum};
 use crate::microfacet::{LobeError, PerceptualRoughness};
 use crate::shininess::MIN_ROUGHNESS;
 use crate::progress::Progress;
@@ -599,15 +599,58 @@ impl Reference {
     /// unit view v (`N·V > 0`), perceptual roughness r, Schlick F0. Runs
     /// below the surface (every `N·ω ≤ 0`) add exactly 0 and are skipped.
     pub fn ggx_specular(&self, n: DVec3, v: DVec3, r: PerceptualRoughness, f0: [f64; 3]) -> Result<[f64; 3], LobeError> {
+        let g = GgxView::new(n, v, r)?;
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU supports AVX2 and FMA, checked just above.
+                let (a, b) = unsafe { self.ggx_sums_avx2(&g, n, v) };
+                return Ok(GgxView::combine(a, b, f0));
+            }
+        }
+        let (a, b) = self.ggx_sums(&g, n, v);
+        Ok(GgxView::combine(a, b, f0))
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn ggx_sums_avx2(&self, g: &GgxView, n: DVec3, v: DVec3) -> ([f64; 3], [f64; 3]) {
+        self.ggx_sums(g, n, v)
+    }
+
+    /// `A = Σ L dv (1 − fc)` and `B = Σ L dv fc` over the runs above the
+    /// surface, lane by lane (the terms of `GgxView::term`).
+    #[inline(always)]
+    fn ggx_sums(&self, g: &GgxView, n: DVec3, v: DVec3) -> ([f64; 3], [f64; 3]) {
+        let (mut a, mut b) = ([[0.0f64; LANES]; 3], [[0.0f64; LANES]; 3]);
         let above = |c: &Run| self.no_skip || c.max_dot(n) > 0.0;
-        let texels = self
-            .groups
-            .iter()
-            .filter(|g| above(&g.cone))
-            .flat_map(|g| self.runs[g.runs.clone()].iter())
-            .filter(|run| above(run))
-            .flat_map(|run| (run.start..run.end).map(|k| (DVec3::new(self.x[k], self.y[k], self.z[k]), [self.r[k], self.g[k], self.b[k]])));
-        ggx_specular_sum(n, v, r, f0, texels)
+        for grp in &self.groups {
+            if !above(&grp.cone) {
+                continue;
+            }
+            for run in &self.runs[grp.runs.clone()] {
+                if !above(run) {
+                    continue;
+                }
+                for k in (run.start..run.end).step_by(LANES) {
+                    let (x, y, z, lr, lg, lb) = self.lanes(k);
+                    for l in 0..LANES {
+                        let nl = n.x * x[l] + n.y * y[l] + n.z * z[l];
+                        let vw = v.x * x[l] + v.y * y[l] + v.z * z[l];
+                        let (dv, fc) = g.term(nl, vw);
+                        let (wa, wb) = (dv * (1.0 - fc), dv * fc);
+                        a[0][l] += wa * lr[l];
+                        a[1][l] += wa * lg[l];
+                        a[2][l] += wa * lb[l];
+                        b[0][l] += wb * lr[l];
+                        b[1][l] += wb * lg[l];
+                        b[2][l] += wb * lb[l];
+                    }
+                }
+            }
+        }
+        let sum = |m: [[f64; LANES]; 3]| m.map(|c| c.iter().sum::<f64>());
+        (sum(a), sum(b))
     }
 
     /// `P(d) = Σⱼ Lⱼ ΔΩⱼ K(d·ωⱼ)` for a kernel that is 0 at `d·ω ≤ 0` (GGX,
