@@ -12,7 +12,6 @@ use msenv_core::filter::FilterParams;
 use msenv_core::image::Image;
 use msenv_core::layout::{CubeChain, LevelMap, RadiusMap, Volume};
 use std::time::Instant;
-use wgpu::util::DeviceExt;
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable, Debug)]
@@ -131,6 +130,8 @@ impl<'g> GpuBaker<'g> {
         cube: Option<(usize, LevelMap)>,
         volume: Option<(usize, RadiusMap)>,
     ) -> Result<GpuBaked, GpuError> {
+        // A device lost since the last bake: say so before building anything.
+        self.gpu.check()?;
         let t0 = Instant::now();
         let dev = &self.gpu.device;
         let sizes = msenv_core::pyramid::level_sizes(im.width, im.height);
@@ -176,9 +177,7 @@ impl<'g> GpuBaker<'g> {
                 *dst = p[c];
             }
         }
-        let init = |label: &str, contents: &[u8], usage: wgpu::BufferUsages| {
-            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
-        };
+        let init = |label: &str, contents: &[u8], usage: wgpu::BufferUsages| self.gpu.buffer_init(label, contents, usage);
         let tex = init("buffer: pyramid", bytemuck::cast_slice(&tex_init), wgpu::BufferUsages::STORAGE);
         let levels = init("buffer: pyramid levels", bytemuck::cast_slice(&infos), wgpu::BufferUsages::STORAGE);
         let rows = init("buffer: row tables", bytemuck::cast_slice(&rowtab), wgpu::BufferUsages::STORAGE);
@@ -321,7 +320,7 @@ impl<'g> GpuBaker<'g> {
             read
         });
         self.gpu.queue.submit([enc.finish()]);
-        let read = |buf: &wgpu::Buffer| crate::readback::read_buffer(dev, buf);
+        let read = |buf: &wgpu::Buffer| crate::readback::read_buffer(self.gpu, buf);
         let mut data: Vec<Vec<[f32; 3]>> = vec![];
         for s in &staging {
             let bytes = read(s)?;

@@ -9,6 +9,9 @@ pub struct Gpu {
     pub info: wgpu::AdapterInfo,
     pub limits: wgpu::Limits,
     pub caps: Capabilities,
+    /// The first error the device reported outside any error scope, or its
+    /// loss (see [`Gpu::check`]).
+    fault: std::sync::Arc<std::sync::Mutex<Option<String>>>,
 }
 
 /// What msenv relies on that not every backend gives.
@@ -61,6 +64,33 @@ fn enable_seamless_cube_gl(device: &wgpu::Device) -> bool {
 }
 
 impl Gpu {
+    /// A buffer holding `contents` (`usage` plus COPY_DST), written through
+    /// the queue. wgpu's `create_buffer_init` maps the buffer at creation and
+    /// unwraps the mapping, so on a lost device it panics; this returns an
+    /// (invalid) buffer instead, and the loss surfaces as `Gpu::check`'s error.
+    pub fn buffer_init(&self, label: &str, contents: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
+        // Buffers are a multiple of 4 bytes (COPY_BUFFER_ALIGNMENT), at least 4.
+        let size = (contents.len() as u64).div_ceil(4).max(1) * 4;
+        let buf = self.device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage: usage | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
+        if contents.len() % 4 == 0 {
+            self.queue.write_buffer(&buf, 0, contents);
+        } else {
+            let mut padded = contents.to_vec();
+            padded.resize(size as usize, 0);
+            self.queue.write_buffer(&buf, 0, &padded);
+        }
+        buf
+    }
+
+    /// Whether the device has reported an error nobody captured, or its
+    /// loss: then every result computed since is suspect, and this says why.
+    pub fn check(&self) -> Result<(), GpuError> {
+        match self.fault.lock().unwrap_or_else(|p| p.into_inner()).clone() {
+            Some(f) => Err(GpuError::Lost(f)),
+            None => Ok(()),
+        }
+    }
+
     /// The first adapter wgpu offers (high-performance preferred; a CPU
     /// implementation such as lavapipe is accepted).
     pub fn new() -> Result<Gpu, GpuError> {
@@ -87,13 +117,28 @@ impl Gpu {
             ..Default::default()
         }))
         .map_err(|e| GpuError::Device(e.to_string()))?;
+        // wgpu's default for an error nobody captured is a panic, and a lost
+        // device (a driver reset, an unplugged GPU) makes every later call
+        // one: record the first instead, and let the work that meets it
+        // return it (`Gpu::check`, and the readbacks that then fail).
+        let fault = std::sync::Arc::new(std::sync::Mutex::new(None::<String>));
+        let record = |fault: &std::sync::Arc<std::sync::Mutex<Option<String>>>, what: String| {
+            let mut f = fault.lock().unwrap_or_else(|p| p.into_inner());
+            if f.is_none() {
+                *f = Some(what);
+            }
+        };
+        let (f1, f2) = (fault.clone(), fault.clone());
+        // One line: wgpu's messages span several ("Validation Error\n\nCaused by: …").
+        device.on_uncaptured_error(std::sync::Arc::new(move |e: wgpu::Error| record(&f1, e.to_string().split_whitespace().collect::<Vec<_>>().join(" "))));
+        device.set_device_lost_callback(move |reason, msg| record(&f2, format!("the GPU device was lost ({reason:?}{})", if msg.is_empty() { String::new() } else { format!(": {msg}") })));
         let info = adapter.get_info();
         let seamless_cube = match info.backend {
             wgpu::Backend::Gl => enable_seamless_cube_gl(&device),
             _ => true,
         };
         let compute = adapter.get_downlevel_capabilities().flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS);
-        Ok(Gpu { device, queue, info, limits, caps: Capabilities { seamless_cube, compute } })
+        Ok(Gpu { device, queue, info, limits, caps: Capabilities { seamless_cube, compute }, fault })
     }
 
     pub fn describe(&self) -> String {

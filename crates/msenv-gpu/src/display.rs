@@ -4,7 +4,6 @@
 //! read back.
 
 use crate::{Gpu, GpuError, Renderer};
-use wgpu::util::DeviceExt;
 
 pub const DISPLAY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
@@ -64,11 +63,7 @@ impl<'g> Display<'g> {
             multiview_mask: None,
             cache: None,
         });
-        let uniform = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("uniform: display"),
-            contents: bytemuck::cast_slice(&[1.0f32, 0.0, 0.0, 0.0]),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        });
+        let uniform = gpu.buffer_init("uniform: display", bytemuck::cast_slice(&[1.0f32, 0.0, 0.0, 0.0]), wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST);
         let (texture, view) = Self::target(dev, width, height);
         Display { gpu, pipeline, layout, uniform, texture, view, size: (width, height) }
     }
@@ -152,7 +147,7 @@ impl<'g> Display<'g> {
             wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
         );
         self.gpu.queue.submit([enc.finish()]);
-        let view = crate::readback::read_buffer(dev, &buf)?;
+        let view = crate::readback::read_buffer(self.gpu, &buf)?;
         let mut out = Vec::with_capacity((w * h * 3) as usize);
         for y in 0..h as usize {
             let line = &view[y * row as usize..y * row as usize + (w * 4) as usize];

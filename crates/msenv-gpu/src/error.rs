@@ -27,4 +27,8 @@ pub enum GpuError {
     /// Mapping a buffer for reading failed.
     #[error("{0}")]
     Readback(String),
+    /// The device was lost, or reported an error outside any error scope
+    /// (`Gpu::check`): nothing it computed since can be trusted.
+    #[error("GPU: {0}")]
+    Lost(String),
 }

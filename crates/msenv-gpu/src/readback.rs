@@ -4,8 +4,17 @@
 use crate::GpuError;
 
 /// Maps `buf` (MAP_READ, its copy already submitted), waits for it and
-/// returns its bytes; the buffer is unmapped again.
-pub(crate) fn read_buffer(device: &wgpu::Device, buf: &wgpu::Buffer) -> Result<Vec<u8>, GpuError> {
+/// returns its bytes; the buffer is unmapped again. A fault the device
+/// recorded meanwhile (`Gpu::check`: its loss, an error nobody captured) is
+/// the error, whether or not the mapping itself failed: the bytes would be
+/// suspect.
+pub(crate) fn read_buffer(gpu: &crate::Gpu, buf: &wgpu::Buffer) -> Result<Vec<u8>, GpuError> {
+    let out = map_and_read(&gpu.device, buf);
+    gpu.check()?;
+    out
+}
+
+fn map_and_read(device: &wgpu::Device, buf: &wgpu::Buffer) -> Result<Vec<u8>, GpuError> {
     let (tx, rx) = std::sync::mpsc::channel();
     buf.slice(..).map_async(wgpu::MapMode::Read, move |r| {
         let _ = tx.send(r);

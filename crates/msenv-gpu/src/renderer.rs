@@ -14,7 +14,6 @@ use msenv_core::ibl::IblChain;
 use msenv_core::render::shade::FastModel;
 use msenv_core::render::split_sum::{CODE_SPLIT_SUM, DfgTable};
 use std::time::Instant;
-use wgpu::util::DeviceExt;
 
 /// Colour target format: multisample-capable and resolvable everywhere.
 pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
@@ -252,11 +251,7 @@ impl<'g> Renderer<'g> {
         view_globals(scene, &mut globals);
         globals.mode = [mode_x, rho_kind, model_code, bg_mode];
         globals.map = map_params;
-        let globals_buf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("globals"),
-            contents: bytemuck::bytes_of(&globals),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        });
+        let globals_buf = gpu.buffer_init("globals", bytemuck::bytes_of(&globals), wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST);
 
         let shader = crate::shader::module(dev, "shader: render.wgsl", include_str!("render.wgsl"));
         let tex_entry = |binding: u32, dim: wgpu::TextureViewDimension, filterable: bool| wgpu::BindGroupLayoutEntry {
@@ -316,25 +311,13 @@ impl<'g> Renderer<'g> {
                 })
                 .collect();
             let idx: Vec<u32> = m.indices.iter().flatten().copied().collect();
-            let vertices = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(&format!("object {oi}: vertices")),
-                contents: bytemuck::cast_slice(&verts),
-                usage: wgpu::BufferUsages::VERTEX,
-            });
-            let indices = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(&format!("object {oi}: indices")),
-                contents: bytemuck::cast_slice(&idx),
-                usage: wgpu::BufferUsages::INDEX,
-            });
+            let vertices = gpu.buffer_init(&format!("object {oi}: vertices"), bytemuck::cast_slice(&verts), wgpu::BufferUsages::VERTEX);
+            let indices = gpu.buffer_init(&format!("object {oi}: indices"), bytemuck::cast_slice(&idx), wgpu::BufferUsages::INDEX);
             let (mu, kd_t, ks_t, s_t) = material_uniform(&o.material);
             for t in [&kd_t, &ks_t, &s_t] {
                 need("max_texture_dimension_2d", l.max_texture_dimension_2d, t.width.max(t.height) as u32)?;
             }
-            let mbuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(&format!("object {oi}: material")),
-                contents: bytemuck::bytes_of(&mu),
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            });
+            let mbuf = gpu.buffer_init(&format!("object {oi}: material"), bytemuck::bytes_of(&mu), wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST);
             let kd_v = float_tex(&format!("object {oi}: kd texture"), kd_t.width, kd_t.height, &kd_t.data);
             let ks_v = float_tex(&format!("object {oi}: ks texture"), ks_t.width, ks_t.height, &ks_t.data);
             let s_v = float_tex(&format!("object {oi}: shininess texture"), s_t.width, s_t.height, &s_t.data);
@@ -563,7 +546,7 @@ impl<'g> Renderer<'g> {
             wgpu::Extent3d { width: self.width, height: self.height, depth_or_array_layers: 1 },
         );
         self.gpu.queue.submit([enc.finish()]);
-        let view = read_buffer(&self.gpu.device, &buf)?;
+        let view = read_buffer(self.gpu, &buf)?;
         let mut data = Vec::with_capacity((self.width * self.height) as usize);
         for y in 0..self.height as usize {
             let line = &view[y * row as usize..y * row as usize + (self.width * bpp) as usize];

@@ -278,3 +278,32 @@ fn gpu_bake_matches_cpu_bake() {
         eprintln!("pass {}: {:?} ms", p.label, p.gpu_ms);
     }
 }
+
+/// A device lost mid-work (wgpu's `Device::destroy`, what a driver reset or
+/// an unplugged GPU gives): the next frame and the next bake fail with an
+/// error naming the GPU, never a panic or a hang.
+#[test]
+fn a_lost_device_is_an_error_not_a_panic() {
+    let Some(gpu) = gpu() else { return };
+    let im = sky(64, 32);
+    let f = Filter::new(&im, Quality::Draft.params());
+    let vol = Volume::bake(&f, 8, RadiusMap { kind: RadiusKind::Log, s_max: 64.0, rho_min: 0.15 }, Evaluation::TexelCentres, &NoProgress);
+    let sc = scene(32, 24);
+    let r = Renderer::new(&gpu, &sc, MapRef::Volume(&vol), BackgroundRef::LatLong(&im), 1, FastModel::Prefiltered).unwrap();
+    assert!(r.render().is_ok());
+    gpu.device.destroy();
+    let t = std::time::Instant::now();
+    let got = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| r.render().map(|_| ())));
+    eprintln!("render after loss: {:?} in {:?}", got.as_ref().map(|r| r.as_ref().map_err(|e| e.to_string())), t.elapsed());
+    assert!(matches!(&got, Ok(Err(GpuError::Lost(m))) if m.contains("lost") || m.contains("invalid")), "a lost device must give an error naming it: {got:?}");
+    assert!(gpu.check().is_err());
+    // The bake on the same device, where it has compute: the same error.
+    if gpu.cannot_bake().is_none() {
+        let got = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let b = msenv_gpu::bake::GpuBaker::new(&gpu)?;
+            b.bake(&im, Quality::Draft.params(), 1e-3, None, Some((8, RadiusMap { kind: RadiusKind::Log, s_max: 64.0, rho_min: 0.15 }))).map(|_| ())
+        }));
+        assert!(matches!(got, Ok(Err(_))), "a bake on a lost device must give an error: {:?}", got.map(|r| r.map_err(|e| e.to_string())));
+    }
+    assert!(t.elapsed() < std::time::Duration::from_secs(30));
+}
