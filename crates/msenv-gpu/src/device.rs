@@ -72,7 +72,7 @@ impl Gpu {
         // Buffers are a multiple of 4 bytes (COPY_BUFFER_ALIGNMENT), at least 4.
         let size = (contents.len() as u64).div_ceil(4).max(1) * 4;
         let buf = self.device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage: usage | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
-        if contents.len() % 4 == 0 {
+        if contents.len().is_multiple_of(4) {
             self.queue.write_buffer(&buf, 0, contents);
         } else {
             let mut padded = contents.to_vec();
