@@ -121,6 +121,47 @@ fn viewer_screenshot_matches_render_of_the_same_view() {
     }
 }
 
+/// A `brdf = "ggx"` scene (glTF metallic-roughness): the viewer shades it
+/// by the split sum, as `msenv render` does on the GPU.
+#[test]
+fn viewer_shades_a_ggx_scene_by_the_split_sum() {
+    let Some(x) = xvfb() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = tmp.path().join("gold.toml");
+    std::fs::write(
+        &scene,
+        format!(
+            "brdf = \"ggx\"\n[camera]\nposition = [0, 0.4, 3]\nwidth = 160\nheight = 120\n[environment]\nfile = {:?}\n[[object]]\nmesh = \"sphere\"\n[object.material]\nbase_color = [0.95, 0.7, 0.4]\nmetallic = 1.0\nroughness = 0.4\n",
+            repo("assets/sunset.hdr").to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    let (shot, rendered) = (tmp.path().join("view.png"), tmp.path().join("render.png"));
+    let o = msenv(Some(&x.display), &["view", scene.to_str().unwrap(), "--width", "160", "--height", "120", "--layout", "cube", "--quality", "default", "--screenshot", shot.to_str().unwrap(), "--frames", "3"]);
+    assert!(o.status.success(), "view: {}", stderr(&o));
+    let o = msenv(None, &["render", scene.to_str().unwrap(), "--layout", "cube", "--device", "gpu", "-o", rendered.to_str().unwrap()]);
+    assert!(o.status.success(), "render: {}", stderr(&o));
+    let (a, b) = (png(&shot), png(&rendered));
+    assert_eq!((a.0, a.1), (b.0, b.1));
+    let diffs: Vec<u32> = a.2.iter().zip(&b.2).map(|(p, q)| (*p as i32 - *q as i32).unsigned_abs()).collect();
+    let mean = diffs.iter().sum::<u32>() as f64 / diffs.len() as f64;
+    let max = *diffs.iter().max().unwrap();
+    eprintln!("ggx: viewer vs render, mean {mean:.4}, max {max} (8-bit)");
+    assert!(mean <= 0.25 && max <= 2, "mean {mean}, max {max}");
+    // A Phong scene viewed as GGX (--brdf ggx, what the G key switches to):
+    // its kd, ks and shininess read as c_diff, F0 and roughness.
+    let bunny = repo("assets/scenes/bunny.toml");
+    let (p, g) = (tmp.path().join("phong.png"), tmp.path().join("ggx.png"));
+    for (brdf, out) in [("phong", &p), ("ggx", &g)] {
+        let o = msenv(Some(&x.display), &["view", bunny.to_str().unwrap(), "--width", "160", "--height", "120", "--brdf", brdf, "--screenshot", out.to_str().unwrap(), "--frames", "2"]);
+        assert!(o.status.success(), "view --brdf {brdf}: {}", stderr(&o));
+    }
+    let (a, b) = (png(&p), png(&g));
+    let lit = b.2.chunks(3).filter(|q| q.iter().any(|&v| v > 40)).count();
+    let differ = a.2.iter().zip(&b.2).filter(|(x, y)| x != y).count();
+    assert!(lit > 160 * 120 / 2 && differ > 1000, "GGX view: {lit} lit, {differ} values differ from the Phong view");
+}
+
 #[test]
 fn viewer_plays_a_sequence_from_baked_maps_and_opens_models() {
     let Some(x) = xvfb() else { return };

@@ -438,12 +438,35 @@ impl<'g> Renderer<'g> {
     /// Switches between the Phong models (the map and its tables stay; a
     /// split-sum render keeps the split sum).
     pub fn set_model(&mut self, model: FastModel) -> Result<(), GpuError> {
-        if self.globals.mode[2] == CODE_SPLIT_SUM {
+        if self.is_split_sum() {
             return Err(GpuError::Unsupported("a split-sum render has no Phong model to switch to".into()));
         }
         self.globals.mode[2] = model.code();
         self.gpu.queue.write_buffer(&self.globals_buf, 0, bytemuck::bytes_of(&self.globals));
         Ok(())
+    }
+
+    /// Whether this render shades the split sum (`new_split_sum`).
+    pub fn is_split_sum(&self) -> bool {
+        self.globals.mode[2] == CODE_SPLIT_SUM
+    }
+
+    /// Replaces a split-sum render's three maps (a new environment): the
+    /// GGX map, the irradiance cube and the DFG table, and the background
+    /// when given.
+    pub fn set_split_sum(&mut self, maps: SplitSumRef, background: Option<BackgroundRef>) -> Result<(), GpuError> {
+        if !self.is_split_sum() || !maps.specular.is_ggx() {
+            return Err(GpuError::Unsupported("set_split_sum replaces a split-sum render's GGX maps".into()));
+        }
+        let [irr, table, table2] = model_textures(self.gpu, Some((maps.irradiance, maps.dfg)));
+        let old = [std::mem::replace(&mut self.views[3], irr), std::mem::replace(&mut self.views[4], table), std::mem::replace(&mut self.views[5], table2)];
+        let r = self.set_map(maps.specular, background);
+        if r.is_err() {
+            // Nothing changed: the old views back.
+            let [a, b, c] = old;
+            (self.views[3], self.views[4], self.views[5]) = (a, b, c);
+        }
+        r
     }
 
     /// Replaces the multi-scale map (and the background, when given).

@@ -7,7 +7,7 @@ use crate::error::{Result, invalid};
 use crate::defaults::IRRADIANCE_SIZE;
 use crate::plan::{BakeOptions, Layouts, Plan, evaluations};
 use msenv_core::env::Environment;
-use msenv_core::filter::{Evaluation, Filter};
+use msenv_core::filter::{Evaluation, Filter, Quality};
 use msenv_core::ibl::{IblChain, IblLobe, IblVolume};
 use msenv_core::image::Image;
 use msenv_core::layout::{CubeChain, Map, Volume};
@@ -153,7 +153,7 @@ impl SplitSumMaps {
 /// Bakes the split sum's maps from the scene's panorama with the defaults
 /// of `bake --lobe ggx` for `layout` (the volume for `Both`), the
 /// Lambertian irradiance cube of `bake --lobe lambertian` and the DFG
-/// table of `msenv lut`, all from one pyramid.
+/// table of `msenv lut`, all from one pyramid ([`split_sum_maps`]).
 pub fn split_sum_maps_for(l: &LoadedScene, layout: Layouts, bars: &dyn Bars) -> Result<SplitSumMaps> {
     let Some(env) = &l.env else {
         invalid!(
@@ -161,11 +161,25 @@ pub fn split_sum_maps_for(l: &LoadedScene, layout: Layouts, bars: &dyn Bars) -> 
             l.env_path.display()
         );
     };
+    split_sum_maps(&env.to_latlong(), layout, Quality::Default, bars)
+}
+
+/// The split sum's maps of a lat-long panorama at a quality: `Default` and
+/// `High` bake the `bake --lobe ggx` sizes with that filter; `Draft` the
+/// viewer's draft sizes (a 128² chain, a 64³ volume) with the draft filter.
+pub fn split_sum_maps(ll: &Image, layout: Layouts, quality: Quality, bars: &dyn Bars) -> Result<SplitSumMaps> {
     let layout = if layout == Layouts::Both { Layouts::Volume } else { layout };
-    let plan = Plan::from_options(&BakeOptions { layouts: layout, lobe: Some(IblLobe::Ggx), ..Default::default() })?;
+    let draft = quality == Quality::Draft;
+    let plan = Plan::from_options(&BakeOptions {
+        layouts: layout,
+        lobe: Some(IblLobe::Ggx),
+        quality,
+        cube_size: draft.then_some(crate::defaults::DRAFT_CUBE_SIZE),
+        volume_size: draft.then_some(crate::defaults::DRAFT_VOLUME_SIZE),
+        ..Default::default()
+    })?;
     let ibl = plan.ibl.expect("a microfacet plan");
-    let ll = env.to_latlong();
-    let filter = Filter::new(&ll, plan.quality.params());
+    let filter = Filter::new(ll, plan.quality.params());
     let err = |e: msenv_core::ibl::IblError| crate::Error::Invalid(e.to_string());
     let specular = match (ibl.volume, ibl.cube) {
         (Some((size, radius)), _) => {

@@ -27,6 +27,21 @@ use winit::event_loop::{ActiveEventLoop, EventLoop};
 use winit::window::WindowId;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BrdfArg {
+    Phong,
+    Ggx,
+}
+
+impl BrdfArg {
+    pub fn brdf(self) -> msenv_core::render::material::Brdf {
+        match self {
+            BrdfArg::Phong => msenv_core::render::material::Brdf::Phong,
+            BrdfArg::Ggx => msenv_core::render::material::Brdf::Ggx,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum ViewLayout {
     Volume,
     Cube,
@@ -65,6 +80,11 @@ pub struct Args {
     /// --model` (switch with M).
     #[arg(long, value_enum, default_value = "prefiltered")]
     pub model: crate::render::ModelArg,
+    /// Shade as Phong or as glTF metallic-roughness by the GGX split sum
+    /// (default: the scene's `brdf`; switch with G). A Phong scene's kd, ks
+    /// and shininess are then read as c_diff, F0 and roughness.
+    #[arg(long, value_enum)]
+    pub brdf: Option<BrdfArg>,
     /// Render --frames frames, save the 3-D view of the last as PNG here, exit.
     #[arg(long)]
     pub screenshot: Option<PathBuf>,

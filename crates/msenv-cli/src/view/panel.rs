@@ -3,8 +3,8 @@
 
 use super::ViewLayout;
 use crate::common::QualityArg;
-use msenv::Map;
-use msenv_core::render::material::ShininessSource;
+use msenv_core::render::material::{Brdf, ShininessSource};
+use msenv_core::shininess::{PerceptualRoughness, Shininess};
 use msenv_core::render::shade::FastModel;
 use std::path::PathBuf;
 use super::viewer::Viewer;
@@ -29,11 +29,15 @@ impl Viewer {
                 k(egui::Key::ArrowRight),
                 k(egui::Key::ArrowLeft),
                 k(egui::Key::M),
+                k(egui::Key::G),
             ]
         });
         let typing = ctx.egui_wants_keyboard_input();
         if !typing {
-            let [help, reset, layout, quality, texture, brighter, darker, rot_l, rot_r, play, next, prev, model] = keys;
+            let [help, reset, layout, quality, texture, brighter, darker, rot_l, rot_r, play, next, prev, model, brdf] = keys;
+            if brdf {
+                self.c.brdf = if self.c.brdf == Brdf::Phong { Brdf::Ggx } else { Brdf::Phong };
+            }
             if model {
                 self.c.model = match self.c.model {
                     FastModel::Prefiltered => FastModel::Phong,
@@ -86,10 +90,7 @@ impl Viewer {
             }
         }
         let gpu_name = self.gpu.info.name.clone();
-        let map_desc = match &self.map {
-            Map::Volume(v) => format!("volume {}³", v.size),
-            Map::Cube(c) => format!("cube {}² × {}", c.size, c.levels.len()),
-        };
+        let map_desc = self.map.describe();
         let baking = self.baking.map(|(_, t)| t.elapsed().as_secs_f64());
         let mut open_now = None;
         ctx.root_ui(|ui| {
@@ -149,23 +150,39 @@ impl Viewer {
                 ui.heading("Material");
                 let has_texture = self.original.iter().any(|m| !matches!(m.shininess, ShininessSource::Const(_)));
                 ui.add_enabled(has_texture, egui::Checkbox::new(&mut self.c.use_texture, "shininess texture"));
-                ui.add_enabled(
-                    !(self.c.use_texture && has_texture),
-                    egui::Slider::new(&mut self.c.shininess, 1.0..=4096.0).logarithmic(true).text("shininess s"),
-                );
+                let ggx = self.c.brdf == Brdf::Ggx;
+                if ggx {
+                    // One parameter: the slider moves the roughness, the
+                    // material keeps the shininess it stands for.
+                    let mut r = Shininess(self.c.shininess).perceptual().0;
+                    ui.add_enabled(!(self.c.use_texture && has_texture), egui::Slider::new(&mut r, 0.01..=1.0).text("roughness r"));
+                    self.c.shininess = PerceptualRoughness(r).shininess().0;
+                } else {
+                    ui.add_enabled(
+                        !(self.c.use_texture && has_texture),
+                        egui::Slider::new(&mut self.c.shininess, 1.0..=4096.0).logarithmic(true).text("shininess s"),
+                    );
+                }
                 ui.horizontal(|ui| {
-                    ui.checkbox(&mut self.c.override_kd, "kd");
+                    ui.checkbox(&mut self.c.override_kd, if ggx { "c_diff" } else { "kd" });
                     ui.color_edit_button_rgb(&mut self.c.kd);
                 });
                 ui.horizontal(|ui| {
-                    ui.checkbox(&mut self.c.override_ks, "ks");
+                    ui.checkbox(&mut self.c.override_ks, if ggx { "F0" } else { "ks" });
                     ui.color_edit_button_rgb(&mut self.c.ks);
                 });
-                ui.label("specular model (M)");
+                ui.label("reflection model (G): re-bakes");
                 ui.horizontal(|ui| {
-                    ui.selectable_value(&mut self.c.model, FastModel::Prefiltered, "prefiltered");
-                    ui.selectable_value(&mut self.c.model, FastModel::Phong, "phong");
-                    ui.selectable_value(&mut self.c.model, FastModel::Modified, "modified");
+                    ui.selectable_value(&mut self.c.brdf, Brdf::Phong, "Phong");
+                    ui.selectable_value(&mut self.c.brdf, Brdf::Ggx, "GGX (split sum)");
+                });
+                ui.add_enabled_ui(self.c.brdf == Brdf::Phong, |ui| {
+                    ui.label("Phong specular (M)");
+                    ui.horizontal(|ui| {
+                        ui.selectable_value(&mut self.c.model, FastModel::Prefiltered, "prefiltered");
+                        ui.selectable_value(&mut self.c.model, FastModel::Phong, "phong");
+                        ui.selectable_value(&mut self.c.model, FastModel::Modified, "modified");
+                    });
                 });
                 ui.separator();
                 ui.heading("Open");
@@ -225,7 +242,8 @@ impl Viewer {
                     ("R", "reset the view"),
                     ("L", "switch layout (volume / cube): re-bakes"),
                     ("Q", "cycle bake quality: re-bakes"),
-                    ("M", "cycle the specular model: prefiltered, phong (horizon table), modified (cosine table)"),
+                    ("M", "cycle the Phong specular model: prefiltered, phong (horizon table), modified (cosine table)"),
+                    ("G", "switch Phong / GGX (glTF metallic-roughness by the split sum): re-bakes"),
                     ("T", "shininess texture on / off"),
                     ("+ / −", "exposure ± ½ stop"),
                     ("[ / ]", "rotate the environment ∓ 15°"),

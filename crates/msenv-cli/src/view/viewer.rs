@@ -4,15 +4,15 @@
 use super::inputs::{Inputs, put_model};
 use msenv_core::render::shade::FastModel;
 use super::orbit::Orbit;
-use super::worker::{BakeDone, Job, bake_env, gpu_baker, plan_for, worker};
+use super::worker::{BakeDone, Job, Recipe, ViewMaps, bake_env, gpu_baker, recipe_for, worker};
 use super::{Args, ViewLayout};
 use crate::common::{LayoutArg, QualityArg};
 use crate::scene_env::{self, SceneArgs};
 use anyhow::{Context as _, Result, anyhow, bail};
 use egui_wgpu::wgpu;
-use msenv::{Device as BakeDevice, Map, Plan};
+use msenv::Device as BakeDevice;
 use msenv_core::image::Image;
-use msenv_core::render::material::{Colour, Material, ShininessSource};
+use msenv_core::render::material::{Brdf, Colour, Material, ShininessSource};
 use msenv_core::render::scene::Scene;
 use msenv_gpu::display::Display;
 use msenv_gpu::{AsMapRef, BackgroundRef, Gpu, Renderer};
@@ -41,6 +41,10 @@ pub(super) struct Controls {
     pub(super) open_path: String,
     /// The Phong model the specular term is shaded towards (render --model).
     pub(super) model: FastModel,
+    /// Phong, or glTF metallic-roughness by the GGX split sum (the scene's
+    /// `brdf`; switch with G): kd, ks and the shininess are then c_diff, F0
+    /// and the roughness through the one conversion.
+    pub(super) brdf: Brdf,
 }
 
 pub(super) struct Sequence {
@@ -64,13 +68,13 @@ pub(super) struct Viewer {
     pub(super) view_tex: egui::TextureId,
     pub(super) scene: Scene,
     pub(super) original: Vec<Material>,
-    pub(super) map: Map,
+    pub(super) map: ViewMaps,
     pub(super) env: Option<Arc<Image>>,
     pub(super) orbit: Orbit,
     pub(super) initial_orbit: Orbit,
     pub(super) moved: bool,
     pub(super) c: Controls,
-    pub(super) applied: (ViewLayout, QualityArg),
+    pub(super) applied: (ViewLayout, QualityArg, Brdf),
     pub(super) jobs: Sender<Job>,
     pub(super) done: Receiver<BakeDone>,
     pub(super) serial: u64,
@@ -100,7 +104,9 @@ impl Viewer {
         // window shows, so the first frame already has it).
         let sa = SceneArgs { scene: inputs.scene.clone(), width: None, height: None, exposure: a.exposure };
         let mut l = scene_env::load_scene(&sa)?;
-        refuse_split_sum(&l.scene, &inputs.scene)?;
+        if let Some(b) = a.brdf {
+            l.scene.brdf = b.brdf();
+        }
         if let Some(m) = &inputs.model {
             put_model(&mut l.scene, m)?;
         }
@@ -158,23 +164,21 @@ impl Viewer {
             eprintln!("msenv: {why}; bakes run on the CPU");
         }
         let device = if gpu.is_software() || gpu.cannot_bake().is_some() { BakeDevice::Cpu } else { BakeDevice::Gpu };
-        let plan = plan_for(a.layout, a.quality, device)?;
+        let recipe = recipe_for(l.scene.brdf, a.layout, a.quality, device)?;
         let t = Instant::now();
         let first_baker = gpu_baker(gpu, device)?;
         let (map, ll) = match &l.env {
             Some(env) => {
                 let ll = env.to_latlong().into_owned();
-                (bake_env(first_baker.as_ref(), &ll, &plan)?, Some(ll))
+                (bake_env(first_baker.as_ref(), &ll, &recipe)?, Some(ll))
             }
-            None => (scene_env::map_for(&l, LayoutArg::Both, crate::common::EvalArg::Auto)?.0, None),
+            None if l.scene.brdf == Brdf::Ggx => {
+                bail!("{}: a brdf = \"ggx\" scene bakes its maps from a panorama; a baked map cannot stand in for it", l.env_path.display())
+            }
+            None => (ViewMaps::Phong(scene_env::map_for(&l, LayoutArg::Both, crate::common::EvalArg::Auto)?.0), None),
         };
         let bake_seconds = t.elapsed().as_secs_f64();
-        let bg = match &ll {
-            Some(im) => BackgroundRef::LatLong(im),
-            None => BackgroundRef::Map(map.s_max()),
-        };
-        let renderer = Renderer::new(gpu, &l.scene, map.gpu(), bg, a.samples, a.model.fast())
-            .map_err(|e| anyhow!("GPU renderer: {e}"))?;
+        let renderer = renderer_for(gpu, &l.scene, &map, ll.as_ref(), a.samples, a.model.fast())?;
         let display = Display::new(gpu, l.scene.camera.width as u32, l.scene.camera.height as u32);
 
         let egui_ctx = egui::Context::default();
@@ -245,8 +249,9 @@ impl Viewer {
                 playing,
                 open_path: String::new(),
                 model: a.model.fast(),
+                brdf: l.scene.brdf,
             },
-            applied: (a.layout, a.quality),
+            applied: (a.layout, a.quality, l.scene.brdf),
             scene: l.scene,
             jobs: job_tx,
             done: done_rx,
@@ -268,8 +273,8 @@ impl Viewer {
         })
     }
 
-    pub(super) fn plan(&self) -> Result<Plan> {
-        plan_for(self.c.layout, self.c.quality, self.device)
+    pub(super) fn plan(&self) -> Result<Recipe> {
+        recipe_for(self.c.brdf, self.c.layout, self.c.quality, self.device)
     }
 
     pub(super) fn submit(&mut self, make: impl FnOnce(u64) -> Job) {
@@ -301,8 +306,8 @@ impl Viewer {
                 "toml" => {
                     let sa = SceneArgs { scene: path.to_path_buf(), width: None, height: None, exposure: None };
                     let l = scene_env::load_scene(&sa)?;
-                    refuse_split_sum(&l.scene, path)?;
                     self.c.base_exposure = l.exposure;
+                    self.c.brdf = l.scene.brdf;
                     self.c.env_rotation = l.scene.env_rotation_deg;
                     self.install_scene(l.scene)?;
                     if l.env.is_some() {
@@ -347,12 +352,7 @@ impl Viewer {
             scene.camera.width = self.scene.camera.width;
             scene.camera.height = self.scene.camera.height;
         }
-        let bg = match &self.env {
-            Some(im) => BackgroundRef::LatLong(im),
-            None => BackgroundRef::Map(self.map.s_max()),
-        };
-        self.renderer = Renderer::new(self.gpu, &scene, self.map.gpu(), bg, self.renderer.samples(), self.c.model)
-            .map_err(|e| anyhow!("GPU renderer: {e}"))?;
+        self.renderer = renderer_for(self.gpu, &scene, &self.map, self.env.as_deref(), self.renderer.samples(), self.c.model)?;
         self.original = scene.objects.iter().map(|o| o.material.clone()).collect();
         self.c.use_texture = scene.objects.iter().any(|o| !matches!(o.material.shininess, ShininessSource::Const(_)));
         self.orbit = Orbit::from_camera(&scene.camera);
@@ -397,7 +397,14 @@ impl Viewer {
                     if let Some(im) = &bg {
                         self.env = Some(im.clone());
                     }
-                    if let Err(e) = self.renderer.set_map(map.gpu(), bg.as_deref().map(BackgroundRef::LatLong)) {
+                    let bgref = bg.as_deref().map(BackgroundRef::LatLong);
+                    let swapped = match (&map, self.renderer.is_split_sum()) {
+                        (ViewMaps::Phong(m), false) => self.renderer.set_map(m.gpu(), bgref).map_err(|e| anyhow!(e)),
+                        (ViewMaps::SplitSum(m), true) => self.renderer.set_split_sum(m.gpu(), bgref).map_err(|e| anyhow!(e)),
+                        // Phong ↔ GGX: a renderer of the other kind.
+                        _ => renderer_for(self.gpu, &self.scene, &map, self.env.as_deref(), self.renderer.samples(), self.c.model).map(|r| self.renderer = r),
+                    };
+                    if let Err(e) = swapped {
                         // The device cannot show this layout (a GL adapter without seamless cube maps):
                         // keep the map on screen and say why, once per bake.
                         self.bake_note = format!("cannot show this map: {e}");
@@ -470,6 +477,8 @@ impl Viewer {
             ViewLayout::Cube => "cube",
         };
         let Ok(plan) = self.plan() else { return };
+        // `bake-seq` maps are Phong maps: a GGX view bakes each frame live.
+        let maps = maps.filter(|_| self.c.brdf == Brdf::Phong);
         match maps {
             Some(dir) => {
                 let path = dir.join(format!("{:0digits$}.{layout}.ktx2", frame.number));
@@ -506,8 +515,8 @@ impl Viewer {
         let texture_frees = std::mem::take(&mut textures.free);
         textures.clear();
         self.egui_state.handle_platform_output(&self.window, full.platform_output);
-        if (self.c.layout, self.c.quality) != self.applied {
-            self.applied = (self.c.layout, self.c.quality);
+        if (self.c.layout, self.c.quality, self.c.brdf) != self.applied {
+            self.applied = (self.c.layout, self.c.quality, self.c.brdf);
             if self.seq.is_some() && self.maps_dir.is_none() {
                 let n = self.seq.as_ref().map_or(0, |s| s.current);
                 self.request_frame(n);
@@ -528,7 +537,10 @@ impl Viewer {
         for (o, m) in self.scene.objects.iter_mut().zip(mats) {
             o.material = m;
         }
-        self.renderer.set_model(self.c.model).map_err(|e| anyhow!(e))?;
+        self.scene.brdf = if self.renderer.is_split_sum() { Brdf::Ggx } else { Brdf::Phong };
+        if !self.renderer.is_split_sum() {
+            self.renderer.set_model(self.c.model).map_err(|e| anyhow!(e))?;
+        }
         self.renderer.set_view(&self.scene).map_err(|e| anyhow!(e))?;
         self.renderer.set_materials(&self.scene);
 
@@ -620,11 +632,21 @@ impl Viewer {
     }
 }
 
-/// The viewer shades the Phong models; a `brdf = "ggx"` scene is refused by
-/// name rather than shown as something it is not.
-fn refuse_split_sum(scene: &msenv_core::render::scene::Scene, path: &Path) -> Result<()> {
-    if scene.brdf == msenv_core::render::material::Brdf::Ggx {
-        bail!("{}: a brdf = \"ggx\" scene is shaded by the split sum, which the viewer does not do yet; render it with `msenv render`", path.display());
+/// The renderer for these maps: the Phong models, or the split sum (which
+/// shows the panorama behind the objects).
+fn renderer_for(gpu: &'static Gpu, scene: &Scene, maps: &ViewMaps, env: Option<&Image>, samples: u32, model: FastModel) -> Result<Renderer<'static>> {
+    match maps {
+        ViewMaps::Phong(map) => {
+            let bg = match env {
+                Some(im) => BackgroundRef::LatLong(im),
+                None => BackgroundRef::Map(map.s_max()),
+            };
+            Renderer::new(gpu, scene, map.gpu(), bg, samples, model)
+        }
+        ViewMaps::SplitSum(m) => {
+            let Some(im) = env else { bail!("the split sum shows the panorama behind the objects, and there is none") };
+            Renderer::new_split_sum(gpu, scene, m.gpu(), BackgroundRef::LatLong(im), samples)
+        }
     }
-    Ok(())
+    .map_err(|e| anyhow!("GPU renderer: {e}"))
 }

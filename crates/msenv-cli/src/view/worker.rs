@@ -4,28 +4,68 @@ use super::ViewLayout;
 use crate::common::QualityArg;
 use anyhow::{Result, anyhow};
 use msenv::{Device as BakeDevice, Layouts, Map, NoBars, Plan, bake_latlong};
+use msenv_core::filter::Quality;
 use msenv_core::image::Image;
+use msenv_core::render::material::Brdf;
 use msenv_gpu::Gpu;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender};
 use std::time::Instant;
 
-/// The bake settings of a viewer quality (the library's, draft included).
-pub(super) fn plan_for(layout: ViewLayout, quality: QualityArg, device: BakeDevice) -> Result<Plan> {
-    let l = match layout {
+/// What a bake makes: the Phong map (`plan`), or the split sum's three
+/// maps for a `brdf = "ggx"` view (baked on the CPU).
+pub(super) enum Recipe {
+    Phong(Plan),
+    SplitSum(Layouts, Quality),
+}
+
+/// The maps a view shades with.
+pub(super) enum ViewMaps {
+    Phong(Map),
+    SplitSum(msenv::scene::SplitSumMaps),
+}
+
+impl ViewMaps {
+    /// What the panel says it is.
+    pub(super) fn describe(&self) -> String {
+        match self {
+            ViewMaps::Phong(Map::Volume(v)) => format!("volume {}³", v.size),
+            ViewMaps::Phong(Map::Cube(c)) => format!("cube {}² × {}", c.size, c.levels.len()),
+            ViewMaps::SplitSum(m) => match &m.specular {
+                msenv::scene::GgxMap::Volume(v) => format!("ggx volume {}³ + irradiance + DFG", v.size),
+                msenv::scene::GgxMap::Chain(c) => format!("ggx cube {}² × {} + irradiance + DFG", c.size, c.levels.len()),
+            },
+        }
+    }
+}
+
+fn layouts(layout: ViewLayout) -> Layouts {
+    match layout {
         ViewLayout::Volume => Layouts::Volume,
         ViewLayout::Cube => Layouts::Cube,
-    };
-    let plan = Plan::at_quality(l, quality.quality());
+    }
+}
+
+/// The bake settings of a viewer quality (the library's, draft included).
+pub(super) fn plan_for(layout: ViewLayout, quality: QualityArg, device: BakeDevice) -> Result<Plan> {
+    let plan = Plan::at_quality(layouts(layout), quality.quality());
     Ok(if device == BakeDevice::Gpu { plan.on_gpu() } else { plan })
+}
+
+/// What a view of this BRDF, layout and quality bakes.
+pub(super) fn recipe_for(brdf: Brdf, layout: ViewLayout, quality: QualityArg, device: BakeDevice) -> Result<Recipe> {
+    Ok(match brdf {
+        Brdf::Phong => Recipe::Phong(plan_for(layout, quality, device)?),
+        Brdf::Ggx => Recipe::SplitSum(layouts(layout), quality.quality()),
+    })
 }
 
 /// A finished bake from the worker.
 pub(super) struct BakeDone {
     pub(super) serial: u64,
-    /// The map, and the environment to show behind it when it changes.
-    pub(super) result: Result<(Map, Option<Arc<Image>>), String>,
+    /// The maps, and the environment to show behind them when it changes.
+    pub(super) result: Result<(ViewMaps, Option<Arc<Image>>), String>,
     pub(super) seconds: f64,
     pub(super) frame: Option<usize>,
 }
@@ -34,17 +74,20 @@ pub(super) struct BakeDone {
 pub(super) enum Job {
     /// Bake this lat-long environment; with `background`, send it back as
     /// the new background too (a video frame).
-    Env { serial: u64, env: Arc<Image>, plan: Plan, frame: Option<usize>, background: bool },
+    Env { serial: u64, env: Arc<Image>, plan: Recipe, frame: Option<usize>, background: bool },
     /// Load a panorama file, then bake it.
-    File { serial: u64, path: PathBuf, plan: Plan, frame: Option<usize> },
+    File { serial: u64, path: PathBuf, plan: Recipe, frame: Option<usize> },
     /// Read a precomputed map.
     Map { serial: u64, path: PathBuf, frame: Option<usize> },
 }
 
-/// Bakes on the GPU when `plan` says so (with the pipelines compiled once,
-/// in `baker`), else on the CPU.
-pub(super) fn bake_env(baker: Option<&msenv_gpu::bake::GpuBaker>, ll: &Image, plan: &Plan) -> Result<Map> {
-    bake_latlong(ll, plan, baker, "viewer", (ll.width, ll.height), &NoBars)?.into_map().ok_or_else(|| anyhow!("the bake made no map"))
+/// Bakes on the GPU when a Phong `plan` says so (with the pipelines
+/// compiled once, in `baker`), else on the CPU.
+pub(super) fn bake_env(baker: Option<&msenv_gpu::bake::GpuBaker>, ll: &Image, recipe: &Recipe) -> Result<ViewMaps> {
+    Ok(match recipe {
+        Recipe::Phong(plan) => ViewMaps::Phong(bake_latlong(ll, plan, baker, "viewer", (ll.width, ll.height), &NoBars)?.into_map().ok_or_else(|| anyhow!("the bake made no map"))?),
+        Recipe::SplitSum(layout, quality) => ViewMaps::SplitSum(msenv::scene::split_sum_maps(ll, *layout, *quality, &NoBars)?),
+    })
 }
 
 pub(super) fn gpu_baker(gpu: &'static Gpu, device: BakeDevice) -> Result<Option<msenv_gpu::bake::GpuBaker<'static>>> {
@@ -74,7 +117,7 @@ pub(super) fn worker(baker: Option<msenv_gpu::bake::GpuBaker<'static>>, jobs: Re
                 (serial, frame, r)
             }
             Job::Map { serial, path, frame } => {
-                (serial, frame, msenv::map::read_map(&path).map(|m| (m, None)).map_err(anyhow::Error::from))
+                (serial, frame, msenv::map::read_map(&path).map(|m| (ViewMaps::Phong(m), None)).map_err(anyhow::Error::from))
             }
         };
         let msg = BakeDone { serial, result: result.map_err(|e| format!("{e:#}")), seconds: t.elapsed().as_secs_f64(), frame };
