@@ -31,6 +31,7 @@ pub mod render;
 pub mod rng;
 pub mod sample;
 pub mod seq;
+pub mod shared;
 pub mod shininess;
 
 pub use glam::DVec3;

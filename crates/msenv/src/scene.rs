@@ -13,7 +13,7 @@ use msenv_core::image::Image;
 use msenv_core::layout::{CubeChain, Map, Volume};
 use msenv_core::render::scene::Scene;
 use msenv_core::render::shade::Background;
-use msenv_core::render::split_sum::{DFG_SIZE, DfgTable, RoughLookup, SplitSum};
+use msenv_core::render::split_sum::{DfgTable, RoughLookup, SplitSum};
 use std::path::{Path, PathBuf};
 
 /// What a caller may override in a scene file.
@@ -195,5 +195,6 @@ pub fn split_sum_maps(ll: &Image, layout: Layouts, quality: Quality, bars: &dyn 
     })
     .0
     .map_err(err)?;
-    Ok(SplitSumMaps { specular, irradiance, dfg: DfgTable::new(DFG_SIZE) })
+    // The DFG table depends on nothing but its size: integrated once per process.
+    Ok(SplitSumMaps { specular, irradiance, dfg: DfgTable::standard().clone() })
 }

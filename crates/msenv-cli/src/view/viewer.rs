@@ -315,6 +315,9 @@ impl Viewer {
                         let p = l.env_path.clone();
                         self.submit(|serial| Job::File { serial, path: p, plan, frame: None });
                     }
+                    // This bake is the one for the new scene's BRDF: the frame
+                    // loop must not re-bake the old environment for it.
+                    self.applied = (self.c.layout, self.c.quality, self.c.brdf);
                 }
                 _ if msenv_io::video::is_video(path) => {
                     self.video = Some(super::video::Player::open(path, msenv_io::load::DEFAULT_MAX_PIXELS)?);
@@ -393,6 +396,10 @@ impl Viewer {
                 self.baking = None;
             }
             match d.result {
+                // A result of the kind the view has switched away from (a
+                // bake still in flight when G was pressed): its successor is coming.
+                Ok((ViewMaps::Phong(_), _)) if self.c.brdf == Brdf::Ggx => continue,
+                Ok((ViewMaps::SplitSum(_), _)) if self.c.brdf == Brdf::Phong => continue,
                 Ok((map, bg)) => {
                     if let Some(im) = &bg {
                         self.env = Some(im.clone());
@@ -401,8 +408,16 @@ impl Viewer {
                     let swapped = match (&map, self.renderer.is_split_sum()) {
                         (ViewMaps::Phong(m), false) => self.renderer.set_map(m.gpu(), bgref).map_err(|e| anyhow!(e)),
                         (ViewMaps::SplitSum(m), true) => self.renderer.set_split_sum(m.gpu(), bgref).map_err(|e| anyhow!(e)),
-                        // Phong ↔ GGX: a renderer of the other kind.
-                        _ => renderer_for(self.gpu, &self.scene, &map, self.env.as_deref(), self.renderer.samples(), self.c.model).map(|r| self.renderer = r),
+                        // Phong ↔ GGX: a renderer of the other kind, its
+                        // textures uploaded from the scene's own materials
+                        // (the panel's overrides are applied every frame).
+                        _ => {
+                            let mut scene = self.scene.clone();
+                            for (o, m) in scene.objects.iter_mut().zip(&self.original) {
+                                o.material = m.clone();
+                            }
+                            renderer_for(self.gpu, &scene, &map, self.env.as_deref(), self.renderer.samples(), self.c.model).map(|r| self.renderer = r)
+                        }
                     };
                     if let Err(e) = swapped {
                         // The device cannot show this layout (a GL adapter without seamless cube maps):
@@ -515,9 +530,17 @@ impl Viewer {
         let texture_frees = std::mem::take(&mut textures.free);
         textures.clear();
         self.egui_state.handle_platform_output(&self.window, full.platform_output);
+        if self.c.brdf == Brdf::Ggx && self.env.is_none() && self.seq.is_none() && self.video.is_none() {
+            // A baked map (.ktx2) has no panorama to bake the split sum from.
+            self.status = "GGX needs a panorama to bake from; this view shows a baked map".into();
+            self.c.brdf = Brdf::Phong;
+        }
         if (self.c.layout, self.c.quality, self.c.brdf) != self.applied {
+            let brdf_changed = self.c.brdf != self.applied.2;
             self.applied = (self.c.layout, self.c.quality, self.c.brdf);
-            if self.seq.is_some() && self.maps_dir.is_none() {
+            // A sequence re-bakes its current frame (live for GGX, whose
+            // maps bake-seq does not make); anything else its environment.
+            if self.seq.is_some() && (self.maps_dir.is_none() || brdf_changed) {
                 let n = self.seq.as_ref().map_or(0, |s| s.current);
                 self.request_frame(n);
             } else {

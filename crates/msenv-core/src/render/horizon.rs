@@ -212,27 +212,11 @@ impl HorizonTable {
         [h.h, h.m, h.bend_h, h.bend_m, q_of(h.s_h), q_of(h.s_m), 0.0, 0.0].map(|v| v as f32)
     }
 
-    /// The table every renderer shares (computed once per process). Its
-    /// first caller is usually a rayon worker shading a row: a worker that
-    /// waits on rayon work keeps stealing, so it could pick up another row
-    /// that waits on this same `OnceLock` (rayon#1251). So the table is
-    /// built on a plain thread, on a pool of its own, while the caller
-    /// blocks in `join` (which steals nothing).
+    /// The table every renderer shares, computed once per process
+    /// (`shared::get_or_build`: safe from inside rayon work).
     pub fn standard() -> &'static Self {
         static T: OnceLock<HorizonTable> = OnceLock::new();
-        T.get_or_init(|| {
-            std::thread::scope(|scope| {
-                let build = || match rayon::ThreadPoolBuilder::new().thread_name(|i| format!("msenv horizon table {i}")).build() {
-                    Ok(pool) => pool.install(|| HorizonTable::new(HORIZON_SIZE)),
-                    // No threads to be had: build it on this one (about twice as long).
-                    Err(_) => HorizonTable::new_serial(HORIZON_SIZE),
-                };
-                match std::thread::Builder::new().name("msenv horizon table".into()).spawn_scoped(scope, build) {
-                    Ok(t) => t.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
-                    Err(_) => HorizonTable::new_serial(HORIZON_SIZE),
-                }
-            })
-        })
+        crate::shared::get_or_build(&T, || HorizonTable::new(HORIZON_SIZE), || HorizonTable::new_serial(HORIZON_SIZE))
     }
 
     /// [`HorizonTable::new`] on the calling thread alone.

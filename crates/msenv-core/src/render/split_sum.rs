@@ -77,17 +77,29 @@ impl DfgTable {
         use rayon::prelude::*;
         let size = size.max(2);
         let q = dfg::DfgQuadrature::standard();
-        let data = (0..size * size)
-            .into_par_iter()
-            .map(|k| {
-                let (nv, r) = Self::coords(k % size, k / size, size);
-                let alpha = crate::microfacet::PerceptualRoughness(r).alpha();
-                let (a, b) = q.ggx_dfg(nv, alpha).expect("N·V and r within the table's range");
-                let c = q.charlie_dg(nv, alpha).expect("N·V and r within the table's range");
-                [a as f32, b as f32, c as f32]
-            })
-            .collect();
-        Self { size, data }
+        Self { size, data: (0..size * size).into_par_iter().map(|k| Self::point(q, k, size)).collect() }
+    }
+
+    /// The renderers' table ([`DFG_SIZE`]²), integrated once per process
+    /// (`shared::get_or_build`: safe from inside rayon work).
+    pub fn standard() -> &'static Self {
+        static T: std::sync::OnceLock<DfgTable> = std::sync::OnceLock::new();
+        crate::shared::get_or_build(&T, || DfgTable::new(DFG_SIZE), || DfgTable::new_serial(DFG_SIZE))
+    }
+
+    /// [`DfgTable::new`] on the calling thread alone.
+    pub fn new_serial(size: usize) -> Self {
+        let size = size.max(2);
+        let q = dfg::DfgQuadrature::standard();
+        Self { size, data: (0..size * size).map(|k| Self::point(q, k, size)).collect() }
+    }
+
+    fn point(q: &dfg::DfgQuadrature, k: usize, size: usize) -> [f32; 3] {
+        let (nv, r) = Self::coords(k % size, k / size, size);
+        let alpha = crate::microfacet::PerceptualRoughness(r).alpha();
+        let (a, b) = q.ggx_dfg(nv, alpha).expect("N·V and r within the table's range");
+        let c = q.charlie_dg(nv, alpha).expect("N·V and r within the table's range");
+        [a as f32, b as f32, c as f32]
     }
 
     /// Bilinear at `(N·V, r)` on the end-point grid, clamped to the table
@@ -167,6 +179,15 @@ mod tests {
         assert_eq!(t.sample(0.0, 1.0), [0.0, 3.0, 0.0]);
         assert_eq!(t.sample(1.0, 0.0), [3.0, 0.0, 0.0]);
         assert_eq!(t.sample(-1.0, 2.0), [0.0, 3.0, 0.0]);
+    }
+
+    /// The shared table, asked for from inside parallel work, is the table.
+    #[test]
+    fn standard_table_from_inside_a_parallel_loop() {
+        use rayon::prelude::*;
+        let v: Vec<f32> = (0..32).into_par_iter().map(|i| DfgTable::standard().sample(i as f64 / 31.0, 0.5)[0]).collect();
+        assert!(v.iter().all(|a| *a > 0.0 && *a <= 1.0));
+        assert_eq!(DfgTable::new_serial(9), DfgTable::new(9));
     }
 
     /// The table holds the integrals at its grid points, both ends
