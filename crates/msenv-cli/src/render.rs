@@ -133,16 +133,33 @@ pub fn run(a: Args) -> Result<()> {
     let (map, _) = scene_env::map_for(&l, a.layout, a.eval)?;
     let ll = l.env.as_ref().map(|e| e.to_latlong().into_owned());
     let bg = scene_env::background(&l, ll.as_ref(), &map);
-    let inputs = vec![a.scene.scene.clone(), l.env_path.clone()];
     let use_gpu = render_gpu(a.device, matches!(map, msenv::Map::Cube(_)))?;
     let t = Instant::now();
-    let (img, device) = match &use_gpu {
+    let gpu_renderer = |gpu| {
+        let bgr = match &ll {
+            Some(im) => msenv_gpu::BackgroundRef::LatLong(im),
+            None => msenv_gpu::BackgroundRef::Map(map.s_max()),
+        };
+        msenv_gpu::Renderer::new(gpu, &l.scene, map.gpu(), bgr, a.samples, a.model.fast())
+    };
+    let (img, device) = draw(&a, &l, use_gpu.as_ref(), gpu_renderer, &Shading::Phong(map.lookup(), a.model.fast()), &bg)?;
+    finish(&a, &l, &img, &format!("{} map, ×{} samples, {:?}", map.name(), a.samples, a.model), t.elapsed().as_secs_f64(), &device)
+}
+
+/// One image of the scene: on the GPU (the renderer `make` builds) when
+/// there is one, else on the CPU with `shading`; `--time-frames` timed on
+/// whichever drew it. Returns the image and the device's name.
+fn draw<'g>(
+    a: &Args,
+    l: &msenv::scene::LoadedScene,
+    gpu: Option<&'g msenv_gpu::Gpu>,
+    make: impl FnOnce(&'g msenv_gpu::Gpu) -> Result<msenv_gpu::Renderer<'g>, msenv_gpu::GpuError>,
+    shading: &Shading,
+    bg: &Background,
+) -> Result<(msenv_core::image::Image, String)> {
+    Ok(match gpu {
         Some(gpu) => {
-            let bgr = match &ll {
-                Some(im) => msenv_gpu::BackgroundRef::LatLong(im),
-                None => msenv_gpu::BackgroundRef::Map(map.s_max()),
-            };
-            let r = msenv_gpu::Renderer::new(gpu, &l.scene, map.gpu(), bgr, a.samples, a.model.fast()).map_err(|e| anyhow::anyhow!("GPU: {e}"))?;
+            let r = make(gpu).map_err(|e| anyhow::anyhow!("GPU: {e}"))?;
             let img = r.render().map_err(|e| anyhow::anyhow!("GPU: {e}"))?;
             if a.time_frames > 0 {
                 let dt = r.time_frames(3, a.time_frames).map_err(|e| anyhow::anyhow!("GPU: {e}"))?;
@@ -151,30 +168,31 @@ pub fn run(a: Args) -> Result<()> {
             (img, gpu.describe())
         }
         None => {
-            let img = render_cpu(&l.scene, map.lookup(), &bg, a.samples, a.model.fast());
+            let img = render_cpu_with(&l.scene, shading, bg, a.samples);
             if a.time_frames > 0 {
                 let t = Instant::now();
                 for _ in 0..a.time_frames {
-                    std::hint::black_box(render_cpu(&l.scene, map.lookup(), &bg, a.samples, a.model.fast()));
+                    std::hint::black_box(render_cpu_with(&l.scene, shading, bg, a.samples));
                 }
                 let dt = t.elapsed().as_secs_f64() / a.time_frames as f64;
                 eprintln!("msenv: frame time {:.1} ms ({:.2} fps) over {} frames on the CPU ({} threads)", dt * 1e3, 1.0 / dt, a.time_frames, rayon::current_num_threads());
             }
             (img, format!("CPU ({} threads)", rayon::current_num_threads()))
         }
-    };
-    let dt = t.elapsed().as_secs_f64();
-    let written = scene_env::write_outputs(&a.out, &img, l.exposure, &inputs)?;
+    })
+}
+
+/// Writes the image (and the G-buffer when asked) and says what was drawn.
+fn finish(a: &Args, l: &msenv::scene::LoadedScene, img: &msenv_core::image::Image, what: &str, dt: f64, device: &str) -> Result<()> {
+    let inputs = vec![a.scene.scene.clone(), l.env_path.clone()];
+    let written = scene_env::write_outputs(&a.out, img, l.exposure, &inputs)?;
     if let Some(dir) = &a.gbuffer {
         scene_env::write_gbuffer(dir, &GBuffer::new(&l.scene))?;
     }
     eprintln!(
-        "msenv: rendered {}×{} ({} map, ×{} samples, {:?}) in {dt:.3} s on {device}, exposure {:.3} → {}",
+        "msenv: rendered {}×{} ({what}) in {dt:.3} s on {device}, exposure {:.3} → {}",
         img.width,
         img.height,
-        map.name(),
-        a.samples,
-        a.model,
         l.exposure,
         written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
     );
@@ -194,50 +212,12 @@ fn run_split_sum(a: &Args, l: &msenv::scene::LoadedScene) -> Result<()> {
     let maps = msenv::scene::split_sum_maps_for(l, a.layout.layouts(), &crate::common::TermBars)?;
     eprintln!("msenv: baked the {} map, the irradiance cube and the DFG table from {} in {:.2} s", maps.name(), l.env_path.display(), t.elapsed().as_secs_f64());
     let ll = l.env.as_ref().map(|e| e.to_latlong().into_owned()).expect("a split-sum scene has a panorama");
-    let inputs = vec![a.scene.scene.clone(), l.env_path.clone()];
     // The irradiance is a cube map whatever the GGX map's layout.
     let gpu = render_gpu(a.device, true)?;
     let t = Instant::now();
-    let (img, device) = match &gpu {
-        Some(gpu) => {
-            let r = msenv_gpu::Renderer::new_split_sum(gpu, &l.scene, maps.gpu(), msenv_gpu::BackgroundRef::LatLong(&ll), a.samples).map_err(|e| anyhow::anyhow!("GPU: {e}"))?;
-            let img = r.render().map_err(|e| anyhow::anyhow!("GPU: {e}"))?;
-            if a.time_frames > 0 {
-                let dt = r.time_frames(3, a.time_frames).map_err(|e| anyhow::anyhow!("GPU: {e}"))?;
-                eprintln!("msenv: frame time {:.3} ms ({:.0} fps) over {} frames, {}×{}, ×{} MSAA, {} triangles, on {}", dt * 1e3, 1.0 / dt, a.time_frames, l.scene.camera.width, l.scene.camera.height, a.samples, l.scene.triangle_count(), gpu.describe());
-            }
-            (img, gpu.describe())
-        }
-        None => {
-            let bg = Background::LatLong(&ll);
-            let shading = Shading::SplitSum(maps.split_sum());
-            let img = render_cpu_with(&l.scene, &shading, &bg, a.samples);
-            if a.time_frames > 0 {
-                let t = Instant::now();
-                for _ in 0..a.time_frames {
-                    std::hint::black_box(render_cpu_with(&l.scene, &shading, &bg, a.samples));
-                }
-                let dt = t.elapsed().as_secs_f64() / a.time_frames as f64;
-                eprintln!("msenv: frame time {:.1} ms ({:.2} fps) over {} frames on the CPU ({} threads)", dt * 1e3, 1.0 / dt, a.time_frames, rayon::current_num_threads());
-            }
-            (img, format!("CPU ({} threads)", rayon::current_num_threads()))
-        }
-    };
-    let dt = t.elapsed().as_secs_f64();
-    let written = scene_env::write_outputs(&a.out, &img, l.exposure, &inputs)?;
-    if let Some(dir) = &a.gbuffer {
-        scene_env::write_gbuffer(dir, &GBuffer::new(&l.scene))?;
-    }
-    eprintln!(
-        "msenv: rendered {}×{} (split sum: {} map, ×{} samples) in {dt:.3} s on {device}, exposure {:.3} → {}",
-        img.width,
-        img.height,
-        maps.name(),
-        a.samples,
-        l.exposure,
-        written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
-    );
-    Ok(())
+    let gpu_renderer = |gpu| msenv_gpu::Renderer::new_split_sum(gpu, &l.scene, maps.gpu(), msenv_gpu::BackgroundRef::LatLong(&ll), a.samples);
+    let (img, device) = draw(a, l, gpu.as_ref(), gpu_renderer, &Shading::SplitSum(maps.split_sum()), &Background::LatLong(&ll))?;
+    finish(a, l, &img, &format!("split sum: {} map, ×{} samples", maps.name(), a.samples), t.elapsed().as_secs_f64(), &device)
 }
 
 /// `render --sequence`: every frame's map (read from `--maps` or baked

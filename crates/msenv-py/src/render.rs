@@ -436,25 +436,7 @@ pub fn render(
             (Some(_), Some(im)) => Background::LatLong(im),
             _ => Background::Map(map.lookup(), map.s_max()),
         };
-        // The GPU `device` asks for: 'gpu' insists, 'auto' falls back (and says why).
-        let gpu = match device {
-            "cpu" => None,
-            _ => match msenv_gpu::Gpu::new() {
-                Ok(g) => match g.cannot_render_cube().filter(|_| matches!(map, Map::Cube(_))) {
-                    None => Some(g),
-                    Some(why) if device == "gpu" => return Err(msenv::Error::Gpu(msenv_gpu::GpuError::Unsupported(why))),
-                    Some(why) => {
-                        on_cpu_because = Some(why);
-                        None
-                    }
-                },
-                Err(e) if device == "gpu" => return Err(e.into()),
-                Err(e) => {
-                    on_cpu_because = Some(e.to_string());
-                    None
-                }
-            },
-        };
+        let gpu = pick_gpu(device, matches!(map, Map::Cube(_)), &mut on_cpu_because)?;
         let img = match &gpu {
             Some(g) => {
                 use msenv_gpu::AsMapRef;
@@ -469,10 +451,40 @@ pub fn render(
         Ok((img, gbuffer.then(|| GBuffer::new(&r.l.scene))))
     })?
     .map_err(err)?;
+    rendered(py, &img, g, on_cpu_because)
+}
+
+/// A render's result for Python: the warning of an 'auto' render that
+/// fell back to the CPU, then the image (with its G-buffer when asked).
+fn rendered(py: Python<'_>, img: &Image, g: Option<GBuffer>, on_cpu_because: Option<String>) -> PyResult<Py<PyAny>> {
     if let Some(why) = on_cpu_because {
         warn_all(py, &[format!("device='auto': {why}; rendered on the CPU")])?;
     }
-    with_gbuffer(py, &img, g)
+    with_gbuffer(py, img, g)
+}
+
+/// The GPU `device` asks for: 'cpu' none, 'gpu' insists (an error naming
+/// why it cannot), 'auto' falls back to the CPU and records why in
+/// `on_cpu_because`. `cube`: the render samples a cube map.
+fn pick_gpu(device: &str, cube: bool, on_cpu_because: &mut Option<String>) -> msenv::Result<Option<msenv_gpu::Gpu>> {
+    if device == "cpu" {
+        return Ok(None);
+    }
+    match msenv_gpu::Gpu::new() {
+        Ok(g) => match g.cannot_render_cube().filter(|_| cube) {
+            None => Ok(Some(g)),
+            Some(why) if device == "gpu" => Err(msenv::Error::Gpu(msenv_gpu::GpuError::Unsupported(why))),
+            Some(why) => {
+                *on_cpu_because = Some(why);
+                Ok(None)
+            }
+        },
+        Err(e) if device == "gpu" => Err(e.into()),
+        Err(e) => {
+            *on_cpu_because = Some(e.to_string());
+            Ok(None)
+        }
+    }
 }
 
 /// `render` of a `brdf="ggx"` scene: the split sum's maps baked from the
@@ -484,24 +496,7 @@ fn render_split_sum(py: Python<'_>, r: &Ready, layouts: msenv::Layouts, samples:
         let maps = msenv::scene::split_sum_maps_for(&r.l, layouts, &crate::run::WatchBars(w))?;
         let ll = r.l.env.as_ref().expect("split_sum_maps_for checked the panorama").to_latlong().into_owned();
         // The irradiance is a cube map whatever the GGX map's layout.
-        let gpu = match device {
-            "cpu" => None,
-            _ => match msenv_gpu::Gpu::new() {
-                Ok(g) => match g.cannot_render_cube() {
-                    None => Some(g),
-                    Some(why) if device == "gpu" => return Err(msenv::Error::Gpu(msenv_gpu::GpuError::Unsupported(why))),
-                    Some(why) => {
-                        on_cpu_because = Some(why);
-                        None
-                    }
-                },
-                Err(e) if device == "gpu" => return Err(e.into()),
-                Err(e) => {
-                    on_cpu_because = Some(e.to_string());
-                    None
-                }
-            },
-        };
+        let gpu = pick_gpu(device, true, &mut on_cpu_because)?;
         let img = match &gpu {
             Some(g) => msenv_gpu::Renderer::new_split_sum(g, &r.l.scene, maps.gpu(), msenv_gpu::BackgroundRef::LatLong(&ll), samples)?.render()?,
             None => render_cpu_with(&r.l.scene, &Shading::SplitSum(maps.split_sum()), &Background::LatLong(&ll), samples),
@@ -509,10 +504,7 @@ fn render_split_sum(py: Python<'_>, r: &Ready, layouts: msenv::Layouts, samples:
         Ok((img, gbuffer.then(|| GBuffer::new(&r.l.scene))))
     })?
     .map_err(err)?;
-    if let Some(why) = on_cpu_because {
-        warn_all(py, &[format!("device='auto': {why}; rendered on the CPU")])?;
-    }
-    with_gbuffer(py, &img, g)
+    rendered(py, &img, g, on_cpu_because)
 }
 
 /// The brute-force reference image of a scene, as `msenv reference` renders
