@@ -220,6 +220,12 @@ fn run_split_sum(a: &Args, l: &msenv::scene::LoadedScene) -> Result<()> {
     finish(a, l, &img, &format!("split sum: {} map, ×{} samples", maps.name(), a.samples), t.elapsed().as_secs_f64(), &device)
 }
 
+/// One frame's maps: a Phong map, or the split sum's three.
+enum FrameMaps {
+    Phong(msenv::Map),
+    SplitSum(msenv::scene::SplitSumMaps),
+}
+
 /// `render --sequence`: every frame's map (read from `--maps` or baked
 /// now), rendered and written; playback speed against `--fps`.
 fn run_sequence(a: &Args) -> Result<()> {
@@ -239,13 +245,17 @@ fn run_sequence(a: &Args) -> Result<()> {
     // One exposure for the whole sequence (the scene's, else automatic from
     // the scene's own environment): frames must not flicker.
     let l = scene_env::load_scene(&a.scene)?;
-    if l.scene.brdf == Brdf::Ggx {
-        bail!("--sequence plays Phong scenes; a brdf = \"ggx\" scene renders one environment at a time (its GGX bake is not live yet)");
+    // A GGX scene bakes its split-sum maps live, on the CPU (bake-seq's
+    // maps are one layout, without the irradiance).
+    let ggx = l.scene.brdf == Brdf::Ggx;
+    if ggx && a.maps.is_some() {
+        bail!("--maps: a brdf = \"ggx\" scene bakes its GGX map, irradiance and DFG table each frame; leave out --maps");
     }
-    let gpu = render_gpu(a.device, layout == LayoutArg::Cube)?;
+    // The split sum's irradiance is a cube map whatever the layout.
+    let gpu = render_gpu(a.device, layout == LayoutArg::Cube || ggx)?;
     // Live bakes go to the GPU only where it is real hardware (lavapipe is
     // slower than the CPU bake).
-    let bake_on_gpu = gpu.as_ref().is_some_and(|g| !g.is_software() && g.cannot_bake().is_none());
+    let bake_on_gpu = !ggx && gpu.as_ref().is_some_and(|g| !g.is_software() && g.cannot_bake().is_none());
     let mut plan = Plan::defaults(layout.layouts());
     if bake_on_gpu {
         plan = plan.on_gpu();
@@ -274,37 +284,55 @@ fn run_sequence(a: &Args) -> Result<()> {
         let (map, ll) = match &a.maps {
             Some(dir) => {
                 let path = dir.join(format!("{:0w$}.{layout_name}.ktx2", f.number, w = seq.digits));
-                (msenv::map::read_map(&path)?, None)
+                (FrameMaps::Phong(msenv::map::read_map(&path)?), None)
             }
             None => {
                 let ll = match decoded {
                     Some(im) => im,
                     None => msenv_io::load::load_environment(std::slice::from_ref(&f.path), &Default::default())?.env.to_latlong().into_owned(),
                 };
-                let baked = bake_latlong(&ll, &plan, baker.as_ref(), "frame", (ll.width, ll.height), &NoBars)?;
-                (baked.into_map().ok_or_else(|| anyhow::anyhow!("the bake made no map"))?, Some(ll))
+                let maps = if ggx {
+                    FrameMaps::SplitSum(msenv::scene::split_sum_maps(&ll, layout.layouts(), msenv_core::filter::Quality::Default, &NoBars)?)
+                } else {
+                    let baked = bake_latlong(&ll, &plan, baker.as_ref(), "frame", (ll.width, ll.height), &NoBars)?;
+                    FrameMaps::Phong(baked.into_map().ok_or_else(|| anyhow::anyhow!("the bake made no map"))?)
+                };
+                (maps, Some(ll))
             }
         };
         let t1 = Instant::now();
         t_map += (t1 - t0).as_secs_f64();
-        let img = match &gpu {
-            Some(g) => {
+        let gpu_err = |e: msenv_gpu::GpuError| anyhow::anyhow!("GPU: {e}");
+        let img = match (&gpu, &map) {
+            (Some(g), FrameMaps::Phong(map)) => {
                 let bg = match &ll {
                     Some(im) => msenv_gpu::BackgroundRef::LatLong(im),
                     None => msenv_gpu::BackgroundRef::Map(map.s_max()),
                 };
                 match renderer.as_mut() {
-                    Some(r) => r.set_map(map.gpu(), Some(bg)).map_err(|e| anyhow::anyhow!("GPU: {e}"))?,
-                    None => renderer = Some(msenv_gpu::Renderer::new(g, &l.scene, map.gpu(), bg, a.samples, a.model.fast()).map_err(|e| anyhow::anyhow!("GPU: {e}"))?),
+                    Some(r) => r.set_map(map.gpu(), Some(bg)).map_err(gpu_err)?,
+                    None => renderer = Some(msenv_gpu::Renderer::new(g, &l.scene, map.gpu(), bg, a.samples, a.model.fast()).map_err(gpu_err)?),
                 }
-                renderer.as_ref().unwrap().render().map_err(|e| anyhow::anyhow!("GPU: {e}"))?
+                renderer.as_ref().unwrap().render().map_err(gpu_err)?
             }
-            None => {
+            (Some(g), FrameMaps::SplitSum(m)) => {
+                let bg = msenv_gpu::BackgroundRef::LatLong(ll.as_ref().expect("a live bake has its panorama"));
+                match renderer.as_mut() {
+                    Some(r) => r.set_split_sum(m.gpu(), Some(bg)).map_err(gpu_err)?,
+                    None => renderer = Some(msenv_gpu::Renderer::new_split_sum(g, &l.scene, m.gpu(), bg, a.samples).map_err(gpu_err)?),
+                }
+                renderer.as_ref().unwrap().render().map_err(gpu_err)?
+            }
+            (None, FrameMaps::Phong(map)) => {
                 let bg = match &ll {
                     Some(im) => msenv_core::render::shade::Background::LatLong(im),
                     None => msenv_core::render::shade::Background::Map(map.lookup(), map.s_max()),
                 };
                 render_cpu(&l.scene, map.lookup(), &bg, a.samples, a.model.fast())
+            }
+            (None, FrameMaps::SplitSum(m)) => {
+                let bg = Background::LatLong(ll.as_ref().expect("a live bake has its panorama"));
+                render_cpu_with(&l.scene, &Shading::SplitSum(m.split_sum()), &bg, a.samples)
             }
         };
         t_render += t1.elapsed().as_secs_f64();
@@ -319,11 +347,13 @@ fn run_sequence(a: &Args) -> Result<()> {
     let n = rendered.max(1) as f64;
     let per_frame = (t_map + t_render) / n;
     eprintln!(
-        "msenv: {} frames of {} ({}×{}, {layout_name} map {}, render on {}): {:.1} ms/frame {} + {:.1} ms render = {:.2} fps; the sequence runs at {} fps: {}",
+        "msenv: {} frames of {} ({}×{}, {}{layout_name} map{} {}, render on {}): {:.1} ms/frame {} + {:.1} ms render = {:.2} fps; the sequence runs at {} fps: {}",
         rendered,
         seq.spec,
         l.scene.camera.width,
         l.scene.camera.height,
+        if ggx { "split sum: ggx " } else { "" },
+        if ggx { ", irradiance and DFG table" } else { "" },
         if a.maps.is_some() { "read from --maps" } else if bake_on_gpu { "baked on the GPU" } else { "baked on the CPU" },
         gpu.as_ref().map_or_else(|| "the CPU".to_string(), |g| g.describe()),
         t_map / n * 1e3,

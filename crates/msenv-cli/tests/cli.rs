@@ -163,6 +163,18 @@ fn ggx_scene_renders_with_the_split_sum() {
     // (msenv-core's tests/split_sum.rs: 0.03).
     assert!(maps <= 1.0, "{maps}");
     assert!(truth > maps, "the split sum's own error is the larger: {truth} vs {maps}");
+    // A sequence: the split-sum maps baked live per frame; bake-seq's
+    // Phong maps are refused by name.
+    let env = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/sunset.hdr");
+    let seq = tmp.path().join("seq/%04d.exr");
+    let o = msenv(&["synth-seq", env.to_str().unwrap(), "--size", "128x64", "--frames", "2", "-o", seq.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let outs = tmp.path().join("out/%04d.png");
+    let o = msenv(&["render", s, "--sequence", seq.to_str().unwrap(), "--layout", "cube", "--device", "cpu", "-o", outs.to_str().unwrap()]);
+    assert!(o.status.success() && stderr(&o).contains("split sum: ggx cube map"), "{}", stderr(&o));
+    assert!(tmp.path().join("out/0000.png").is_file() && tmp.path().join("out/0001.png").is_file());
+    let o = msenv(&["render", s, "--sequence", seq.to_str().unwrap(), "--maps", tmp.path().to_str().unwrap(), "--device", "cpu", "-o", outs.to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("leave out --maps"), "{}", stderr(&o));
     // The two kinds of material do not mix, and the brdf is named.
     let bad = ggx("[object.material]\nks = 0.5\n");
     let o = msenv(&["render", bad.to_str().unwrap(), "-o", fast.to_str().unwrap(), "--device", "cpu"]);
