@@ -74,6 +74,9 @@ pub struct Renderer<'g> {
     /// the model's: the split sum's irradiance cube and DFG table, or a
     /// stand-in cube and the horizon table for the Phong models.
     views: [wgpu::TextureView; 6],
+    /// Whether views 4 and 5 hold the horizon table (uploaded for the
+    /// first render with a Phong or modified model).
+    horizon: bool,
     background: wgpu::RenderPipeline,
     object_pipeline: wgpu::RenderPipeline,
     targets: Targets,
@@ -231,7 +234,8 @@ impl<'g> Renderer<'g> {
         let (vol_view, cube_view, mode_x, map_params, rho_kind) = map_textures(gpu, map);
         let float_tex = |label: &str, im_w: usize, im_h: usize, data: &[[f32; 3]]| float_texture(gpu, label, im_w, im_h, data);
         let (latlong_view, bg_mode, bg_s) = background_view(gpu, background);
-        let [irradiance_view, table_view, table2_view] = model_textures(gpu, split_sum);
+        let horizon = model_code == FastModel::CODE_PHONG || model_code == FastModel::CODE_MODIFIED;
+        let [irradiance_view, table_view, table2_view] = model_textures(gpu, split_sum, horizon);
         // The background's shininess when it reads the map (g.map.w).
         let mut map_params = map_params;
         map_params[3] = bg_s as f32;
@@ -403,6 +407,7 @@ impl<'g> Renderer<'g> {
             globals_bind,
             sampler,
             views,
+            horizon,
             background,
             object_pipeline,
             targets,
@@ -441,8 +446,17 @@ impl<'g> Renderer<'g> {
         if self.is_split_sum() {
             return Err(GpuError::Unsupported("a split-sum render has no Phong model to switch to".into()));
         }
-        self.globals.mode[2] = model.code();
-        self.gpu.queue.write_buffer(&self.globals_buf, 0, bytemuck::bytes_of(&self.globals));
+        if model != FastModel::Prefiltered && !self.horizon {
+            // First use of a table model: upload the horizon table.
+            let [irr, table, table2] = model_textures(self.gpu, None, true);
+            (self.views[3], self.views[4], self.views[5]) = (irr, table, table2);
+            self.horizon = true;
+            self.globals_bind = globals_bind_group(&self.gpu.device, &self.globals_layout, &self.globals_buf, &self.views, &self.sampler);
+        }
+        if self.globals.mode[2] != model.code() {
+            self.globals.mode[2] = model.code();
+            self.gpu.queue.write_buffer(&self.globals_buf, 0, bytemuck::bytes_of(&self.globals));
+        }
         Ok(())
     }
 
@@ -458,7 +472,7 @@ impl<'g> Renderer<'g> {
         if !self.is_split_sum() || !maps.specular.is_ggx() {
             return Err(GpuError::Unsupported("set_split_sum replaces a split-sum render's GGX maps".into()));
         }
-        let [irr, table, table2] = model_textures(self.gpu, Some((maps.irradiance, maps.dfg)));
+        let [irr, table, table2] = model_textures(self.gpu, Some((maps.irradiance, maps.dfg)), false);
         let old = [std::mem::replace(&mut self.views[3], irr), std::mem::replace(&mut self.views[4], table), std::mem::replace(&mut self.views[5], table2)];
         let r = self.set_map(maps.specular, background);
         if r.is_err() {

@@ -123,11 +123,15 @@ pub(crate) fn map_textures(gpu: &Gpu, map: MapRef) -> (wgpu::TextureView, wgpu::
 
 /// The model's textures: for the split sum its irradiance cube (f16, one
 /// level) and DFG table; for the Phong models a 1-texel stand-in cube and
-/// the horizon table (`render::horizon`). Tables are f32, read by
+/// the horizon table (`render::horizon`), or 1-texel stand-ins for it where
+/// `horizon` is false (the prefilterable model reads none: a plain render
+/// does not pay the table's one-time 0.27 s). Tables are f32, read by
 /// hand-written bilinear.
-pub(crate) fn model_textures(gpu: &Gpu, ss: Option<(&IblChain, &DfgTable)>) -> [wgpu::TextureView; 3] {
+pub(crate) fn model_textures(gpu: &Gpu, ss: Option<(&IblChain, &DfgTable)>, horizon: bool) -> [wgpu::TextureView; 3] {
+    let unused = || rgba_f32_texture(gpu, "model: unused", 1, 1, &[[0.0; 4]]);
     let (size, faces, table, table2) = match ss {
-        Some((irr, dfg)) => (irr.size, irr.levels[0].clone(), float_texture(gpu, "model: DFG table", dfg.size, dfg.size, &dfg.data), rgba_f32_texture(gpu, "model: unused", 1, 1, &[[0.0; 4]])),
+        Some((irr, dfg)) => (irr.size, irr.levels[0].clone(), float_texture(gpu, "model: DFG table", dfg.size, dfg.size, &dfg.data), unused()),
+        None if !horizon => (1, vec![[0.0; 3]; 6], unused(), unused()),
         None => {
             // The horizon table's eight channels as two RGBA textures.
             let horizon = msenv_core::render::horizon::HorizonTable::standard();

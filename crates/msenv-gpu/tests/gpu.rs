@@ -307,3 +307,24 @@ fn a_lost_device_is_an_error_not_a_panic() {
     }
     assert!(t.elapsed() < std::time::Duration::from_secs(30));
 }
+
+/// A render made with the prefilterable model (no horizon table uploaded)
+/// switched to the table models later (the viewer's M key) draws what a
+/// render made with them draws.
+#[test]
+fn switching_to_a_table_model_uploads_the_table() {
+    let Some(gpu) = gpu() else { return };
+    let im = sky(128, 64);
+    let f = Filter::new(&im, Quality::Draft.params());
+    let vol = Volume::bake(&f, 16, RadiusMap { kind: RadiusKind::Log, s_max: 256.0, rho_min: 0.15 }, Evaluation::TexelCentres, &NoProgress);
+    let sc = scene(48, 36);
+    let mut r = Renderer::new(&gpu, &sc, MapRef::Volume(&vol), BackgroundRef::LatLong(&im), 1, FastModel::Prefiltered).unwrap();
+    let plain = r.render().unwrap();
+    for model in [FastModel::Phong, FastModel::Modified] {
+        r.set_model(model).unwrap();
+        let switched = r.render().unwrap();
+        let fresh = Renderer::new(&gpu, &sc, MapRef::Volume(&vol), BackgroundRef::LatLong(&im), 1, model).unwrap().render().unwrap();
+        assert_eq!(switched.data, fresh.data, "{model:?}");
+        assert_ne!(switched.data, plain.data, "{model:?} should change the image");
+    }
+}
