@@ -250,7 +250,7 @@ pub fn run(a: Args) -> Result<()> {
     }
 
     // glTF metallic-roughness: the split sum against its two references.
-    let ggx = if a.exact_only { None } else { Some(crate::demo_ggx::run(&l, dir, e)?) };
+    let ggx = if a.exact_only { None } else { Some(crate::demo_ggx::run(&l, env, &ll, dir, e)?) };
     if let Some(gs) = &ggx {
         times.extend(gs.times.iter().cloned());
     }

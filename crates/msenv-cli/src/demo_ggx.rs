@@ -8,6 +8,7 @@ use crate::common::Bar;
 use crate::compare::{BAND_EDGES, bands, compare_8bit, heatmap};
 use anyhow::Result;
 use msenv::scene::LoadedScene;
+use msenv_core::env::Environment;
 use msenv_core::image::Image;
 use msenv_core::render::brute::{Model, Reference, render_reference};
 use msenv_core::render::material::{Brdf, Colour, Material, MetallicRoughness, ShininessSource, Texture};
@@ -45,25 +46,23 @@ fn as_gold(m: &Material) -> Material {
     MetallicRoughness { base: Colour::Const([0.95, 0.70, 0.40]), metallic: Colour::Const([1.0; 3]), roughness }.material()
 }
 
-pub fn run(l: &LoadedScene, dir: &Path, exposure: f64) -> Result<GgxSection> {
+/// `ll`: the scene's panorama, lat-long (`env` its own form, for the references).
+pub fn run(l: &LoadedScene, env: &Environment, ll: &Image, dir: &Path, exposure: f64) -> Result<GgxSection> {
     let mut times = vec![];
     let mut scene = l.scene.clone();
     scene.brdf = Brdf::Ggx;
     for o in &mut scene.objects {
         o.material = as_gold(&o.material);
     }
-    let gl = LoadedScene { scene: scene.clone(), env_path: l.env_path.clone(), env: l.env.clone(), exposure, warnings: vec![] };
     let t = Instant::now();
-    let maps = msenv::scene::split_sum_maps_for(&gl, msenv::Layouts::Volume, &crate::common::TermBars)?;
+    let maps = msenv::scene::split_sum_maps(ll, msenv::Layouts::Volume, msenv_core::filter::Quality::Default, &crate::common::TermBars)?;
     times.push(("glTF: bake GGX volume 128³ + irradiance 32² + DFG 128²".to_string(), t.elapsed().as_secs_f64()));
-    let env = l.env.as_ref().expect("the demo scene names a panorama");
-    let ll = env.to_latlong().into_owned();
     let g = GBuffer::new(&scene);
     let t = Instant::now();
-    let fast = shade_gbuffer_with(&scene, &g, &Shading::SplitSum(maps.split_sum()), &Background::LatLong(&ll));
+    let fast = shade_gbuffer_with(&scene, &g, &Shading::SplitSum(maps.split_sum()), &Background::LatLong(ll));
     times.push(("glTF: split sum, fast path (CPU, 1 spp)".to_string(), t.elapsed().as_secs_f64()));
     let reference = Reference::new(env);
-    let bg = |d: msenv_core::DVec3| sample_latlong_bilinear(&ll, d);
+    let bg = |d: msenv_core::DVec3| sample_latlong_bilinear(ll, d);
     let mut refs: Vec<(Model, Image)> = vec![];
     for m in [Model::SplitSum, Model::Ggx] {
         let bar = Bar::new(g.height as u64, &format!("{} ref", m.name()));

@@ -6,6 +6,7 @@ use anyhow::{Result, bail};
 use clap::ValueEnum;
 use msenv_core::render::raster::GBuffer;
 use msenv_gpu::AsMapRef;
+use msenv::scene::ShadingMaps;
 use msenv_core::render::material::Brdf;
 use msenv_core::render::shade::{Background, FastModel, Shading, render_cpu, render_cpu_with};
 use std::path::PathBuf;
@@ -220,12 +221,6 @@ fn run_split_sum(a: &Args, l: &msenv::scene::LoadedScene) -> Result<()> {
     finish(a, l, &img, &format!("split sum: {} map, ×{} samples", maps.name(), a.samples), t.elapsed().as_secs_f64(), &device)
 }
 
-/// One frame's maps: a Phong map, or the split sum's three.
-enum FrameMaps {
-    Phong(msenv::Map),
-    SplitSum(msenv::scene::SplitSumMaps),
-}
-
 /// `render --sequence`: every frame's map (read from `--maps` or baked
 /// now), rendered and written; playback speed against `--fps`.
 fn run_sequence(a: &Args) -> Result<()> {
@@ -284,7 +279,7 @@ fn run_sequence(a: &Args) -> Result<()> {
         let (map, ll) = match &a.maps {
             Some(dir) => {
                 let path = dir.join(format!("{:0w$}.{layout_name}.ktx2", f.number, w = seq.digits));
-                (FrameMaps::Phong(msenv::map::read_map(&path)?), None)
+                (ShadingMaps::Phong(msenv::map::read_map(&path)?), None)
             }
             None => {
                 let ll = match decoded {
@@ -292,10 +287,10 @@ fn run_sequence(a: &Args) -> Result<()> {
                     None => msenv_io::load::load_environment(std::slice::from_ref(&f.path), &Default::default())?.env.to_latlong().into_owned(),
                 };
                 let maps = if ggx {
-                    FrameMaps::SplitSum(msenv::scene::split_sum_maps(&ll, layout.layouts(), msenv_core::filter::Quality::Default, &NoBars)?)
+                    ShadingMaps::SplitSum(msenv::scene::split_sum_maps(&ll, layout.layouts(), msenv_core::filter::Quality::Default, &NoBars)?)
                 } else {
                     let baked = bake_latlong(&ll, &plan, baker.as_ref(), "frame", (ll.width, ll.height), &NoBars)?;
-                    FrameMaps::Phong(baked.into_map().ok_or_else(|| anyhow::anyhow!("the bake made no map"))?)
+                    ShadingMaps::Phong(baked.into_map().ok_or_else(|| anyhow::anyhow!("the bake made no map"))?)
                 };
                 (maps, Some(ll))
             }
@@ -304,7 +299,7 @@ fn run_sequence(a: &Args) -> Result<()> {
         t_map += (t1 - t0).as_secs_f64();
         let gpu_err = |e: msenv_gpu::GpuError| anyhow::anyhow!("GPU: {e}");
         let img = match (&gpu, &map) {
-            (Some(g), FrameMaps::Phong(map)) => {
+            (Some(g), ShadingMaps::Phong(map)) => {
                 let bg = match &ll {
                     Some(im) => msenv_gpu::BackgroundRef::LatLong(im),
                     None => msenv_gpu::BackgroundRef::Map(map.s_max()),
@@ -315,7 +310,7 @@ fn run_sequence(a: &Args) -> Result<()> {
                 }
                 renderer.as_ref().unwrap().render().map_err(gpu_err)?
             }
-            (Some(g), FrameMaps::SplitSum(m)) => {
+            (Some(g), ShadingMaps::SplitSum(m)) => {
                 let bg = msenv_gpu::BackgroundRef::LatLong(ll.as_ref().expect("a live bake has its panorama"));
                 match renderer.as_mut() {
                     Some(r) => r.set_split_sum(m.gpu(), Some(bg)).map_err(gpu_err)?,
@@ -323,14 +318,14 @@ fn run_sequence(a: &Args) -> Result<()> {
                 }
                 renderer.as_ref().unwrap().render().map_err(gpu_err)?
             }
-            (None, FrameMaps::Phong(map)) => {
+            (None, ShadingMaps::Phong(map)) => {
                 let bg = match &ll {
                     Some(im) => msenv_core::render::shade::Background::LatLong(im),
                     None => msenv_core::render::shade::Background::Map(map.lookup(), map.s_max()),
                 };
                 render_cpu(&l.scene, map.lookup(), &bg, a.samples, a.model.fast())
             }
-            (None, FrameMaps::SplitSum(m)) => {
+            (None, ShadingMaps::SplitSum(m)) => {
                 let bg = Background::LatLong(ll.as_ref().expect("a live bake has its panorama"));
                 render_cpu_with(&l.scene, &Shading::SplitSum(m.split_sum()), &bg, a.samples)
             }

@@ -108,6 +108,13 @@ pub fn background<'a>(l: &'a LoadedScene, ll: Option<&'a Image>, map: &'a Map) -
     }
 }
 
+/// What a render shades with: a Phong map (the multi-scale map), or the
+/// split sum's three maps (a `brdf = "ggx"` scene).
+pub enum ShadingMaps {
+    Phong(Map),
+    SplitSum(SplitSumMaps),
+}
+
 /// The GGX map a split-sum render reads: the chain (read at `lod(r)`) or
 /// the volume indexed by roughness (one fetch at any r).
 pub enum GgxMap {

@@ -90,7 +90,7 @@ impl Viewer {
             }
         }
         let gpu_name = self.gpu.info.name.clone();
-        let map_desc = self.map.describe();
+        let map_desc = super::worker::describe(&self.map);
         let baking = self.baking.map(|(_, t)| t.elapsed().as_secs_f64());
         let mut open_now = None;
         ctx.root_ui(|ui| {

@@ -4,7 +4,8 @@
 use super::inputs::{Inputs, put_model};
 use msenv_core::render::shade::FastModel;
 use super::orbit::Orbit;
-use super::worker::{BakeDone, Job, Recipe, ViewMaps, bake_env, gpu_baker, recipe_for, worker};
+use super::worker::{BakeDone, Job, Recipe, bake_env, gpu_baker, recipe_for, worker};
+use msenv::scene::ShadingMaps;
 use super::{Args, ViewLayout};
 use crate::common::{LayoutArg, QualityArg};
 use crate::scene_env::{self, SceneArgs};
@@ -68,7 +69,7 @@ pub(super) struct Viewer {
     pub(super) view_tex: egui::TextureId,
     pub(super) scene: Scene,
     pub(super) original: Vec<Material>,
-    pub(super) map: ViewMaps,
+    pub(super) map: ShadingMaps,
     pub(super) env: Option<Arc<Image>>,
     pub(super) orbit: Orbit,
     pub(super) initial_orbit: Orbit,
@@ -175,7 +176,7 @@ impl Viewer {
             None if l.scene.brdf == Brdf::Ggx => {
                 bail!("{}: a brdf = \"ggx\" scene bakes its maps from a panorama; a baked map cannot stand in for it", l.env_path.display())
             }
-            None => (ViewMaps::Phong(scene_env::map_for(&l, LayoutArg::Both, crate::common::EvalArg::Auto)?.0), None),
+            None => (ShadingMaps::Phong(scene_env::map_for(&l, LayoutArg::Both, crate::common::EvalArg::Auto)?.0), None),
         };
         let bake_seconds = t.elapsed().as_secs_f64();
         let renderer = renderer_for(gpu, &l.scene, &map, ll.as_ref(), a.samples, a.model.fast())?;
@@ -398,16 +399,16 @@ impl Viewer {
             match d.result {
                 // A result of the kind the view has switched away from (a
                 // bake still in flight when G was pressed): its successor is coming.
-                Ok((ViewMaps::Phong(_), _)) if self.c.brdf == Brdf::Ggx => continue,
-                Ok((ViewMaps::SplitSum(_), _)) if self.c.brdf == Brdf::Phong => continue,
+                Ok((ShadingMaps::Phong(_), _)) if self.c.brdf == Brdf::Ggx => continue,
+                Ok((ShadingMaps::SplitSum(_), _)) if self.c.brdf == Brdf::Phong => continue,
                 Ok((map, bg)) => {
                     if let Some(im) = &bg {
                         self.env = Some(im.clone());
                     }
                     let bgref = bg.as_deref().map(BackgroundRef::LatLong);
                     let swapped = match (&map, self.renderer.is_split_sum()) {
-                        (ViewMaps::Phong(m), false) => self.renderer.set_map(m.gpu(), bgref).map_err(|e| anyhow!(e)),
-                        (ViewMaps::SplitSum(m), true) => self.renderer.set_split_sum(m.gpu(), bgref).map_err(|e| anyhow!(e)),
+                        (ShadingMaps::Phong(m), false) => self.renderer.set_map(m.gpu(), bgref).map_err(|e| anyhow!(e)),
+                        (ShadingMaps::SplitSum(m), true) => self.renderer.set_split_sum(m.gpu(), bgref).map_err(|e| anyhow!(e)),
                         // Phong ↔ GGX: a renderer of the other kind, its
                         // textures uploaded from the scene's own materials
                         // (the panel's overrides are applied every frame).
@@ -657,16 +658,16 @@ impl Viewer {
 
 /// The renderer for these maps: the Phong models, or the split sum (which
 /// shows the panorama behind the objects).
-fn renderer_for(gpu: &'static Gpu, scene: &Scene, maps: &ViewMaps, env: Option<&Image>, samples: u32, model: FastModel) -> Result<Renderer<'static>> {
+fn renderer_for(gpu: &'static Gpu, scene: &Scene, maps: &ShadingMaps, env: Option<&Image>, samples: u32, model: FastModel) -> Result<Renderer<'static>> {
     match maps {
-        ViewMaps::Phong(map) => {
+        ShadingMaps::Phong(map) => {
             let bg = match env {
                 Some(im) => BackgroundRef::LatLong(im),
                 None => BackgroundRef::Map(map.s_max()),
             };
             Renderer::new(gpu, scene, map.gpu(), bg, samples, model)
         }
-        ViewMaps::SplitSum(m) => {
+        ShadingMaps::SplitSum(m) => {
             let Some(im) = env else { bail!("the split sum shows the panorama behind the objects, and there is none") };
             Renderer::new_split_sum(gpu, scene, m.gpu(), BackgroundRef::LatLong(im), samples)
         }

@@ -4,6 +4,7 @@ use super::ViewLayout;
 use crate::common::QualityArg;
 use anyhow::{Result, anyhow};
 use msenv::{Device as BakeDevice, Layouts, Map, NoBars, Plan, bake_latlong};
+use msenv::scene::ShadingMaps;
 use msenv_core::filter::Quality;
 use msenv_core::image::Image;
 use msenv_core::render::material::Brdf;
@@ -20,23 +21,15 @@ pub(super) enum Recipe {
     SplitSum(Layouts, Quality),
 }
 
-/// The maps a view shades with.
-pub(super) enum ViewMaps {
-    Phong(Map),
-    SplitSum(msenv::scene::SplitSumMaps),
-}
-
-impl ViewMaps {
-    /// What the panel says it is.
-    pub(super) fn describe(&self) -> String {
-        match self {
-            ViewMaps::Phong(Map::Volume(v)) => format!("volume {}³", v.size),
-            ViewMaps::Phong(Map::Cube(c)) => format!("cube {}² × {}", c.size, c.levels.len()),
-            ViewMaps::SplitSum(m) => match &m.specular {
-                msenv::scene::GgxMap::Volume(v) => format!("ggx volume {}³ + irradiance + DFG", v.size),
-                msenv::scene::GgxMap::Chain(c) => format!("ggx cube {}² × {} + irradiance + DFG", c.size, c.levels.len()),
-            },
-        }
+/// What the panel says the maps are.
+pub(super) fn describe(maps: &ShadingMaps) -> String {
+    match maps {
+        ShadingMaps::Phong(Map::Volume(v)) => format!("volume {}³", v.size),
+        ShadingMaps::Phong(Map::Cube(c)) => format!("cube {}² × {}", c.size, c.levels.len()),
+        ShadingMaps::SplitSum(m) => match &m.specular {
+            msenv::scene::GgxMap::Volume(v) => format!("ggx volume {}³ + irradiance + DFG", v.size),
+            msenv::scene::GgxMap::Chain(c) => format!("ggx cube {}² × {} + irradiance + DFG", c.size, c.levels.len()),
+        },
     }
 }
 
@@ -65,7 +58,7 @@ pub(super) fn recipe_for(brdf: Brdf, layout: ViewLayout, quality: QualityArg, de
 pub(super) struct BakeDone {
     pub(super) serial: u64,
     /// The maps, and the environment to show behind them when it changes.
-    pub(super) result: Result<(ViewMaps, Option<Arc<Image>>), String>,
+    pub(super) result: Result<(ShadingMaps, Option<Arc<Image>>), String>,
     pub(super) seconds: f64,
     pub(super) frame: Option<usize>,
 }
@@ -83,10 +76,10 @@ pub(super) enum Job {
 
 /// Bakes on the GPU when a Phong `plan` says so (with the pipelines
 /// compiled once, in `baker`), else on the CPU.
-pub(super) fn bake_env(baker: Option<&msenv_gpu::bake::GpuBaker>, ll: &Image, recipe: &Recipe) -> Result<ViewMaps> {
+pub(super) fn bake_env(baker: Option<&msenv_gpu::bake::GpuBaker>, ll: &Image, recipe: &Recipe) -> Result<ShadingMaps> {
     Ok(match recipe {
-        Recipe::Phong(plan) => ViewMaps::Phong(bake_latlong(ll, plan, baker, "viewer", (ll.width, ll.height), &NoBars)?.into_map().ok_or_else(|| anyhow!("the bake made no map"))?),
-        Recipe::SplitSum(layout, quality) => ViewMaps::SplitSum(msenv::scene::split_sum_maps(ll, *layout, *quality, &NoBars)?),
+        Recipe::Phong(plan) => ShadingMaps::Phong(bake_latlong(ll, plan, baker, "viewer", (ll.width, ll.height), &NoBars)?.into_map().ok_or_else(|| anyhow!("the bake made no map"))?),
+        Recipe::SplitSum(layout, quality) => ShadingMaps::SplitSum(msenv::scene::split_sum_maps(ll, *layout, *quality, &NoBars)?),
     })
 }
 
@@ -117,7 +110,7 @@ pub(super) fn worker(baker: Option<msenv_gpu::bake::GpuBaker<'static>>, jobs: Re
                 (serial, frame, r)
             }
             Job::Map { serial, path, frame } => {
-                (serial, frame, msenv::map::read_map(&path).map(|m| (ViewMaps::Phong(m), None)).map_err(anyhow::Error::from))
+                (serial, frame, msenv::map::read_map(&path).map(|m| (ShadingMaps::Phong(m), None)).map_err(anyhow::Error::from))
             }
         };
         let msg = BakeDone { serial, result: result.map_err(|e| format!("{e:#}")), seconds: t.elapsed().as_secs_f64(), frame };

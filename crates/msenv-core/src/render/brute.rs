@@ -623,29 +623,20 @@ impl Reference {
     #[inline(always)]
     fn ggx_sums(&self, g: &GgxView, n: DVec3, v: DVec3) -> ([f64; 3], [f64; 3]) {
         let (mut a, mut b) = ([[0.0f64; LANES]; 3], [[0.0f64; LANES]; 3]);
-        let above = |c: &Run| self.no_skip || c.max_dot(n) > 0.0;
-        for grp in &self.groups {
-            if !above(&grp.cone) {
-                continue;
-            }
-            for run in &self.runs[grp.runs.clone()] {
-                if !above(run) {
-                    continue;
-                }
-                for k in (run.start..run.end).step_by(LANES) {
-                    let (x, y, z, lr, lg, lb) = self.lanes(k);
-                    for l in 0..LANES {
-                        let nl = n.x * x[l] + n.y * y[l] + n.z * z[l];
-                        let vw = v.x * x[l] + v.y * y[l] + v.z * z[l];
-                        let (dv, fc) = g.term(nl, vw);
-                        let (wa, wb) = (dv * (1.0 - fc), dv * fc);
-                        a[0][l] += wa * lr[l];
-                        a[1][l] += wa * lg[l];
-                        a[2][l] += wa * lb[l];
-                        b[0][l] += wb * lr[l];
-                        b[1][l] += wb * lg[l];
-                        b[2][l] += wb * lb[l];
-                    }
+        for run in self.runs_facing(n) {
+            for k in (run.start..run.end).step_by(LANES) {
+                let (x, y, z, lr, lg, lb) = self.lanes(k);
+                for l in 0..LANES {
+                    let nl = n.x * x[l] + n.y * y[l] + n.z * z[l];
+                    let vw = v.x * x[l] + v.y * y[l] + v.z * z[l];
+                    let (dv, fc) = g.term(nl, vw);
+                    let (wa, wb) = (dv * (1.0 - fc), dv * fc);
+                    a[0][l] += wa * lr[l];
+                    a[1][l] += wa * lg[l];
+                    a[2][l] += wa * lb[l];
+                    b[0][l] += wb * lr[l];
+                    b[1][l] += wb * lg[l];
+                    b[2][l] += wb * lb[l];
                 }
             }
         }
@@ -657,26 +648,26 @@ impl Reference {
     /// Charlie, Lambert: `Kernel::kernel`); runs wholly behind d skipped.
     pub fn prefiltered(&self, d: DVec3, kernel: &Kernel) -> [f64; 3] {
         let mut acc = [0.0f64; 3];
-        for g in &self.groups {
-            if !self.no_skip && g.cone.max_dot(d) <= 0.0 {
-                continue;
-            }
-            for run in &self.runs[g.runs.clone()] {
-                if !self.no_skip && run.max_dot(d) <= 0.0 {
-                    continue;
-                }
-                for k in run.start..run.end {
-                    let x = d.x * self.x[k] + d.y * self.y[k] + d.z * self.z[k];
-                    if x > 0.0 {
-                        let w = kernel.kernel(x);
-                        acc[0] += w * self.r[k];
-                        acc[1] += w * self.g[k];
-                        acc[2] += w * self.b[k];
-                    }
+        for run in self.runs_facing(d) {
+            for k in run.start..run.end {
+                let x = d.x * self.x[k] + d.y * self.y[k] + d.z * self.z[k];
+                if x > 0.0 {
+                    let w = kernel.kernel(x);
+                    acc[0] += w * self.r[k];
+                    acc[1] += w * self.g[k];
+                    acc[2] += w * self.b[k];
                 }
             }
         }
         acc
+    }
+
+    /// The runs with a texel in front of `d` (`d·ω > 0`; every run with
+    /// `no_skip`): the others add exactly 0 to a sum whose weights vanish
+    /// behind d, so the groups and runs wholly behind are skipped.
+    fn runs_facing(&self, d: DVec3) -> impl Iterator<Item = &Run> {
+        let facing = move |c: &Run| self.no_skip || c.max_dot(d) > 0.0;
+        self.groups.iter().filter(move |g| facing(&g.cone)).flat_map(move |g| self.runs[g.runs.clone()].iter().filter(move |r| facing(r)))
     }
 
     /// The microfacet specular term of `model` (`Ggx` or `SplitSum`) at one

@@ -52,9 +52,19 @@ impl Colour {
         }
     }
 
+    /// Its one value where it does not vary over the surface (a constant,
+    /// or a 1×1 texture).
+    pub fn constant(&self) -> Option<[f32; 3]> {
+        match self {
+            Colour::Const(c) => Some(*c),
+            Colour::Texture(t) if t.width * t.height == 1 => Some(t.data[0]),
+            Colour::Texture(_) => None,
+        }
+    }
+
     /// Whether it varies over the surface (a 1×1 texture does not).
     pub fn is_textured(&self) -> bool {
-        matches!(self, Colour::Texture(t) if t.width * t.height > 1)
+        self.constant().is_none()
     }
 }
 
@@ -231,16 +241,8 @@ impl MetallicRoughness {
     /// per sample, a GGX scene reads it).
     pub fn material(&self) -> Material {
         let (base, metallic) = (&self.base, &self.metallic);
-        let metal_const = match metallic {
-            Colour::Const(m) => Some(m[0].clamp(0.0, 1.0)),
-            Colour::Texture(t) if t.width * t.height == 1 => Some(t.data[0][0].clamp(0.0, 1.0)),
-            Colour::Texture(_) => None,
-        };
-        let base_const = match base {
-            Colour::Const(b) => Some(*b),
-            Colour::Texture(t) if t.width * t.height == 1 => Some(t.data[0]),
-            Colour::Texture(_) => None,
-        };
+        let metal_const = metallic.constant().map(|m| m[0].clamp(0.0, 1.0));
+        let base_const = base.constant();
         if let (Some(b), Some(m)) = (base_const, metal_const) {
             let (kd, ks) = metallic_colours(b, m);
             return Material { kd: Colour::Const(kd), ks: Colour::Const(ks), shininess: self.roughness.clone() };
