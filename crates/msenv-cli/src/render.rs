@@ -209,12 +209,13 @@ fn run_split_sum(a: &Args, l: &msenv::scene::LoadedScene) -> Result<()> {
     if a.eval != EvalArg::Auto {
         bail!("--eval is for the Phong maps; the GGX maps are evaluated at texel centres");
     }
+    // The device first, so that `--device gpu` fails before a bake of
+    // seconds; the irradiance is a cube map whatever the GGX map's layout.
+    let gpu = render_gpu(a.device, true)?;
     let t = Instant::now();
     let maps = msenv::scene::split_sum_maps_for(l, a.layout.layouts(), &crate::common::TermBars)?;
     eprintln!("msenv: baked the {} map, the irradiance cube and the DFG table from {} in {:.2} s", maps.name(), l.env_path.display(), t.elapsed().as_secs_f64());
     let ll = l.env.as_ref().map(|e| e.to_latlong().into_owned()).expect("a split-sum scene has a panorama");
-    // The irradiance is a cube map whatever the GGX map's layout.
-    let gpu = render_gpu(a.device, true)?;
     let t = Instant::now();
     let gpu_renderer = |gpu| msenv_gpu::Renderer::new_split_sum(gpu, &l.scene, maps.gpu(), msenv_gpu::BackgroundRef::LatLong(&ll), a.samples);
     let (img, device) = draw(a, l, gpu.as_ref(), gpu_renderer, &Shading::SplitSum(maps.split_sum()), &Background::LatLong(&ll))?;

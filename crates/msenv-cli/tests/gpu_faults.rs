@@ -1,7 +1,8 @@
-//! Faults of the GPU path (issue 15): no adapter, and a buffer the device
-//! refuses. `--device auto` renders on the CPU after one line saying why;
-//! `--device gpu` fails naming the cause; nothing panics and no output file
-//! is left behind.
+//! Faults of the GPU path (issue 15): no adapter, a device that will not
+//! open, and a buffer the device refuses (a device lost mid-work is tested
+//! in crates/msenv-gpu/tests/gpu.rs). `--device auto` renders on the CPU
+//! after one line saying why; `--device gpu` fails naming the cause;
+//! nothing panics and no output file is left behind.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -93,4 +94,56 @@ fn a_buffer_the_device_refuses_is_named_before_allocating() {
     }
     assert!(e.contains("the volume needs a 2048 MiB GPU buffer; this device allows") && !e.contains("panicked"), "{e}");
     assert!(!out.exists());
+}
+
+/// An adapter that will not open a device (`MSENV_GPU_FAULT=device`: wgpu
+/// refuses the request, as a driver does that has run out of contexts or
+/// memory): `--device auto` renders on the CPU after one line naming the
+/// refusal, bit-identical to `--device cpu`; `--device gpu` fails by name
+/// for render, bake and bake-seq, and writes nothing.
+#[test]
+fn a_device_that_will_not_open_falls_back_with_one_line_or_fails_by_name() {
+    const FAULT: &[(&str, &str)] = &[("MSENV_GPU_FAULT", "device")];
+    let tmp = tempfile::tempdir().unwrap();
+    let s = scene(tmp.path());
+    let s = s.to_str().unwrap();
+    let sky = tmp.path().join("sky.hdr");
+    let out = tmp.path().join("gpu.exr");
+    let o = msenv_with(FAULT, &["render", s, "--layout", "volume", "--device", "gpu", "-o", out.to_str().unwrap()]);
+    let e = stderr(&o);
+    assert!(!o.status.success(), "--device gpu on a device that will not open must fail");
+    if e.contains("no GPU adapter") {
+        assert!(!std::env::var("MSENV_REQUIRE_GPU").is_ok_and(|v| v == "1"), "MSENV_REQUIRE_GPU=1 but: {e}");
+        eprintln!("SKIPPED: no GPU adapter, so no device to refuse");
+        return;
+    }
+    assert!(e.contains("--device gpu: cannot open the GPU device") && !e.contains("panicked"), "{e}");
+    assert!(!out.exists(), "no output after a failure");
+    let auto = tmp.path().join("auto.exr");
+    let o = msenv_with(FAULT, &["render", s, "--layout", "volume", "--device", "auto", "-o", auto.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert_eq!(e.matches("cannot open the GPU device").count(), 1, "one line says why: {e}");
+    assert_eq!(e.matches("rendering on the CPU").count(), 1, "{e}");
+    let cpu = tmp.path().join("cpu.exr");
+    let o = msenv_with(&[], &["render", s, "--layout", "volume", "--device", "cpu", "-o", cpu.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&auto).unwrap(), std::fs::read(&cpu).unwrap(), "the fallback is the CPU render");
+    let base = tmp.path().join("maps");
+    let o = msenv_with(FAULT, &["bake", sky.to_str().unwrap(), "--device", "gpu", "--layout", "cube", "--size", "16", "-o", base.to_str().unwrap()]);
+    let e = stderr(&o);
+    assert!(!o.status.success() && e.contains("cannot open the GPU device") && !e.contains("panicked"), "{e}");
+    assert!(std::fs::read_dir(tmp.path()).unwrap().all(|f| !f.unwrap().file_name().to_string_lossy().starts_with("maps")), "bake wrote nothing");
+    let frames = tmp.path().join("frames");
+    std::fs::create_dir(&frames).unwrap();
+    for i in 0..2 {
+        std::fs::copy(&sky, frames.join(format!("f{i:03}.hdr"))).unwrap();
+    }
+    let seq = tmp.path().join("seq");
+    let o = msenv_with(FAULT, &["bake-seq", frames.join("f%03d.hdr").to_str().unwrap(), "--device", "gpu", "--layout", "cube", "--size", "16", "-o", seq.to_str().unwrap()]);
+    let e = stderr(&o);
+    assert!(!o.status.success() && e.contains("cannot open the GPU device") && !e.contains("panicked"), "{e}");
+    // Its lock and journal may be there (taken before the device is); no map is.
+    let maps: Vec<_> = std::fs::read_dir(&seq).into_iter().flatten().map(|f| f.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.ends_with(".ktx2")).collect();
+    assert!(maps.is_empty(), "bake-seq wrote no map: {maps:?}");
 }

@@ -63,6 +63,15 @@ fn enable_seamless_cube_gl(device: &wgpu::Device) -> bool {
     }
 }
 
+/// Fault injection for the tests of the fallback (issue 15):
+/// `MSENV_GPU_FAULT=device` makes every device request fail, through
+/// wgpu's own refusal of limits beyond the adapter's — the one way to make
+/// a working adapter (lavapipe, llvmpipe) fail to open a device. Nothing
+/// else reads it; unset, it costs one environment lookup per device.
+fn inject_device_fault() -> bool {
+    std::env::var_os("MSENV_GPU_FAULT").is_some_and(|v| v == "device")
+}
+
 impl Gpu {
     /// A buffer holding `contents` (`usage` plus COPY_DST), written through
     /// the queue. wgpu's `create_buffer_init` maps the buffer at creation and
@@ -109,11 +118,17 @@ impl Gpu {
     /// to its window).
     pub fn from_adapter(adapter: &wgpu::Adapter) -> Result<Gpu, GpuError> {
         let limits = adapter.limits();
+        let mut required = limits.clone();
+        if inject_device_fault() {
+            // One bind group more than the adapter has: wgpu's own
+            // request_device refuses it, as a driver refuses a device.
+            required.max_bind_groups += 1;
+        }
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("msenv"),
             // GPU timestamps for the bake's passes, where the adapter has them.
             required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
-            required_limits: limits.clone(),
+            required_limits: required,
             ..Default::default()
         }))
         .map_err(|e| GpuError::Device(e.to_string()))?;
