@@ -423,20 +423,18 @@ impl Grid {
         }
     }
 
-    /// Whether the grid holds direction d (else `sample` evaluates directly).
-    fn covers(&self, d: DVec3) -> bool {
+    /// Whether this is a grid (else `sample` evaluates directly).
+    fn is_grid(&self) -> bool {
         match self {
             Grid::Direct => false,
-            Grid::LatLong(m) => m.covers(d),
-            Grid::Dome(_) => true,
+            Grid::LatLong(_) | Grid::Dome(_) => true,
         }
     }
 
     fn sample(&self, filter: &Filter, d: DVec3, s: f64) -> [f32; 3] {
         match self {
             Grid::Direct => filter.eval(d, s),
-            Grid::LatLong(m) if m.covers(d) => sample_latlong(&m.image, d),
-            Grid::LatLong(_) => filter.eval(d, s),
+            Grid::LatLong(m) => sample_latlong(&m.image, d),
             Grid::Dome(dome) => dome.sample(d),
         }
     }
@@ -482,9 +480,9 @@ impl Volume {
             let x = s.max(1.0).ln() / map.s_max.ln() * (count - 1) as f64;
             let k = (x.floor() as usize).min(count - 2);
             let (s0, s1) = (shells[k].0, shells[k + 1].0);
-            if !(shells[k].1.covers(d) && shells[k + 1].1.covers(d)) {
-                // Off the grid (a polar cap): one direct evaluation at the
-                // voxel's own s beats two at the shells'.
+            if !(shells[k].1.is_grid() && shells[k + 1].1.is_grid()) {
+                // No grid (a dome finer than the voxels): one direct
+                // evaluation at the voxel's own s beats two at the shells'.
                 return filter.eval(d, s);
             }
             let t = crate::lobe::width_blend(s0, s1, s) as f32;

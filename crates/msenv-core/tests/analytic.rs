@@ -307,24 +307,34 @@ fn cube_environment_bakes_like_its_latlong() {
 
 #[test]
 fn row_kernels_agree_with_direct_evaluation_including_the_poles() {
-    // A sharp lobe (s = 2000), so latlong_map leaves polar caps to direct
-    // evaluation; sample the layout right at, near and away from the poles.
+    // A sharp lobe (s = 2000), so latlong_map computes its polar rows by FFT;
+    // sample the layout right at, near and away from the poles.
     let im = sky(512, 256, 0.0);
     let f = Filter::new(&im, Quality::Default.params());
     let s = 2000.0;
-    assert!(f.polar_cap(s) > 0.0, "the polar path must be exercised");
+    let polar = f.polar_cap(s);
+    assert!(polar > 0.0, "the polar path must be exercised");
     let direct = CubeChain::bake(&f, 64, LevelMap::resolution_matched(64, 1, s), Evaluation::TexelCentres, &NoProgress);
     let rows = CubeChain::bake(&f, 64, LevelMap::resolution_matched(64, 1, s), Evaluation::RowKernels, &NoProgress);
-    let mut errs = vec![];
-    for (a, b) in direct.levels[0].iter().zip(&rows.levels[0]) {
-        errs.push(relative_error(b.map(|v| v as f64), a.map(|v| v as f64)));
+    let (mut errs, mut polar_errs) = (vec![], vec![]);
+    for (k, (a, b)) in direct.levels[0].iter().zip(&rows.levels[0]).enumerate() {
+        let e = relative_error(b.map(|v| v as f64), a.map(|v| v as f64));
+        errs.push(e);
+        let (face, i, j) = (k / (64 * 64), k % 64, (k / 64) % 64);
+        if msenv_core::dir::cube_texel_dir(face, i, j, 64).y.abs() > polar.cos() {
+            polar_errs.push(e);
+        }
     }
     let (med, max) = (quantile(&errs, 0.5), quantile(&errs, 1.0));
     assert!(med < 2e-3 && max < 3e-2, "median {med}, max {max}");
-    // The +Y and -Y face centres (the poles) in particular.
+    // Within the polar caps (the FFT rows, resampled across the pole) as
+    // everywhere, the +Y and -Y face centres included.
+    assert!(polar_errs.len() > 50, "{} polar texels", polar_errs.len());
+    let (med, max) = (quantile(&polar_errs, 0.5), quantile(&polar_errs, 1.0));
+    assert!(med < 2e-3 && max < 3e-2, "polar caps: median {med}, max {max}");
     for f in [2usize, 3] {
         let i = (f * 64 + 32) * 64 + 32;
         let e = relative_error(rows.levels[0][i].map(|v| v as f64), direct.levels[0][i].map(|v| v as f64));
-        assert!(e < 1e-6, "pole face {f}: {e}");
+        assert!(e < 2e-3, "pole face {f}: {e}");
     }
 }

@@ -27,6 +27,7 @@ use glam::DVec3;
 use std::f64::consts::PI;
 
 mod kernel;
+mod polar_rows;
 mod rows;
 mod texel;
 

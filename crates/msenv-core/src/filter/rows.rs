@@ -2,29 +2,21 @@
 //! kernels: the weight between two texels depends only on their rows and
 //! column offset, so `x^s` is tabulated once per row pair and the filter is
 //! multiply-adds (portable, and register-blocked AVX2 four output rows at a
-//! time); directions near the poles are left to the texel evaluator.
+//! time); rows near the poles, where a lobe's cap covers whole source rows,
+//! by FFT along the row (`polar_rows`).
 
 use super::Filter;
+use super::polar_rows::PolarRows;
 use super::texel::cap_rows;
 use crate::image::Image;
 use crate::lobe;
 use crate::pyramid::Level;
-use glam::DVec3;
 use std::f64::consts::PI;
 
-/// `S(·, s)` on a lat-long grid, but for the polar caps (see
-/// `Filter::latlong_map`).
+/// `S(·, s)` on the lat-long grid of one pyramid level, the whole sphere
+/// (see `Filter::latlong_map`).
 pub struct LatLongMap {
     pub image: Image,
-    /// Directions within this angle of a pole are not on the grid.
-    pub polar_cap: f64,
-}
-
-impl LatLongMap {
-    /// Whether direction d (unit) is on the grid.
-    pub fn covers(&self, d: DVec3) -> bool {
-        d.y.abs() < self.polar_cap.cos()
-    }
 }
 
 impl Filter {
@@ -41,11 +33,10 @@ impl Filter {
     /// Texel centres are used (no power centroids: they break the shift
     /// invariance).
     ///
-    /// Rows whose centre is within `polar_cap(s)` of a pole are left at 0:
-    /// there the lobe's cap covers whole source rows, a lat-long row is
-    /// oversampled many times in azimuth, and such a row costs ~10× an
-    /// equatorial one; callers evaluate directions that close to a pole
-    /// directly (see `LatLongMap`).
+    /// Rows whose centre is within `polar_cap(s)` of a pole are computed by
+    /// FFT along the row (`polar_rows`): there the lobe's cap covers whole
+    /// source rows, and the direct convolution of such a row costs ~10–40×
+    /// an equatorial one. The map covers the whole sphere.
     pub fn latlong_map(&self, s: f64) -> LatLongMap {
         self.latlong_map_with(s, true)
     }
@@ -59,41 +50,52 @@ impl Filter {
         let x_min = lobe::truncation_cos(s, self.energy_dropped);
         let theta_c = x_min.clamp(-1.0, 1.0).acos();
         let polar = self.polar_cap(s);
-        // Keep three rows inside the cap, for the resampler's 4×4 footprint.
-        let skip = (polar - 3.0 * PI / h as f64).max(0.0);
         let mut out = Image::new(w, h);
+        let is_polar = |i: usize| {
+            let theta_i = crate::dir::latlong_row_theta(i, h);
+            theta_i < polar || theta_i > PI - polar
+        };
+        let polar_rows: Vec<usize> = (0..h).filter(|&i| is_polar(i)).collect();
         #[cfg(not(target_arch = "x86_64"))]
         let _ = simd;
         #[cfg(target_arch = "x86_64")]
         let fast = simd && std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
         #[cfg(target_arch = "x86_64")]
         let padded = fast.then(|| Padded::new(level));
-        let skipped = |i: usize| {
-            let theta_i = crate::dir::latlong_row_theta(i, h);
-            theta_i < skip || theta_i > PI - skip
-        };
         #[cfg(target_arch = "x86_64")]
-        if let Some(p) = &padded {
+        let blocked = padded.as_ref().inspect(|p| {
             out.data.par_chunks_mut(QROWS * w).enumerate().for_each(|(g, rows)| {
-                let wanted: Vec<usize> = (g * QROWS..(g * QROWS + rows.len() / w)).filter(|&i| !skipped(i)).collect();
+                let wanted: Vec<usize> = (g * QROWS..(g * QROWS + rows.len() / w)).filter(|&i| !is_polar(i)).collect();
                 if !wanted.is_empty() {
                     // SAFETY: the CPU supports AVX2 and FMA (`fast`).
                     unsafe { latlong_rows_blocked(level, p, g * QROWS, &wanted, s, x_min, theta_c, rows) };
                 }
             });
-            return LatLongMap { image: out, polar_cap: polar };
-        }
-        out.data.par_chunks_mut(w).enumerate().for_each(|(i, out_row)| {
-            if !skipped(i) {
-                latlong_row::<false>(level, i, s, x_min, theta_c, out_row)
-            }
         });
-        LatLongMap { image: out, polar_cap: polar }
+        #[cfg(target_arch = "x86_64")]
+        let blocked = blocked.is_some();
+        #[cfg(not(target_arch = "x86_64"))]
+        let blocked = false;
+        if !blocked {
+            out.data.par_chunks_mut(w).enumerate().for_each(|(i, out_row)| {
+                if !is_polar(i) {
+                    latlong_row::<false>(level, i, s, x_min, theta_c, out_row)
+                }
+            });
+        }
+        if !polar_rows.is_empty() {
+            let fft = PolarRows::new(level, &polar_rows, theta_c);
+            out.data.par_chunks_mut(w).enumerate().filter(|(i, _)| is_polar(*i)).for_each_init(
+                || fft.scratch(),
+                |t, (i, out_row)| fft.row(level, i, s, x_min, theta_c, t, out_row),
+            );
+        }
+        LatLongMap { image: out }
     }
 
-    /// Angle from a pole within which `latlong_map` does not compute rows:
-    /// twice the truncated lobe's radius (0 for broad lobes, whose maps are
-    /// small anyway).
+    /// Angle from a pole within which `latlong_map` computes rows by FFT:
+    /// 1.5 truncated lobe radii (0 for broad lobes, whose maps are small
+    /// anyway).
     pub fn polar_cap(&self, s: f64) -> f64 {
         let theta_c = lobe::truncation_cos(s, self.energy_dropped).clamp(-1.0, 1.0).acos();
         if theta_c > 0.25 { 0.0 } else { 1.5 * theta_c }
@@ -394,6 +396,69 @@ fn axpy2<const FMA: bool>(acc: &mut [f32], k: f32, a: &[f32], b: &[f32]) {
 mod tests {
     use super::*;
     use crate::filter::Quality;
+
+    /// The polar rows, by FFT, against the direct row kernel at the same
+    /// rows (`latlong_row` computes any row): the same sum, to f32 rounding,
+    /// on even and odd widths, with a source 10⁴ brighter than the rest at
+    /// the pole (a spectrum mixes it into every dark texel of its row).
+    #[test]
+    fn polar_rows_by_fft_match_the_direct_row_kernel() {
+        let mut total = 0;
+        for (w, h) in [(256usize, 128usize), (200, 100), (45, 22)] {
+            let im = Image::from_fn(w, h, |x, y| {
+                let spot = if y == 1 && x % 17 < 2 { 1e4 } else { 0.0 };
+                [((x * 7 + y * 3) % 11) as f32 * 0.3 + spot, (y % 5) as f32 + 0.1, 1.0 + (x % 3) as f32]
+            });
+            let f = Filter::new(&im, Quality::Default.params());
+            for s in [900.0, 5000.0, 30000.0] {
+                let map = f.latlong_map(s);
+                let level = &f.pyramid.levels[f.level_for(s)];
+                let (lw, lh) = (level.width, level.height);
+                let x_min = lobe::truncation_cos(s, f.energy_dropped);
+                let theta_c = x_min.clamp(-1.0, 1.0).acos();
+                let polar = f.polar_cap(s);
+                let mut checked = 0;
+                for i in 0..lh {
+                    let theta = crate::dir::latlong_row_theta(i, lh);
+                    if theta >= polar && theta <= PI - polar {
+                        continue;
+                    }
+                    let mut direct = vec![[0.0f32; 3]; lw];
+                    latlong_row::<false>(level, i, s, x_min, theta_c, &mut direct);
+                    for (p, q) in map.image.data[i * lw..(i + 1) * lw].iter().zip(&direct) {
+                        for c in 0..3 {
+                            let e = (p[c] - q[c]).abs() / q[c].abs().max(1e-3);
+                            assert!(e < 2e-5, "{w}x{h} s {s} row {i}: {} by FFT, {} direct", p[c], q[c]);
+                        }
+                    }
+                    checked += 1;
+                }
+                // A lobe whose polar cap holds no row centre has no FFT rows.
+                assert!(checked >= 2 || polar < crate::dir::latlong_row_theta(1, lh), "{w}x{h} s {s}: the polar rows must be exercised ({checked})");
+                total += checked;
+            }
+        }
+        assert!(total >= 20, "{total} polar rows checked");
+    }
+
+    /// Images one to three texels wide (the FFT's smallest lengths, which
+    /// the fuzzer's bake reaches): a constant stays that constant in every
+    /// row, the polar ones included (white furnace), and nothing is NaN.
+    #[test]
+    fn polar_rows_of_the_narrowest_images_keep_a_constant() {
+        for w in 1..=3usize {
+            let im = Image::from_fn(w, 64, |_, _| [2.0, 2.0, 2.0]);
+            let f = Filter::new(&im, Quality::Default.params());
+            for s in [900.0, 30000.0] {
+                assert!(f.polar_cap(s) > crate::dir::latlong_row_theta(0, 64), "w {w} s {s}: no polar row");
+                for p in &f.latlong_map(s).image.data {
+                    for c in p {
+                        assert!((c - 2.0).abs() < 1e-5, "w {w} s {s}: {p:?}");
+                    }
+                }
+            }
+        }
+    }
 
     /// The register-blocked AVX2 row kernel against the portable one, on
     /// widths with and without whole 16-column blocks and a tail, lobes sharp

@@ -1,0 +1,161 @@
+//! The polar rows of `Filter::latlong_map`, by FFT along the row.
+//!
+//! An output row's filter is a sum over source rows of circular
+//! convolutions in azimuth (see `rows`). Near a pole the lobe's cap covers
+//! whole source rows, so the direct convolution costs about W²/2
+//! multiply-adds per row pair, ~10–40× an equatorial pair — which is why
+//! the row kernels used to leave those rows to the texel evaluator, at a
+//! quarter of a cube chain's bake. A circular convolution is a product of
+//! spectra: each source row is transformed once per level, each pair's
+//! kernel (real and even, so its spectrum is real) once, and each output
+//! row and channel inverse-transformed once — O(W log W) per pair. It is the
+//! same sum as the direct kernel's, with the weights in f64 (not rounded to
+//! f32) and the transforms in f64: a spectrum mixes texels of very
+//! different radiance, and f64 keeps the rounding of a dark texel beside the
+//! sun far below f32's. It equals the direct row kernel to f32 rounding
+//! (tested in `rows`). The transforms are realfft's (rustfft underneath):
+//! well-kept, any length, SIMD.
+
+use super::texel::cap_rows;
+use crate::lobe;
+use crate::pyramid::Level;
+use realfft::num_complex::Complex;
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+/// Spectra of the source rows some polar output rows read, and the plans.
+pub(super) struct PolarRows {
+    /// Per source row, its three channels' spectra (W/2 + 1 bins), where
+    /// some output row reads it.
+    spectra: Vec<Option<[Vec<Complex<f64>>; 3]>>,
+    forward: Arc<dyn RealToComplex<f64>>,
+    inverse: Arc<dyn ComplexToReal<f64>>,
+    /// cos(2πm/W) for m = 0 … W/2.
+    cos_m: Vec<f64>,
+}
+
+/// Per-thread buffers of `PolarRows::row`.
+pub(super) struct Scratch {
+    kernel: Vec<f64>,
+    kernel_spectrum: Vec<Complex<f64>>,
+    acc: [Vec<Complex<f64>>; 3],
+    signal: Vec<f64>,
+    fft: Vec<Complex<f64>>,
+}
+
+impl PolarRows {
+    /// The spectra of every source row within `theta_c` of one of
+    /// `out_rows` (output rows of `level`'s grid).
+    pub(super) fn new(level: &Level, out_rows: &[usize], theta_c: f64) -> Self {
+        use rayon::prelude::*;
+        let (w, h) = (level.width, level.height);
+        let mut planner = RealFftPlanner::<f64>::new();
+        let forward = planner.plan_fft_forward(w);
+        let inverse = planner.plan_fft_inverse(w);
+        let mut needed = vec![false; h];
+        for &i in out_rows {
+            let (r0, r1) = cap_rows(crate::dir::latlong_row_theta(i, h), theta_c, h);
+            needed[r0..=r1].iter_mut().for_each(|n| *n = true);
+        }
+        let spectra = (0..h)
+            .into_par_iter()
+            .map(|r| {
+                needed[r].then(|| {
+                    let mut scratch = forward.make_scratch_vec();
+                    [&level.r, &level.g, &level.b].map(|plane| {
+                        let mut signal: Vec<f64> = plane[r * w..(r + 1) * w].iter().map(|&v| v as f64).collect();
+                        let mut out = forward.make_output_vec();
+                        forward.process_with_scratch(&mut signal, &mut out, &mut scratch).expect("lengths from the plan");
+                        out
+                    })
+                })
+            })
+            .collect();
+        let cos_m = (0..=w / 2).map(|m| (2.0 * PI * m as f64 / w as f64).cos()).collect();
+        Self { spectra, forward, inverse, cos_m }
+    }
+
+    pub(super) fn scratch(&self) -> Scratch {
+        let n = self.forward.complex_len();
+        let scratch = self.forward.get_scratch_len().max(self.inverse.get_scratch_len());
+        Scratch {
+            kernel: self.forward.make_input_vec(),
+            kernel_spectrum: self.forward.make_output_vec(),
+            acc: std::array::from_fn(|_| vec![Complex::new(0.0, 0.0); n]),
+            signal: self.inverse.make_output_vec(),
+            fft: vec![Complex::new(0.0, 0.0); scratch],
+        }
+    }
+
+    /// Output row i of `latlong_map(s)` (the weights of `rows`' kernels,
+    /// `ΔΩ_r x^s` for `x = A + B cos(2πm/W) ≥ x_min`, normalised by their sum).
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn row(&self, level: &Level, i: usize, s: f64, x_min: f64, theta_c: f64, t: &mut Scratch, out_row: &mut [[f32; 3]]) {
+        let (w, h) = (level.width, level.height);
+        let half = w / 2;
+        let (st, ct) = crate::dir::latlong_row_theta(i, h).sin_cos();
+        let (r0, r1) = cap_rows(ct.acos(), theta_c, h);
+        t.acc.iter_mut().for_each(|a| a.fill(Complex::new(0.0, 0.0)));
+        let mut wsum = 0.0f64;
+        for r in r0..=r1 {
+            let a = ct * level.cos_theta[r];
+            let b = st * level.sin_theta[r];
+            if a + b < x_min {
+                continue;
+            }
+            let m_max = if b <= 1e-12 || (x_min - a) / b <= -1.0 {
+                half
+            } else {
+                ((((x_min - a) / b).acos() * w as f64 / (2.0 * PI)).floor() as usize).min(half)
+            };
+            let da = level.solid_angle[r];
+            // The circular kernel: offset m at index m and W − m (once
+            // where they meet, m = W/2 for an even W).
+            t.kernel.fill(0.0);
+            for m in 0..=m_max {
+                let x = a + b * self.cos_m[m];
+                if x < x_min {
+                    continue;
+                }
+                let k = da * lobe::pow_unit(x.max(1e-300), s);
+                t.kernel[m] = k;
+                wsum += k;
+                if m > 0 && 2 * m != w {
+                    t.kernel[w - m] = k;
+                    wsum += k;
+                }
+            }
+            let spectra = self.spectra[r].as_ref().expect("PolarRows::new covers every row the output rows read");
+            self.forward.process_with_scratch(&mut t.kernel, &mut t.kernel_spectrum, &mut t.fft).expect("lengths from the plan");
+            // An even real kernel has a real spectrum: its imaginary parts
+            // are rounding, and are dropped.
+            for (acc, src) in t.acc.iter_mut().zip(spectra) {
+                for ((o, &k), &l) in acc.iter_mut().zip(&t.kernel_spectrum).zip(src) {
+                    *o += l * k.re;
+                }
+            }
+        }
+        if wsum <= 0.0 {
+            // A lobe far sharper than this level: the texels themselves.
+            for (j, px) in out_row.iter_mut().enumerate() {
+                let k = i * w + j;
+                *px = [level.r[k], level.g[k], level.b[k]];
+            }
+            return;
+        }
+        // realfft's inverse is unnormalised (a factor W).
+        let scale = 1.0 / (wsum * w as f64);
+        for (c, acc) in t.acc.iter_mut().enumerate() {
+            // A real signal's DC (and, for an even W, Nyquist) bins are real.
+            acc[0].im = 0.0;
+            if w % 2 == 0 {
+                acc[half].im = 0.0;
+            }
+            self.inverse.process_with_scratch(acc, &mut t.signal, &mut t.fft).expect("lengths from the plan, real DC and Nyquist");
+            for (px, &v) in out_row.iter_mut().zip(&t.signal) {
+                px[c] = (v * scale).max(0.0) as f32;
+            }
+        }
+    }
+}
