@@ -328,7 +328,10 @@ fn row_kernels_agree_with_direct_evaluation_including_the_poles() {
     let (med, max) = (quantile(&errs, 0.5), quantile(&errs, 1.0));
     assert!(med < 2e-3 && max < 3e-2, "median {med}, max {max}");
     // Within the polar caps (the FFT rows, resampled across the pole) as
-    // everywhere, the +Y and -Y face centres included.
+    // everywhere, the +Y and -Y face centres included. This catches gross
+    // failures there (rows left at 0, a wrong scale); the FFT rows' own
+    // check against the direct kernel, to f32 rounding, is
+    // `polar_rows_by_fft_match_the_direct_row_kernel` (filter/rows.rs).
     assert!(polar_errs.len() > 50, "{} polar texels", polar_errs.len());
     let (med, max) = (quantile(&polar_errs, 0.5), quantile(&polar_errs, 1.0));
     assert!(med < 2e-3 && max < 3e-2, "polar caps: median {med}, max {max}");

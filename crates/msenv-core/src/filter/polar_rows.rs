@@ -13,7 +13,12 @@
 //! f32) and the transforms in f64: a spectrum mixes texels of very
 //! different radiance, and f64 keeps the rounding of a dark texel beside the
 //! sun far below f32's. It equals the direct row kernel to f32 rounding
-//! (tested in `rows`). The transforms are realfft's (rustfft underneath):
+//! (tested in `rows`). Its limit: a transform's rounding is relative to the
+//! row's brightest texel (~1e-16 · log W of it) and reaches every column,
+//! where the direct kernel's touches only the lobe's; so an output darker
+//! than ~1e-9 of the brightest texel in the rows it reads (a contrast over
+//! 10⁹ : 1 in one polar band — real captures stay under ~10⁷; the loader
+//! clamps at 1e30) can carry that noise, below f32's resolution otherwise. The transforms are realfft's (rustfft underneath):
 //! well-kept, any length, SIMD.
 
 use super::texel::cap_rows;
@@ -94,8 +99,10 @@ impl PolarRows {
     pub(super) fn row(&self, level: &Level, i: usize, s: f64, x_min: f64, theta_c: f64, t: &mut Scratch, out_row: &mut [[f32; 3]]) {
         let (w, h) = (level.width, level.height);
         let half = w / 2;
-        let (st, ct) = crate::dir::latlong_row_theta(i, h).sin_cos();
-        let (r0, r1) = cap_rows(ct.acos(), theta_c, h);
+        // θ exactly as `new` takes it, so `cap_rows` gives the rows it covered.
+        let theta = crate::dir::latlong_row_theta(i, h);
+        let (st, ct) = theta.sin_cos();
+        let (r0, r1) = cap_rows(theta, theta_c, h);
         t.acc.iter_mut().for_each(|a| a.fill(Complex::new(0.0, 0.0)));
         let mut wsum = 0.0f64;
         for r in r0..=r1 {

@@ -404,7 +404,7 @@ mod tests {
     #[test]
     fn polar_rows_by_fft_match_the_direct_row_kernel() {
         let mut total = 0;
-        for (w, h) in [(256usize, 128usize), (200, 100), (45, 22)] {
+        for (w, h) in [(256usize, 128usize), (200, 100), (45, 22), (1, 64), (2, 64), (3, 64)] {
             let im = Image::from_fn(w, h, |x, y| {
                 let spot = if y == 1 && x % 17 < 2 { 1e4 } else { 0.0 };
                 [((x * 7 + y * 3) % 11) as f32 * 0.3 + spot, (y % 5) as f32 + 0.1, 1.0 + (x % 3) as f32]
@@ -462,7 +462,9 @@ mod tests {
 
     /// The register-blocked AVX2 row kernel against the portable one, on
     /// widths with and without whole 16-column blocks and a tail, lobes sharp
-    /// (polar rows skipped) and broad (whole rows in the cap).
+    /// (its polar rows come from the same FFT path in both, so they are
+    /// compared with the direct kernel by the test above) and broad (whole
+    /// rows in the cap).
     #[test]
     fn blocked_row_kernel_matches_the_portable_one() {
         for (w, h) in [(256usize, 128usize), (200, 100), (40, 20)] {
