@@ -131,10 +131,20 @@ pub fn run(a: Args) -> Result<()> {
     if l.scene.brdf == Brdf::Ggx {
         return run_split_sum(&a, &l);
     }
+    // A map baked here is a cube only for --layout cube: open the device
+    // before a bake of seconds, so that `--device gpu` fails first. A map
+    // read from a file says what it is once read (which is quick).
+    let early = match l.env {
+        Some(_) => Some(render_gpu(a.device, a.layout == LayoutArg::Cube)?),
+        None => None,
+    };
     let (map, _) = scene_env::map_for(&l, a.layout, a.eval)?;
     let ll = l.env.as_ref().map(|e| e.to_latlong().into_owned());
     let bg = scene_env::background(&l, ll.as_ref(), &map);
-    let use_gpu = render_gpu(a.device, matches!(map, msenv::Map::Cube(_)))?;
+    let use_gpu = match early {
+        Some(g) => g,
+        None => render_gpu(a.device, matches!(map, msenv::Map::Cube(_)))?,
+    };
     let t = Instant::now();
     let gpu_renderer = |gpu| {
         let bgr = match &ll {

@@ -118,6 +118,14 @@ fn a_device_that_will_not_open_falls_back_with_one_line_or_fails_by_name() {
         return;
     }
     assert!(e.contains("--device gpu: cannot open the GPU device") && !e.contains("panicked"), "{e}");
+    assert!(!e.contains("baked the"), "the device is opened before the map is baked: {e}");
+    assert!(!out.exists(), "no output after a failure");
+    // A GGX scene (its three maps take seconds to bake): the same, first.
+    let ggx = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/gltf_spheres.toml");
+    let o = msenv_with(FAULT, &["render", ggx.to_str().unwrap(), "--device", "gpu", "-o", out.to_str().unwrap()]);
+    let e = stderr(&o);
+    assert!(!o.status.success() && e.contains("--device gpu: cannot open the GPU device") && !e.contains("panicked"), "{e}");
+    assert!(!e.contains("baked the"), "the device is opened before the split sum's maps are baked: {e}");
     assert!(!out.exists(), "no output after a failure");
     let auto = tmp.path().join("auto.exr");
     let o = msenv_with(FAULT, &["render", s, "--layout", "volume", "--device", "auto", "-o", auto.to_str().unwrap()]);

@@ -122,7 +122,7 @@ impl Gpu {
         if inject_device_fault() {
             // One bind group more than the adapter has: wgpu's own
             // request_device refuses it, as a driver refuses a device.
-            required.max_bind_groups += 1;
+            required.max_bind_groups = required.max_bind_groups.saturating_add(1);
         }
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("msenv"),
