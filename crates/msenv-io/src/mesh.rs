@@ -9,7 +9,10 @@ use msenv_core::render::material::{Colour, MetallicRoughness, ShininessSource, T
 use msenv_core::render::mesh::Mesh;
 use std::path::Path;
 
-/// Refuse meshes beyond this many triangles before allocating for them.
+/// Refuse meshes beyond this many triangles before allocating for them:
+/// an OBJ's faces are counted as its indices are checked, before tobj
+/// reads it; a glTF's from its accessors, every node's instance included,
+/// before a buffer is read (a file over ~600 MB is refused by its size).
 pub const MAX_TRIANGLES: usize = 50_000_000;
 
 /// A loaded model: one mesh (all primitives merged in world space of the
@@ -43,7 +46,10 @@ fn load_obj(path: &Path) -> Result<Model> {
         return Err(Error::file(path, "too large for a mesh"));
     }
     let text = std::fs::read(path).map_err(|e| Error::file(path, format!("cannot read: {e}")))?;
-    check_obj_indices(&text).map_err(|m| Error::file(path, format!("not a valid OBJ file: {m}")))?;
+    let triangles = check_obj_indices(&text).map_err(|m| Error::file(path, format!("not a valid OBJ file: {m}")))?;
+    if triangles > MAX_TRIANGLES as u64 {
+        return Err(Error::file(path, format!("too many triangles: {triangles}; the bound for a mesh is {MAX_TRIANGLES}")));
+    }
     let opts = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
     // Materials are not used (a scene gives them), so no `mtllib` is read:
     // it may name any file (`/dev/zero`: a read that never ends).
@@ -79,20 +85,24 @@ fn load_obj(path: &Path) -> Result<Model> {
 /// with overflow checks on; found by the `obj` fuzz target). A negative
 /// index counts back from the elements read so far, a positive one may name
 /// any element of the file.
-fn check_obj_indices(text: &[u8]) -> std::result::Result<(), String> {
+/// Returns the triangles the faces will make.
+fn check_obj_indices(text: &[u8]) -> std::result::Result<u64, String> {
     const KINDS: [&str; 3] = ["vertex", "texture coordinate", "normal"];
     let lines = || text.split(|&b| b == b'\n').map(|l| std::str::from_utf8(l).unwrap_or(""));
     let count = |kind: &str| lines().filter(|l| l.split_whitespace().next() == Some(kind)).count() as i64;
     let total = [count("v"), count("vt"), count("vn")];
     let mut seen = [0i64; 3];
+    let mut triangles = 0u64;
     for (n, line) in lines().enumerate() {
         let mut words = line.split_whitespace();
         match words.next() {
             Some("v") => seen[0] += 1,
             Some("vt") => seen[1] += 1,
             Some("vn") => seen[2] += 1,
-            Some("f" | "l" | "p") => {
+            Some(kind @ ("f" | "l" | "p")) => {
+                let mut corners = 0u64;
                 for word in words {
+                    corners += 1;
                     for (k, ix) in word.split('/').enumerate().take(3) {
                         let Ok(i) = ix.parse::<i64>() else { continue };
                         if !(i > 0 && i <= total[k] || i < 0 && i.unsigned_abs() <= seen[k] as u64) {
@@ -106,11 +116,15 @@ fn check_obj_indices(text: &[u8]) -> std::result::Result<(), String> {
                         }
                     }
                 }
+                // tobj fans a face of k corners into k − 2 triangles.
+                if kind == "f" {
+                    triangles += corners.saturating_sub(2);
+                }
             }
             _ => {}
         }
     }
-    Ok(())
+    Ok(triangles)
 }
 
 fn image_to_texture(img: &gltf::image::Data, path: &Path) -> Result<Texture> {
@@ -293,6 +307,7 @@ fn load_gltf(path: &Path) -> Result<Model> {
     // (children = [itself]: an endless walk, found by the `gltf` fuzz target)
     // or a shared child.
     let mut seen = vec![false; doc.nodes().len()];
+    let mut instances: Vec<(gltf::Mesh, Mat4)> = vec![];
     while let Some((node, parent)) = stack.pop() {
         if std::mem::replace(&mut seen[node.index()], true) {
             return Err(Error::file(path, format!("not a valid glTF file: node {} is reached twice (its hierarchy has a cycle or a shared child)", node.index())));
@@ -301,7 +316,24 @@ fn load_gltf(path: &Path) -> Result<Model> {
         for c in node.children() {
             stack.push((c, m));
         }
-        let Some(gm) = node.mesh() else { continue };
+        if let Some(gm) = node.mesh() {
+            instances.push((gm, m));
+        }
+    }
+    // Every node instancing a mesh adds its triangles again: count them all
+    // from the accessors' declared counts, before any is read (a small file
+    // whose nodes all name one large mesh would otherwise be an allocation
+    // bomb).
+    let triangles: u64 = instances
+        .iter()
+        .flat_map(|(gm, _)| gm.primitives())
+        .filter(|p| p.mode() == gltf::mesh::Mode::Triangles)
+        .map(|p| p.indices().or_else(|| p.get(&gltf::Semantic::Positions)).map_or(0, |a| a.count() as u64 / 3))
+        .sum();
+    if triangles > MAX_TRIANGLES as u64 {
+        return Err(Error::file(path, format!("too many triangles: {triangles} with every node's instance counted; the bound for a mesh is {MAX_TRIANGLES}")));
+    }
+    for (gm, m) in instances {
         for prim in gm.primitives() {
             if prim.mode() != gltf::mesh::Mode::Triangles {
                 continue;
@@ -322,9 +354,6 @@ fn load_gltf(path: &Path) -> Result<Model> {
             };
             if !flat.len().is_multiple_of(3) {
                 return Err(Error::file(path, format!("a primitive has {} indices, not a multiple of 3", flat.len())));
-            }
-            if flat.len() / 3 > MAX_TRIANGLES {
-                return Err(Error::file(path, "too many triangles"));
             }
             let mut part = Mesh { positions, normals, uvs, indices: flat.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect() };
             part.validate().map_err(|e| Error::file(path, e))?;
@@ -376,4 +405,19 @@ fn gltf_material(m: &gltf::Material, images: &[gltf::image::Data], path: &Path) 
 /// `Image` → `Texture` (same layout).
 pub fn texture_from_image(im: Image) -> Texture {
     Texture { width: im.width, height: im.height, data: im.data }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The triangles the faces make, counted as tobj will fan them (a
+    /// quad is two, a pentagon three; lines and points none): the count
+    /// the OBJ bound is checked on before tobj reads the file.
+    #[test]
+    fn obj_faces_are_counted_as_the_triangles_they_make() {
+        let text = b"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 2 0\nf 1 2 3\nf 1 2 3 4\nf 1 2 3 4 5\nl 1 2\np 3\nf 1 2\n";
+        assert_eq!(check_obj_indices(text), Ok(1 + 2 + 3));
+        assert!(check_obj_indices(b"v 0 0 0\nf 1 2 9\n").is_err());
+    }
 }
