@@ -21,6 +21,7 @@
 //! clamps at 1e30) can carry that noise, below f32's resolution otherwise. The transforms are realfft's (rustfft underneath):
 //! well-kept, any length, SIMD.
 
+use super::rows::row_pair_reach;
 use super::texel::cap_rows;
 use crate::lobe;
 use crate::pyramid::Level;
@@ -108,14 +109,7 @@ impl PolarRows {
         for r in r0..=r1 {
             let a = ct * level.cos_theta[r];
             let b = st * level.sin_theta[r];
-            if a + b < x_min {
-                continue;
-            }
-            let m_max = if b <= 1e-12 || (x_min - a) / b <= -1.0 {
-                half
-            } else {
-                ((((x_min - a) / b).acos() * w as f64 / (2.0 * PI)).floor() as usize).min(half)
-            };
+            let Some(m_max) = row_pair_reach(a, b, x_min, w) else { continue };
             let da = level.solid_angle[r];
             // The circular kernel: offset m at index m and W − m (once
             // where they meet, m = W/2 for an even W).

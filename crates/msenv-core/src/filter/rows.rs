@@ -102,6 +102,23 @@ impl Filter {
     }
 }
 
+/// The azimuth offsets through which a source row reaches an output row:
+/// `A + B cos(2πm/W) ≥ x_min` for |m| ≤ m_max (`A = cos θi cos θr`,
+/// `B = sin θi sin θr`, m ≤ W/2); None when no texel of the row is in the
+/// cap. The row kernels and the FFT polar rows both take it from here.
+#[inline]
+pub(super) fn row_pair_reach(a: f64, b: f64, x_min: f64, w: usize) -> Option<usize> {
+    if a + b < x_min {
+        return None;
+    }
+    let half = w / 2;
+    Some(if b <= 1e-12 || (x_min - a) / b <= -1.0 {
+        half
+    } else {
+        ((((x_min - a) / b).acos() * w as f64 / (2.0 * PI)).floor() as usize).min(half)
+    })
+}
+
 /// A level's planes with every row wrapped by W/2 texels on each side, so
 /// any azimuth offset |m| ≤ W/2 of any column is one unaligned load.
 #[cfg(target_arch = "x86_64")]
@@ -151,7 +168,6 @@ const QROWS: usize = 4;
 unsafe fn latlong_rows_blocked(level: &Level, p: &Padded, first: usize, wanted: &[usize], s: f64, x_min: f64, theta_c: f64, out: &mut [[f32; 3]]) {
     use std::arch::x86_64::*;
     let (w, h) = (level.width, level.height);
-    let half = w / 2;
     // Per wanted row: its taps per source row, and its weight sum.
     struct Taps {
         r0: usize,
@@ -169,13 +185,8 @@ unsafe fn latlong_rows_blocked(level: &Level, p: &Padded, first: usize, wanted: 
                 .map(|r| {
                     let a = ct * level.cos_theta[r];
                     let b = st * level.sin_theta[r];
-                    if a + b < x_min {
+                    let Some(m_max) = row_pair_reach(a, b, x_min, w) else {
                         return vec![];
-                    }
-                    let m_max = if b <= 1e-12 || (x_min - a) / b <= -1.0 {
-                        half
-                    } else {
-                        ((((x_min - a) / b).acos() * w as f64 / (2.0 * PI)).floor() as usize).min(half)
                     };
                     let da = level.solid_angle[r];
                     // x^s by the branch-free pow (vectorises; within 1e-12 of powf).
@@ -308,7 +319,6 @@ fn latlong_row<const FMA: bool>(level: &Level, i: usize, s: f64, x_min: f64, the
     let mut acc = [vec![0.0f32; w], vec![0.0f32; w], vec![0.0f32; w]];
     let mut wsum = 0.0f64;
     let mut kernel: Vec<f32> = Vec::with_capacity(w);
-    let half = w / 2;
     // The source row, wrapped by m_max texels on each side, per channel
     // (a copy per row pair, far cheaper than the (m_max + 1)·W multiply-adds
     // that read it, and no padded copy of the whole level in memory).
@@ -316,15 +326,7 @@ fn latlong_row<const FMA: bool>(level: &Level, i: usize, s: f64, x_min: f64, the
     for r in r0..=r1 {
         let a = ct * level.cos_theta[r];
         let b = st * level.sin_theta[r];
-        if a + b < x_min {
-            continue;
-        }
-        // Offsets m with a + b cos(2πm/W) ≥ x_min: |m| ≤ m_max.
-        let m_max = if b <= 1e-12 || (x_min - a) / b <= -1.0 {
-            half
-        } else {
-            ((((x_min - a) / b).acos() * w as f64 / (2.0 * PI)).floor() as usize).min(half)
-        };
+        let Some(m_max) = row_pair_reach(a, b, x_min, w) else { continue };
         let da = level.solid_angle[r];
         kernel.clear();
         for m in 0..=m_max {
