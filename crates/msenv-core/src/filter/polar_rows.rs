@@ -14,12 +14,12 @@
 //! different radiance, and f64 keeps the rounding of a dark texel beside the
 //! sun far below f32's. It equals the direct row kernel to f32 rounding
 //! (tested in `rows`). Its limit: a transform's rounding is relative to the
-//! row's brightest texel (~1e-16 · log W of it) and reaches every column,
-//! where the direct kernel's touches only the lobe's; so an output darker
-//! than ~1e-9 of the brightest texel in the rows it reads (a contrast over
-//! 10⁹ : 1 in one polar band — real captures stay under ~10⁷; the loader
-//! clamps at 1e30) can carry that noise, below f32's resolution otherwise. The transforms are realfft's (rustfft underneath):
-//! well-kept, any length, SIMD.
+//! row's brightest texel (~1e-15 of it) and reaches every column, where the
+//! direct kernel's stays within the lobe; so only an output darker than
+//! ~1e-8 of the brightest texel in the rows it reads (a contrast over
+//! 10⁸ : 1 within one polar band; the loader clamps radiance at 1e30) can
+//! carry noise above f32's resolution. The transforms are realfft's
+//! (rustfft underneath): well-kept, any length, SIMD.
 
 use super::rows::row_pair_reach;
 use super::texel::cap_rows;
