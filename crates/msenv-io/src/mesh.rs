@@ -12,7 +12,7 @@ use std::path::Path;
 /// Refuse meshes beyond this many triangles before allocating for them:
 /// an OBJ's faces are counted as its indices are checked, before tobj
 /// reads it; a glTF's from its accessors, every node's instance included,
-/// before a buffer is read (a file over ~600 MB is refused by its size).
+/// before a buffer is read (and an OBJ over ~600 MB by its size alone).
 pub const MAX_TRIANGLES: usize = 50_000_000;
 
 /// A loaded model: one mesh (all primitives merged in world space of the

@@ -51,10 +51,7 @@ impl Filter {
         let theta_c = x_min.clamp(-1.0, 1.0).acos();
         let polar = self.polar_cap(s);
         let mut out = Image::new(w, h);
-        let is_polar = |i: usize| {
-            let theta_i = crate::dir::latlong_row_theta(i, h);
-            theta_i < polar || theta_i > PI - polar
-        };
+        let is_polar = |i: usize| is_polar_row(i, h, polar);
         let polar_rows: Vec<usize> = (0..h).filter(|&i| is_polar(i)).collect();
         #[cfg(not(target_arch = "x86_64"))]
         let _ = simd;
@@ -63,7 +60,7 @@ impl Filter {
         #[cfg(target_arch = "x86_64")]
         let padded = fast.then(|| Padded::new(level));
         #[cfg(target_arch = "x86_64")]
-        let blocked = padded.as_ref().inspect(|p| {
+        let blocked = if let Some(p) = &padded {
             out.data.par_chunks_mut(QROWS * w).enumerate().for_each(|(g, rows)| {
                 let wanted: Vec<usize> = (g * QROWS..(g * QROWS + rows.len() / w)).filter(|&i| !is_polar(i)).collect();
                 if !wanted.is_empty() {
@@ -71,9 +68,10 @@ impl Filter {
                     unsafe { latlong_rows_blocked(level, p, g * QROWS, &wanted, s, x_min, theta_c, rows) };
                 }
             });
-        });
-        #[cfg(target_arch = "x86_64")]
-        let blocked = blocked.is_some();
+            true
+        } else {
+            false
+        };
         #[cfg(not(target_arch = "x86_64"))]
         let blocked = false;
         if !blocked {
@@ -100,6 +98,13 @@ impl Filter {
         let theta_c = lobe::truncation_cos(s, self.energy_dropped).clamp(-1.0, 1.0).acos();
         if theta_c > 0.25 { 0.0 } else { 1.5 * theta_c }
     }
+}
+
+/// Whether output row i of a grid h rows high is within `polar` (a
+/// `Filter::polar_cap`) of a pole: `latlong_map` computes it by FFT.
+fn is_polar_row(i: usize, h: usize, polar: f64) -> bool {
+    let theta = crate::dir::latlong_row_theta(i, h);
+    theta < polar || theta > PI - polar
 }
 
 /// The azimuth offsets through which a source row reaches an output row:
@@ -420,11 +425,7 @@ mod tests {
                 let theta_c = x_min.clamp(-1.0, 1.0).acos();
                 let polar = f.polar_cap(s);
                 let mut checked = 0;
-                for i in 0..lh {
-                    let theta = crate::dir::latlong_row_theta(i, lh);
-                    if theta >= polar && theta <= PI - polar {
-                        continue;
-                    }
+                for i in (0..lh).filter(|&i| is_polar_row(i, lh, polar)) {
                     let mut direct = vec![[0.0f32; 3]; lw];
                     latlong_row::<false>(level, i, s, x_min, theta_c, &mut direct);
                     for (p, q) in map.image.data[i * lw..(i + 1) * lw].iter().zip(&direct) {
