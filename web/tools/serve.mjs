@@ -45,7 +45,15 @@ export function serve(dir, port = 0) {
       }
       const body = await readFile(file);
       entry.status = 200;
-      res.writeHead(200, { 'content-type': TYPES[extname(file).toLowerCase()] ?? 'application/octet-stream', 'cache-control': 'no-store' });
+      // `no-cache`, not `no-store`: the files are never cached stale either
+      // way (no validators are sent, so every revalidation is a full 200),
+      // but Chromium reports a `no-store` response that a page reads through
+      // `response.body.getReader()` (three's FileLoader does) and that
+      // arrives in more than one chunk as a failed request (net::ERR_ABORTED)
+      // although the page read it to the end — microsoft/playwright#42742.
+      // The tests count every failed request as a problem, so that false
+      // report failed them at random.
+      res.writeHead(200, { 'content-type': TYPES[extname(file).toLowerCase()] ?? 'application/octet-stream', 'cache-control': 'no-cache' });
       res.end(body);
       return;
     }
