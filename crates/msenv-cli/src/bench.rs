@@ -101,12 +101,16 @@ pub fn run(a: Args) -> Result<()> {
         if a.lobe != crate::opts::LobeArg::Ggx {
             bail!("bench --lobe: phong or ggx (the ggx bench also measures the irradiance cube)");
         }
-        let opts = msenv::BakeOptions { lobe: Some(msenv_core::ibl::IblLobe::Ggx), quality: a.quality.quality(), ..Default::default() };
+        // The volume is baked at texel centres whatever --eval says; --eval
+        // chooses the chain's evaluation.
+        let opts = msenv::BakeOptions { lobe: Some(msenv_core::ibl::IblLobe::Ggx), quality: a.quality.quality(), layouts: msenv::Layouts::Cube, eval: a.eval.evaluation(), ..Default::default() };
+        let eval = Plan::from_options(&opts)?.cube_eval;
+        let opts = msenv::BakeOptions { eval: None, layouts: msenv::Layouts::Both, ..opts };
         let ibl = Plan::from_options(&opts)?.ibl.expect("a microfacet plan");
         println!("# msenv bench --lobe ggx — {}", machine());
         println!();
         let list: Vec<crate::bench_ibl::Pano> = panos.iter().map(|p| crate::bench_ibl::Pano { name: &p.name, env: &p.env }).collect();
-        crate::bench_ibl::run(&list, &ibl, a.quality.quality(), a.queries, a.repeats, a.seed);
+        crate::bench_ibl::run(&list, &ibl, eval, a.quality.quality(), a.queries, a.repeats, a.seed);
         return Ok(());
     }
     let mut plan = Plan::defaults(a.layout.layouts());

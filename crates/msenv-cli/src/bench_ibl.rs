@@ -27,15 +27,17 @@ fn row(what: &str, e: &ErrorSummary) {
 }
 
 /// Bakes and measures, printing Markdown tables.
-pub fn run(panos: &[Pano], plan: &msenv::IblPlan, quality: msenv_core::filter::Quality, queries: usize, repeats: usize, seed: u64) {
+pub fn run(panos: &[Pano], plan: &msenv::IblPlan, eval: msenv_core::filter::Evaluation, quality: msenv_core::filter::Quality, queries: usize, repeats: usize, seed: u64) {
     let (cube_size, levels) = plan.cube.unwrap_or((msenv::defaults::CUBE_SIZE, msenv::defaults::CUBE_LEVELS));
     let (vol_size, radius) = plan.volume.expect("bench --lobe ggx measures the volume");
     println!(
-        "GGX chain {cube_size}² × {levels} ({} mapping); GGX volume {vol_size}³ (ρ {}, r_min {}, ρ_min {}); irradiance cube 32²; {} quality",
+        "GGX chain {cube_size}² × {levels} ({} mapping, evaluation {}); GGX volume {vol_size}³ (ρ {}, r_min {}, ρ_min {}, evaluation texel); irradiance cube 32² (evaluation {}); {} quality",
         plan.mapping.name(),
+        eval.name(),
         radius.kind.name(),
         radius.r_min,
         radius.rho_min,
+        eval.name(),
         quality.name()
     );
     println!();
@@ -51,13 +53,13 @@ pub fn run(panos: &[Pano], plan: &msenv::IblPlan, quality: msenv_core::filter::Q
             let f = Filter::new(&ll, quality.params());
             let t_pyr = t.elapsed().as_secs_f64();
             let t = Instant::now();
-            chain = Some(IblChain::bake(&f, cube_size, IblLobe::Ggx, plan.mapping, levels, &NoProgress).expect("checked plan"));
+            chain = Some(IblChain::bake(&f, cube_size, IblLobe::Ggx, plan.mapping, levels, eval, &NoProgress).expect("checked plan"));
             t_chain.push(t_pyr + t.elapsed().as_secs_f64());
             let t = Instant::now();
             vol = Some(IblVolume::bake(&f, vol_size, IblLobe::Ggx, radius, &NoProgress).expect("checked plan"));
             t_vol.push(t_pyr + t.elapsed().as_secs_f64());
             let t = Instant::now();
-            irr = Some(IblChain::bake(&f, 32, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, &NoProgress).expect("32² × 1"));
+            irr = Some(IblChain::bake(&f, 32, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, eval, &NoProgress).expect("32² × 1"));
             t_irr.push(t_pyr + t.elapsed().as_secs_f64());
         }
         let (chain, vol, irr) = (chain.unwrap(), vol.unwrap(), irr.unwrap());

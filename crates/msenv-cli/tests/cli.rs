@@ -514,6 +514,8 @@ fn microfacet_bake_info_probe_and_errors() {
         let text = String::from_utf8_lossy(&o.stdout).to_string();
         assert!(text.contains(&format!("{levels} level(s)")), "{text}");
         assert!(text.contains(&format!("\"lobe\": \"{lobe}\"")), "{text}");
+        // The chains are baked by row kernels unless --eval texel says otherwise.
+        assert!(text.contains("\"evaluation\": \"rows\""), "{text}");
         if lobe != "lambertian" {
             assert!(text.contains(&format!("{lobe} roughness r = 0.5000")), "{text}");
             assert!(text.contains("lod = r * (levels - 1)"), "{text}");
@@ -545,6 +547,12 @@ fn microfacet_bake_info_probe_and_errors() {
     assert!(o.status.success(), "{}", stderr(&o));
     let o = msenv(&["info", tmp.path().join("sky.ggx.ktx2").to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("lod = (levels - 1) * r * (2 - r)"));
+    // --eval texel: every texel evaluated at its centre (the reference), close to the rows bake.
+    let texel = tmp.path().join("texel.ggx.ktx2");
+    let o = msenv(&["bake", e, "--lobe", "ggx", "--size", "32", "--levels", "4", "--eval", "texel", "-o", texel.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = msenv(&["info", texel.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("\"evaluation\": \"texel\""));
     let bad = |args: &[&str], what: &str| {
         let o = msenv(args);
         assert!(!o.status.success(), "{args:?} should fail");
@@ -559,6 +567,8 @@ fn microfacet_bake_info_probe_and_errors() {
     bad(&["bake", e, "--lobe", "lambertian", "--layout", "both", "-o", b], "it has no volume layout");
     bad(&["bake", e, "--lobe", "ggx", "--device", "gpu", "-o", b], "--device gpu bakes the Phong lobe only");
     bad(&["bake", e, "--lobe", "ggx", "--shininess-max", "100", "-o", b], "--shininess-max is for the Phong lobe");
+    bad(&["bake", e, "--lobe", "ggx", "--eval", "domes", "-o", b], "--eval domes is for the Phong lobe");
+    bad(&["bake", e, "--lobe", "ggx", "--layout", "both", "--eval", "rows", "-o", b], "--eval rows is for the chain");
     bad(&["bake", e, "--lobe", "ggx", "--size", "16", "--levels", "9", "-o", b], "1 to 5 mip levels");
     bad(&["bake", e, "--lobe", "lambertian", "--levels", "3", "-o", b], "one level");
     bad(&["bake", e, "--layout", "irradiance", "--lobe", "ggx", "-o", b], "cannot hold --lobe ggx");

@@ -25,7 +25,7 @@
 //! levels, as [`IblChain::sample`] does on the CPU.
 
 use crate::dir;
-use crate::filter::{Filter, Kernel};
+use crate::filter::{Evaluation, Filter, Kernel};
 use crate::microfacet::{LobeError, PerceptualRoughness};
 use crate::progress::Progress;
 use crate::sample::sample_latlong;
@@ -178,6 +178,8 @@ pub enum IblError {
     /// `r_min` in (0, 1), `ρ_min` in [0, 0.9).
     RoughnessMin(f64),
     RhoMin(f64),
+    /// Domes are Phong's only.
+    Evaluation(Evaluation),
 }
 
 impl fmt::Display for IblError {
@@ -192,6 +194,7 @@ impl fmt::Display for IblError {
             IblError::VolumeSize(s) => write!(f, "volume size {s}: must be 2 to 512"),
             IblError::RoughnessMin(r) => write!(f, "--roughness-min {r}: must be in (0, 1)"),
             IblError::RhoMin(r) => write!(f, "--rho-min {r}: must be in [0, 0.9)"),
+            IblError::Evaluation(e) => write!(f, "--eval {}: the microfacet maps evaluate at texel centres or by rows", e.name()),
         }
     }
 }
@@ -224,17 +227,24 @@ impl IblChain {
 
     /// Bakes every level with the filter (all cores): level 0 of a GGX or
     /// Charlie chain is the source (the filter's lat-long, bilinear at the
-    /// texel centres), the others the lobe at `r_k`, each texel evaluated
-    /// at its centre.
+    /// texel centres), the others the lobe at `r_k`. `eval`:
+    /// `TexelCentres` evaluates each texel at its centre (the reference);
+    /// `RowKernels` computes the lobe once on lat-long grids
+    /// (`Filter::kernel_map`) and resamples it, at the levels where that
+    /// costs less ([`Filter::kernel_map_pays`]). Domes are Phong's only.
     pub fn bake(
         filter: &Filter,
         size: usize,
         lobe: IblLobe,
         mapping: RoughnessMapping,
         levels: usize,
+        eval: Evaluation,
         progress: &dyn Progress,
     ) -> Result<Self, IblError> {
         Self::check(size, lobe, levels)?;
+        if eval == Evaluation::Domes {
+            return Err(IblError::Evaluation(eval));
+        }
         let source = (lobe != IblLobe::Lambertian).then(|| filter.pyramid.levels[0].to_image());
         let out = (0..levels)
             .map(|k| {
@@ -250,13 +260,20 @@ impl IblChain {
                 };
                 // Charlie's and Lambert's truncation bisects: once per level.
                 let x_min = kernel.as_ref().map(|kr| filter.truncation_cos(kr));
+                let map = match (&kernel, x_min) {
+                    (Some(kr), Some(x)) if eval == Evaluation::RowKernels && filter.kernel_map_pays(kr, x, 6 * n * n) => Some(filter.kernel_map(kr)),
+                    _ => None,
+                };
                 let mut data = vec![[0.0f32; 3]; 6 * n * n];
                 data.par_chunks_mut(n).enumerate().for_each(|(row, px)| {
                     let (f, j) = (row / n, row % n);
                     for (i, p) in px.iter_mut().enumerate() {
                         let d = dir::cube_texel_dir(f, i, j, n);
                         *p = match (&kernel, x_min) {
-                            (Some(kr), Some(x)) => filter.eval_kernel_cut(d, kr, x),
+                            (Some(kr), Some(x)) => match map.as_ref().and_then(|m| m.sample(d)) {
+                                Some(v) => v,
+                                None => filter.eval_kernel_cut(d, kr, x),
+                            },
                             _ => sample_latlong(source.as_ref().expect("a GGX or Charlie chain keeps its source"), d),
                         };
                     }

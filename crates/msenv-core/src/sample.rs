@@ -23,7 +23,15 @@ pub fn floor(x: f64) -> f64 {
 /// rather than bilinear because the resampled field is sampled once more by
 /// the GPU, and errors would add.
 pub fn sample_latlong(im: &crate::image::Image, d: DVec3) -> [f32; 3] {
-    let (w, h) = (im.width as i64, im.height as i64);
+    // Catmull-Rom can undershoot next to a bright source; radiance is ≥ 0.
+    sample_latlong_raw(&im.data, im.width, im.height, d).map(|v| v.max(0.0))
+}
+
+/// `sample_latlong` of a `w`×`h` lat-long grid of any number of channels,
+/// without the clamp at 0 (the filter's kernel maps interpolate sums of
+/// weighted radiance and of weights alike, then divide).
+pub fn sample_latlong_raw<const N: usize>(data: &[[f32; N]], w: usize, h: usize, d: DVec3) -> [f32; N] {
+    let (w, h) = (w as i64, h as i64);
     let (u, v) = dir::latlong_uv(d);
     let x = u * w as f64 - 0.5;
     let y = v * h as f64 - 0.5;
@@ -51,23 +59,22 @@ pub fn sample_latlong(im: &crate::image::Image, d: DVec3) -> [f32; 3] {
             yi = 2 * h - 1 - yi;
             xi += w / 2;
         }
-        im.data[(yi.clamp(0, h - 1) * w + xi.rem_euclid(w)) as usize]
+        data[(yi.clamp(0, h - 1) * w + xi.rem_euclid(w)) as usize]
     };
-    let mut out = [0.0f32; 3];
+    let mut out = [0.0f32; N];
     for (dy, wyv) in wy.iter().enumerate() {
-        let mut row = [0.0f32; 3];
+        let mut row = [0.0f32; N];
         for (dx, wxv) in wx.iter().enumerate() {
             let t = texel(x0 + dx as i64 - 1, y0 + dy as i64 - 1);
-            for c in 0..3 {
+            for c in 0..N {
                 row[c] += wxv * t[c];
             }
         }
-        for c in 0..3 {
+        for c in 0..N {
             out[c] += wyv * row[c];
         }
     }
-    // Catmull-Rom can undershoot next to a bright source; radiance is ≥ 0.
-    out.map(|v| v.max(0.0))
+    out
 }
 
 /// Texel (i, j) of face f of an n×n cube, where i or j may be one texel past

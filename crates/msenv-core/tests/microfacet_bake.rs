@@ -6,7 +6,7 @@ mod common;
 use common::sky;
 use msenv_core::dir;
 use msenv_core::env::Environment;
-use msenv_core::filter::{Filter, Kernel, Quality};
+use msenv_core::filter::{Evaluation, Filter, Kernel, Quality};
 use msenv_core::ibl::{IblChain, IblLobe, RoughnessMapping};
 use msenv_core::image::Image;
 use msenv_core::metrics::{quantile, relative_error};
@@ -43,12 +43,92 @@ fn white_furnace_for_every_kernel_and_chain() {
             }
         }
     }
-    for (lobe, levels) in [(IblLobe::Ggx, 5), (IblLobe::Charlie, 5), (IblLobe::Lambertian, 1)] {
-        let chain = IblChain::bake(&f, 16, lobe, RoughnessMapping::Gltf, levels, &NoProgress).unwrap();
-        for (k, level) in chain.levels.iter().enumerate() {
-            for px in level {
-                for ch in 0..3 {
-                    assert!((px[ch] / c[ch] - 1.0).abs() < 2e-5, "{lobe:?} level {k}: {px:?}");
+    // The kernel maps: sums and weights interpolated alike, so the constant
+    // comes back at any direction, between grid texels too.
+    for (name, k) in kernels() {
+        let map = f.kernel_map(&k);
+        for _ in 0..40 {
+            let d = rng.unit_vector();
+            let v = map.sample(d).unwrap();
+            for ch in 0..3 {
+                assert!((v[ch] / c[ch] - 1.0).abs() < 2e-5, "{name} map at {d:?}: {v:?}");
+            }
+        }
+    }
+    for eval in [Evaluation::TexelCentres, Evaluation::RowKernels] {
+        for (lobe, size, levels) in [(IblLobe::Ggx, 16, 5), (IblLobe::Charlie, 16, 5), (IblLobe::Lambertian, 16, 1), (IblLobe::Ggx, 256, 8)] {
+            let chain = IblChain::bake(&f, size, lobe, RoughnessMapping::Gltf, levels, eval, &NoProgress).unwrap();
+            for (k, level) in chain.levels.iter().enumerate() {
+                for px in level {
+                    for ch in 0..3 {
+                        assert!((px[ch] / c[ch] - 1.0).abs() < 2e-5, "{lobe:?} {eval:?} level {k}: {px:?}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The rows bake of a 256² × 8 GGX chain reads its sharp levels from kernel
+/// maps (else this test would not test them) and its 2²–8² levels texel by
+/// texel, where that costs less; Domes are refused by name.
+#[test]
+fn the_rows_chain_uses_maps_where_they_pay() {
+    let im = sky(1024, 512, 2000.0);
+    let f = Filter::new(&im, Quality::Default.params());
+    let pays = |r: f64, n: usize| {
+        let k = IblLobe::Ggx.kernel(PerceptualRoughness(r)).unwrap();
+        f.kernel_map_pays(&k, f.truncation_cos(&k), 6 * n * n)
+    };
+    assert!(pays(1.0 / 7.0, 128) && pays(2.0 / 7.0, 64) && pays(3.0 / 7.0, 32));
+    assert!(!pays(5.0 / 7.0, 8) && !pays(1.0, 2));
+    let e = IblChain::bake(&f, 16, IblLobe::Ggx, RoughnessMapping::Gltf, 5, Evaluation::Domes, &NoProgress).unwrap_err();
+    assert!(e.to_string().contains("--eval domes"), "{e}");
+}
+
+/// The kernel maps against the exact prefilter integral on the sun sky, at
+/// the roughness of every level of an 8-level chain: the same bar as the
+/// texel evaluation (median ≤ 0.2 %, p99 ≤ 2 %), though the maps read the
+/// coarse levels at texel centres and are resampled.
+#[test]
+fn kernel_maps_match_the_exact_prefilter_integral() {
+    let im = sky(512, 256, 2000.0);
+    let env = Environment::LatLong(im.clone());
+    let f = Filter::new(&im, Quality::Default.params());
+    let r = ExactReference::new(&env);
+    let mut rng = SplitMix64(22);
+    for (lobe, ks) in [(IblLobe::Ggx, 1..8), (IblLobe::Charlie, 2..8), (IblLobe::Lambertian, 0..1)] {
+        for k in ks {
+            let rough = RoughnessMapping::Gltf.roughness(k, 8);
+            let kernel = lobe.kernel(PerceptualRoughness(rough.max(1e-3))).unwrap();
+            let map = f.kernel_map(&kernel);
+            let errs: Vec<f64> = (0..120)
+                .map(|_| {
+                    let d = rng.unit_vector();
+                    relative_error(map.sample(d).unwrap().map(|v| v as f64), r.eval_kernel(d, &kernel))
+                })
+                .collect();
+            let (med, p99) = (quantile(&errs, 0.5), quantile(&errs, 0.99));
+            eprintln!("{lobe:?} r={rough:.3} map: median {:.4} % p99 {:.3} %", 100.0 * med, 100.0 * p99);
+            assert!(med <= 2e-3 && p99 <= 2e-2, "{lobe:?} r={rough}: median {med} p99 {p99}");
+        }
+    }
+}
+
+/// Images a few texels big (the fuzzer's bake reaches them): the rows chain
+/// of every lobe bakes, finite, and a constant stays that constant.
+#[test]
+fn rows_chains_of_tiny_images_keep_a_constant() {
+    for (w, h) in [(1usize, 1usize), (2, 1), (3, 1), (4, 2), (5, 3), (8, 4)] {
+        let im = Image::filled(w, h, [1.5, 1.5, 1.5]);
+        let f = Filter::new(&im, Quality::Default.params());
+        for (lobe, levels) in [(IblLobe::Ggx, 5), (IblLobe::Charlie, 5), (IblLobe::Lambertian, 1)] {
+            let chain = IblChain::bake(&f, 16, lobe, RoughnessMapping::Gltf, levels, Evaluation::RowKernels, &NoProgress).unwrap();
+            for (k, level) in chain.levels.iter().enumerate() {
+                for px in level {
+                    for ch in 0..3 {
+                        assert!((px[ch] - 1.5).abs() < 1e-4, "{w}x{h} {lobe:?} level {k}: {px:?}");
+                    }
                 }
             }
         }
@@ -143,7 +223,7 @@ fn chain_levels_hold_their_roughness_and_level_zero_is_the_source() {
     let im = sky(128, 64, 50.0);
     let f = Filter::new(&im, Quality::Default.params());
     for mapping in [RoughnessMapping::Gltf, RoughnessMapping::Filament] {
-        let chain = IblChain::bake(&f, 16, IblLobe::Ggx, mapping, 5, &NoProgress).unwrap();
+        let chain = IblChain::bake(&f, 16, IblLobe::Ggx, mapping, 5, Evaluation::TexelCentres, &NoProgress).unwrap();
         assert_eq!(chain.levels.len(), 5);
         for k in 0..5 {
             let n = chain.level_size(k);

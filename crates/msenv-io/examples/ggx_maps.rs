@@ -38,7 +38,7 @@ fn main() {
     let f = Filter::new(&ll, Quality::Default.params());
     let t_pyr = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let chain = IblChain::bake(&f, 256, IblLobe::Ggx, RoughnessMapping::Gltf, 8, &NoProgress).unwrap();
+    let chain = IblChain::bake(&f, 256, IblLobe::Ggx, RoughnessMapping::Gltf, 8, msenv_core::filter::Evaluation::TexelCentres, &NoProgress).unwrap();
     let t_chain = t.elapsed().as_secs_f64();
     let radius = RoughnessRadius { kind, r_min, rho_min: 0.15 };
     let t = Instant::now();
@@ -87,7 +87,7 @@ fn main() {
     }
     // Lambertian: the 32² irradiance cube and SH9, against the exact E/π.
     let t = Instant::now();
-    let irr = IblChain::bake(&f, 32, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, &NoProgress).unwrap();
+    let irr = IblChain::bake(&f, 32, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, msenv_core::filter::Evaluation::TexelCentres, &NoProgress).unwrap();
     let t_irr = t.elapsed().as_secs_f64();
     let sh = msenv_core::microfacet::sh::Sh9Radiance::project_latlong(&ll).irradiance();
     let (mut ei, mut es) = (vec![], vec![]);

@@ -143,7 +143,7 @@ pub fn bake_maps(engine: &Engine, energy_dropped: f64, plan: &Plan, source: &str
         let chain = match ibl.cube {
             Some((size, levels)) => {
                 let (chain, seconds) = with_bar(bars, IblChain::work_units(size, levels), ibl.lobe.name(), |p| {
-                    IblChain::bake(filter, size, ibl.lobe, ibl.mapping, levels, p)
+                    IblChain::bake(filter, size, ibl.lobe, ibl.mapping, levels, plan.cube_eval, p)
                 });
                 let chain = chain.map_err(ibl_err)?;
                 let m = meta("cube", ShininessMeta::roughness(&chain), source, file_size, plan, dropped);

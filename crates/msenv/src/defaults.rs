@@ -38,6 +38,11 @@ pub const VOLUME_RADIUS: RadiusKind = RadiusKind::Log;
 /// interpolation) is 2–5× more accurate.
 pub const CUBE_EVAL: Evaluation = Evaluation::RowKernels;
 pub const VOLUME_EVAL: Evaluation = Evaluation::TexelCentres;
+/// The microfacet chains (GGX, Charlie, Lambertian): each level's lobe on
+/// lat-long grids by row kernels (`Filter::kernel_map`) where that costs
+/// less than evaluating its texels, as accurate against the exact integral
+/// and ~10× faster at 256² × 8 (docs/PERFORMANCE.md, "GGX by row kernels").
+pub const IBL_CUBE_EVAL: Evaluation = Evaluation::RowKernels;
 
 /// The viewer's draft quality: a 128² cube chain of 8 levels, a 64³ volume,
 /// the draft filter (interactive re-bakes).

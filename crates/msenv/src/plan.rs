@@ -278,7 +278,8 @@ impl Plan {
     }
 
     /// A microfacet plan: the chain (`Layouts::Cube`), the GGX volume
-    /// indexed by roughness (`Volume`), or both; baked on the CPU at texel
+    /// indexed by roughness (`Volume`), or both; baked on the CPU, the chain
+    /// by rows ([`IBL_CUBE_EVAL`]) or at texel centres, the volume at texel
     /// centres.
     fn microfacet(a: &BakeOptions, lobe: IblLobe) -> Result<Self> {
         let name = lobe.name();
@@ -288,8 +289,13 @@ impl Plan {
         if a.device == Device::Gpu {
             invalid!("--device gpu bakes the Phong lobe only; --lobe {name} bakes on the CPU (--device cpu)");
         }
-        if let Some(e) = a.eval.filter(|&e| e != Evaluation::TexelCentres) {
-            invalid!("--eval {} is for the Phong lobe; --lobe {name} evaluates at texel centres", e.name());
+        let cube_eval = match a.eval {
+            None => IBL_CUBE_EVAL,
+            Some(Evaluation::Domes) => invalid!("--eval domes is for the Phong lobe; --lobe {name} evaluates at texel centres or by rows"),
+            Some(e) => e,
+        };
+        if a.layouts.volume() && a.eval == Some(Evaluation::RowKernels) {
+            invalid!("--eval rows is for the chain; the GGX volume evaluates at texel centres (--eval texel)");
         }
         if a.layouts == Layouts::Both && a.size.is_some() {
             invalid!("--size is ambiguous with --layout both: use --cube-size and --volume-size");
@@ -333,7 +339,7 @@ impl Plan {
         Ok(Plan {
             quality: a.quality,
             format: a.format,
-            cube_eval: Evaluation::TexelCentres,
+            cube_eval,
             volume_eval: Evaluation::TexelCentres,
             cube: None,
             volume: None,

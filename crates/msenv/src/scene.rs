@@ -193,12 +193,12 @@ pub fn split_sum_maps(ll: &Image, layout: Layouts, quality: Quality, bars: &dyn 
             GgxMap::Volume(with_bar(bars, Volume::work_units(size), "ggx volume", |p| IblVolume::bake(&filter, size, IblLobe::Ggx, radius, p)).0.map_err(err)?)
         }
         (None, Some((size, levels))) => GgxMap::Chain(
-            with_bar(bars, IblChain::work_units(size, levels), "ggx", |p| IblChain::bake(&filter, size, IblLobe::Ggx, ibl.mapping, levels, p)).0.map_err(err)?,
+            with_bar(bars, IblChain::work_units(size, levels), "ggx", |p| IblChain::bake(&filter, size, IblLobe::Ggx, ibl.mapping, levels, plan.cube_eval, p)).0.map_err(err)?,
         ),
         (None, None) => unreachable!("a GGX plan has a chain or a volume"),
     };
     let irradiance = with_bar(bars, IblChain::work_units(IRRADIANCE_SIZE, 1), "irradiance", |p| {
-        IblChain::bake(&filter, IRRADIANCE_SIZE, IblLobe::Lambertian, ibl.mapping, 1, p)
+        IblChain::bake(&filter, IRRADIANCE_SIZE, IblLobe::Lambertian, ibl.mapping, 1, plan.cube_eval, p)
     })
     .0
     .map_err(err)?;

@@ -27,11 +27,13 @@ use glam::DVec3;
 use std::f64::consts::PI;
 
 mod kernel;
+mod kernel_map;
 mod polar_rows;
 mod rows;
 mod texel;
 
 pub use kernel::{Kernel, RING_TEXELS_PER_K};
+pub use kernel_map::KernelMap;
 pub use rows::LatLongMap;
 pub use texel::{eval_level, level_sums, normalise, Window};
 
@@ -175,17 +177,34 @@ impl Filter {
     pub fn eval_kernel_cut(&self, d: DVec3, kernel: &Kernel, x_min: f64) -> [f32; 3] {
         let d = d.normalize();
         let levels = &self.pyramid.levels;
+        let parts = self.kernel_parts(kernel, x_min);
+        let mut acc = [0.0f64; 4];
+        for &(l, window) in &parts {
+            let part = level_sums(&levels[l], d, kernel, x_min, &window);
+            for (a, p) in acc.iter_mut().zip(part) {
+                *a += p;
+            }
+        }
+        texel::normalise(&levels[parts[0].0], d, acc)
+    }
+
+    /// The pyramid levels `eval_kernel` reads a kernel from, finest first,
+    /// each with its share of the kernel (see there): one level over the
+    /// whole cap, or for a kernel with rings ([`Kernel::ring_texels`]) a
+    /// disk and rings of doubling radius at ever coarser levels.
+    pub(crate) fn kernel_parts(&self, kernel: &Kernel, x_min: f64) -> Vec<(usize, Window)> {
+        let levels = &self.pyramid.levels;
         let k = self.params.texels_per_sigma;
         let l0 = level_for_sigma(levels.iter().map(|l| l.height), k, kernel.sigma());
         let Some(reach) = kernel.ring_texels(k) else {
-            return texel::normalise(&levels[l0], d, level_sums(&levels[l0], d, kernel, x_min, &Window::WHOLE));
+            return vec![(l0, Window::WHOLE)];
         };
         // Level l reads out to T_l = reach·π/H_l; its share falls to 0 over
         // [T_l/2, T_l], where the next (twice coarser) level's rises to 1.
         let theta_c = x_min.clamp(-1.0, 1.0).acos();
         let broad_h = kernel::BROAD_SIGMA / k;
         let q_of = |theta: f64| 1.0 - theta.min(PI).cos();
-        let mut acc = [0.0f64; 4];
+        let mut parts = vec![];
         let mut rise = None;
         for (l, level) in levels.iter().enumerate().skip(l0) {
             let t = reach * PI / level.height as f64;
@@ -195,15 +214,12 @@ impl Filter {
             let coarsest = l + 1 == levels.len() || PI / levels[l + 1].height as f64 > broad_h;
             let last = coarsest || 0.5 * t >= theta_c;
             let fall = (!last).then(|| (q_of(0.5 * t), q_of(t)));
-            let part = level_sums(level, d, kernel, x_min, &Window { rise, fall });
-            for (a, p) in acc.iter_mut().zip(part) {
-                *a += p;
-            }
+            parts.push((l, Window { rise, fall }));
             if last {
                 break;
             }
             rise = fall;
         }
-        texel::normalise(&levels[l0], d, acc)
+        parts
     }
 }

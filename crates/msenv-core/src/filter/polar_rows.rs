@@ -21,9 +21,8 @@
 //! carry noise above f32's resolution. The transforms are realfft's
 //! (rustfft underneath): well-kept, any length, SIMD.
 
-use super::rows::row_pair_reach;
+use super::rows::{row_pair_reach, Radial, Rows};
 use super::texel::cap_rows;
-use crate::lobe;
 use crate::pyramid::Level;
 use realfft::num_complex::Complex;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
@@ -46,6 +45,7 @@ pub(super) struct Scratch {
     kernel: Vec<f64>,
     kernel_spectrum: Vec<Complex<f64>>,
     acc: [Vec<Complex<f64>>; 3],
+    acc_mirror: [Vec<Complex<f64>>; 3],
     signal: Vec<f64>,
     fft: Vec<Complex<f64>>,
 }
@@ -89,23 +89,39 @@ impl PolarRows {
             kernel: self.forward.make_input_vec(),
             kernel_spectrum: self.forward.make_output_vec(),
             acc: std::array::from_fn(|_| vec![Complex::new(0.0, 0.0); n]),
+            acc_mirror: std::array::from_fn(|_| vec![Complex::new(0.0, 0.0); n]),
             signal: self.inverse.make_output_vec(),
             fft: vec![Complex::new(0.0, 0.0); scratch],
         }
     }
 
-    /// Output row i of `latlong_map(s)` (the weights of `rows`' kernels,
-    /// `ΔΩ_r x^s` for `x = A + B cos(2πm/W) ≥ x_min`, normalised by their sum).
+    /// Output row i of a row map (the weights of `rows`' kernels,
+    /// `ΔΩ_r w(x)` for `x = A + B cos(2πm/W) ≥ x_min`), normalised by their
+    /// sum or raw as `mode` asks; returns the sum. With `mirror`, also row
+    /// `H − 1 − i`, its mirror image about the equator: source row r of row
+    /// i and source row `H − 1 − r` of the mirror have the same `A`, `B`
+    /// and solid angle, so the same kernel, and each kernel's transform
+    /// (most of a pair's cost) serves both rows.
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn row(&self, level: &Level, i: usize, s: f64, x_min: f64, theta_c: f64, t: &mut Scratch, out_row: &mut [[f32; 3]]) {
+    pub(super) fn row<F: Fn(f64) -> f64 + Sync>(
+        &self,
+        level: &Level,
+        i: usize,
+        radial: &Radial<F>,
+        mode: Rows,
+        t: &mut Scratch,
+        out_row: &mut [[f32; 3]],
+        mirror: Option<&mut [[f32; 3]]>,
+    ) -> f64 {
         let (w, h) = (level.width, level.height);
-        let half = w / 2;
+        let (x_min, theta_c) = (radial.x_min, radial.theta_c);
         // θ exactly as `new` takes it, so `cap_rows` gives the rows it covered.
         let theta = crate::dir::latlong_row_theta(i, h);
         let (st, ct) = theta.sin_cos();
         let (r0, r1) = cap_rows(theta, theta_c, h);
-        t.acc.iter_mut().for_each(|a| a.fill(Complex::new(0.0, 0.0)));
+        t.acc.iter_mut().chain(&mut t.acc_mirror).for_each(|a| a.fill(Complex::new(0.0, 0.0)));
         let mut wsum = 0.0f64;
+        let spectra = |r: usize| self.spectra[r].as_ref().expect("PolarRows::new covers every row the output rows read");
         for r in r0..=r1 {
             let a = ct * level.cos_theta[r];
             let b = st * level.sin_theta[r];
@@ -119,7 +135,7 @@ impl PolarRows {
                 if x < x_min {
                     continue;
                 }
-                let k = da * lobe::pow_unit(x.max(1e-300), s);
+                let k = da * (radial.weight)(x);
                 t.kernel[m] = k;
                 wsum += k;
                 if m > 0 && 2 * m != w {
@@ -127,17 +143,26 @@ impl PolarRows {
                     wsum += k;
                 }
             }
-            let spectra = self.spectra[r].as_ref().expect("PolarRows::new covers every row the output rows read");
             self.forward.process_with_scratch(&mut t.kernel, &mut t.kernel_spectrum, &mut t.fft).expect("lengths from the plan");
             // An even real kernel has a real spectrum: its imaginary parts
             // are rounding, and are dropped.
-            for (acc, src) in t.acc.iter_mut().zip(spectra) {
-                for ((o, &k), &l) in acc.iter_mut().zip(&t.kernel_spectrum).zip(src) {
-                    *o += l * k.re;
-                }
+            accumulate(&mut t.acc, spectra(r), &t.kernel_spectrum);
+            if mirror.is_some() {
+                accumulate(&mut t.acc_mirror, spectra(h - 1 - r), &t.kernel_spectrum);
             }
         }
-        if wsum <= 0.0 {
+        self.finish(level, i, wsum, mode, &mut t.acc, &mut t.signal, &mut t.fft, out_row);
+        if let Some(m) = mirror {
+            self.finish(level, h - 1 - i, wsum, mode, &mut t.acc_mirror, &mut t.signal, &mut t.fft, m);
+        }
+        wsum
+    }
+
+    /// Output row i from its accumulated spectra.
+    #[allow(clippy::too_many_arguments)]
+    fn finish(&self, level: &Level, i: usize, wsum: f64, mode: Rows, acc: &mut [Vec<Complex<f64>>; 3], signal: &mut [f64], fft: &mut [Complex<f64>], out_row: &mut [[f32; 3]]) {
+        let w = level.width;
+        if wsum <= 0.0 && mode == Rows::Normalised {
             // A lobe far sharper than this level: the texels themselves.
             for (j, px) in out_row.iter_mut().enumerate() {
                 let k = i * w + j;
@@ -146,17 +171,30 @@ impl PolarRows {
             return;
         }
         // realfft's inverse is unnormalised (a factor W).
-        let scale = 1.0 / (wsum * w as f64);
-        for (c, acc) in t.acc.iter_mut().enumerate() {
+        let scale = match mode {
+            Rows::Normalised => 1.0 / (wsum * w as f64),
+            Rows::Raw => 1.0 / w as f64,
+        };
+        for (c, acc) in acc.iter_mut().enumerate() {
             // A real signal's DC (and, for an even W, Nyquist) bins are real.
             acc[0].im = 0.0;
-            if w % 2 == 0 {
-                acc[half].im = 0.0;
+            if w.is_multiple_of(2) {
+                acc[w / 2].im = 0.0;
             }
-            self.inverse.process_with_scratch(acc, &mut t.signal, &mut t.fft).expect("lengths from the plan, real DC and Nyquist");
-            for (px, &v) in out_row.iter_mut().zip(&t.signal) {
+            self.inverse.process_with_scratch(acc, signal, fft).expect("lengths from the plan, real DC and Nyquist");
+            for (px, &v) in out_row.iter_mut().zip(signal.iter()) {
                 px[c] = (v * scale).max(0.0) as f32;
             }
+        }
+    }
+}
+
+/// `acc += L̂ · K̂` per channel, the kernel's spectrum taken real.
+#[inline]
+fn accumulate(acc: &mut [Vec<Complex<f64>>; 3], source: &[Vec<Complex<f64>>; 3], kernel: &[Complex<f64>]) {
+    for (acc, src) in acc.iter_mut().zip(source) {
+        for ((o, &k), &l) in acc.iter_mut().zip(kernel).zip(src) {
+            *o += l * k.re;
         }
     }
 }

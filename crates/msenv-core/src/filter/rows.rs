@@ -19,6 +19,27 @@ pub struct LatLongMap {
     pub image: Image,
 }
 
+/// What a row map convolves with: the weight `w(x)` of a source texel at
+/// cosine `x = d·ω` from the output direction (the row map multiplies it by
+/// the texel's solid angle), over the cap `x ≥ x_min`, `θ_c = acos x_min`.
+/// Phong's is `x^s` (`latlong_map`); the microfacet kernels' are theirs
+/// times a level's window (`kernel_map`).
+pub(super) struct Radial<F: Fn(f64) -> f64 + Sync> {
+    pub weight: F,
+    pub x_min: f64,
+    pub theta_c: f64,
+}
+
+/// A row map's rows: per row `Σ w ΔΩ L` normalised by the row's `Σ w ΔΩ`
+/// (`Normalised`: the filtered radiance; where the cap held no texel, the
+/// texels themselves), or the sums as they are (`Raw`), beside the
+/// weight sum per row.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Rows {
+    Normalised,
+    Raw,
+}
+
 impl Filter {
     /// `S(·, s)` on the lat-long grid of the pyramid level `level_for(s)`,
     /// by tabulated row kernels (the fast path).
@@ -43,52 +64,13 @@ impl Filter {
 
     /// `latlong_map`; `simd`: allow the AVX2 kernel (else the portable one).
     fn latlong_map_with(&self, s: f64, simd: bool) -> LatLongMap {
-        use rayon::prelude::*;
-        let level_index = self.level_for(s);
-        let level = &self.pyramid.levels[level_index];
-        let (w, h) = (level.width, level.height);
+        let level = &self.pyramid.levels[self.level_for(s)];
         let x_min = lobe::truncation_cos(s, self.energy_dropped);
-        let theta_c = x_min.clamp(-1.0, 1.0).acos();
+        let weight = |x: f64| lobe::pow_unit(x.max(1e-300), s);
+        let radial = Radial { weight, x_min, theta_c: x_min.clamp(-1.0, 1.0).acos() };
         let polar = self.polar_cap(s);
-        let mut out = Image::new(w, h);
-        let is_polar = |i: usize| is_polar_row(i, h, polar);
-        let polar_rows: Vec<usize> = (0..h).filter(|&i| is_polar(i)).collect();
-        #[cfg(not(target_arch = "x86_64"))]
-        let _ = simd;
-        #[cfg(target_arch = "x86_64")]
-        let fast = simd && std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
-        #[cfg(target_arch = "x86_64")]
-        let padded = fast.then(|| Padded::new(level));
-        #[cfg(target_arch = "x86_64")]
-        let blocked = if let Some(p) = &padded {
-            out.data.par_chunks_mut(QROWS * w).enumerate().for_each(|(g, rows)| {
-                let wanted: Vec<usize> = (g * QROWS..(g * QROWS + rows.len() / w)).filter(|&i| !is_polar(i)).collect();
-                if !wanted.is_empty() {
-                    // SAFETY: the CPU supports AVX2 and FMA (`fast`).
-                    unsafe { latlong_rows_blocked(level, p, g * QROWS, &wanted, s, x_min, theta_c, rows) };
-                }
-            });
-            true
-        } else {
-            false
-        };
-        #[cfg(not(target_arch = "x86_64"))]
-        let blocked = false;
-        if !blocked {
-            out.data.par_chunks_mut(w).enumerate().for_each(|(i, out_row)| {
-                if !is_polar(i) {
-                    latlong_row::<false>(level, i, s, x_min, theta_c, out_row)
-                }
-            });
-        }
-        if !polar_rows.is_empty() {
-            let fft = PolarRows::new(level, &polar_rows, theta_c);
-            out.data.par_chunks_mut(w).enumerate().filter(|(i, _)| is_polar(*i)).for_each_init(
-                || fft.scratch(),
-                |t, (i, out_row)| fft.row(level, i, s, x_min, theta_c, t, out_row),
-            );
-        }
-        LatLongMap { image: out }
+        let (image, _) = row_map(level, &radial, |i| is_polar_row(i, level.height, polar), Rows::Normalised, simd);
+        LatLongMap { image }
     }
 
     /// Angle from a pole within which `latlong_map` computes rows by FFT:
@@ -100,9 +82,96 @@ impl Filter {
     }
 }
 
+/// The radial filter `radial` on the lat-long grid of `level`, every row:
+/// those where `by_fft(i)` by FFT along the row (`polar_rows`), the others
+/// by the direct row kernels (register-blocked AVX2 where the CPU has it and
+/// `simd`, else portable). Returns the rows as `rows` asks, and each row's
+/// weight sum `Σ w ΔΩ`.
+pub(super) fn row_map<F: Fn(f64) -> f64 + Sync>(level: &Level, radial: &Radial<F>, by_fft: impl Fn(usize) -> bool + Sync, rows: Rows, simd: bool) -> (Image, Vec<f64>) {
+    use rayon::prelude::*;
+    let (w, h) = (level.width, level.height);
+    let mut out = Image::new(w, h);
+    let mut wsums = vec![0.0f64; h];
+    let fft_rows: Vec<usize> = (0..h).filter(|&i| by_fft(i)).collect();
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = simd;
+    #[cfg(target_arch = "x86_64")]
+    let fast = simd && std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+    #[cfg(target_arch = "x86_64")]
+    let padded = fast.then(|| Padded::new(level));
+    #[cfg(target_arch = "x86_64")]
+    let blocked = if let Some(p) = &padded {
+        let sums: Vec<(usize, f64)> = out
+            .data
+            .par_chunks_mut(QROWS * w)
+            .enumerate()
+            .flat_map_iter(|(g, group)| {
+                let wanted: Vec<usize> = (g * QROWS..(g * QROWS + group.len() / w)).filter(|&i| !by_fft(i)).collect();
+                let sums = if wanted.is_empty() {
+                    vec![]
+                } else {
+                    // SAFETY: the CPU supports AVX2 and FMA (`fast`).
+                    unsafe { latlong_rows_blocked(level, p, g * QROWS, &wanted, radial, rows, group) }
+                };
+                wanted.into_iter().zip(sums)
+            })
+            .collect();
+        for (i, s) in sums {
+            wsums[i] = s;
+        }
+        true
+    } else {
+        false
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let blocked = false;
+    if !blocked {
+        let sums: Vec<f64> = out
+            .data
+            .par_chunks_mut(w)
+            .enumerate()
+            .map(|(i, out_row)| if by_fft(i) { 0.0 } else { latlong_row::<false, _>(level, i, radial, rows, out_row) })
+            .collect();
+        for (i, s) in sums.into_iter().enumerate() {
+            if !by_fft(i) {
+                wsums[i] = s;
+            }
+        }
+    }
+    if !fft_rows.is_empty() {
+        // Rows in mirror pairs about the equator (`PolarRows::row`): row i
+        // of the top half with row H − 1 − i of the bottom half, where both
+        // are FFT rows; any other FFT row (the middle row of an odd H, or a
+        // row whose mirror is not an FFT row) alone.
+        let fft = PolarRows::new(level, &fft_rows, radial.theta_c);
+        let paired = |i: usize| by_fft(i) && by_fft(h - 1 - i) && i != h - 1 - i;
+        let (top, bottom) = out.data.split_at_mut(h / 2 * w);
+        let mut sums: Vec<(usize, f64)> = top
+            .par_chunks_mut(w)
+            .zip(bottom.par_chunks_mut(w).rev())
+            .enumerate()
+            .filter(|(i, _)| paired(*i))
+            .map_init(|| fft.scratch(), |t, (i, (row, mirror))| (i, fft.row(level, i, radial, rows, t, row, Some(mirror))))
+            .flat_map_iter(|(i, s)| [(i, s), (h - 1 - i, s)])
+            .collect();
+        let single: Vec<(usize, f64)> = out
+            .data
+            .par_chunks_mut(w)
+            .enumerate()
+            .filter(|(i, _)| by_fft(*i) && !paired(*i))
+            .map_init(|| fft.scratch(), |t, (i, row)| (i, fft.row(level, i, radial, rows, t, row, None)))
+            .collect();
+        sums.extend(single);
+        for (i, s) in sums {
+            wsums[i] = s;
+        }
+    }
+    (out, wsums)
+}
+
 /// Whether output row i of a grid h rows high is within `polar` (a
 /// `Filter::polar_cap`) of a pole: `latlong_map` computes it by FFT.
-fn is_polar_row(i: usize, h: usize, polar: f64) -> bool {
+pub(super) fn is_polar_row(i: usize, h: usize, polar: f64) -> bool {
     let theta = crate::dir::latlong_row_theta(i, h);
     theta < polar || theta > PI - polar
 }
@@ -170,9 +239,10 @@ const QROWS: usize = 4;
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[allow(clippy::too_many_arguments, unsafe_op_in_unsafe_fn)]
-unsafe fn latlong_rows_blocked(level: &Level, p: &Padded, first: usize, wanted: &[usize], s: f64, x_min: f64, theta_c: f64, out: &mut [[f32; 3]]) {
+unsafe fn latlong_rows_blocked<F: Fn(f64) -> f64 + Sync>(level: &Level, p: &Padded, first: usize, wanted: &[usize], radial: &Radial<F>, mode: Rows, out: &mut [[f32; 3]]) -> Vec<f64> {
     use std::arch::x86_64::*;
     let (w, h) = (level.width, level.height);
+    let (x_min, theta_c) = (radial.x_min, radial.theta_c);
     // Per wanted row: its taps per source row, and its weight sum.
     struct Taps {
         r0: usize,
@@ -194,9 +264,8 @@ unsafe fn latlong_rows_blocked(level: &Level, p: &Padded, first: usize, wanted: 
                         return vec![];
                     };
                     let da = level.solid_angle[r];
-                    // x^s by the branch-free pow (vectorises; within 1e-12 of powf).
                     let x: Vec<f64> = p.cos_m[..=m_max].iter().map(|&c| a + b * c).collect();
-                    let xs: Vec<f64> = x.iter().map(|&x| lobe::pow_unit(x.max(1e-300), s)).collect();
+                    let xs: Vec<f64> = x.iter().map(|&x| (radial.weight)(x)).collect();
                     (0..=m_max)
                         .map(|m| {
                             let k = if x[m] >= x_min { (da * xs[m]) as f32 } else { 0.0 };
@@ -298,6 +367,12 @@ unsafe fn latlong_rows_blocked(level: &Level, p: &Padded, first: usize, wanted: 
     }
     for (q, &i) in wanted.iter().enumerate() {
         let row = &mut out[(i - first) * w..(i - first + 1) * w];
+        if mode == Rows::Raw {
+            for (px, sum) in row.iter_mut().zip(&sums) {
+                *px = sum[q];
+            }
+            continue;
+        }
         if taps[q].wsum <= 0.0 {
             // A lobe far sharper than this level: the texels themselves.
             for (j, px) in row.iter_mut().enumerate() {
@@ -311,13 +386,15 @@ unsafe fn latlong_rows_blocked(level: &Level, p: &Padded, first: usize, wanted: 
             *px = [sum[q][0] * inv, sum[q][1] * inv, sum[q][2] * inv];
         }
     }
+    taps.iter().map(|t| t.wsum).collect()
 }
 
 /// One output row of `Filter::latlong_map`. `FMA`: fused multiply-adds
 /// (only where the CPU has them; elsewhere `mul_add` would be a libm call).
 #[inline(always)]
-fn latlong_row<const FMA: bool>(level: &Level, i: usize, s: f64, x_min: f64, theta_c: f64, out_row: &mut [[f32; 3]]) {
+fn latlong_row<const FMA: bool, F: Fn(f64) -> f64 + Sync>(level: &Level, i: usize, radial: &Radial<F>, mode: Rows, out_row: &mut [[f32; 3]]) -> f64 {
     let (w, h) = (level.width, level.height);
+    let (x_min, theta_c) = (radial.x_min, radial.theta_c);
     let (st, ct) = crate::dir::latlong_row_theta(i, h).sin_cos();
     let theta_i = ct.acos();
     let (r0, r1) = cap_rows(theta_i, theta_c, h);
@@ -336,7 +413,7 @@ fn latlong_row<const FMA: bool>(level: &Level, i: usize, s: f64, x_min: f64, the
         kernel.clear();
         for m in 0..=m_max {
             let x = a + b * (2.0 * PI * m as f64 / w as f64).cos();
-            kernel.push(if x >= x_min { (da * x.powf(s)) as f32 } else { 0.0 });
+            kernel.push(if x >= x_min { (da * (radial.weight)(x)) as f32 } else { 0.0 });
         }
         let src = [&level.r[r * w..(r + 1) * w], &level.g[r * w..(r + 1) * w], &level.b[r * w..(r + 1) * w]];
         for (p, src) in padded.iter_mut().zip(src) {
@@ -371,18 +448,25 @@ fn latlong_row<const FMA: bool>(level: &Level, i: usize, s: f64, x_min: f64, the
             }
         }
     }
+    if mode == Rows::Raw {
+        for (j, px) in out_row.iter_mut().enumerate() {
+            *px = [acc[0][j], acc[1][j], acc[2][j]];
+        }
+        return wsum;
+    }
     if wsum <= 0.0 {
         // A lobe far sharper than this level: the texels themselves.
         for (j, px) in out_row.iter_mut().enumerate() {
             let k = i * w + j;
             *px = [level.r[k], level.g[k], level.b[k]];
         }
-        return;
+        return wsum;
     }
     let inv = (1.0 / wsum) as f32;
     for (j, px) in out_row.iter_mut().enumerate() {
         *px = [acc[0][j] * inv, acc[1][j] * inv, acc[2][j] * inv];
     }
+    wsum
 }
 
 #[inline(always)]
@@ -422,12 +506,13 @@ mod tests {
                 let level = &f.pyramid.levels[f.level_for(s)];
                 let (lw, lh) = (level.width, level.height);
                 let x_min = lobe::truncation_cos(s, f.energy_dropped);
-                let theta_c = x_min.clamp(-1.0, 1.0).acos();
+                let weight = |x: f64| lobe::pow_unit(x.max(1e-300), s);
+                let radial = Radial { weight, x_min, theta_c: x_min.clamp(-1.0, 1.0).acos() };
                 let polar = f.polar_cap(s);
                 let mut checked = 0;
                 for i in (0..lh).filter(|&i| is_polar_row(i, lh, polar)) {
                     let mut direct = vec![[0.0f32; 3]; lw];
-                    latlong_row::<false>(level, i, s, x_min, theta_c, &mut direct);
+                    latlong_row::<false, _>(level, i, &radial, Rows::Normalised, &mut direct);
                     for (p, q) in map.image.data[i * lw..(i + 1) * lw].iter().zip(&direct) {
                         for c in 0..3 {
                             let e = (p[c] - q[c]).abs() / q[c].abs().max(1e-3);

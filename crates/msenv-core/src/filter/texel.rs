@@ -103,16 +103,36 @@ impl Window {
     pub const WHOLE: Window = Window { rise: None, fall: None };
 
     /// `(slope, offset)` pairs of the two ramps, `clamp(q·slope + offset, 0, 1)`.
-    fn ramps(&self) -> [(f32, f32); 2] {
+    fn ramps_f64(&self) -> [(f64, f64); 2] {
         let rise = self.rise.map_or((0.0, 1.0), |(a, b)| {
             let k = 1.0 / (b - a);
-            (k as f32, (-a * k) as f32)
+            (k, -a * k)
         });
         let fall = self.fall.map_or((0.0, 1.0), |(a, b)| {
             let k = 1.0 / (b - a);
-            (-k as f32, (b * k) as f32)
+            (-k, b * k)
         });
         [rise, fall]
+    }
+
+    /// The ramps in the f32 the texel loop evaluates.
+    fn ramps(&self) -> [(f32, f32); 2] {
+        self.ramps_f64().map(|(k, o)| (k as f32, o as f32))
+    }
+
+    /// The share at `q = 1 − d·ω`, `rise(q)·fall(q)`, in f64 (the row maps').
+    pub(super) fn at(&self, q: f64) -> f64 {
+        let [(rs, ro), (fs, fo)] = self.ramps_f64();
+        (q * rs + ro).clamp(0.0, 1.0) * (q * fs + fo).clamp(0.0, 1.0)
+    }
+
+    /// The cosine past which the share is 0 (the fall ramp's end), or
+    /// `x_min` if that is larger.
+    pub fn x_min(&self, x_min: f64) -> f64 {
+        match self.fall {
+            Some((_, q1)) => x_min.max(1.0 - q1),
+            None => x_min,
+        }
     }
 }
 
@@ -245,10 +265,7 @@ fn level_sums_impl(level: &Level, d: DVec3, kernel: &Kernel, x_min: f64, window:
     let phi_d = spd.atan2(cpd);
     let theta_d = ct.acos();
     // Past the fall ramp's end every weight is 0: visit only the texels before it.
-    let x_min = match window.fall {
-        Some((_, q1)) => x_min.max(1.0 - q1),
-        None => x_min,
-    };
+    let x_min = window.x_min(x_min);
     let theta_c = x_min.clamp(-1.0, 1.0).acos();
     let (r0, r1) = cap_rows(theta_d, theta_c, h);
     let centroid = !level.wx.is_empty();

@@ -1,0 +1,124 @@
+//! A kernel's prefilter `P(d) = ∫ L(ω) K(d·ω) dω` on lat-long grids by row
+//! kernels: the fast path of the microfacet maps, as `latlong_map` is
+//! Phong's.
+//!
+//! `Filter::eval_kernel` reads a kernel from one pyramid level or, for GGX,
+//! from a disk and rings at ever coarser levels, each level's share a
+//! window of the kernel (`Filter::kernel_parts`). Each share is a radial
+//! filter of `x = d·ω` alone, so on its level's lat-long grid it is a sum
+//! of circular convolutions along rows (`rows`): computed once for the whole
+//! grid, by the direct row kernels where the cap is small and by FFT along
+//! the row where it covers whole rows (the hemisphere GGX's last ring reads,
+//! Charlie's horizon band, the cosine). A texel of the map then reads each
+//! share's grid (Catmull-Rom) and normalises by the interpolated weights.
+//!
+//! **Exactness kept.** Each grid holds the un-normalised sums `Σ w ΔΩ L`
+//! beside `Σ w ΔΩ` (the row's, the same along it); both are interpolated
+//! with the same weights and summed over the shares before the one
+//! division, so a constant environment comes back exactly that constant
+//! (white furnace) at any direction, as from `eval_kernel`.
+//!
+//! **What it gives up.** `eval_kernel` reads coarse levels at their texels'
+//! power centroids; a grid must use texel centres (a centroid per texel
+//! breaks the shift invariance the row kernels rest on), so a bright source
+//! smaller than a texel is placed at its texel's centre, and the map is
+//! resampled rather than evaluated where the output texel is. Both are
+//! measured against the exact prefilter integral (docs/PERFORMANCE.md,
+//! "GGX by row kernels"); the texel evaluation stays the reference.
+
+use super::rows::{is_polar_row, row_map, Radial, Rows};
+use super::{Filter, Kernel};
+use crate::sample::sample_latlong_raw;
+use glam::DVec3;
+use std::f64::consts::PI;
+
+/// A kernel's prefilter on the lat-long grids of the levels it reads.
+pub struct KernelMap {
+    parts: Vec<Part>,
+}
+
+/// One level's share of the kernel on that level's grid.
+struct Part {
+    width: usize,
+    height: usize,
+    /// Per texel: `Σ w ΔΩ L` (RGB) and the row's `Σ w ΔΩ`.
+    data: Vec<[f32; 4]>,
+}
+
+impl Filter {
+    /// `P(·)` for `kernel` on the grids of the levels `eval_kernel` reads
+    /// it from, each share by row kernels (see the module notes).
+    pub fn kernel_map(&self, kernel: &Kernel) -> KernelMap {
+        let x_min = self.truncation_cos(kernel);
+        let parts = self
+            .kernel_parts(kernel, x_min)
+            .into_iter()
+            .map(|(l, window)| {
+                let level = &self.pyramid.levels[l];
+                let cap = window.x_min(x_min);
+                let weight = |x: f64| if x >= cap { kernel.kernel(x) * window.at(1.0 - x) } else { 0.0 };
+                let theta_c = cap.clamp(-1.0, 1.0).acos();
+                let radial = Radial { weight, x_min: cap, theta_c };
+                // A cap wider than 0.25 rad covers whole rows almost
+                // everywhere: every row by FFT; a narrow one only near the
+                // poles (as `latlong_map`).
+                let polar = if theta_c > 0.25 { PI } else { 1.5 * theta_c };
+                let h = level.height;
+                let (sums, wsums) = row_map(level, &radial, |i| is_polar_row(i, h, polar), Rows::Raw, true);
+                let w = level.width;
+                let data = sums.data.iter().enumerate().map(|(k, p)| [p[0], p[1], p[2], wsums[k / w] as f32]).collect();
+                Part { width: w, height: h, data }
+            })
+            .collect();
+        KernelMap { parts }
+    }
+}
+
+impl Filter {
+    /// Whether a kernel map costs less than evaluating `texels` directions
+    /// one by one (`eval_kernel_cut` with this `x_min`): when the texels
+    /// together would read more source texels than the map's grids hold,
+    /// `MAP_COST` times over (a map costs about that many texel reads per
+    /// grid texel it computes, measured; docs/PERFORMANCE.md).
+    pub fn kernel_map_pays(&self, kernel: &Kernel, x_min: f64, texels: usize) -> bool {
+        let mut per_texel = 0.0;
+        let mut grid = 0.0;
+        for (l, window) in self.kernel_parts(kernel, x_min) {
+            let level = &self.pyramid.levels[l];
+            let cap = window.x_min(x_min).clamp(-1.0, 1.0);
+            // Texels in the cap: its solid angle over a texel's.
+            let texel_solid_angle = 4.0 * PI / (level.width * level.height) as f64;
+            per_texel += 2.0 * PI * (1.0 - cap) / texel_solid_angle;
+            grid += (level.width * level.height) as f64;
+        }
+        texels as f64 * per_texel > MAP_COST * grid
+    }
+}
+
+/// Texel reads a kernel map costs per grid texel (`Filter::kernel_map_pays`).
+const MAP_COST: f64 = 2000.0;
+
+impl KernelMap {
+    /// `P(d)`, `d` any non-zero vector: each share's grid read bicubically
+    /// (`sample::sample_latlong_raw`), the sums over the shares divided.
+    /// `None` where the interpolated weights vanish (a lobe far sharper than
+    /// its level, on images a few texels high): evaluate directly there.
+    pub fn sample(&self, d: DVec3) -> Option<[f32; 3]> {
+        let mut acc = [0.0f64; 4];
+        for p in &self.parts {
+            let v = sample_latlong_raw(&p.data, p.width, p.height, d);
+            for (a, v) in acc.iter_mut().zip(v) {
+                *a += v as f64;
+            }
+        }
+        (acc[3] > 0.0).then(|| {
+            let inv = 1.0 / acc[3];
+            [acc[0], acc[1], acc[2]].map(|v| (v * inv).max(0.0) as f32)
+        })
+    }
+
+    /// Bytes held.
+    pub fn bytes(&self) -> usize {
+        self.parts.iter().map(|p| p.data.len() * 16).sum()
+    }
+}
