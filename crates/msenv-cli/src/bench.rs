@@ -101,12 +101,12 @@ pub fn run(a: Args) -> Result<()> {
         if a.lobe != crate::opts::LobeArg::Ggx {
             bail!("bench --lobe: phong or ggx (the ggx bench also measures the irradiance cube)");
         }
-        // The volume is baked at texel centres whatever --eval says; --eval
-        // chooses the chain's evaluation.
-        let opts = msenv::BakeOptions { lobe: Some(msenv_core::ibl::IblLobe::Ggx), quality: a.quality.quality(), layouts: msenv::Layouts::Cube, eval: a.eval.evaluation(), ..Default::default() };
-        let eval = Plan::from_options(&opts)?.cube_eval;
-        let opts = msenv::BakeOptions { eval: None, layouts: msenv::Layouts::Both, ..opts };
-        let ibl = Plan::from_options(&opts)?.ibl.expect("a microfacet plan");
+        let opts = msenv::BakeOptions { lobe: Some(msenv_core::ibl::IblLobe::Ggx), quality: a.quality.quality(), eval: a.eval.evaluation(), ..Default::default() };
+        let plan = Plan::from_options(&opts)?;
+        // One evaluation for the chain, the volume and the irradiance cube.
+        debug_assert_eq!(plan.cube_eval, plan.volume_eval);
+        let eval = plan.cube_eval;
+        let ibl = plan.ibl.expect("a microfacet plan");
         println!("# msenv bench --lobe ggx — {}", machine());
         println!();
         let list: Vec<crate::bench_ibl::Pano> = panos.iter().map(|p| crate::bench_ibl::Pano { name: &p.name, env: &p.env }).collect();

@@ -31,9 +31,8 @@ pub fn run(panos: &[Pano], plan: &msenv::IblPlan, eval: msenv_core::filter::Eval
     let (cube_size, levels) = plan.cube.unwrap_or((msenv::defaults::CUBE_SIZE, msenv::defaults::CUBE_LEVELS));
     let (vol_size, radius) = plan.volume.expect("bench --lobe ggx measures the volume");
     println!(
-        "GGX chain {cube_size}² × {levels} ({} mapping, evaluation {}); GGX volume {vol_size}³ (ρ {}, r_min {}, ρ_min {}, evaluation texel); irradiance cube 32² (evaluation {}); {} quality",
+        "GGX chain {cube_size}² × {levels} ({} mapping); GGX volume {vol_size}³ (ρ {}, r_min {}, ρ_min {}); irradiance cube 32²; evaluation {}; {} quality",
         plan.mapping.name(),
-        eval.name(),
         radius.kind.name(),
         radius.r_min,
         radius.rho_min,
@@ -56,7 +55,7 @@ pub fn run(panos: &[Pano], plan: &msenv::IblPlan, eval: msenv_core::filter::Eval
             chain = Some(IblChain::bake(&f, cube_size, IblLobe::Ggx, plan.mapping, levels, eval, &NoProgress).expect("checked plan"));
             t_chain.push(t_pyr + t.elapsed().as_secs_f64());
             let t = Instant::now();
-            vol = Some(IblVolume::bake(&f, vol_size, IblLobe::Ggx, radius, &NoProgress).expect("checked plan"));
+            vol = Some(IblVolume::bake(&f, vol_size, IblLobe::Ggx, radius, eval, &NoProgress).expect("checked plan"));
             t_vol.push(t_pyr + t.elapsed().as_secs_f64());
             let t = Instant::now();
             irr = Some(IblChain::bake(&f, 32, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, eval, &NoProgress).expect("32² × 1"));

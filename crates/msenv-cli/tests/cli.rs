@@ -568,7 +568,6 @@ fn microfacet_bake_info_probe_and_errors() {
     bad(&["bake", e, "--lobe", "ggx", "--device", "gpu", "-o", b], "--device gpu bakes the Phong lobe only");
     bad(&["bake", e, "--lobe", "ggx", "--shininess-max", "100", "-o", b], "--shininess-max is for the Phong lobe");
     bad(&["bake", e, "--lobe", "ggx", "--eval", "domes", "-o", b], "--eval domes is for the Phong lobe");
-    bad(&["bake", e, "--lobe", "ggx", "--layout", "both", "--eval", "rows", "-o", b], "--eval rows is for the chain");
     bad(&["bake", e, "--lobe", "ggx", "--size", "16", "--levels", "9", "-o", b], "1 to 5 mip levels");
     bad(&["bake", e, "--lobe", "lambertian", "--levels", "3", "-o", b], "one level");
     bad(&["bake", e, "--layout", "irradiance", "--lobe", "ggx", "-o", b], "cannot hold --lobe ggx");

@@ -25,7 +25,7 @@
 //! levels, as [`IblChain::sample`] does on the CPU.
 
 use crate::dir;
-use crate::filter::{Evaluation, Filter, Kernel};
+use crate::filter::{Evaluation, Filter, Kernel, KernelMap};
 use crate::microfacet::{LobeError, PerceptualRoughness};
 use crate::progress::Progress;
 use crate::sample::sample_latlong;
@@ -391,19 +391,52 @@ pub struct IblVolume {
 }
 
 impl IblVolume {
-    /// Bakes every voxel within reach of a fetch, at its own centre (all
-    /// cores). GGX only: Charlie's truncation bound costs a bisection per
-    /// voxel, and the Lambertian map has no roughness.
-    pub fn bake(filter: &Filter, size: usize, lobe: IblLobe, radius: RoughnessRadius, progress: &dyn Progress) -> Result<Self, IblError> {
+    /// Bakes every voxel within reach of a fetch (all cores). GGX only:
+    /// Charlie's truncation bound costs a bisection per voxel, and the
+    /// Lambertian map has no roughness. `eval`: `TexelCentres` evaluates
+    /// each voxel at its own centre and roughness (the reference);
+    /// `RowKernels` computes kernel maps (`Filter::kernel_map`) at shells
+    /// one voxel of radius apart and blends each voxel's two neighbouring
+    /// shells linearly in radius, as the GPU's trilinear fetch blends
+    /// voxels. Domes are Phong's only.
+    pub fn bake(filter: &Filter, size: usize, lobe: IblLobe, radius: RoughnessRadius, eval: Evaluation, progress: &dyn Progress) -> Result<Self, IblError> {
         if lobe != IblLobe::Ggx {
             return Err(IblError::VolumeLobe(lobe));
         }
         if !(2..=512).contains(&size) {
             return Err(IblError::VolumeSize(size));
         }
+        if eval == Evaluation::Domes {
+            return Err(IblError::Evaluation(eval));
+        }
         let n = size;
         let reach = crate::layout::Volume::reach_of(n);
         let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
+        let kernel_at = |r: f64| lobe.kernel(PerceptualRoughness(r)).expect("r in [r_min, 1]");
+        // Shells ρ_k = ρ_min + k·Δ, k = 0 … K, Δ ≤ one voxel of radius
+        // (2/n), ρ_K = 1; a voxel farther out reads ρ = 1 (r clamped to
+        // r_min), one inside ρ_min the ρ_min shell (r = 1).
+        let shells: Vec<(f64, KernelMap)> = if eval == Evaluation::RowKernels {
+            let count = (((1.0 - radius.rho_min) * n as f64 / 2.0).ceil() as usize).max(1) + 1;
+            (0..count)
+                .into_par_iter()
+                .map(|k| {
+                    let rho = radius.rho_min + (1.0 - radius.rho_min) * k as f64 / (count - 1) as f64;
+                    (rho, filter.kernel_map(&kernel_at(radius.roughness(rho))))
+                })
+                .collect()
+        } else {
+            vec![]
+        };
+        let from_shells = |d: DVec3, rho: f64| -> Option<[f32; 3]> {
+            let count = shells.len();
+            let x = ((rho - radius.rho_min) / (1.0 - radius.rho_min)).clamp(0.0, 1.0) * (count - 1) as f64;
+            let k = (x.floor() as usize).min(count - 2);
+            let t = (x - k as f64) as f32;
+            let (u, v) = dir::latlong_uv(d);
+            let (a, b) = (shells[k].1.sample_uv(u, v)?, shells[k + 1].1.sample_uv(u, v)?);
+            Some([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])])
+        };
         let mut data = vec![[0.0f32; 3]; n * n * n];
         data.par_chunks_mut(n).enumerate().for_each(|(row, out)| {
             let (j, k) = (row % n, row / n);
@@ -412,9 +445,11 @@ impl IblVolume {
                 let len = p.length();
                 if len <= reach {
                     let d = if len > 1e-12 { p / len } else { DVec3::Y };
-                    let r = radius.roughness(len);
-                    let kernel = lobe.kernel(PerceptualRoughness(r)).expect("r in [r_min, 1]");
-                    *px = filter.eval_kernel(d, &kernel);
+                    let by_shells = if shells.len() >= 2 { from_shells(d, len) } else { None };
+                    *px = match by_shells {
+                        Some(v) => v,
+                        None => filter.eval_kernel(d, &kernel_at(radius.roughness(len))),
+                    };
                 }
             }
             progress.inc(n as u64);

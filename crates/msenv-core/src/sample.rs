@@ -31,8 +31,15 @@ pub fn sample_latlong(im: &crate::image::Image, d: DVec3) -> [f32; 3] {
 /// without the clamp at 0 (the filter's kernel maps interpolate sums of
 /// weighted radiance and of weights alike, then divide).
 pub fn sample_latlong_raw<const N: usize>(data: &[[f32; N]], w: usize, h: usize, d: DVec3) -> [f32; N] {
-    let (w, h) = (w as i64, h as i64);
     let (u, v) = dir::latlong_uv(d);
+    sample_latlong_uv(data, w, h, u, v)
+}
+
+/// `sample_latlong_raw` at texture coordinates `(u, v)` (`dir::latlong_uv`),
+/// for callers that read several grids in one direction.
+#[inline]
+pub fn sample_latlong_uv<const N: usize>(data: &[[f32; N]], w: usize, h: usize, u: f64, v: f64) -> [f32; N] {
+    let (w, h) = (w as i64, h as i64);
     let x = u * w as f64 - 0.5;
     let y = v * h as f64 - 0.5;
     let (x0, y0) = (floor(x), floor(y));
@@ -50,28 +57,32 @@ pub fn sample_latlong_raw<const N: usize>(data: &[[f32; N]], w: usize, h: usize,
         ]
     };
     let (wx, wy) = (cr(fx), cr(fy));
-    let texel = |xi: i64, yi: i64| {
-        let (mut xi, mut yi) = (xi, yi);
-        if yi < 0 {
-            yi = -1 - yi;
-            xi += w / 2;
+    // The four rows read: across a pole, the row beyond is the same row
+    // half a turn away; and the four columns, as they are and half a turn on.
+    let rows: [(usize, bool); 4] = std::array::from_fn(|dy| {
+        let yi = y0 + dy as i64 - 1;
+        let (yi, turned) = if yi < 0 {
+            (-1 - yi, true)
         } else if yi >= h {
-            yi = 2 * h - 1 - yi;
-            xi += w / 2;
-        }
-        data[(yi.clamp(0, h - 1) * w + xi.rem_euclid(w)) as usize]
-    };
+            (2 * h - 1 - yi, true)
+        } else {
+            (yi, false)
+        };
+        ((yi.clamp(0, h - 1) * w) as usize, turned)
+    });
+    let cols: [[usize; 4]; 2] = std::array::from_fn(|t| std::array::from_fn(|dx| (x0 + dx as i64 - 1 + if t == 1 { w / 2 } else { 0 }).rem_euclid(w) as usize));
     let mut out = [0.0f32; N];
-    for (dy, wyv) in wy.iter().enumerate() {
-        let mut row = [0.0f32; N];
-        for (dx, wxv) in wx.iter().enumerate() {
-            let t = texel(x0 + dx as i64 - 1, y0 + dy as i64 - 1);
+    for (&(row, turned), wyv) in rows.iter().zip(&wy) {
+        let cols = &cols[turned as usize];
+        let mut acc = [0.0f32; N];
+        for (&col, wxv) in cols.iter().zip(&wx) {
+            let t = data[row + col];
             for c in 0..N {
-                row[c] += wxv * t[c];
+                acc[c] += wxv * t[c];
             }
         }
         for c in 0..N {
-            out[c] += wyv * row[c];
+            out[c] += wyv * acc[c];
         }
     }
     out

@@ -263,21 +263,23 @@ fn ggx_volume_white_furnace_and_voxel_values() {
     let flat = Image::filled(128, 64, c);
     let f = Filter::new(&flat, Quality::Default.params());
     let radius = RoughnessRadius { kind: RoughnessRadiusKind::Log, r_min: 0.2, rho_min: 0.15 };
-    let v = IblVolume::bake(&f, 10, IblLobe::Ggx, radius, &NoProgress).unwrap();
-    let mut rng = SplitMix64(9);
-    for _ in 0..300 {
-        let d = rng.unit_vector();
-        let r = rng.next_f64();
-        let got = v.sample(d, r);
-        for ch in 0..3 {
-            assert!((got[ch] / c[ch] - 1.0).abs() < 2e-5, "r={r}: {got:?}");
+    for eval in [Evaluation::TexelCentres, Evaluation::RowKernels] {
+        let v = IblVolume::bake(&f, 10, IblLobe::Ggx, radius, eval, &NoProgress).unwrap();
+        let mut rng = SplitMix64(9);
+        for _ in 0..300 {
+            let d = rng.unit_vector();
+            let r = rng.next_f64();
+            let got = v.sample(d, r);
+            for ch in 0..3 {
+                assert!((got[ch] / c[ch] - 1.0).abs() < 2e-5, "{eval:?} r={r}: {got:?}");
+            }
         }
     }
-    assert!(IblVolume::bake(&f, 10, IblLobe::Charlie, radius, &NoProgress).is_err());
+    assert!(IblVolume::bake(&f, 10, IblLobe::Charlie, radius, Evaluation::TexelCentres, &NoProgress).is_err());
     let im = sky(128, 64, 50.0);
     let f = Filter::new(&im, Quality::Default.params());
     let n = 12;
-    let v = IblVolume::bake(&f, n, IblLobe::Ggx, radius, &NoProgress).unwrap();
+    let v = IblVolume::bake(&f, n, IblLobe::Ggx, radius, Evaluation::TexelCentres, &NoProgress).unwrap();
     for (idx, px) in v.data.iter().enumerate().step_by(13) {
         let (i, j, k) = (idx % n, (idx / n) % n, idx / (n * n));
         let p = DVec3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * (2.0 / n as f64) - DVec3::ONE;
@@ -290,4 +292,38 @@ fn ggx_volume_white_furnace_and_voxel_values() {
         let want = f.eval_kernel(p / len, &IblLobe::Ggx.kernel(PerceptualRoughness(r)).unwrap());
         assert_eq!(*px, want, "voxel {idx}");
     }
+}
+
+/// The GGX volume by shells of kernel maps (the default) against the exact
+/// prefilter integral on the sun sky at any roughness in [r_min, 1], beside
+/// the volume baked voxel by voxel (the reference evaluation): median
+/// ≤ 0.2 % and within 2× the reference's; p99 within 10 % of the
+/// reference's. At 48³ (a test's budget) the voxel grid's own trilinear
+/// fetch dominates p99 for both (~10 % next to the sun); the bar at
+/// 128³ is measured in docs/PERFORMANCE.md.
+#[test]
+fn ggx_volume_by_shells_matches_the_exact_integral() {
+    use msenv_core::ibl::{IblVolume, RoughnessRadius, RoughnessRadiusKind};
+    let im = sky(512, 256, 2000.0);
+    let env = Environment::LatLong(im.clone());
+    let f = Filter::new(&im, Quality::Default.params());
+    let exact = ExactReference::new(&env);
+    let radius = RoughnessRadius { kind: RoughnessRadiusKind::Linear, r_min: 0.18, rho_min: 0.15 };
+    let n = 48;
+    let rows = IblVolume::bake(&f, n, IblLobe::Ggx, radius, Evaluation::RowKernels, &NoProgress).unwrap();
+    let texel = IblVolume::bake(&f, n, IblLobe::Ggx, radius, Evaluation::TexelCentres, &NoProgress).unwrap();
+    let mut rng = SplitMix64(31);
+    let (mut er, mut et) = (vec![], vec![]);
+    for _ in 0..300 {
+        let d = rng.unit_vector();
+        let r = 0.18 + 0.82 * rng.next_f64();
+        let x = exact.eval_kernel(d, &IblLobe::Ggx.kernel(PerceptualRoughness(r)).unwrap());
+        er.push(relative_error(rows.sample(d, r).map(|v| v as f64), x));
+        et.push(relative_error(texel.sample(d, r).map(|v| v as f64), x));
+    }
+    let (med, p99) = (quantile(&er, 0.5), quantile(&er, 0.99));
+    let (med_t, p99_t) = (quantile(&et, 0.5), quantile(&et, 0.99));
+    eprintln!("volume {n}³ by shells: median {:.4} % p99 {:.3} %; voxel by voxel {:.4} % / {:.3} %", 100.0 * med, 100.0 * p99, 100.0 * med_t, 100.0 * p99_t);
+    assert!(med <= 2e-3, "median {med}");
+    assert!(med <= 2.0 * med_t + 2e-4 && p99 <= 1.1 * p99_t, "shells {med} / {p99} against voxels {med_t} / {p99_t}");
 }

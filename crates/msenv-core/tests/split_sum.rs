@@ -60,7 +60,7 @@ fn white_furnace_split_sum() {
     let reference = Reference::new(&env);
     let f = Filter::new(&im, Quality::Default.params());
     let radius = RoughnessRadius { kind: RoughnessRadiusKind::Linear, r_min: 0.18, rho_min: 0.15 };
-    let vol = IblVolume::bake(&f, 16, IblLobe::Ggx, radius, &NoProgress).unwrap();
+    let vol = IblVolume::bake(&f, 16, IblLobe::Ggx, radius, msenv_core::filter::Evaluation::TexelCentres, &NoProgress).unwrap();
     let irr = IblChain::bake(&f, 8, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, msenv_core::filter::Evaluation::TexelCentres, &NoProgress).unwrap();
     let dfg = DfgTable::new(DFG_SIZE);
     let ss = SplitSum { specular: &vol, irradiance: &irr, dfg: &dfg };
@@ -131,7 +131,7 @@ fn split_sum_fast_path_matches_its_reference() {
     let truth = render_reference(&scene, &g, &reference, Model::Ggx, &bg, &NoProgress);
     let f = Filter::new(&im, Quality::Default.params());
     let radius = RoughnessRadius { kind: RoughnessRadiusKind::Linear, r_min: 0.18, rho_min: 0.15 };
-    let vol = IblVolume::bake(&f, 64, IblLobe::Ggx, radius, &NoProgress).unwrap();
+    let vol = IblVolume::bake(&f, 64, IblLobe::Ggx, radius, msenv_core::filter::Evaluation::TexelCentres, &NoProgress).unwrap();
     let chain = IblChain::bake(&f, 64, IblLobe::Ggx, RoughnessMapping::Gltf, 7, msenv_core::filter::Evaluation::TexelCentres, &NoProgress).unwrap();
     let irr = IblChain::bake(&f, 32, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, msenv_core::filter::Evaluation::TexelCentres, &NoProgress).unwrap();
     let dfg = DfgTable::new(DFG_SIZE);

@@ -120,7 +120,7 @@ fn gpu_matches_cpu_for_the_split_sum() {
     let im = sky(256, 128);
     let f = Filter::new(&im, Quality::Draft.params());
     let radius = RoughnessRadius { kind: RoughnessRadiusKind::Linear, r_min: 0.18, rho_min: 0.15 };
-    let vol = IblVolume::bake(&f, 24, IblLobe::Ggx, radius, &NoProgress).unwrap();
+    let vol = IblVolume::bake(&f, 24, IblLobe::Ggx, radius, msenv_core::filter::Evaluation::TexelCentres, &NoProgress).unwrap();
     let chain = IblChain::bake(&f, 32, IblLobe::Ggx, RoughnessMapping::Gltf, 6, msenv_core::filter::Evaluation::TexelCentres, &NoProgress).unwrap();
     let irr = IblChain::bake(&f, 16, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, msenv_core::filter::Evaluation::TexelCentres, &NoProgress).unwrap();
     let dfg = DfgTable::new(32);

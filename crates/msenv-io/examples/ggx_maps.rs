@@ -1,6 +1,6 @@
 //! The GGX chain and volume against the exact prefilter integral at random
 //! (direction, roughness) queries, with their bake times.
-//! `cargo run --release -p msenv-io --example ggx_maps -- PANORAMA [volume side] [queries] [linear|log] [r_min]`
+//! `cargo run --release -p msenv-io --example ggx_maps -- PANORAMA [volume side] [queries] [linear|log] [r_min] [rows|texel (the volume's evaluation)]`
 use msenv_core::filter::{Filter, Quality};
 use msenv_core::ibl::{IblChain, IblLobe, IblVolume, RoughnessMapping, RoughnessRadius, RoughnessRadiusKind};
 use msenv_core::metrics::{quantile, relative_error};
@@ -32,19 +32,23 @@ fn main() {
     let nq: usize = args.get(3).map(|s| s.parse().unwrap()).unwrap_or(300);
     let kind = RoughnessRadiusKind::from_name(args.get(4).map(|s| s.as_str()).unwrap_or("linear")).unwrap();
     let r_min: f64 = args.get(5).map(|s| s.parse().unwrap()).unwrap_or(0.18);
+    let vol_eval = match args.get(6).map_or("rows", |s| s.as_str()) {
+        "texel" => msenv_core::filter::Evaluation::TexelCentres,
+        _ => msenv_core::filter::Evaluation::RowKernels,
+    };
     let ll = l.env.to_latlong();
     let exposure = msenv_core::metrics::auto_exposure(&l.env);
     let t = Instant::now();
     let f = Filter::new(&ll, Quality::Default.params());
     let t_pyr = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let chain = IblChain::bake(&f, 256, IblLobe::Ggx, RoughnessMapping::Gltf, 8, msenv_core::filter::Evaluation::TexelCentres, &NoProgress).unwrap();
+    let chain = IblChain::bake(&f, 256, IblLobe::Ggx, RoughnessMapping::Gltf, 8, msenv_core::filter::Evaluation::RowKernels, &NoProgress).unwrap();
     let t_chain = t.elapsed().as_secs_f64();
     let radius = RoughnessRadius { kind, r_min, rho_min: 0.15 };
     let t = Instant::now();
-    let vol = (n > 0).then(|| IblVolume::bake(&f, n, IblLobe::Ggx, radius, &NoProgress).unwrap());
+    let vol = (n > 0).then(|| IblVolume::bake(&f, n, IblLobe::Ggx, radius, vol_eval, &NoProgress).unwrap());
     let t_vol = t.elapsed().as_secs_f64();
-    println!("{}: pyramid {t_pyr:.3} s, 256²×8 GGX chain {t_chain:.3} s, {n}³ GGX volume ({}, r_min {r_min}) {t_vol:.3} s", l.source, kind.name());
+    println!("{}: pyramid {t_pyr:.3} s, 256²×8 GGX chain {t_chain:.3} s, {n}³ GGX volume ({}, r_min {r_min}, {}) {t_vol:.3} s", l.source, kind.name(), vol_eval.name());
     let r = ExactReference::new(&l.env);
     let mut rng = SplitMix64(17);
     let (mut el, mut e8l, mut eb, mut e8b, mut ev, mut e8v) = (vec![], vec![], vec![], vec![], vec![], vec![]);
@@ -87,7 +91,7 @@ fn main() {
     }
     // Lambertian: the 32² irradiance cube and SH9, against the exact E/π.
     let t = Instant::now();
-    let irr = IblChain::bake(&f, 32, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, msenv_core::filter::Evaluation::TexelCentres, &NoProgress).unwrap();
+    let irr = IblChain::bake(&f, 32, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, msenv_core::filter::Evaluation::RowKernels, &NoProgress).unwrap();
     let t_irr = t.elapsed().as_secs_f64();
     let sh = msenv_core::microfacet::sh::Sh9Radiance::project_latlong(&ll).irradiance();
     let (mut ei, mut es) = (vec![], vec![]);

@@ -31,7 +31,7 @@ fn main() {
     let ll = l.env.to_latlong();
     let t = Instant::now();
     let f = Filter::new(&ll, Quality::Default.params());
-    let ours = IblChain::bake(&f, peer.size, IblLobe::Ggx, RoughnessMapping::Gltf, peer.levels.len(), msenv_core::filter::Evaluation::TexelCentres, &NoProgress).unwrap();
+    let ours = IblChain::bake(&f, peer.size, IblLobe::Ggx, RoughnessMapping::Gltf, peer.levels.len(), msenv_core::filter::Evaluation::RowKernels, &NoProgress).unwrap();
     let t_ours = t.elapsed().as_secs_f64();
     let exposure = msenv_core::metrics::auto_exposure(&l.env);
     let r = ExactReference::new(&l.env);

@@ -25,7 +25,7 @@ fn main() {
     let per: usize = args.get(2).map(|s| s.parse().unwrap()).unwrap_or(24);
     let ll = l.env.to_latlong();
     let f = Filter::new(&ll, Quality::Default.params());
-    let chain = IblChain::bake(&f, 256, IblLobe::Ggx, RoughnessMapping::Gltf, 8, msenv_core::filter::Evaluation::TexelCentres, &NoProgress).unwrap();
+    let chain = IblChain::bake(&f, 256, IblLobe::Ggx, RoughnessMapping::Gltf, 8, msenv_core::filter::Evaluation::RowKernels, &NoProgress).unwrap();
     let full = MicrofacetReference::new(&l.env);
     let exact = ExactReference::new(&l.env);
     let rough = [0.2, 0.4, 0.6, 0.8, 1.0];

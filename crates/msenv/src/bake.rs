@@ -154,7 +154,7 @@ pub fn bake_maps(engine: &Engine, energy_dropped: f64, plan: &Plan, source: &str
         };
         let volume = match ibl.volume {
             Some((size, radius)) => {
-                let (volume, seconds) = with_bar(bars, Volume::work_units(size), "ggx volume", |p| IblVolume::bake(filter, size, ibl.lobe, radius, p));
+                let (volume, seconds) = with_bar(bars, Volume::work_units(size), "ggx volume", |p| IblVolume::bake(filter, size, ibl.lobe, radius, plan.volume_eval, p));
                 let volume = volume.map_err(ibl_err)?;
                 let m = meta("volume", ShininessMeta::roughness_volume(&volume), source, file_size, plan, dropped);
                 let bytes = msenv_io::ktx2::ibl_volume_bytes(&volume, plan.format, &m);

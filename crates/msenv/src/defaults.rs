@@ -43,6 +43,11 @@ pub const VOLUME_EVAL: Evaluation = Evaluation::TexelCentres;
 /// less than evaluating its texels, as accurate against the exact integral
 /// and ~10× faster at 256² × 8 (docs/PERFORMANCE.md, "GGX by row kernels").
 pub const IBL_CUBE_EVAL: Evaluation = Evaluation::RowKernels;
+/// The GGX volume: kernel maps at shells one voxel of radius apart, each
+/// voxel blended from its two shells (`IblVolume::bake`): 128³ in 0.71 s
+/// against 17 s voxel by voxel, median 0.050 % against 0.038 % on courtyard
+/// (docs/PERFORMANCE.md, "GGX by row kernels").
+pub const IBL_VOLUME_EVAL: Evaluation = Evaluation::RowKernels;
 
 /// The viewer's draft quality: a 128² cube chain of 8 levels, a 64³ volume,
 /// the draft filter (interactive re-bakes).

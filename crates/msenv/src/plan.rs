@@ -278,9 +278,8 @@ impl Plan {
     }
 
     /// A microfacet plan: the chain (`Layouts::Cube`), the GGX volume
-    /// indexed by roughness (`Volume`), or both; baked on the CPU, the chain
-    /// by rows ([`IBL_CUBE_EVAL`]) or at texel centres, the volume at texel
-    /// centres.
+    /// indexed by roughness (`Volume`), or both; baked on the CPU by rows
+    /// ([`IBL_CUBE_EVAL`], [`IBL_VOLUME_EVAL`]) or at texel centres.
     fn microfacet(a: &BakeOptions, lobe: IblLobe) -> Result<Self> {
         let name = lobe.name();
         if a.shininess_max.is_some() {
@@ -289,14 +288,11 @@ impl Plan {
         if a.device == Device::Gpu {
             invalid!("--device gpu bakes the Phong lobe only; --lobe {name} bakes on the CPU (--device cpu)");
         }
-        let cube_eval = match a.eval {
-            None => IBL_CUBE_EVAL,
+        let (cube_eval, volume_eval) = match a.eval {
+            None => (IBL_CUBE_EVAL, IBL_VOLUME_EVAL),
             Some(Evaluation::Domes) => invalid!("--eval domes is for the Phong lobe; --lobe {name} evaluates at texel centres or by rows"),
-            Some(e) => e,
+            Some(e) => (e, e),
         };
-        if a.layouts.volume() && a.eval == Some(Evaluation::RowKernels) {
-            invalid!("--eval rows is for the chain; the GGX volume evaluates at texel centres (--eval texel)");
-        }
         if a.layouts == Layouts::Both && a.size.is_some() {
             invalid!("--size is ambiguous with --layout both: use --cube-size and --volume-size");
         }
@@ -340,7 +336,7 @@ impl Plan {
             quality: a.quality,
             format: a.format,
             cube_eval,
-            volume_eval: Evaluation::TexelCentres,
+            volume_eval,
             cube: None,
             volume: None,
             ibl: Some(ibl),

@@ -190,7 +190,7 @@ pub fn split_sum_maps(ll: &Image, layout: Layouts, quality: Quality, bars: &dyn 
     let err = |e: msenv_core::ibl::IblError| crate::Error::Invalid(e.to_string());
     let specular = match (ibl.volume, ibl.cube) {
         (Some((size, radius)), _) => {
-            GgxMap::Volume(with_bar(bars, Volume::work_units(size), "ggx volume", |p| IblVolume::bake(&filter, size, IblLobe::Ggx, radius, p)).0.map_err(err)?)
+            GgxMap::Volume(with_bar(bars, Volume::work_units(size), "ggx volume", |p| IblVolume::bake(&filter, size, IblLobe::Ggx, radius, plan.volume_eval, p)).0.map_err(err)?)
         }
         (None, Some((size, levels))) => GgxMap::Chain(
             with_bar(bars, IblChain::work_units(size, levels), "ggx", |p| IblChain::bake(&filter, size, IblLobe::Ggx, ibl.mapping, levels, plan.cube_eval, p)).0.map_err(err)?,

@@ -27,8 +27,10 @@
 //! "GGX by row kernels"); the texel evaluation stays the reference.
 
 use super::rows::{is_polar_row, row_map, Radial, Rows};
+use super::texel::Window;
 use super::{Filter, Kernel};
-use crate::sample::sample_latlong_raw;
+use crate::pyramid::Level;
+use crate::sample::sample_latlong_uv;
 use glam::DVec3;
 use std::f64::consts::PI;
 
@@ -56,22 +58,34 @@ impl Filter {
             .map(|(l, window)| {
                 let level = &self.pyramid.levels[l];
                 let cap = window.x_min(x_min);
-                let weight = |x: f64| if x >= cap { kernel.kernel(x) * window.at(1.0 - x) } else { 0.0 };
-                let theta_c = cap.clamp(-1.0, 1.0).acos();
-                let radial = Radial { weight, x_min: cap, theta_c };
-                // A cap wider than 0.25 rad covers whole rows almost
-                // everywhere: every row by FFT; a narrow one only near the
-                // poles (as `latlong_map`).
-                let polar = if theta_c > 0.25 { PI } else { 1.5 * theta_c };
-                let h = level.height;
-                let (sums, wsums) = row_map(level, &radial, |i| is_polar_row(i, h, polar), Rows::Raw, true);
-                let w = level.width;
-                let data = sums.data.iter().enumerate().map(|(k, p)| [p[0], p[1], p[2], wsums[k / w] as f32]).collect();
-                Part { width: w, height: h, data }
+                // The weight with its variant chosen here, not per tap, so
+                // the tap loop vectorises; GGX's without the constant
+                // normalisation (every share drops the same factor, and the
+                // sums are normalised by the kept weights).
+                match kernel {
+                    Kernel::Ggx(g) => part(level, cap, &window, |x| g.weight(x)),
+                    _ => part(level, cap, &window, |x| kernel.kernel(x)),
+                }
             })
             .collect();
         KernelMap { parts }
     }
+}
+
+/// One share of a kernel (`weight` times `window`, over `x ≥ cap`) on the
+/// grid of `level`, by row kernels.
+fn part(level: &Level, cap: f64, window: &Window, weight: impl Fn(f64) -> f64 + Sync) -> Part {
+    let ramps = window.ramps_f64();
+    let weight = |x: f64| if x >= cap { weight(x) * Window::share_at(ramps, 1.0 - x) } else { 0.0 };
+    let theta_c = cap.clamp(-1.0, 1.0).acos();
+    let radial = Radial { weight, x_min: cap, theta_c };
+    // A cap wider than 0.25 rad covers whole rows almost everywhere: every
+    // row by FFT; a narrow one only near the poles (as `latlong_map`).
+    let polar = if theta_c > 0.25 { PI } else { 1.5 * theta_c };
+    let (w, h) = (level.width, level.height);
+    let (sums, wsums) = row_map(level, &radial, |i| is_polar_row(i, h, polar), Rows::Raw, true);
+    let data = sums.data.iter().enumerate().map(|(k, p)| [p[0], p[1], p[2], wsums[k / w] as f32]).collect();
+    Part { width: w, height: h, data }
 }
 
 impl Filter {
@@ -95,8 +109,11 @@ impl Filter {
     }
 }
 
-/// Texel reads a kernel map costs per grid texel (`Filter::kernel_map_pays`).
-const MAP_COST: f64 = 2000.0;
+/// Texel reads a kernel map costs per grid texel (`Filter::kernel_map_pays`):
+/// the break-even measured on courtyard (`ggx_rows` example, 2 cores), a
+/// 16² GGX level (r = 4/7: map 0.014 s, texels 0.016 s: ~800) and a 16²
+/// Charlie level (map 0.27 s, texels 0.18 s: ~1100).
+const MAP_COST: f64 = 1000.0;
 
 impl KernelMap {
     /// `P(d)`, `d` any non-zero vector: each share's grid read bicubically
@@ -104,9 +121,17 @@ impl KernelMap {
     /// `None` where the interpolated weights vanish (a lobe far sharper than
     /// its level, on images a few texels high): evaluate directly there.
     pub fn sample(&self, d: DVec3) -> Option<[f32; 3]> {
+        let (u, v) = crate::dir::latlong_uv(d);
+        self.sample_uv(u, v)
+    }
+
+    /// `sample` at the lat-long texture coordinates of the direction
+    /// (`dir::latlong_uv`), for callers that read several maps in one
+    /// direction.
+    pub fn sample_uv(&self, u: f64, v: f64) -> Option<[f32; 3]> {
         let mut acc = [0.0f64; 4];
         for p in &self.parts {
-            let v = sample_latlong_raw(&p.data, p.width, p.height, d);
+            let v = sample_latlong_uv(&p.data, p.width, p.height, u, v);
             for (a, v) in acc.iter_mut().zip(v) {
                 *a += v as f64;
             }

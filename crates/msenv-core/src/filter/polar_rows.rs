@@ -128,17 +128,19 @@ impl PolarRows {
             let Some(m_max) = row_pair_reach(a, b, x_min, w) else { continue };
             let da = level.solid_angle[r];
             // The circular kernel: offset m at index m and W − m (once
-            // where they meet, m = W/2 for an even W).
+            // where they meet, m = W/2 for an even W). The weights first, in
+            // a loop without stores elsewhere (so it vectorises), then
+            // mirrored.
             t.kernel.fill(0.0);
-            for m in 0..=m_max {
-                let x = a + b * self.cos_m[m];
-                if x < x_min {
-                    continue;
-                }
-                let k = da * (radial.weight)(x);
-                t.kernel[m] = k;
+            for (k, &c) in t.kernel[..=m_max].iter_mut().zip(&self.cos_m) {
+                let x = a + b * c;
+                *k = if x < x_min { 0.0 } else { da * (radial.weight)(x) };
+            }
+            wsum += t.kernel[0];
+            for m in 1..=m_max {
+                let k = t.kernel[m];
                 wsum += k;
-                if m > 0 && 2 * m != w {
+                if 2 * m != w {
                     t.kernel[w - m] = k;
                     wsum += k;
                 }

@@ -103,7 +103,7 @@ impl Window {
     pub const WHOLE: Window = Window { rise: None, fall: None };
 
     /// `(slope, offset)` pairs of the two ramps, `clamp(q·slope + offset, 0, 1)`.
-    fn ramps_f64(&self) -> [(f64, f64); 2] {
+    pub(super) fn ramps_f64(&self) -> [(f64, f64); 2] {
         let rise = self.rise.map_or((0.0, 1.0), |(a, b)| {
             let k = 1.0 / (b - a);
             (k, -a * k)
@@ -120,9 +120,10 @@ impl Window {
         self.ramps_f64().map(|(k, o)| (k as f32, o as f32))
     }
 
-    /// The share at `q = 1 − d·ω`, `rise(q)·fall(q)`, in f64 (the row maps').
-    pub(super) fn at(&self, q: f64) -> f64 {
-        let [(rs, ro), (fs, fo)] = self.ramps_f64();
+    /// The share at `q = 1 − d·ω`, `rise(q)·fall(q)`, in f64 (the row maps'),
+    /// from the ramps (`ramps_f64`, computed once per window).
+    #[inline(always)]
+    pub(super) fn share_at([(rs, ro), (fs, fo)]: [(f64, f64); 2], q: f64) -> f64 {
         (q * rs + ro).clamp(0.0, 1.0) * (q * fs + fo).clamp(0.0, 1.0)
     }
 
