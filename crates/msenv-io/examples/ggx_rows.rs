@@ -21,7 +21,11 @@ fn main() {
     let size: usize = args.get(3).map_or(256, |s| s.parse().unwrap());
     let levels: usize = args.get(4).map_or(if lobe == IblLobe::Lambertian { 1 } else { 8 }, |s| s.parse().unwrap());
     let nq: usize = args.get(5).map_or(300, |s| s.parse().unwrap());
-    let f = Filter::new(&l.env.to_latlong(), Quality::Default.params());
+    let mut params = Quality::Default.params();
+    if let Some(k) = std::env::var("TPS").ok().and_then(|v| v.parse().ok()) {
+        params.texels_per_sigma = k;
+    }
+    let f = Filter::new(&l.env.to_latlong(), params);
     let time = |eval: Evaluation| {
         let mut best = f64::INFINITY;
         let mut chain = None;

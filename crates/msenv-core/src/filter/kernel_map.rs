@@ -110,10 +110,11 @@ impl Filter {
 }
 
 /// Texel reads a kernel map costs per grid texel (`Filter::kernel_map_pays`):
-/// the break-even measured on courtyard (`ggx_rows` example, 2 cores), a
-/// 16² GGX level (r = 4/7: map 0.014 s, texels 0.016 s: ~800) and a 16²
-/// Charlie level (map 0.27 s, texels 0.18 s: ~1100).
-const MAP_COST: f64 = 1000.0;
+/// the break-even measured on courtyard (`ggx_rows` example, 2 cores,
+/// 2026-12-21): a 16² GGX level (r = 4/7: map 0.008 s, texels 0.023 s,
+/// 25 M texel reads over a 32 k-texel grid: ~270) and a 16² Charlie level
+/// (map 0.107 s, texels 0.18 s: ~450); 8² levels stay texel by texel.
+const MAP_COST: f64 = 400.0;
 
 impl KernelMap {
     /// `P(d)`, `d` any non-zero vector: each share's grid read bicubically
