@@ -11,7 +11,8 @@
 //! same with `D_Charlie`; Lambertian `K = max(0, d·ω)/π`, so the irradiance
 //! cube holds `E(d)/π` (what the glTF Sample Viewer multiplies by the
 //! diffuse colour). Level 0 of a chain is `r = 0`, the mirror: the source
-//! itself, sampled bilinearly at the texel centres.
+//! itself, sampled bicubically (Catmull-Rom, `sample::sample_latlong`) at
+//! the texel centres.
 //!
 //! **Roughness ↔ level** ([`RoughnessMapping`]), with `L` levels and
 //! `m = L − 1`:
@@ -226,7 +227,7 @@ impl IblChain {
     }
 
     /// Bakes every level with the filter (all cores): level 0 of a GGX or
-    /// Charlie chain is the source (the filter's lat-long, bilinear at the
+    /// Charlie chain is the source (the filter's lat-long, bicubic at the
     /// texel centres), the others the lobe at `r_k`. `eval`:
     /// `TexelCentres` evaluates each texel at its centre (the reference);
     /// `RowKernels` computes the lobe once on lat-long grids

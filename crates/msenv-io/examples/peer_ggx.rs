@@ -59,7 +59,7 @@ fn main() {
     // Level 0 (r = 0) is the source in both: a check of the direction convention.
     let q: Vec<DVec3> = (0..nq).map(|_| rng.unit_vector()).collect();
     let e0: Vec<f64> = q.iter().map(|&d| relative_error(peer.sample(to_peer(d), 0.0).map(|v| v as f64), msenv_core::sample::sample_latlong(&ll, d).map(|v| v as f64))).collect();
-    println!("(level 0 against the source sampled bilinearly: median {:.3} %, a check of the direction convention)", 100.0 * quantile(&e0, 0.5));
+    println!("(level 0 against the source sampled bicubically: median {:.3} %, a check of the direction convention)", 100.0 * quantile(&e0, 0.5));
     for k in 1..lv {
         let rk = ours.roughness(k);
         let q: Vec<(DVec3, f64)> = (0..nq / (lv - 1)).map(|_| (rng.unit_vector(), rk)).collect();

@@ -98,7 +98,7 @@ pub fn meta(layout: &str, shininess: ShininessMeta, source: &str, size: (usize, 
     let eval = if layout == "cube" { plan.cube_eval } else { plan.volume_eval };
     let quantity = match (shininess.is_microfacet().and_then(IblLobe::from_name), layout) {
         (Some(IblLobe::Lambertian), _) => IblLobe::Lambertian.quantity().to_string(),
-        (Some(lobe), "cube") => format!("{}; level 0 (r=0) is the source, sampled bilinearly", lobe.quantity()),
+        (Some(lobe), "cube") => format!("{}; level 0 (r=0) is the source, sampled bicubically (Catmull-Rom)", lobe.quantity()),
         (Some(lobe), _) => format!("{}; r clamped to [r_min, 1]", lobe.quantity()),
         (None, _) => "S(d,s) = (s+1)/(2pi) * integral over d.w>0 of L(w) (d.w)^s dw: linear radiance, the normalised \
                       Phong lobe map; S(N,1) is irradiance/pi"
