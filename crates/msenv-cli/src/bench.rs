@@ -103,14 +103,12 @@ pub fn run(a: Args) -> Result<()> {
         }
         let opts = msenv::BakeOptions { lobe: Some(msenv_core::ibl::IblLobe::Ggx), quality: a.quality.quality(), eval: a.eval.evaluation(), ..Default::default() };
         let plan = Plan::from_options(&opts)?;
-        // One evaluation for the chain, the volume and the irradiance cube.
-        debug_assert_eq!(plan.cube_eval, plan.volume_eval);
-        let eval = plan.cube_eval;
+        let evals = (plan.cube_eval, plan.volume_eval);
         let ibl = plan.ibl.expect("a microfacet plan");
         println!("# msenv bench --lobe ggx — {}", machine());
         println!();
         let list: Vec<crate::bench_ibl::Pano> = panos.iter().map(|p| crate::bench_ibl::Pano { name: &p.name, env: &p.env }).collect();
-        crate::bench_ibl::run(&list, &ibl, eval, a.quality.quality(), a.queries, a.repeats, a.seed);
+        crate::bench_ibl::run(&list, &ibl, evals, a.quality.quality(), a.queries, a.repeats, a.seed);
         return Ok(());
     }
     let mut plan = Plan::defaults(a.layout.layouts());

@@ -27,16 +27,19 @@ fn row(what: &str, e: &ErrorSummary) {
 }
 
 /// Bakes and measures, printing Markdown tables.
-pub fn run(panos: &[Pano], plan: &msenv::IblPlan, eval: msenv_core::filter::Evaluation, quality: msenv_core::filter::Quality, queries: usize, repeats: usize, seed: u64) {
+/// `evals`: the chains' (and irradiance cube's) evaluation and the volume's.
+pub fn run(panos: &[Pano], plan: &msenv::IblPlan, evals: (msenv_core::filter::Evaluation, msenv_core::filter::Evaluation), quality: msenv_core::filter::Quality, queries: usize, repeats: usize, seed: u64) {
+    let (eval, volume_eval) = evals;
     let (cube_size, levels) = plan.cube.unwrap_or((msenv::defaults::CUBE_SIZE, msenv::defaults::CUBE_LEVELS));
     let (vol_size, radius) = plan.volume.expect("bench --lobe ggx measures the volume");
     println!(
-        "GGX chain {cube_size}² × {levels} ({} mapping); GGX volume {vol_size}³ (ρ {}, r_min {}, ρ_min {}); irradiance cube 32²; evaluation {}; {} quality",
+        "GGX chain {cube_size}² × {levels} ({} mapping, evaluation {}); GGX volume {vol_size}³ (ρ {}, r_min {}, ρ_min {}, evaluation {}); irradiance cube 32²; {} quality",
         plan.mapping.name(),
+        eval.name(),
         radius.kind.name(),
         radius.r_min,
         radius.rho_min,
-        eval.name(),
+        volume_eval.name(),
         quality.name()
     );
     println!();
@@ -55,7 +58,7 @@ pub fn run(panos: &[Pano], plan: &msenv::IblPlan, eval: msenv_core::filter::Eval
             chain = Some(IblChain::bake(&f, cube_size, IblLobe::Ggx, plan.mapping, levels, eval, &NoProgress).expect("checked plan"));
             t_chain.push(t_pyr + t.elapsed().as_secs_f64());
             let t = Instant::now();
-            vol = Some(IblVolume::bake(&f, vol_size, IblLobe::Ggx, radius, eval, &NoProgress).expect("checked plan"));
+            vol = Some(IblVolume::bake(&f, vol_size, IblLobe::Ggx, radius, volume_eval, &NoProgress).expect("checked plan"));
             t_vol.push(t_pyr + t.elapsed().as_secs_f64());
             let t = Instant::now();
             irr = Some(IblChain::bake(&f, 32, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, eval, &NoProgress).expect("32² × 1"));

@@ -56,7 +56,8 @@ pub struct BakeOpts {
     pub format: FormatArg,
     /// Where the filter evaluates: directly at texel centres, by tabulated
     /// row kernels on a lat-long grid, or on geodesic domes (both resampled
-    /// into the layout); auto = rows for the cube, texel for the volume.
+    /// into the layout); auto = rows for the cube, texel for the volume
+    /// (Phong), rows for the microfacet chains and the GGX volume.
     #[arg(long, value_enum, default_value = "auto")]
     pub eval: EvalArg,
     /// Where the filter runs: all CPU cores, or the GPU (WGSL compute; it

@@ -217,7 +217,7 @@ fn run_split_sum(a: &Args, l: &msenv::scene::LoadedScene) -> Result<()> {
         bail!("--model {:?} is for the Phong scenes; a brdf = \"ggx\" scene is shaded by the split sum", a.model);
     }
     if a.eval != EvalArg::Auto {
-        bail!("--eval is for the Phong maps; the GGX maps are evaluated at texel centres");
+        bail!("--eval is for the Phong maps; a brdf = \"ggx\" scene's maps are baked by the microfacet defaults (rows)");
     }
     // The device first, so that `--device gpu` fails before a bake of
     // seconds; the irradiance is a cube map whatever the GGX map's layout.

@@ -169,6 +169,7 @@ fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     out.set_item("cube_eval", d::CUBE_EVAL.name())?;
     out.set_item("volume_eval", d::VOLUME_EVAL.name())?;
     out.set_item("ibl_cube_eval", d::IBL_CUBE_EVAL.name())?;
+    out.set_item("ibl_volume_eval", d::IBL_VOLUME_EVAL.name())?;
     out.set_item("max_pixels", msenv_io::load::DEFAULT_MAX_PIXELS)?;
     Ok(out)
 }

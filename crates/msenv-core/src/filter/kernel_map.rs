@@ -15,8 +15,8 @@
 //! **Exactness kept.** Each grid holds the un-normalised sums `Σ w ΔΩ L`
 //! beside `Σ w ΔΩ` (the row's, the same along it); both are interpolated
 //! with the same weights and summed over the shares before the one
-//! division, so a constant environment comes back exactly that constant
-//! (white furnace) at any direction, as from `eval_kernel`.
+//! division, so a constant environment comes back that constant to f32
+//! rounding (white furnace) at any direction, as from `eval_kernel`.
 //!
 //! **What it gives up.** `eval_kernel` reads coarse levels at their texels'
 //! power centroids; a grid must use texel centres (a centroid per texel
@@ -118,7 +118,7 @@ const MAP_COST: f64 = 400.0;
 
 impl KernelMap {
     /// `P(d)`, `d` any non-zero vector: each share's grid read bicubically
-    /// (`sample::sample_latlong_raw`), the sums over the shares divided.
+    /// (`sample::sample_latlong_uv`), the sums over the shares divided.
     /// `None` where the interpolated weights vanish (a lobe far sharper than
     /// its level, on images a few texels high): evaluate directly there.
     pub fn sample(&self, d: DVec3) -> Option<[f32; 3]> {
