@@ -4,12 +4,16 @@
 //! negative or arbitrary bits; sanitised as the loader does, or not (the
 //! library takes images from the Python bindings too). Then the CPU bake of
 //! the `msenv` crate's pipeline (`Filter` → cube chain and volume, every
-//! evaluation and quality) on small maps, and the KTX2 encoding read back.
+//! evaluation and quality) on small maps, and the KTX2 encoding read back;
+//! then a microfacet chain (GGX, Charlie or Lambertian) and the GGX volume,
+//! by texel centres or by kernel maps (row kernels and FFT rows on grids of
+//! one to a few texels).
 //! Oracle: no panic; from a sanitised input, no NaN texel.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 use msenv_core::env::Environment;
 use msenv_core::filter::{Evaluation, Filter, Quality};
+use msenv_core::ibl::{IblChain, IblLobe, IblVolume, RoughnessMapping, RoughnessRadius, RoughnessRadiusKind};
 use msenv_core::image::{CubeFaces, Image};
 use msenv_core::layout::{CubeChain, LevelMap, RadiusKind, RadiusMap, Volume};
 use msenv_core::pixel::Format;
@@ -94,6 +98,18 @@ fuzz_target!(|data: &[u8]| {
     if sanitised {
         let nan = chain.levels.iter().flatten().chain(&volume.data).flatten().find(|v| v.is_nan());
         assert!(nan.is_none(), "NaN texel from a sanitised {}×{} input", ll.width, ll.height);
+    }
+    // The microfacet maps, on the same filter.
+    let pick = b.byte();
+    let lobe = [IblLobe::Ggx, IblLobe::Charlie, IblLobe::Lambertian][pick as usize % 3];
+    let ibl_eval = if pick & 0x10 == 0 { Evaluation::RowKernels } else { Evaluation::TexelCentres };
+    let ibl_levels = if lobe == IblLobe::Lambertian { 1 } else { levels };
+    let ibl = IblChain::bake(&filter, cube_size, lobe, RoughnessMapping::Gltf, ibl_levels, ibl_eval, &NoProgress).expect("a shape IblChain::check accepts");
+    let rr = RoughnessRadius { kind: RoughnessRadiusKind::Linear, r_min: [0.01, 0.18, 0.9][(pick >> 5) as usize % 3], rho_min: radius.rho_min };
+    let ggx = IblVolume::bake(&filter, vol_size, IblLobe::Ggx, rr, ibl_eval, &NoProgress).expect("a GGX volume of 2 to 8 voxels");
+    if sanitised {
+        let nan = ibl.levels.iter().flatten().chain(&ggx.data).flatten().find(|v| v.is_nan());
+        assert!(nan.is_none(), "NaN microfacet texel from a sanitised {}×{} input", ll.width, ll.height);
     }
     let cube = msenv_io::ktx2::cube_bytes(&chain, format, &meta("cube", ShininessMeta::cube(&chain.map), format));
     let vol = msenv_io::ktx2::volume_bytes(&volume, format, &meta("volume", ShininessMeta::volume(&volume.map), format));
