@@ -92,27 +92,14 @@ fn the_rows_chain_uses_maps_where_they_pay() {
 /// coarse levels at texel centres and are resampled.
 #[test]
 fn kernel_maps_match_the_exact_prefilter_integral() {
-    let im = sky(512, 256, 2000.0);
-    let env = Environment::LatLong(im.clone());
-    let f = Filter::new(&im, Quality::Default.params());
-    let r = ExactReference::new(&env);
-    let mut rng = SplitMix64(22);
-    for (lobe, ks) in [(IblLobe::Ggx, 1..8), (IblLobe::Charlie, 2..8), (IblLobe::Lambertian, 0..1)] {
-        for k in ks {
-            let rough = RoughnessMapping::Gltf.roughness(k, 8);
-            let kernel = lobe.kernel(PerceptualRoughness(rough.max(1e-3))).unwrap();
-            let map = f.kernel_map(&kernel);
-            let errs: Vec<f64> = (0..120)
-                .map(|_| {
-                    let d = rng.unit_vector();
-                    relative_error(map.sample(d).unwrap().map(|v| v as f64), r.eval_kernel(d, &kernel))
-                })
-                .collect();
-            let (med, p99) = (quantile(&errs, 0.5), quantile(&errs, 0.99));
-            eprintln!("{lobe:?} r={rough:.3} map: median {:.4} % p99 {:.3} %", 100.0 * med, 100.0 * p99);
-            assert!(med <= 2e-3 && p99 <= 2e-2, "{lobe:?} r={rough}: median {med} p99 {p99}");
+    let maps = std::sync::Mutex::new(None::<(Kernel, msenv_core::filter::KernelMap)>);
+    meets_the_bar_on_the_sun_sky("map", 22, |f, d, kernel| {
+        let mut m = maps.lock().unwrap();
+        if m.as_ref().is_none_or(|(k, _)| k != kernel) {
+            *m = Some((*kernel, f.kernel_map(kernel)));
         }
-    }
+        m.as_ref().unwrap().1.sample(d).unwrap()
+    });
 }
 
 /// Images a few texels big (the fuzzer's bake reaches them): the rows chain
@@ -196,11 +183,19 @@ fn exact_reference_of_a_constant_is_the_constant() {
 /// p99 ≤ 2 %, at every roughness of an 8-level chain.
 #[test]
 fn filter_matches_the_exact_prefilter_integral() {
+    meets_the_bar_on_the_sun_sky("texel", 21, |f, d, kernel| f.eval_kernel(d, kernel));
+}
+
+/// `eval(filter, d, kernel)` against the exact prefilter integral on the sun
+/// sky (512×256, 2000:1) at 120 random directions, at the roughness of every
+/// level of an 8-level GGX and Charlie chain and for Lambert: median ≤ 0.2 %,
+/// p99 ≤ 2 %. The kernels come one after the other (a caller may cache).
+fn meets_the_bar_on_the_sun_sky(name: &str, seed: u64, eval: impl Fn(&Filter, DVec3, &Kernel) -> [f32; 3]) {
     let im = sky(512, 256, 2000.0);
     let env = Environment::LatLong(im.clone());
     let f = Filter::new(&im, Quality::Default.params());
     let r = ExactReference::new(&env);
-    let mut rng = SplitMix64(21);
+    let mut rng = SplitMix64(seed);
     for (lobe, ks) in [(IblLobe::Ggx, 1..8), (IblLobe::Charlie, 2..8), (IblLobe::Lambertian, 0..1)] {
         for k in ks {
             let rough = RoughnessMapping::Gltf.roughness(k, 8);
@@ -208,12 +203,12 @@ fn filter_matches_the_exact_prefilter_integral() {
             let errs: Vec<f64> = (0..120)
                 .map(|_| {
                     let d = rng.unit_vector();
-                    relative_error(f.eval_kernel(d, &kernel).map(|v| v as f64), r.eval_kernel(d, &kernel))
+                    relative_error(eval(&f, d, &kernel).map(|v| v as f64), r.eval_kernel(d, &kernel))
                 })
                 .collect();
             let (med, p99) = (quantile(&errs, 0.5), quantile(&errs, 0.99));
-            eprintln!("{lobe:?} r={rough:.3}: median {:.4} % p99 {:.3} %", 100.0 * med, 100.0 * p99);
-            assert!(med <= 2e-3 && p99 <= 2e-2, "{lobe:?} r={rough}: median {med} p99 {p99}");
+            eprintln!("{name}: {lobe:?} r={rough:.3}: median {:.4} % p99 {:.3} %", 100.0 * med, 100.0 * p99);
+            assert!(med <= 2e-3 && p99 <= 2e-2, "{name}: {lobe:?} r={rough}: median {med} p99 {p99}");
         }
     }
 }
