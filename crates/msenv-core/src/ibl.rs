@@ -417,13 +417,13 @@ impl IblVolume {
         // Shells ρ_k = ρ_min + k·Δ, k = 0 … K, Δ ≤ one voxel of radius
         // (2/n), ρ_K = 1; a voxel farther out reads ρ = 1 (r clamped to
         // r_min), one inside ρ_min the ρ_min shell (r = 1).
-        let shells: Vec<(f64, KernelMap)> = if eval == Evaluation::RowKernels {
+        let shells: Vec<KernelMap> = if eval == Evaluation::RowKernels {
             let count = (((1.0 - radius.rho_min) * n as f64 / 2.0).ceil() as usize).max(1) + 1;
             (0..count)
                 .into_par_iter()
                 .map(|k| {
                     let rho = radius.rho_min + (1.0 - radius.rho_min) * k as f64 / (count - 1) as f64;
-                    (rho, filter.kernel_map(&kernel_at(radius.roughness(rho))))
+                    filter.kernel_map(&kernel_at(radius.roughness(rho)))
                 })
                 .collect()
         } else {
@@ -435,7 +435,7 @@ impl IblVolume {
             let k = (x.floor() as usize).min(count - 2);
             let t = (x - k as f64) as f32;
             let (u, v) = dir::latlong_uv(d);
-            let (a, b) = (shells[k].1.sample_uv(u, v)?, shells[k + 1].1.sample_uv(u, v)?);
+            let (a, b) = (shells[k].sample_uv(u, v)?, shells[k + 1].sample_uv(u, v)?);
             Some([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])])
         };
         let mut data = vec![[0.0f32; 3]; n * n * n];

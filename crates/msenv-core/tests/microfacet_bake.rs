@@ -92,9 +92,10 @@ fn the_rows_chain_uses_maps_where_they_pay() {
 /// coarse levels at texel centres and are resampled.
 #[test]
 fn kernel_maps_match_the_exact_prefilter_integral() {
-    let maps = std::sync::Mutex::new(None::<(Kernel, msenv_core::filter::KernelMap)>);
+    // One map per kernel: the helper asks for each kernel's directions in a row.
+    let maps = std::cell::RefCell::new(None::<(Kernel, msenv_core::filter::KernelMap)>);
     meets_the_bar_on_the_sun_sky("map", 22, |f, d, kernel| {
-        let mut m = maps.lock().unwrap();
+        let mut m = maps.borrow_mut();
         if m.as_ref().is_none_or(|(k, _)| k != kernel) {
             *m = Some((*kernel, f.kernel_map(kernel)));
         }

@@ -40,8 +40,9 @@ pub const CUBE_EVAL: Evaluation = Evaluation::RowKernels;
 pub const VOLUME_EVAL: Evaluation = Evaluation::TexelCentres;
 /// The microfacet chains (GGX, Charlie, Lambertian): each level's lobe on
 /// lat-long grids by row kernels (`Filter::kernel_map`) where that costs
-/// less than evaluating its texels, as accurate against the exact integral
-/// and ~10× faster at 256² × 8 (docs/PERFORMANCE.md, "GGX by row kernels").
+/// less than evaluating its texels: 10–15× faster at 256² × 8, the median
+/// error against the exact integral within 1–3× of the texel evaluation's
+/// (docs/PERFORMANCE.md, "GGX by row kernels").
 pub const IBL_CUBE_EVAL: Evaluation = Evaluation::RowKernels;
 /// The GGX volume: kernel maps at shells one voxel of radius apart, each
 /// voxel blended from its two shells (`IblVolume::bake`): 128³ in 0.71 s

@@ -26,7 +26,7 @@
 //! measured against the exact prefilter integral (docs/PERFORMANCE.md,
 //! "GGX by row kernels"); the texel evaluation stays the reference.
 
-use super::rows::{is_polar_row, row_map, Radial, Rows};
+use super::rows::{is_polar_row, polar_band, row_map, Radial, Rows};
 use super::texel::Window;
 use super::{Filter, Kernel};
 use crate::pyramid::Level;
@@ -70,25 +70,7 @@ impl Filter {
             .collect();
         KernelMap { parts }
     }
-}
 
-/// One share of a kernel (`weight` times `window`, over `x ≥ cap`) on the
-/// grid of `level`, by row kernels.
-fn part(level: &Level, cap: f64, window: &Window, weight: impl Fn(f64) -> f64 + Sync) -> Part {
-    let ramps = window.ramps_f64();
-    let weight = |x: f64| if x >= cap { weight(x) * Window::share_at(ramps, 1.0 - x) } else { 0.0 };
-    let theta_c = cap.clamp(-1.0, 1.0).acos();
-    let radial = Radial { weight, x_min: cap, theta_c };
-    // A cap wider than 0.25 rad covers whole rows almost everywhere: every
-    // row by FFT; a narrow one only near the poles (as `latlong_map`).
-    let polar = if theta_c > 0.25 { PI } else { 1.5 * theta_c };
-    let (w, h) = (level.width, level.height);
-    let (sums, wsums) = row_map(level, &radial, |i| is_polar_row(i, h, polar), Rows::Raw, true);
-    let data = sums.data.iter().enumerate().map(|(k, p)| [p[0], p[1], p[2], wsums[k / w] as f32]).collect();
-    Part { width: w, height: h, data }
-}
-
-impl Filter {
     /// Whether a kernel map costs less than evaluating `texels` directions
     /// one by one (`eval_kernel_cut` with this `x_min`): when the texels
     /// together would read more source texels than the map's grids hold,
@@ -107,6 +89,19 @@ impl Filter {
         }
         texels as f64 * per_texel > MAP_COST * grid
     }
+}
+
+/// One share of a kernel (`weight` times `window`, over `x ≥ cap`) on the
+/// grid of `level`, by row kernels.
+fn part(level: &Level, cap: f64, window: &Window, weight: impl Fn(f64) -> f64 + Sync) -> Part {
+    let ramps = window.ramps_f64();
+    let radial = Radial::new(|x: f64| if x >= cap { weight(x) * Window::share_at(ramps, 1.0 - x) } else { 0.0 }, cap);
+    // Rows near the poles by FFT, or every row for a broad cap.
+    let polar = polar_band(radial.theta_c).unwrap_or(PI);
+    let (w, h) = (level.width, level.height);
+    let (sums, wsums) = row_map(level, &radial, |i| is_polar_row(i, h, polar), Rows::Raw, true);
+    let data = sums.data.iter().enumerate().map(|(k, p)| [p[0], p[1], p[2], wsums[k / w] as f32]).collect();
+    Part { width: w, height: h, data }
 }
 
 /// Texel reads a kernel map costs per grid texel (`Filter::kernel_map_pays`):

@@ -30,6 +30,27 @@ pub(super) struct Radial<F: Fn(f64) -> f64 + Sync> {
     pub theta_c: f64,
 }
 
+impl<F: Fn(f64) -> f64 + Sync> Radial<F> {
+    pub fn new(weight: F, x_min: f64) -> Self {
+        Radial { weight, x_min, theta_c: x_min.clamp(-1.0, 1.0).acos() }
+    }
+}
+
+/// Phong's row weight `x^s` over the cap `x ≥ x_min` (`latlong_map`'s),
+/// by the branch-free pow (vectorises; within 1e-12 of `powf`).
+fn phong_radial(s: f64, x_min: f64) -> Radial<impl Fn(f64) -> f64 + Sync> {
+    Radial::new(move |x: f64| lobe::pow_unit(x.max(1e-300), s), x_min)
+}
+
+/// The angle from a pole within which a row map over a cap of angular
+/// radius `theta_c` computes rows by FFT: 1.5 cap radii, where the cap
+/// covers whole source rows; `None` for a cap wider than 0.25 rad, which
+/// covers whole rows almost everywhere (`latlong_map` then computes none by
+/// FFT, its broad lobes' maps being small; `kernel_map` all of them).
+pub(super) fn polar_band(theta_c: f64) -> Option<f64> {
+    if theta_c > 0.25 { None } else { Some(1.5 * theta_c) }
+}
+
 /// A row map's rows: per row `Σ w ΔΩ L` normalised by the row's `Σ w ΔΩ`
 /// (`Normalised`: the filtered radiance; where the cap held no texel, the
 /// texels themselves), or the sums as they are (`Raw`), beside the
@@ -65,9 +86,7 @@ impl Filter {
     /// `latlong_map`; `simd`: allow the AVX2 kernel (else the portable one).
     fn latlong_map_with(&self, s: f64, simd: bool) -> LatLongMap {
         let level = &self.pyramid.levels[self.level_for(s)];
-        let x_min = lobe::truncation_cos(s, self.energy_dropped);
-        let weight = |x: f64| lobe::pow_unit(x.max(1e-300), s);
-        let radial = Radial { weight, x_min, theta_c: x_min.clamp(-1.0, 1.0).acos() };
+        let radial = phong_radial(s, lobe::truncation_cos(s, self.energy_dropped));
         let polar = self.polar_cap(s);
         let (image, _) = row_map(level, &radial, |i| is_polar_row(i, level.height, polar), Rows::Normalised, simd);
         LatLongMap { image }
@@ -78,7 +97,7 @@ impl Filter {
     /// anyway).
     pub fn polar_cap(&self, s: f64) -> f64 {
         let theta_c = lobe::truncation_cos(s, self.energy_dropped).clamp(-1.0, 1.0).acos();
-        if theta_c > 0.25 { 0.0 } else { 1.5 * theta_c }
+        polar_band(theta_c).unwrap_or(0.0)
     }
 }
 
@@ -505,9 +524,7 @@ mod tests {
                 let map = f.latlong_map(s);
                 let level = &f.pyramid.levels[f.level_for(s)];
                 let (lw, lh) = (level.width, level.height);
-                let x_min = lobe::truncation_cos(s, f.energy_dropped);
-                let weight = |x: f64| lobe::pow_unit(x.max(1e-300), s);
-                let radial = Radial { weight, x_min, theta_c: x_min.clamp(-1.0, 1.0).acos() };
+                let radial = phong_radial(s, lobe::truncation_cos(s, f.energy_dropped));
                 let polar = f.polar_cap(s);
                 let mut checked = 0;
                 for i in (0..lh).filter(|&i| is_polar_row(i, lh, polar)) {
