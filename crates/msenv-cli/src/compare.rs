@@ -88,32 +88,52 @@ pub fn relative_stats(a: &[[f32; 3]], b: &[[f32; 3]], floor: f32) -> (f64, f64, 
     (r[r.len() / 2], r[r.len() * 99 / 100], r[r.len() - 1])
 }
 
+/// A map's texels part by part (cube levels, or the volume), each with its
+/// label, and the map's shape in words.
+struct MapParts {
+    shape: String,
+    parts: Vec<(String, Vec<[f32; 3]>)>,
+}
+
+/// Reads any map msenv writes: a Phong cube chain or volume (by shininess),
+/// a microfacet chain or the GGX volume (by roughness).
+fn map_parts(path: &std::path::Path) -> Result<MapParts> {
+    let k = msenv_io::ktx2::Ktx2::read_file(path)?;
+    let microfacet = k.meta().and_then(|m| m.ok()).is_some_and(|m| m.shininess.is_microfacet().is_some());
+    Ok(match (microfacet, k.depth > 0) {
+        (true, true) => {
+            let (v, _) = msenv_io::ktx2::read_ibl_volume(path)?;
+            let shape = format!("{} volume {}³", v.lobe.name(), v.size);
+            MapParts { parts: vec![(shape.clone(), v.data)], shape }
+        }
+        (true, false) => {
+            let (c, _) = msenv_io::ktx2::read_ibl(path)?;
+            let labels: Vec<String> = (0..c.levels.len()).map(|k| format!("level {k} (r = {:.3})", c.roughness(k))).collect();
+            MapParts { shape: format!("{} {}² × {} cube", c.lobe.name(), c.size, c.levels.len()), parts: labels.into_iter().zip(c.levels).collect() }
+        }
+        (false, _) => match msenv_io::ktx2::read_map(path)?.0 {
+            msenv_io::ktx2::Map::Cube(c) => {
+                let labels: Vec<String> = (0..c.levels.len()).map(|k| format!("level {k} (s = {:.3})", c.map.shininess(k))).collect();
+                MapParts { shape: format!("{}² × {} cube", c.size, c.levels.len()), parts: labels.into_iter().zip(c.levels).collect() }
+            }
+            msenv_io::ktx2::Map::Volume(v) => {
+                let shape = format!("{}³ volume", v.size);
+                MapParts { parts: vec![(shape.clone(), v.data)], shape }
+            }
+        },
+    })
+}
+
 /// `compare A.ktx2 B.ktx2`: two maps of the same layout and size (say the
 /// GPU bake and the CPU bake), level by level: relative differences, B the
 /// reference. The floor is 1e-3 of B's median so black texels do not divide by 0.
 fn compare_maps(a: &Args) -> Result<()> {
-    let (ma, _) = msenv_io::ktx2::read_map(&a.a)?;
-    let (mb, _) = msenv_io::ktx2::read_map(&a.b)?;
-    let rows: Vec<(String, (f64, f64, f64))> = match (&ma, &mb) {
-        (msenv_io::ktx2::Map::Cube(x), msenv_io::ktx2::Map::Cube(y)) => {
-            if x.size != y.size || x.levels.len() != y.levels.len() {
-                bail!("{} is a {}² × {} cube, {} a {}² × {}", a.a.display(), x.size, x.levels.len(), a.b.display(), y.size, y.levels.len());
-            }
-            (0..x.levels.len())
-                .map(|k| {
-                    let floor = median_lum(&y.levels[k]) * 1e-3;
-                    (format!("level {k} (s = {:.3})", y.map.shininess(k)), relative_stats(&x.levels[k], &y.levels[k], floor))
-                })
-                .collect()
-        }
-        (msenv_io::ktx2::Map::Volume(x), msenv_io::ktx2::Map::Volume(y)) => {
-            if x.size != y.size {
-                bail!("{} is a {}³ volume, {} a {}³", a.a.display(), x.size, a.b.display(), y.size);
-            }
-            vec![(format!("volume {}³", x.size), relative_stats(&x.data, &y.data, median_lum(&y.data) * 1e-3))]
-        }
-        _ => bail!("{} and {} hold different layouts", a.a.display(), a.b.display()),
-    };
+    let (ma, mb) = (map_parts(&a.a)?, map_parts(&a.b)?);
+    if ma.shape != mb.shape {
+        bail!("{} is a {}, {} a {}: compare maps of one layout, lobe and size", a.a.display(), ma.shape, a.b.display(), mb.shape);
+    }
+    let rows: Vec<(String, (f64, f64, f64))> =
+        ma.parts.iter().zip(&mb.parts).map(|((label, x), (_, y))| (label.clone(), relative_stats(x, y, median_lum(y) * 1e-3))).collect();
     if a.json {
         let v: Vec<serde_json::Value> =
             rows.iter().map(|(n, (m, p, x))| serde_json::json!({ "part": n, "median_rel": m, "p99_rel": p, "max_rel": x })).collect();

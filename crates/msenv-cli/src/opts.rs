@@ -61,7 +61,7 @@ pub struct BakeOpts {
     #[arg(long, value_enum, default_value = "auto")]
     pub eval: EvalArg,
     /// Where the filter runs: all CPU cores, or the GPU (WGSL compute; it
-    /// evaluates at texel centres, `--eval texel`).
+    /// evaluates at texel centres, `--eval texel`, for every lobe).
     #[arg(long, value_enum, default_value = "cpu")]
     pub device: BakeDevice,
     /// Volume shininess↔radius function.

@@ -288,6 +288,40 @@ fn gpu_bake_agrees_with_the_cpu_bake_through_the_cli() {
     assert!(!o.status.success() && stderr(&o).contains("cube"), "{}", stderr(&o));
     let o = msenv(&["bake", "-o", c.to_str().unwrap(), "--device", "gpu", "--eval", "rows"]);
     assert!(!o.status.success() && stderr(&o).contains("--eval rows is CPU-only"), "{}", stderr(&o));
+    // The microfacet maps: a GGX chain and volume, a Charlie chain, the
+    // irradiance cube, against the CPU's texel evaluation.
+    for (lobe, layout, name) in [("ggx", "both", "ggx"), ("charlie", "cube", "charlie"), ("lambertian", "cube", "irradiance")] {
+        let sizes = ["--cube-size", "16", "--levels", "4", "--volume-size", "12"];
+        let sizes = if lobe == "ggx" { &sizes[..] } else if lobe == "charlie" { &sizes[..4] } else { &sizes[..2] };
+        // One layout: -o names the file; both: its stem.
+        let out = |dev: &str| tmp.path().join(if lobe == "ggx" { format!("{dev}-{lobe}") } else { format!("{dev}-{lobe}.{name}.ktx2") });
+        let (g, c) = (out("gpu"), out("cpu"));
+        for (out, dev) in [(&g, ["--device", "gpu"]), (&c, ["--eval", "texel"])] {
+            let mut args = vec!["bake", "-o", out.to_str().unwrap(), "--quality", "draft", "--lobe", lobe, "--layout", layout];
+            args.extend(sizes);
+            args.extend(dev);
+            let o = msenv(&args);
+            assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+            if dev[0] == "--device" {
+                assert!(stderr(&o).contains("msenv: baking on") && stderr(&o).contains(&format!("GPU pass {lobe} level")), "{lobe} did not bake on the GPU: {}", stderr(&o));
+            }
+        }
+        let mut files = vec![name.to_string()];
+        if lobe == "ggx" {
+            files.push("ggx-volume".into());
+        }
+        for f in files {
+            let (a, b) = (tmp.path().join(format!("gpu-{lobe}.{f}.ktx2")), tmp.path().join(format!("cpu-{lobe}.{f}.ktx2")));
+            let o = msenv(&["info", a.to_str().unwrap()]);
+            assert!(String::from_utf8_lossy(&o.stdout).contains("\"evaluation\": \"texel\""), "{f}");
+            let o = msenv(&["compare", a.to_str().unwrap(), b.to_str().unwrap(), "--json"]);
+            assert!(o.status.success(), "{f}: {}", stderr(&o));
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            for part in v.as_array().unwrap() {
+                assert!(part["median_rel"].as_f64().unwrap() <= 1e-3, "{lobe} {f}: {part}");
+            }
+        }
+    }
 }
 
 #[test]
@@ -565,7 +599,7 @@ fn microfacet_bake_info_probe_and_errors() {
     bad(&["bake", e, "--lobe", "ggx", "--roughness-min", "0.2", "-o", b], "--roughness-min is for the GGX volume");
     bad(&["bake", e, "--roughness-min", "0.2", "-o", b], "--roughness-min is for the GGX volume (--lobe ggx)");
     bad(&["bake", e, "--lobe", "lambertian", "--layout", "both", "-o", b], "it has no volume layout");
-    bad(&["bake", e, "--lobe", "ggx", "--device", "gpu", "-o", b], "--device gpu bakes the Phong lobe only");
+    bad(&["bake", e, "--lobe", "ggx", "--device", "gpu", "--eval", "rows", "-o", b], "--eval rows is CPU-only");
     bad(&["bake", e, "--lobe", "ggx", "--shininess-max", "100", "-o", b], "--shininess-max is for the Phong lobe");
     bad(&["bake", e, "--lobe", "ggx", "--eval", "domes", "-o", b], "--eval domes is for the Phong lobe");
     bad(&["bake", e, "--lobe", "ggx", "--size", "16", "--levels", "9", "-o", b], "1 to 5 mip levels");

@@ -250,32 +250,22 @@ impl IblChain {
         let out = (0..levels)
             .map(|k| {
                 let n = (size >> k).max(1);
-                let r = mapping.roughness(k, levels);
-                let kernel = if lobe == IblLobe::Lambertian {
-                    Some(Kernel::Lambert)
-                } else if r > 0.0 {
-                    // r in (0, 1]: every lobe accepts it.
-                    Some(lobe.kernel(PerceptualRoughness(r)).expect("roughness in (0, 1]"))
-                } else {
-                    None
+                let Some(kernel) = Self::level_kernel(lobe, mapping, k, levels) else {
+                    let level = Self::source_level(source.as_ref().expect("a GGX or Charlie chain keeps its source"), n);
+                    progress.inc((6 * n * n) as u64);
+                    return level;
                 };
                 // Charlie's and Lambert's truncation bisects: once per level.
-                let x_min = kernel.as_ref().map(|kr| filter.truncation_cos(kr));
-                let map = match (&kernel, x_min) {
-                    (Some(kr), Some(x)) if eval == Evaluation::RowKernels && filter.kernel_map_pays(kr, x, 6 * n * n) => Some(filter.kernel_map(kr)),
-                    _ => None,
-                };
+                let x_min = filter.truncation_cos(&kernel);
+                let map = (eval == Evaluation::RowKernels && filter.kernel_map_pays(&kernel, x_min, 6 * n * n)).then(|| filter.kernel_map(&kernel));
                 let mut data = vec![[0.0f32; 3]; 6 * n * n];
                 data.par_chunks_mut(n).enumerate().for_each(|(row, px)| {
                     let (f, j) = (row / n, row % n);
                     for (i, p) in px.iter_mut().enumerate() {
                         let d = dir::cube_texel_dir(f, i, j, n);
-                        *p = match (&kernel, x_min) {
-                            (Some(kr), Some(x)) => match map.as_ref().and_then(|m| m.sample(d)) {
-                                Some(v) => v,
-                                None => filter.eval_kernel_cut(d, kr, x),
-                            },
-                            _ => sample_latlong(source.as_ref().expect("a GGX or Charlie chain keeps its source"), d),
+                        *p = match map.as_ref().and_then(|m| m.sample(d)) {
+                            Some(v) => v,
+                            None => filter.eval_kernel_cut(d, &kernel, x_min),
                         };
                     }
                     progress.inc(n as u64);
@@ -284,6 +274,33 @@ impl IblChain {
             })
             .collect();
         Ok(IblChain { size, lobe, mapping, levels: out })
+    }
+
+    /// The kernel level `k` of a chain of `levels` is prefiltered with:
+    /// the lobe at `r_k` (every level of the Lambertian cube: the cosine),
+    /// or `None` at `r_k = 0`, the mirror, where the level is the source
+    /// itself ([`IblChain::source_level`]). The CPU and GPU bakes both ask.
+    pub fn level_kernel(lobe: IblLobe, mapping: RoughnessMapping, k: usize, levels: usize) -> Option<Kernel> {
+        if lobe == IblLobe::Lambertian {
+            return Some(Kernel::Lambert);
+        }
+        let r = mapping.roughness(k, levels);
+        // r in (0, 1]: every lobe accepts it.
+        (r > 0.0).then(|| lobe.kernel(PerceptualRoughness(r)).expect("roughness in (0, 1]"))
+    }
+
+    /// An `n`² level holding the source itself (`r = 0`): the lat-long
+    /// sampled bicubically (Catmull-Rom, `sample::sample_latlong`) at the
+    /// texel centres, face after face.
+    pub fn source_level(source: &crate::image::Image, n: usize) -> Vec<[f32; 3]> {
+        let mut data = vec![[0.0f32; 3]; 6 * n * n];
+        data.par_chunks_mut(n).enumerate().for_each(|(row, px)| {
+            let (f, j) = (row / n, row % n);
+            for (i, p) in px.iter_mut().enumerate() {
+                *p = sample_latlong(source, dir::cube_texel_dir(f, i, j, n));
+            }
+        });
+        data
     }
 
     /// Units of work `bake` reports (texels).

@@ -2,13 +2,16 @@
 //! pass per cube level and one for the volume, each evaluating the truncated
 //! lobe at every texel / voxel centre exactly as
 //! `msenv_core::filter::eval_level` does (`Evaluation::TexelCentres`), in
-//! f32. Every pass is labelled and, where the adapter has timestamp
+//! f32 — for the Phong maps, and for the microfacet maps (GGX, Charlie and
+//! Lambertian chains, the GGX volume) as `Filter::eval_kernel_cut` does,
+//! the kernel read in parts over the pyramid levels. Every pass is labelled and, where the adapter has timestamp
 //! queries, timed on the GPU.
 
 use crate::{Gpu, GpuError};
 use bytemuck::{Pod, Zeroable};
 use msenv_core::dir;
-use msenv_core::filter::FilterParams;
+use msenv_core::filter::{FilterParams, Kernel};
+use msenv_core::ibl::{IblChain, IblLobe, IblVolume, RoughnessMapping, RoughnessRadius};
 use msenv_core::image::Image;
 use msenv_core::layout::{CubeChain, LevelMap, RadiusMap, Volume};
 use std::time::Instant;
@@ -38,7 +41,10 @@ struct Params {
     texels_per_sigma: f32,
     reach: f32,
     row_threads: u32,
-    _pad: [u32; 2],
+    kernel: u32,
+    alpha: f32,
+    r_min: f32,
+    _pad: [u32; 3],
 }
 
 use crate::shader::NO_CEN;
@@ -63,6 +69,27 @@ pub struct GpuBaked {
     pub gpu_s: Option<f64>,
 }
 
+/// What a microfacet GPU bake gives back (`GpuBaker::bake_ibl`).
+pub struct GpuIblBaked {
+    pub chain: Option<IblChain>,
+    pub volume: Option<IblVolume>,
+    pub passes: Vec<PassTime>,
+    /// Upload to read-back, wall clock, seconds.
+    pub wall_s: f64,
+    /// Sum of the passes' GPU times, seconds (None without timestamps).
+    pub gpu_s: Option<f64>,
+}
+
+/// One kernel part as the GPU computes it (`GpuBaker::probe_kernel_parts`):
+/// the pyramid level, the cap's cosine and the window's ramps
+/// `(rise slope, rise offset, fall slope, fall offset)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GpuPart {
+    pub level: usize,
+    pub cut: f32,
+    pub ramps: [f32; 4],
+}
+
 /// The compiled bake pipelines.
 pub struct GpuBaker<'g> {
     gpu: &'g Gpu,
@@ -70,6 +97,104 @@ pub struct GpuBaker<'g> {
     cube: wgpu::ComputePipeline,
     volume: wgpu::ComputePipeline,
     downsample: wgpu::ComputePipeline,
+    ibl_cube: wgpu::ComputePipeline,
+    ibl_volume: wgpu::ComputePipeline,
+    probe: wgpu::ComputePipeline,
+}
+
+/// Which pipeline a pass runs.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Downsample,
+    Cube,
+    Volume,
+    IblCube,
+    IblVolume,
+    Probe,
+}
+
+/// One dispatch: its label, uniforms, thread count, pipeline and output
+/// buffer (an index into the bake's outputs).
+struct Pass {
+    label: String,
+    params: Params,
+    threads: u32,
+    kind: Kind,
+    out: Option<usize>,
+}
+
+/// The pyramid's place in the bake's buffers (see bake.wgsl).
+struct PyramidLayout {
+    sizes: Vec<(usize, usize)>,
+    infos: Vec<LevelInfo>,
+    texels: usize,
+    rowtab: Vec<f32>,
+    coltab: Vec<f32>,
+}
+
+impl PyramidLayout {
+    fn new(width: usize, height: usize) -> Self {
+        let sizes = msenv_core::pyramid::level_sizes(width, height);
+        let (mut infos, mut texels, mut rowtab, mut coltab) = (vec![], 0usize, vec![], vec![]);
+        for (k, &(w, h)) in sizes.iter().enumerate() {
+            let n = w * h;
+            let rgb = texels;
+            texels += 3 * n;
+            let cen = if k == 0 {
+                NO_CEN as usize
+            } else {
+                texels += 3 * n;
+                rgb + 3 * n
+            };
+            let rows = rowtab.len();
+            for y in 0..h {
+                let (st, ct) = dir::latlong_row_theta(y, h).sin_cos();
+                rowtab.extend_from_slice(&[ct as f32, st as f32, dir::latlong_texel_solid_angle(y, w, h) as f32]);
+            }
+            let cols = coltab.len();
+            for x in 0..w {
+                let (sp, cp) = dir::latlong_col_phi(x, w).sin_cos();
+                coltab.extend_from_slice(&[cp as f32, sp as f32]);
+            }
+            infos.push(LevelInfo { width: w as u32, height: h as u32, rgb: rgb as u32, cen: cen as u32, rows: rows as u32, cols: cols as u32, _pad: [0; 2] });
+        }
+        PyramidLayout { sizes, infos, texels, rowtab, coltab }
+    }
+
+    /// The downsampling passes that build levels 1… from level 0.
+    fn passes(&self) -> Vec<Pass> {
+        self.sizes
+            .iter()
+            .enumerate()
+            .skip(1)
+            .map(|(k, &(w, h))| Pass {
+                label: format!("pyramid level {k} {w}×{h}"),
+                params: Params { mode: 2, size: k as u32, ..Default::default() },
+                threads: (w * h) as u32,
+                kind: Kind::Downsample,
+                out: None,
+            })
+            .collect()
+    }
+
+    /// The `tex` buffer's initial contents: level 0 as three planes, the
+    /// rest zero (the downsampling passes fill them).
+    fn initial(&self, im: &Image) -> Vec<f32> {
+        let mut tex = vec![0.0f32; self.texels];
+        for (c, plane) in tex[..3 * im.width * im.height].chunks_exact_mut(im.width * im.height).enumerate() {
+            for (dst, p) in plane.iter_mut().zip(&im.data) {
+                *dst = p[c];
+            }
+        }
+        tex
+    }
+}
+
+/// What `GpuBaker::run` gives back: each output's texels, the passes' times.
+struct Ran {
+    outputs: Vec<Vec<[f32; 4]>>,
+    passes: Vec<PassTime>,
+    gpu_s: Option<f64>,
 }
 
 impl<'g> GpuBaker<'g> {
@@ -116,137 +241,61 @@ impl<'g> GpuBaker<'g> {
                 cache: None,
             })
         };
-        Ok(GpuBaker { gpu, cube: pipeline("bake_cube"), volume: pipeline("bake_volume"), downsample: pipeline("downsample"), layout })
+        Ok(GpuBaker {
+            gpu,
+            cube: pipeline("bake_cube"),
+            volume: pipeline("bake_volume"),
+            downsample: pipeline("downsample"),
+            ibl_cube: pipeline("bake_ibl_cube"),
+            ibl_volume: pipeline("bake_ibl_volume"),
+            probe: pipeline("probe_parts"),
+            layout,
+        })
     }
 
-    /// Bakes the lat-long `im` (already sanitised) into the requested
-    /// layouts with the CPU bake's parameters (`energy_dropped` as
-    /// `Filter::new` chooses it).
-    pub fn bake(
-        &self,
-        im: &Image,
-        params: FilterParams,
-        energy_dropped: f64,
-        cube: Option<(usize, LevelMap)>,
-        volume: Option<(usize, RadiusMap)>,
-    ) -> Result<GpuBaked, GpuError> {
-        // A device lost since the last bake: say so before building anything.
-        self.gpu.check()?;
-        let t0 = Instant::now();
-        let dev = &self.gpu.device;
-        let sizes = msenv_core::pyramid::level_sizes(im.width, im.height);
-        // Layout of `tex`, `rowtab`, `coltab`.
-        let (mut infos, mut texels, mut rowtab, mut coltab) = (vec![], 0usize, vec![], vec![]);
-        for (k, &(w, h)) in sizes.iter().enumerate() {
-            let n = w * h;
-            let rgb = texels;
-            texels += 3 * n;
-            let cen = if k == 0 {
-                NO_CEN as usize
-            } else {
-                texels += 3 * n;
-                rgb + 3 * n
-            };
-            let rows = rowtab.len();
-            for y in 0..h {
-                let (st, ct) = dir::latlong_row_theta(y, h).sin_cos();
-                rowtab.extend_from_slice(&[ct as f32, st as f32, dir::latlong_texel_solid_angle(y, w, h) as f32]);
-            }
-            let cols = coltab.len();
-            for x in 0..w {
-                let (sp, cp) = dir::latlong_col_phi(x, w).sin_cos();
-                coltab.extend_from_slice(&[cp as f32, sp as f32]);
-            }
-            infos.push(LevelInfo { width: w as u32, height: h as u32, rgb: rgb as u32, cen: cen as u32, rows: rows as u32, cols: cols as u32, _pad: [0; 2] });
-        }
+    /// The source's pyramid layout, checked against the device's limits
+    /// (`outputs`: what else the bake allocates, label and bytes).
+    fn layout_for(&self, width: usize, height: usize, outputs: &[(&str, u64)]) -> Result<PyramidLayout, GpuError> {
+        let py = PyramidLayout::new(width, height);
         let limit = self.gpu.limits.max_storage_buffer_binding_size.min(self.gpu.limits.max_buffer_size);
-        let tex_bytes = (texels * 4) as u64;
-        let vol_bytes = volume.map_or(0, |(n, _)| (n * n * n * 16) as u64);
-        let cube_bytes = cube.map_or(0, |(n, _)| (6 * n * n * 16) as u64);
-        for (what, bytes) in [("the source pyramid", tex_bytes), ("the volume", vol_bytes), ("cube level 0", cube_bytes)] {
+        let tex_bytes = (py.texels * 4) as u64;
+        for &(what, bytes) in [("the source pyramid", tex_bytes)].iter().chain(outputs) {
             if bytes > limit {
                 return Err(GpuError::Buffer { what: what.to_string(), need_mib: bytes as f64 / 1048576.0, limit_mib: limit as f64 / 1048576.0 });
             }
         }
-        if texels > u32::MAX as usize / 2 {
+        if py.texels > u32::MAX as usize / 2 {
             return Err(GpuError::Unsupported("the source is too large to index on the GPU".into()));
         }
-        let mut tex_init = vec![0.0f32; texels];
-        for (c, plane) in tex_init[..3 * im.width * im.height].chunks_exact_mut(im.width * im.height).enumerate() {
-            for (dst, p) in plane.iter_mut().zip(&im.data) {
-                *dst = p[c];
-            }
+        if py.sizes.len() > crate::shader::MAX_KERNEL_PARTS as usize {
+            return Err(GpuError::Unsupported(format!("the source has {} pyramid levels; the GPU bake reads at most {}", py.sizes.len(), crate::shader::MAX_KERNEL_PARTS)));
         }
-        let init = |label: &str, contents: &[u8], usage: wgpu::BufferUsages| self.gpu.buffer_init(label, contents, usage);
-        let tex = init("buffer: pyramid", bytemuck::cast_slice(&tex_init), wgpu::BufferUsages::STORAGE);
-        let levels = init("buffer: pyramid levels", bytemuck::cast_slice(&infos), wgpu::BufferUsages::STORAGE);
-        let rows = init("buffer: row tables", bytemuck::cast_slice(&rowtab), wgpu::BufferUsages::STORAGE);
-        let cols = init("buffer: column tables", bytemuck::cast_slice(&coltab), wgpu::BufferUsages::STORAGE);
-        let dummy = dev.create_buffer(&wgpu::BufferDescriptor { label: Some("buffer: no output"), size: 16, usage: wgpu::BufferUsages::STORAGE, mapped_at_creation: false });
+        Ok(py)
+    }
 
-        // The passes: (label, pipeline, params, threads, output buffer).
-        struct Pass {
-            label: String,
-            params: Params,
-            threads: u32,
-            kind: u8,
-            out: Option<usize>,
-        }
-        let mut passes: Vec<Pass> = vec![];
-        for (k, &(w, h)) in sizes.iter().enumerate().skip(1) {
-            let n = (w * h) as u32;
-            passes.push(Pass { label: format!("pyramid level {k} {w}×{h}"), params: Params { mode: 2, size: k as u32, ..Default::default() }, threads: n, kind: 2, out: None });
-        }
-        let mut outs: Vec<(wgpu::Buffer, usize)> = vec![];
-        let mut make_out = |label: &str, count: usize| -> usize {
-            let b = dev.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size: (count * 16) as u64,
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-                mapped_at_creation: false,
-            });
-            outs.push((b, count));
-            outs.len() - 1
-        };
-        if let Some((size, map)) = cube {
-            for k in 0..map.levels {
-                let n = (size >> k).max(1);
-                let s = map.shininess(k);
-                let lvl = msenv_core::filter::level_for(sizes.iter().map(|&(_, h)| h), params.texels_per_sigma, s);
-                let x_min = msenv_core::lobe::truncation_cos(s, energy_dropped);
-                let label = format!("cube level {k} {n}² s={s:.3}");
-                let out = make_out(&format!("buffer: {label}"), 6 * n * n);
-                passes.push(Pass {
-                    label,
-                    params: Params { mode: 0, size: n as u32, level: lvl as u32, s: s as f32, x_min: x_min as f32, ..Default::default() },
-                    threads: (6 * n * n) as u32,
-                    kind: 0,
-                    out: Some(out),
-                });
-            }
-        }
-        if let Some((n, map)) = volume {
-            let label = format!("volume {n}³");
-            let out = make_out(&format!("buffer: {label}"), n * n * n);
-            passes.push(Pass {
-                label,
-                params: Params {
-                    mode: 1,
-                    size: n as u32,
-                    level: sizes.len() as u32,
-                    radius_kind: map.kind.code(),
-                    s: map.s_max as f32,
-                    x_min: energy_dropped as f32,
-                    rho_min: map.rho_min as f32,
-                    texels_per_sigma: params.texels_per_sigma as f32,
-                    reach: Volume::reach_of(n) as f32,
-                    ..Default::default()
-                },
-                threads: (n * n * n) as u32,
-                kind: 1,
-                out: Some(out),
-            });
-        }
+    /// Uploads `tex` and the pyramid's tables, runs `passes` in one
+    /// submission (each output `outs[i]` vec4s), reads the outputs back.
+    fn run(&self, py: &PyramidLayout, tex: &[f32], mut passes: Vec<Pass>, outs: &[usize]) -> Result<Ran, GpuError> {
+        let dev = &self.gpu.device;
+        let init = |label: &str, contents: &[u8], usage: wgpu::BufferUsages| self.gpu.buffer_init(label, contents, usage);
+        let tex = init("buffer: pyramid", bytemuck::cast_slice(tex), wgpu::BufferUsages::STORAGE);
+        let levels = init("buffer: pyramid levels", bytemuck::cast_slice(&py.infos), wgpu::BufferUsages::STORAGE);
+        let rows = init("buffer: row tables", bytemuck::cast_slice(&py.rowtab), wgpu::BufferUsages::STORAGE);
+        let cols = init("buffer: column tables", bytemuck::cast_slice(&py.coltab), wgpu::BufferUsages::STORAGE);
+        let dummy = dev.create_buffer(&wgpu::BufferDescriptor { label: Some("buffer: no output"), size: 16, usage: wgpu::BufferUsages::STORAGE, mapped_at_creation: false });
+        let out_bufs: Vec<wgpu::Buffer> = outs
+            .iter()
+            .enumerate()
+            .map(|(i, &count)| {
+                let label = passes.iter().find(|p| p.out == Some(i)).map_or("output", |p| p.label.as_str());
+                dev.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some(&format!("buffer: {label}")),
+                    size: (count * 16) as u64,
+                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                    mapped_at_creation: false,
+                })
+            })
+            .collect();
         let timestamps = self.gpu.device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let query = timestamps.then(|| {
             dev.create_query_set(&wgpu::QuerySetDescriptor { label: Some("queries: bake passes"), ty: wgpu::QueryType::Timestamp, count: 2 * passes.len() as u32 })
@@ -257,8 +306,12 @@ impl<'g> GpuBaker<'g> {
             let groups = p.threads.div_ceil(WORKGROUP);
             let (gx, gy) = if groups <= max_groups { (groups, 1) } else { (max_groups, groups.div_ceil(max_groups)) };
             p.params.row_threads = gx * WORKGROUP;
+            p.params.level = match p.kind {
+                Kind::Volume | Kind::IblCube | Kind::IblVolume | Kind::Probe => py.sizes.len() as u32,
+                Kind::Cube | Kind::Downsample => p.params.level,
+            };
             let uniform = init(&format!("uniform: {}", p.label), bytemuck::bytes_of(&p.params), wgpu::BufferUsages::UNIFORM);
-            let out = p.out.map_or(&dummy, |i| &outs[i].0);
+            let out = p.out.map_or(&dummy, |i| &out_bufs[i]);
             let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some(&format!("bind group: {}", p.label)),
                 layout: &self.layout,
@@ -280,17 +333,21 @@ impl<'g> GpuBaker<'g> {
                 }),
             });
             pass.set_pipeline(match p.kind {
-                0 => &self.cube,
-                1 => &self.volume,
-                _ => &self.downsample,
+                Kind::Cube => &self.cube,
+                Kind::Volume => &self.volume,
+                Kind::Downsample => &self.downsample,
+                Kind::IblCube => &self.ibl_cube,
+                Kind::IblVolume => &self.ibl_volume,
+                Kind::Probe => &self.probe,
             });
             pass.set_bind_group(0, &bind, &[]);
             pass.dispatch_workgroups(gx, gy, 1);
         }
         // Read-back.
-        let staging: Vec<wgpu::Buffer> = outs
+        let staging: Vec<wgpu::Buffer> = out_bufs
             .iter()
-            .map(|(b, count)| {
+            .zip(outs)
+            .map(|(b, &count)| {
                 let s = dev.create_buffer(&wgpu::BufferDescriptor {
                     label: Some("readback: bake output"),
                     size: (count * 16) as u64,
@@ -321,11 +378,11 @@ impl<'g> GpuBaker<'g> {
         });
         self.gpu.queue.submit([enc.finish()]);
         let read = |buf: &wgpu::Buffer| crate::readback::read_buffer(self.gpu, buf);
-        let mut data: Vec<Vec<[f32; 3]>> = vec![];
+        let mut outputs = vec![];
         for s in &staging {
             let bytes = read(s)?;
             let f: &[f32] = bytemuck::cast_slice(&bytes);
-            data.push(f.chunks_exact(4).map(|c| [c[0], c[1], c[2]]).collect());
+            outputs.push(f.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]).collect());
         }
         let mut times = vec![];
         let mut gpu_s = None;
@@ -343,10 +400,210 @@ impl<'g> GpuBaker<'g> {
         } else {
             times = passes.iter().map(|p| PassTime { label: p.label.clone(), gpu_ms: None }).collect();
         }
-        let mut data = data.into_iter();
+        Ok(Ran { outputs, passes: times, gpu_s })
+    }
+
+    /// Bakes the lat-long `im` (already sanitised) into the requested
+    /// layouts with the CPU bake's parameters (`energy_dropped` as
+    /// `Filter::new` chooses it).
+    pub fn bake(
+        &self,
+        im: &Image,
+        params: FilterParams,
+        energy_dropped: f64,
+        cube: Option<(usize, LevelMap)>,
+        volume: Option<(usize, RadiusMap)>,
+    ) -> Result<GpuBaked, GpuError> {
+        // A device lost since the last bake: say so before building anything.
+        self.gpu.check()?;
+        let t0 = Instant::now();
+        let vol_bytes = volume.map_or(0, |(n, _)| (n * n * n * 16) as u64);
+        let cube_bytes = cube.map_or(0, |(n, _)| (6 * n * n * 16) as u64);
+        let py = self.layout_for(im.width, im.height, &[("the volume", vol_bytes), ("cube level 0", cube_bytes)])?;
+        let heights: Vec<usize> = py.sizes.iter().map(|&(_, h)| h).collect();
+        let mut passes = py.passes();
+        let mut outs = vec![];
+        if let Some((size, map)) = cube {
+            for k in 0..map.levels {
+                let n = (size >> k).max(1);
+                let s = map.shininess(k);
+                let lvl = msenv_core::filter::level_for(heights.iter().copied(), params.texels_per_sigma, s);
+                let x_min = msenv_core::lobe::truncation_cos(s, energy_dropped);
+                outs.push(6 * n * n);
+                passes.push(Pass {
+                    label: format!("cube level {k} {n}² s={s:.3}"),
+                    params: Params { mode: 0, size: n as u32, level: lvl as u32, s: s as f32, x_min: x_min as f32, ..Default::default() },
+                    threads: (6 * n * n) as u32,
+                    kind: Kind::Cube,
+                    out: Some(outs.len() - 1),
+                });
+            }
+        }
+        if let Some((n, map)) = volume {
+            outs.push(n * n * n);
+            passes.push(Pass {
+                label: format!("volume {n}³"),
+                params: Params {
+                    mode: 1,
+                    size: n as u32,
+                    radius_kind: map.kind.code(),
+                    s: map.s_max as f32,
+                    x_min: energy_dropped as f32,
+                    rho_min: map.rho_min as f32,
+                    texels_per_sigma: params.texels_per_sigma as f32,
+                    reach: Volume::reach_of(n) as f32,
+                    ..Default::default()
+                },
+                threads: (n * n * n) as u32,
+                kind: Kind::Volume,
+                out: Some(outs.len() - 1),
+            });
+        }
+        let ran = self.run(&py, &py.initial(im), passes, &outs)?;
+        let mut data = ran.outputs.into_iter().map(|o| o.into_iter().map(|c| [c[0], c[1], c[2]]).collect::<Vec<_>>());
         let cube = cube.map(|(size, map)| CubeChain { size, map, levels: (0..map.levels).map(|_| data.next().unwrap_or_default()).collect() });
         let volume = volume.map(|(size, map)| Volume { size, map, data: data.next().unwrap_or_default() });
-        Ok(GpuBaked { cube, volume, passes: times, wall_s: t0.elapsed().as_secs_f64(), gpu_s })
+        Ok(GpuBaked { cube, volume, passes: ran.passes, wall_s: t0.elapsed().as_secs_f64(), gpu_s: ran.gpu_s })
+    }
+
+    /// Bakes the microfacet maps of `im` (already sanitised) at texel
+    /// centres, as `IblChain::bake` and `IblVolume::bake` do with
+    /// `Evaluation::TexelCentres` (the reference evaluation), in f32:
+    /// the chain of `lobe` (`chain`: face size, roughness mapping,
+    /// levels) and the GGX volume (`volume`: side, roughness ↔ radius).
+    /// Each level's kernel comes from `IblChain::level_kernel`; a level at
+    /// `r = 0` is the source itself, resampled on the CPU
+    /// (`IblChain::source_level`: a bicubic read per texel, no filter).
+    /// `energy_dropped` is the truncation's ε (`Filter::energy_dropped_for`):
+    /// Charlie's and Lambert's caps drop it, GGX is read whole.
+    pub fn bake_ibl(
+        &self,
+        im: &Image,
+        params: FilterParams,
+        energy_dropped: f64,
+        lobe: IblLobe,
+        chain: Option<(usize, RoughnessMapping, usize)>,
+        volume: Option<(usize, RoughnessRadius)>,
+    ) -> Result<GpuIblBaked, GpuError> {
+        self.gpu.check()?;
+        let t0 = Instant::now();
+        if let Some((size, _, levels)) = chain {
+            IblChain::check(size, lobe, levels).map_err(|e| GpuError::Unsupported(e.to_string()))?;
+        }
+        if let Some((n, _)) = volume {
+            if lobe != IblLobe::Ggx {
+                return Err(GpuError::Unsupported(msenv_core::ibl::IblError::VolumeLobe(lobe).to_string()));
+            }
+            if !(2..=512).contains(&n) {
+                return Err(GpuError::Unsupported(msenv_core::ibl::IblError::VolumeSize(n).to_string()));
+            }
+        }
+        let vol_bytes = volume.map_or(0, |(n, _)| (n * n * n * 16) as u64);
+        let cube_bytes = chain.map_or(0, |(n, _, _)| (6 * n * n * 16) as u64);
+        let py = self.layout_for(im.width, im.height, &[("the volume", vol_bytes), ("cube level 0", cube_bytes)])?;
+        let mut passes = py.passes();
+        let mut outs = vec![];
+        // Per chain level: the GPU output it reads, or None (the source).
+        let mut chain_levels = vec![];
+        if let Some((size, mapping, levels)) = chain {
+            for k in 0..levels {
+                let n = (size >> k).max(1);
+                let Some(kernel) = IblChain::level_kernel(lobe, mapping, k, levels) else {
+                    chain_levels.push(None);
+                    continue;
+                };
+                let x_min = kernel.truncation_cos(energy_dropped);
+                outs.push(6 * n * n);
+                chain_levels.push(Some(outs.len() - 1));
+                passes.push(Pass {
+                    label: match lobe {
+                        IblLobe::Lambertian => format!("lambertian level {k} {n}²"),
+                        _ => format!("{} level {k} {n}² r={:.3}", lobe.name(), mapping.roughness(k, levels)),
+                    },
+                    params: Params {
+                        mode: 3,
+                        size: n as u32,
+                        kernel: kernel.code(),
+                        alpha: kernel.alpha().unwrap_or(1.0) as f32,
+                        x_min: x_min as f32,
+                        texels_per_sigma: params.texels_per_sigma as f32,
+                        ..Default::default()
+                    },
+                    threads: (6 * n * n) as u32,
+                    kind: Kind::IblCube,
+                    out: Some(outs.len() - 1),
+                });
+            }
+        }
+        let volume_out = volume.map(|(n, radius)| {
+            outs.push(n * n * n);
+            passes.push(Pass {
+                label: format!("{} volume {n}³", lobe.name()),
+                params: Params {
+                    mode: 4,
+                    size: n as u32,
+                    radius_kind: radius.kind.code(),
+                    rho_min: radius.rho_min as f32,
+                    r_min: radius.r_min as f32,
+                    texels_per_sigma: params.texels_per_sigma as f32,
+                    reach: Volume::reach_of(n) as f32,
+                    kernel: Kernel::CODE_GGX,
+                    ..Default::default()
+                },
+                threads: (n * n * n) as u32,
+                kind: Kind::IblVolume,
+                out: Some(outs.len() - 1),
+            });
+            outs.len() - 1
+        });
+        let ran = self.run(&py, &py.initial(im), passes, &outs)?;
+        let mut outputs: Vec<Option<Vec<[f32; 3]>>> = ran.outputs.into_iter().map(|o| Some(o.into_iter().map(|c| [c[0], c[1], c[2]]).collect())).collect();
+        let chain = chain.map(|(size, mapping, levels)| {
+            let data = chain_levels
+                .iter()
+                .enumerate()
+                .map(|(k, out)| match out {
+                    Some(i) => outputs[*i].take().unwrap_or_default(),
+                    None => IblChain::source_level(im, (size >> k).max(1)),
+                })
+                .collect();
+            debug_assert_eq!(chain_levels.len(), levels);
+            IblChain { size, lobe, mapping, levels: data }
+        });
+        let volume = volume.map(|(size, radius)| IblVolume { size, lobe, radius, data: volume_out.and_then(|i| outputs[i].take()).unwrap_or_default() });
+        Ok(GpuIblBaked { chain, volume, passes: ran.passes, wall_s: t0.elapsed().as_secs_f64(), gpu_s: ran.gpu_s })
+    }
+
+    /// The kernel parts (`Filter::kernel_parts`) as `bake.wgsl` computes
+    /// them, for a `width`×`height` source, kernel `code` at each α of
+    /// `alphas`, cap `x_min`: what the tests check against the Rust.
+    pub fn probe_kernel_parts(&self, width: usize, height: usize, params: FilterParams, code: u32, x_min: f64, alphas: &[f32]) -> Result<Vec<Vec<GpuPart>>, GpuError> {
+        self.gpu.check()?;
+        let stride = 1 + 2 * crate::shader::MAX_KERNEL_PARTS as usize;
+        // The probe reads the levels' sizes only: `tex` holds the α values.
+        let py = PyramidLayout::new(width, height);
+        if py.sizes.len() > crate::shader::MAX_KERNEL_PARTS as usize {
+            return Err(GpuError::Unsupported(format!("{} pyramid levels: the GPU reads at most {}", py.sizes.len(), crate::shader::MAX_KERNEL_PARTS)));
+        }
+        let pass = Pass {
+            label: "kernel parts probe".into(),
+            params: Params { mode: 5, size: alphas.len() as u32, kernel: code, x_min: x_min as f32, texels_per_sigma: params.texels_per_sigma as f32, ..Default::default() },
+            threads: alphas.len() as u32,
+            kind: Kind::Probe,
+            out: Some(0),
+        };
+        let mut tex = alphas.to_vec();
+        tex.resize(alphas.len().max(4), 0.0);
+        let ran = self.run(&py, &tex, vec![pass], &[alphas.len() * stride])?;
+        let out = &ran.outputs[0];
+        Ok((0..alphas.len())
+            .map(|i| {
+                let o = &out[i * stride..(i + 1) * stride];
+                (0..o[0][0] as usize)
+                    .map(|p| GpuPart { level: o[1 + 2 * p][0] as usize, cut: o[1 + 2 * p][1], ramps: o[2 + 2 * p] })
+                    .collect()
+            })
+            .collect())
     }
 }
 
@@ -388,6 +645,9 @@ mod tests {
                 ("texels_per_sigma", offset_of!(Params, texels_per_sigma)),
                 ("reach", offset_of!(Params, reach)),
                 ("row_threads", offset_of!(Params, row_threads)),
+                ("kernel", offset_of!(Params, kernel)),
+                ("alpha", offset_of!(Params, alpha)),
+                ("r_min", offset_of!(Params, r_min)),
             ],
         );
     }

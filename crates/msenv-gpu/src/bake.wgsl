@@ -21,17 +21,18 @@ struct LevelInfo {
 }
 
 struct Params {
-    // 0: cube level, 1: volume, 2: downsample
+    // 0: cube level, 1: volume, 2: downsample, 3: microfacet cube level,
+    // 4: microfacet (GGX) volume, 5: the kernel-parts probe
     mode: u32,
     // cube: face size n; volume: side N; downsample: target level
     size: u32,
-    // cube: the pyramid level read; volume: number of pyramid levels
+    // cube: the pyramid level read; volume, microfacet: number of pyramid levels
     level: u32,
-    // volume: the radius kind (RADIUS_*)
+    // volume: the radius kind (RADIUS_*; GGX_RADIUS_* for the microfacet volume)
     radius_kind: u32,
     // cube: s; volume: s_max
     s: f32,
-    // cube: x_min; volume: ε (energy dropped)
+    // cube, microfacet cube: x_min; volume: ε (energy dropped)
     x_min: f32,
     // volume: ρ_min
     rho_min: f32,
@@ -41,8 +42,15 @@ struct Params {
     reach: f32,
     // threads per row of the dispatch grid (2-D dispatch for big volumes)
     row_threads: u32,
+    // microfacet passes: the kernel (KERNEL_*)
+    kernel: u32,
+    // microfacet cube level: the kernel's α (GGX, Charlie)
+    alpha: f32,
+    // microfacet volume: the smallest roughness r_min (its outer shell)
+    r_min: f32,
     _pad0: u32,
     _pad1: u32,
+    _pad2: u32,
 }
 
 @group(0) @binding(0) var<storage, read_write> tex: array<f32>;
@@ -79,8 +87,40 @@ fn rem_euclid(a: i32, w: i32) -> i32 {
     return select(r, r + w, r < 0);
 }
 
-// S(d, s) from level `li` over the cap d·ω ≥ x_min (filter::eval_level).
-fn eval_level(li: u32, d: vec3<f32>, s: f32, x_min: f32) -> vec3<f32> {
+// filter::Kernel's weight w(q), q = 1 − d·ω, constant factors dropped:
+// Phong x^s (ln x from its series where `near`), GGX x/τ², τ = q + a(2 − q),
+// Charlie x·q^m, Lambert x; `p` is Kernel::weight_param (s, a = α², m).
+fn kernel_weight(kind: u32, p: f32, q: f32, near: bool) -> f32 {
+    switch kind {
+        case KERNEL_GGX: {
+            let qq = max(q, 0.0);
+            let t = qq + p * (2.0 - qq);
+            return (1.0 - qq) / (t * t);
+        }
+        case KERNEL_CHARLIE: {
+            let qq = max(q, 1e-30);
+            return (1.0 - qq) * exp(p * log(qq));
+        }
+        case KERNEL_LAMBERT: {
+            return 1.0 - q;
+        }
+        default: {
+            var ln: f32;
+            if (near) {
+                ln = msenv_ln_one_minus(q);
+            } else {
+                ln = log(1.0 - q);
+            }
+            return exp(p * ln);
+        }
+    }
+}
+
+// Σ w·L·ΔΩ (rgb) and Σ w·ΔΩ (w) over the texels of level `li` in the cap
+// d·ω ≥ x_min, each weight times the window's ramps (filter::level_sums):
+// `ramps` = (rise slope, rise offset, fall slope, fall offset), each share
+// clamp(q·slope + offset, 0, 1); (0, 1, 0, 1) is the whole kernel.
+fn level_sums(li: u32, d: vec3<f32>, kind: u32, p: f32, x_min: f32, ramps: vec4<f32>) -> vec4<f32> {
     let l = levels[li];
     let w = l.width;
     let h = l.height;
@@ -144,18 +184,22 @@ fn eval_level(li: u32, d: vec3<f32>, s: f32, x_min: f32) -> vec3<f32> {
                 q = one_a - bc * coltab[l.cols + 2u * col] - bs * coltab[l.cols + 2u * col + 1u];
             }
             if (q < q_max) {
-                var ln: f32;
-                if (near) {
-                    ln = msenv_ln_one_minus(q);
-                } else {
-                    ln = log(1.0 - q);
-                }
-                let wt = exp(s * ln);
+                let share = clamp(q * ramps.x + ramps.y, 0.0, 1.0) * clamp(q * ramps.z + ramps.w, 0.0, 1.0);
+                let wt = kernel_weight(kind, p, q, near) * share;
                 racc = racc + wt * vec4<f32>(tex[l.rgb + i], tex[l.rgb + n + i], tex[l.rgb + 2u * n + i], 1.0);
             }
         }
         acc = acc + racc * rowtab[l.rows + 3u * row + 2u];
     }
+    return acc;
+}
+
+// The normalised value from level_sums; where the cap held no texel centre
+// (a lobe far sharper than level `li`), its nearest texel (filter::normalise).
+fn normalise(li: u32, d: vec3<f32>, acc: vec4<f32>) -> vec3<f32> {
+    let l = levels[li];
+    let w = l.width;
+    let h = l.height;
     if (acc.w <= 0.0) {
         // No texel centre in the cap: the nearest texel.
         let uv = msenv_latlong_uv(d);
@@ -166,6 +210,117 @@ fn eval_level(li: u32, d: vec3<f32>, s: f32, x_min: f32) -> vec3<f32> {
         return texel(l, y * w + x);
     }
     return acc.xyz / acc.w;
+}
+
+// S(d, s) from level `li` over the cap d·ω ≥ x_min (filter::eval_level).
+fn eval_level(li: u32, d: vec3<f32>, s: f32, x_min: f32) -> vec3<f32> {
+    return normalise(li, d, level_sums(li, d, KERNEL_PHONG, s, x_min, WHOLE));
+}
+
+// The window of the whole kernel: both ramps 1 everywhere.
+const WHOLE: vec4<f32> = vec4<f32>(0.0, 1.0, 0.0, 1.0);
+
+// filter::level_for_sigma: the coarsest of the `count` pyramid levels whose
+// row spacing π/H is at most σ/k.
+fn level_for_sigma(sigma: f32, count: u32) -> u32 {
+    let h_max = sigma / P.texels_per_sigma;
+    var best = 0u;
+    for (var i = 0u; i < count; i = i + 1u) {
+        if (PI / f32(levels[i].height) <= h_max) {
+            best = i;
+        }
+    }
+    return best;
+}
+
+// The pyramid levels a microfacet kernel is read from, finest first, each
+// with its share (window ramps) and its cap: Filter::kernel_parts, with
+// Kernel::sigma (GGX min(α, BROAD_SIGMA), Charlie min(2α, BROAD_SIGMA/2),
+// Lambert BROAD_SIGMA) and Kernel::ring_texels (GGX only). The probe
+// `probe_parts` runs it against the Rust on the same inputs (msenv-gpu's
+// tests), so the two cannot drift.
+struct Parts {
+    count: u32,
+    level: array<u32, MAX_KERNEL_PARTS>,
+    cut: array<f32, MAX_KERNEL_PARTS>,
+    ramps: array<vec4<f32>, MAX_KERNEL_PARTS>,
+}
+
+// q = 1 − cos θ at a ring's edge, as 2 sin²(θ/2): no cancellation in f32
+// for the small angles of a sharp lobe's rings (the Rust computes 1 − cos θ
+// in f64).
+fn ring_q(theta: f32) -> f32 {
+    let h = sin(0.5 * min(theta, PI));
+    return 2.0 * h * h;
+}
+
+fn kernel_parts(kind: u32, alpha: f32, x_min: f32, count: u32) -> Parts {
+    var parts: Parts;
+    var sigma = BROAD_SIGMA;
+    if (kind == KERNEL_GGX) {
+        sigma = min(alpha, BROAD_SIGMA);
+    } else if (kind == KERNEL_CHARLIE) {
+        sigma = min(2.0 * alpha, 0.5 * BROAD_SIGMA);
+    }
+    let l0 = level_for_sigma(sigma, count);
+    if (kind != KERNEL_GGX) {
+        parts.count = 1u;
+        parts.level[0] = l0;
+        parts.cut[0] = x_min;
+        parts.ramps[0] = WHOLE;
+        return parts;
+    }
+    // Level l reads out to T_l = reach·π/H_l; its share falls to 0 over
+    // [T_l/2, T_l], where the next (twice coarser) level's rises to 1.
+    let reach = RING_TEXELS_PER_K * P.texels_per_sigma;
+    let theta_c = acos(clamp(x_min, -1.0, 1.0));
+    let broad_h = BROAD_SIGMA / P.texels_per_sigma;
+    var rise = vec2<f32>(0.0, 1.0);
+    var n = 0u;
+    for (var l = l0; l < count && n < MAX_KERNEL_PARTS; l = l + 1u) {
+        let t = reach * PI / f32(levels[l].height);
+        let coarsest = l + 1u == count || PI / f32(levels[min(l + 1u, count - 1u)].height) > broad_h;
+        let last = coarsest || 0.5 * t >= theta_c || n + 1u == MAX_KERNEL_PARTS;
+        var fall = vec2<f32>(0.0, 1.0);
+        var cut = x_min;
+        var next_rise = rise;
+        if (!last) {
+            let qa = ring_q(0.5 * t);
+            let qb = ring_q(t);
+            let k = 1.0 / (qb - qa);
+            fall = vec2<f32>(-k, qb * k);
+            next_rise = vec2<f32>(k, -qa * k);
+            cut = max(x_min, 1.0 - qb);
+        }
+        parts.level[n] = l;
+        parts.cut[n] = cut;
+        parts.ramps[n] = vec4<f32>(rise, fall);
+        n = n + 1u;
+        if (last) {
+            break;
+        }
+        rise = next_rise;
+    }
+    parts.count = n;
+    return parts;
+}
+
+// P(d) = ∫ L K(d·ω) dω for a microfacet kernel (Filter::eval_kernel_cut):
+// the parts' sums added before the one normalisation, so a constant
+// environment comes back exactly.
+fn eval_kernel(d: vec3<f32>, kind: u32, alpha: f32, x_min: f32) -> vec3<f32> {
+    var p = 0.0;
+    if (kind == KERNEL_GGX) {
+        p = alpha * alpha;
+    } else if (kind == KERNEL_CHARLIE) {
+        p = 0.5 / alpha;
+    }
+    let parts = kernel_parts(kind, alpha, x_min, P.level);
+    var acc = vec4<f32>(0.0);
+    for (var i = 0u; i < parts.count; i = i + 1u) {
+        acc = acc + level_sums(parts.level[i], d, kind, p, parts.cut[i], parts.ramps[i]);
+    }
+    return normalise(parts.level[0], d, acc);
 }
 
 // dir::cube_texel_dir: the centre of texel (i, j) of face f, n×n texels.
@@ -192,16 +347,9 @@ fn bake_cube(@builtin(global_invocation_id) gid: vec3<u32>) {
     out[idx] = vec4<f32>(eval_level(P.level, cube_dir(f, i, j, n), P.s, P.x_min), 1.0);
 }
 
-// filter::level_for: the coarsest level with π/H ≤ σ/k.
+// filter::level_for: the coarsest level with π/H ≤ σ(s)/k.
 fn level_for(s: f32) -> u32 {
-    let h_max = msenv_sigma(s) / P.texels_per_sigma;
-    var best = 0u;
-    for (var i = 0u; i < P.level; i = i + 1u) {
-        if (PI / f32(levels[i].height) <= h_max) {
-            best = i;
-        }
-    }
-    return best;
+    return level_for_sigma(msenv_sigma(s), P.level);
 }
 
 @compute @workgroup_size(64)
@@ -267,4 +415,64 @@ fn downsample(@builtin(global_invocation_id) gid: vec3<u32>) {
     tex[dst.cen + idx] = dir.x;
     tex[dst.cen + n2 + idx] = dir.y;
     tex[dst.cen + 2u * n2 + idx] = dir.z;
+}
+
+// A microfacet cube level (IblChain::bake at texel centres): the kernel
+// P.kernel at α = P.alpha over the cap d·ω ≥ P.x_min, at every texel centre.
+@compute @workgroup_size(64)
+fn bake_ibl_cube(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let idx = thread_index(gid);
+    let n = P.size;
+    if (idx >= 6u * n * n) {
+        return;
+    }
+    let f = idx / (n * n);
+    let j = (idx / n) % n;
+    let i = idx % n;
+    out[idx] = vec4<f32>(eval_kernel(cube_dir(f, i, j, n), P.kernel, P.alpha, P.x_min), 1.0);
+}
+
+// The GGX volume indexed by roughness (IblVolume::bake at voxel centres):
+// the voxel at p holds P(p/|p|, r(|p|)), α = r², read whole (x_min = 0).
+@compute @workgroup_size(64)
+fn bake_ibl_volume(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let idx = thread_index(gid);
+    let n = P.size;
+    if (idx >= n * n * n) {
+        return;
+    }
+    let i = idx % n;
+    let j = (idx / n) % n;
+    let k = idx / (n * n);
+    let c = 2.0 * (vec3<f32>(f32(i), f32(j), f32(k)) + 0.5) / f32(n) - 1.0;
+    let r = length(c);
+    if (r > P.reach) {
+        out[idx] = vec4<f32>(0.0);
+        return;
+    }
+    var d = vec3<f32>(0.0, 1.0, 0.0);
+    if (r > 1e-7) {
+        d = c / r;
+    }
+    let rough = msenv_ggx_roughness(r, P.r_min, P.rho_min, P.radius_kind);
+    out[idx] = vec4<f32>(eval_kernel(d, KERNEL_GGX, rough * rough, 0.0), 1.0);
+}
+
+// The kernel-parts probe (msenv-gpu's tests): thread i reads α = tex[i] and
+// writes the parts of kernel P.kernel at α over the cap x ≥ P.x_min as
+// 1 + 2·MAX_KERNEL_PARTS vec4s: (count, 0, 0, 0), then per part
+// (level, cut, 0, 0) and its ramps.
+@compute @workgroup_size(64)
+fn probe_parts(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let idx = thread_index(gid);
+    if (idx >= P.size) {
+        return;
+    }
+    let parts = kernel_parts(P.kernel, tex[idx], P.x_min, P.level);
+    let base = idx * (1u + 2u * MAX_KERNEL_PARTS);
+    out[base] = vec4<f32>(f32(parts.count), 0.0, 0.0, 0.0);
+    for (var i = 0u; i < MAX_KERNEL_PARTS; i = i + 1u) {
+        out[base + 1u + 2u * i] = vec4<f32>(f32(parts.level[i]), parts.cut[i], 0.0, 0.0);
+        out[base + 2u + 2u * i] = parts.ramps[i];
+    }
 }

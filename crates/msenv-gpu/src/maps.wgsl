@@ -125,6 +125,18 @@ fn msenv_ggx_rho(r: f32, r_min: f32, rho_min: f32, kind: u32) -> f32 {
     return rho_min + (1.0 - rho_min) * gg;
 }
 
+// ibl::RoughnessRadius::roughness: the inverse of msenv_ggx_rho, the
+// roughness the GGX volume holds at radius ρ, g = (ρ − ρ_min)/(1 − ρ_min)
+// clamped to [0, 1]; r = 1 − g·(1 − r_min) (GGX_RADIUS_LINEAR) or r_min^g
+// (GGX_RADIUS_LOG).
+fn msenv_ggx_roughness(rho: f32, r_min: f32, rho_min: f32, kind: u32) -> f32 {
+    let g = clamp((rho - rho_min) / (1.0 - rho_min), 0.0, 1.0);
+    if kind == GGX_RADIUS_LOG {
+        return exp(g * log(r_min));
+    }
+    return 1.0 - g * (1.0 - r_min);
+}
+
 // ibl::RoughnessMapping::lod: the level a GGX chain of `levels` levels is
 // read at for roughness r (clamped to [0, 1]), m = levels − 1:
 // r·m (MAPPING_GLTF) or m·r·(2 − r) (MAPPING_FILAMENT).

@@ -8,6 +8,7 @@
 //! shared module is one file with no imports of its own.
 
 use msenv_core::ibl::{RoughnessMapping, RoughnessRadiusKind};
+use msenv_core::filter::Kernel;
 use msenv_core::layout::RadiusKind;
 use msenv_core::render::material::ShininessSource;
 use msenv_core::render::shade::FastModel;
@@ -21,6 +22,11 @@ pub const BACKGROUND_MAP: u32 = 1;
 
 /// `LevelInfo::cen` of a bake pyramid level without power centroids (level 0).
 pub const NO_CEN: u32 = u32::MAX;
+
+/// The most pyramid levels a microfacet kernel is read from on the GPU
+/// (`bake.wgsl`'s `Parts`): at most one per pyramid level, and a bake
+/// refuses a source with more levels (2^20 texels wide).
+pub const MAX_KERNEL_PARTS: u32 = 20;
 
 /// The shared mappings (see the module notes).
 pub const MAPS_WGSL: &str = include_str!("maps.wgsl");
@@ -60,6 +66,13 @@ pub fn prelude() -> String {
         f("LUMA_G", luma[1]),
         f("LUMA_B", luma[2]),
         u("NO_CEN", NO_CEN),
+        u("KERNEL_PHONG", Kernel::CODE_PHONG),
+        u("KERNEL_GGX", Kernel::CODE_GGX),
+        u("KERNEL_CHARLIE", Kernel::CODE_CHARLIE),
+        u("KERNEL_LAMBERT", Kernel::CODE_LAMBERT),
+        f("BROAD_SIGMA", msenv_core::filter::BROAD_SIGMA as f32),
+        f("RING_TEXELS_PER_K", msenv_core::filter::RING_TEXELS_PER_K as f32),
+        u("MAX_KERNEL_PARTS", MAX_KERNEL_PARTS),
     ]
     .concat()
 }

@@ -8,6 +8,7 @@
 //! says SKIPPED, unless MSENV_REQUIRE_GPU=1.
 
 use msenv_core::dir;
+use msenv_core::filter::Kernel;
 use msenv_core::ibl::{RoughnessMapping, RoughnessRadius, RoughnessRadiusKind};
 use msenv_core::layout::{LevelMap, RadiusKind, RadiusMap};
 use msenv_core::render::horizon::HorizonTable;
@@ -315,6 +316,23 @@ fn every_shared_wgsl_mapping_matches_its_rust_definition() {
         1e-6,
     );
 
+    // Its inverse, the roughness at radius ρ (ρ beyond [ρ_min, 1] clamped).
+    let mut x: Vec<[f32; 4]> = (0..N)
+        .map(|i| {
+            let r_min = r.log_uniform(0.01, 0.6);
+            [(r.next_f64() * 1.2 - 0.1) as f32, r_min as f32, (r.next_f64() * 0.5) as f32, (i % 2) as f32]
+        })
+        .collect();
+    x.extend([[0.15, 0.18, 0.15, 0.0], [1.0, 0.18, 0.15, 1.0], [0.15, 0.18, 0.15, 1.0], [0.0, 0.18, 0.15, 1.0]]);
+    check(
+        "ggx_roughness",
+        &x,
+        &run(&g, 25, &x),
+        |x| vec![RoughnessRadius { kind: ggx_kind(x[3]), r_min: x[1], rho_min: x[2] }.roughness(x[0])],
+        2e-6,
+        2e-6,
+    );
+
     // The GGX chain's lod for both mappings, 1 to 12 levels.
     let x: Vec<[f32; 4]> = (0..N).map(|i| [(r.next_f64() * 1.2 - 0.1) as f32, (1 + i % 12) as f32, (i / 12 % 2) as f32, 0.0]).collect();
     let mapping = |k: f64| if k == 0.0 { RoughnessMapping::Gltf } else { RoughnessMapping::Filament };
@@ -343,6 +361,13 @@ fn every_shared_wgsl_mapping_matches_its_rust_definition() {
     let one = [[0.0f32; 4]];
     let c = run(&g, 14, &one)[0];
     assert_eq!(c, [std::f32::consts::PI, msenv_core::shininess::ALPHA_FLOOR as f32, lobe::SIGMA_S_FLOOR as f32, 1.0], "PI, ALPHA_FLOOR, SIGMA_S_FLOOR, NO_CEN");
+    let c = run(&g, 26, &one)[0];
+    let kernels = [Kernel::CODE_PHONG, Kernel::CODE_GGX, Kernel::CODE_CHARLIE, Kernel::CODE_LAMBERT];
+    assert_eq!(c, kernels.map(|k| k as f32), "KERNEL_*");
+    assert!((1..4).all(|i| !kernels[..i].contains(&kernels[i])), "the kernel codes are distinct: {kernels:?}");
+    let c = run(&g, 27, &one)[0];
+    let ring = [msenv_core::filter::BROAD_SIGMA as f32, msenv_core::filter::RING_TEXELS_PER_K as f32, msenv_gpu::shader::MAX_KERNEL_PARTS as f32, 0.0];
+    assert_eq!(c, ring, "BROAD_SIGMA, RING_TEXELS_PER_K, MAX_KERNEL_PARTS");
     let c = run(&g, 15, &one)[0];
     assert_eq!(c, [RadiusKind::Sqrt.code() as f32, RadiusKind::Log.code() as f32, 0.0, 1.0], "RADIUS_*, LAYOUT_*");
     let c = run(&g, 16, &one)[0];

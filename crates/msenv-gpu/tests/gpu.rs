@@ -279,6 +279,113 @@ fn gpu_bake_matches_cpu_bake() {
     }
 }
 
+/// The microfacet GPU bake against the CPU bake at texel centres (the
+/// reference evaluation): every level of a GGX, a Charlie and a Lambertian
+/// chain and the GGX volume, at the Phong bake's bar (median relative
+/// difference ≤ 0.1 %, p99 ≤ 1 %); level 0 of the GGX and Charlie chains
+/// (the source, resampled on the CPU by both) to the bit.
+#[test]
+fn gpu_microfacet_bake_matches_cpu_bake() {
+    let Some(gpu) = gpu() else { return };
+    let baker = msenv_gpu::bake::GpuBaker::new(&gpu).unwrap();
+    let im = sky(256, 128);
+    let filter = Filter::new(&im, Quality::Default.params());
+    let radius = RoughnessRadius { kind: RoughnessRadiusKind::Linear, r_min: 0.18, rho_min: 0.15 };
+    for (lobe, size, levels) in [(IblLobe::Ggx, 32, 6), (IblLobe::Charlie, 32, 4), (IblLobe::Lambertian, 16, 1)] {
+        let volume = (lobe == IblLobe::Ggx).then_some((20, radius));
+        let g = baker.bake_ibl(&im, filter.params, filter.energy_dropped, lobe, Some((size, RoughnessMapping::Gltf, levels)), volume).unwrap();
+        let cpu = IblChain::bake(&filter, size, lobe, RoughnessMapping::Gltf, levels, Evaluation::TexelCentres, &NoProgress).unwrap();
+        let gc = g.chain.unwrap();
+        assert_eq!((gc.size, gc.lobe, gc.levels.len()), (size, lobe, levels));
+        for k in 0..levels {
+            let (med, p99) = relative_stats(&gc.levels[k], &cpu.levels[k], 1e-3);
+            eprintln!("{} level {k} (r = {:.3}): median {med:.2e}, p99 {p99:.2e}", lobe.name(), cpu.roughness(k));
+            if k == 0 && lobe != IblLobe::Lambertian {
+                assert_eq!(gc.levels[0], cpu.levels[0], "level 0 is the source on both");
+            }
+            assert!(med <= 1e-3, "{} level {k}: median relative difference {med}", lobe.name());
+            assert!(p99 <= 1e-2, "{} level {k}: p99 relative difference {p99}", lobe.name());
+        }
+        if let Some((n, radius)) = volume {
+            let cpu_vol = IblVolume::bake(&filter, n, lobe, radius, Evaluation::TexelCentres, &NoProgress).unwrap();
+            let gv = g.volume.unwrap();
+            let (med, p99) = relative_stats(&gv.data, &cpu_vol.data, 1e-3);
+            eprintln!("ggx volume {n}³: median {med:.2e}, p99 {p99:.2e}");
+            assert!(med <= 1e-3 && p99 <= 1e-2, "ggx volume: median {med}, p99 {p99}");
+            assert!(gv.data.iter().filter(|p| p[1] > 0.0).count() > n * n * n / 3);
+        }
+        for p in &g.passes {
+            eprintln!("pass {}: {:?} ms", p.label, p.gpu_ms);
+        }
+    }
+    // Bad shapes are refused by name, before anything runs.
+    let e = baker.bake_ibl(&im, filter.params, 0.0, IblLobe::Charlie, None, Some((16, radius))).err().unwrap();
+    assert!(e.to_string().contains("only GGX has a volume"), "{e}");
+    let e = baker.bake_ibl(&im, filter.params, 0.0, IblLobe::Ggx, Some((16, RoughnessMapping::Gltf, 9)), None).err().unwrap();
+    assert!(e.to_string().contains("levels"), "{e}");
+}
+
+/// The white furnace on the GPU: a constant environment comes back as that
+/// constant at every texel of every microfacet map (each kernel's parts
+/// are summed before the one normalisation).
+#[test]
+fn gpu_microfacet_bake_white_furnace() {
+    let Some(gpu) = gpu() else { return };
+    let baker = msenv_gpu::bake::GpuBaker::new(&gpu).unwrap();
+    // 128×64: a GGX lobe at r ≤ 0.5 still reads a disk and rings.
+    let im = Image::from_fn(128, 64, |_, _| [0.25, 1.0, 4.0]);
+    let filter = Filter::new(&im, Quality::Default.params());
+    let radius = RoughnessRadius { kind: RoughnessRadiusKind::Log, r_min: 0.05, rho_min: 0.15 };
+    for (lobe, levels) in [(IblLobe::Ggx, 5), (IblLobe::Charlie, 5), (IblLobe::Lambertian, 1)] {
+        let volume = (lobe == IblLobe::Ggx).then_some((10, radius));
+        let g = baker.bake_ibl(&im, filter.params, filter.energy_dropped, lobe, Some((16, RoughnessMapping::Filament, levels)), volume).unwrap();
+        let mut maps: Vec<&[[f32; 3]]> = g.chain.as_ref().unwrap().levels.iter().map(|l| l.as_slice()).collect();
+        let vol = g.volume.as_ref().map(|v| v.data.iter().copied().filter(|p| p[1] > 0.0).collect::<Vec<_>>());
+        maps.extend(vol.as_deref());
+        for (k, level) in maps.iter().enumerate() {
+            let worst = level.iter().flat_map(|p| [(p[0] / 0.25 - 1.0).abs(), (p[1] - 1.0).abs(), (p[2] / 4.0 - 1.0).abs()]).fold(0.0f32, f32::max);
+            assert!(worst <= 2e-5, "{} map {k}: a constant sky comes back off by {worst:e}", lobe.name());
+        }
+    }
+}
+
+/// The kernel parts `bake.wgsl` computes (levels, caps, window ramps) are
+/// the ones `Filter::kernel_parts` gives, for GGX at α over [10⁻⁴, 1] and
+/// for Charlie and Lambert, on sources of several sizes.
+#[test]
+fn gpu_kernel_parts_match_the_filter() {
+    let Some(gpu) = gpu() else { return };
+    let baker = msenv_gpu::bake::GpuBaker::new(&gpu).unwrap();
+    let alphas: Vec<f32> = (0..400).map(|i| (1e-4f64.ln() * (1.0 - i as f64 / 399.0)).exp() as f32).collect();
+    for (w, h, quality) in [(1024, 512, Quality::Default), (256, 128, Quality::High), (4096, 2048, Quality::Draft), (64, 32, Quality::Default)] {
+        let filter = Filter::new(&Image::from_fn(w, h, |_, _| [1.0; 3]), quality.params());
+        for code in [msenv_core::filter::Kernel::CODE_GGX, msenv_core::filter::Kernel::CODE_CHARLIE, msenv_core::filter::Kernel::CODE_LAMBERT] {
+            let x_min = if code == msenv_core::filter::Kernel::CODE_GGX { 0.0 } else { 0.05 };
+            let got = baker.probe_kernel_parts(w, h, filter.params, code, x_min, &alphas).unwrap();
+            for (&a, parts) in alphas.iter().zip(&got) {
+                let alpha = msenv_core::microfacet::Alpha(a as f64);
+                let kernel = match code {
+                    msenv_core::filter::Kernel::CODE_GGX => msenv_core::filter::Kernel::ggx(alpha).unwrap(),
+                    msenv_core::filter::Kernel::CODE_CHARLIE => msenv_core::filter::Kernel::charlie(alpha).unwrap(),
+                    _ => msenv_core::filter::Kernel::Lambert,
+                };
+                let want = filter.kernel_parts(&kernel, x_min);
+                let what = format!("{w}×{h} {} kernel {code} α = {a}", quality.name());
+                assert_eq!(parts.len(), want.len(), "{what}: {parts:?} vs {want:?}");
+                for (p, (level, window)) in parts.iter().zip(&want) {
+                    assert_eq!(p.level, *level, "{what}");
+                    let cut = window.x_min(x_min);
+                    assert!((p.cut as f64 - cut).abs() <= 1e-5, "{what}: cut {} vs {cut}", p.cut);
+                    let [(rs, ro), (fs, fo)] = window.ramps_f64();
+                    for (g, r) in p.ramps.iter().zip([rs, ro, fs, fo]) {
+                        assert!((*g as f64 - r).abs() <= 1e-4 * r.abs().max(1.0), "{what}: ramps {:?} vs {:?}", p.ramps, [rs, ro, fs, fo]);
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// A device lost mid-work (wgpu's `Device::destroy`, what a driver reset or
 /// an unplugged GPU gives): the next frame and the next bake fail with an
 /// error naming the GPU, never a panic or a hang.

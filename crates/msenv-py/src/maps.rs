@@ -286,8 +286,8 @@ fn lobe_of(s: &str) -> PyResult<Option<IblLobe>> {
 ///   eval: where the filter evaluates: 'auto' (rows for the cube, texel for
 ///     the volume), 'texel', 'rows' or 'domes' (Phong; the microfacet maps
 ///     evaluate at texel centres).
-///   device: 'cpu' (all cores) or 'gpu' (WGSL compute; texel evaluation;
-///     the Phong lobe only).
+///   device: 'cpu' (all cores) or 'gpu' (WGSL compute; texel evaluation,
+///     every lobe).
 ///   radius: the Phong volume's shininess-to-radius function, 'log' or 'sqrt'.
 ///   rho_min: the volume radius of s = 1 (Phong) or r = 1 (GGX): the
 ///     centre is singular.

@@ -134,8 +134,8 @@ def test_bad_lobe_roughness_and_options_name_the_argument():
         msenv.bake(ones, lobe="ggx", layout="sphere")
     with pytest.raises(ValueError, match=r"^shininess_max is for the Phong lobe"):
         msenv.bake(ones, lobe="ggx", size=8, shininess_max=100)
-    with pytest.raises(ValueError, match=r"^device=gpu bakes the Phong lobe only"):
-        msenv.bake(ones, lobe="ggx", size=8, device="gpu")
+    with pytest.raises(ValueError, match=r"^device=gpu evaluates at texel centres; eval=rows is CPU-only"):
+        msenv.bake(ones, lobe="ggx", size=8, device="gpu", eval="rows")
     m = msenv.bake(ones, lobe="ggx", size=8, levels=2)
     d = np.ones((3, 3))
     with pytest.raises(ValueError, match=r"^roughness=1.5: must be in \[0, 1\]"):
@@ -190,3 +190,33 @@ def test_open_round_trips_the_microfacet_files(msenv_bin, sky, tmp_path):
     # A Phong map still opens as a Map.
     cli(msenv_bin, "bake", sky, "--layout", "cube", "--size", "8", "--levels", "2", "-o", tmp_path / "p.ktx2")
     assert isinstance(msenv.open(tmp_path / "p.ktx2"), msenv.Map)
+
+
+def test_gpu_microfacet_bake_agrees_with_the_cpu():
+    """bake(lobe='ggx', device='gpu') evaluates at texel centres in WGSL as
+    eval='texel' does on the CPU: median relative difference <= 1e-3 per
+    level (measured ~1e-7 on llvmpipe). Skipped without a GPU adapter
+    unless MSENV_REQUIRE_GPU=1."""
+    import os
+    sky = np.zeros((64, 128, 3), np.float32)
+    v = np.linspace(0, np.pi, 64)[:, None]
+    u = np.linspace(0, 2 * np.pi, 128)[None, :]
+    sky[..., 0] = 1 + np.cos(v) + 0.3 * np.sin(3 * u)
+    sky[..., 1] = 1.2 + 0.5 * np.sin(2 * u) * np.sin(v)
+    sky[..., 2] = 0.8 + 0.2 * np.cos(5 * v)
+    try:
+        gpu = msenv.bake(sky, lobe="ggx", layout="both", cube_size=16, levels=4, volume_size=12, device="gpu")
+    except RuntimeError as e:
+        assert os.environ.get("MSENV_REQUIRE_GPU") != "1", f"MSENV_REQUIRE_GPU=1 but: {e}"
+        pytest.skip(f"no GPU adapter: {e}")
+    cpu = msenv.bake(sky, lobe="ggx", layout="both", cube_size=16, levels=4, volume_size=12, eval="texel")
+    rng = np.random.default_rng(7)
+    d = rng.normal(size=(500, 3))
+    for r in (0.1, 0.3, 0.6, 1.0):
+        for g, c in ((gpu.cube, cpu.cube), (gpu.volume, cpu.volume)):
+            a, b = g.sample(d, r), c.sample(d, r)
+            rel = np.abs(a - b) / np.maximum(np.abs(b), 1e-3)
+            assert np.median(rel) <= 1e-3, (r, np.median(rel))
+    # The GPU's f32 sums differ from the CPU's in the last bits: equal maps
+    # would mean the bake never reached the GPU.
+    assert not np.array_equal(gpu.cube.sample(d, 0.5), cpu.cube.sample(d, 0.5))

@@ -134,35 +134,47 @@ pub fn bake_maps(engine: &Engine, energy_dropped: f64, plan: &Plan, source: &str
         BakedVolume { volume, bytes, seconds }
     };
     if let Some(ibl) = plan.ibl {
-        let Engine::Cpu(filter) = engine else {
-            crate::error::invalid!("--lobe {} bakes on the CPU only", ibl.lobe.name());
-        };
         let ibl_err = |e: msenv_core::ibl::IblError| crate::Error::Invalid(e.to_string());
         // GGX is read whole (no truncation); Charlie and Lambert drop ε.
         let dropped = if ibl.lobe == IblLobe::Ggx { 0.0 } else { energy_dropped };
-        let chain = match ibl.cube {
-            Some((size, levels)) => {
-                let (chain, seconds) = with_bar(bars, IblChain::work_units(size, levels), ibl.lobe.name(), |p| {
-                    IblChain::bake(filter, size, ibl.lobe, ibl.mapping, levels, plan.cube_eval, p)
-                });
-                let chain = chain.map_err(ibl_err)?;
-                let m = meta("cube", ShininessMeta::roughness(&chain), source, file_size, plan, dropped);
-                let bytes = msenv_io::ktx2::ibl_bytes(&chain, plan.format, &m);
-                Some(BakedIbl { chain, bytes, seconds })
-            }
-            None => None,
+        let encode_chain = |chain: IblChain, seconds: f64| {
+            let m = meta("cube", ShininessMeta::roughness(&chain), source, file_size, plan, dropped);
+            let bytes = msenv_io::ktx2::ibl_bytes(&chain, plan.format, &m);
+            BakedIbl { chain, bytes, seconds }
         };
-        let volume = match ibl.volume {
-            Some((size, radius)) => {
-                let (volume, seconds) = with_bar(bars, Volume::work_units(size), "ggx volume", |p| IblVolume::bake(filter, size, ibl.lobe, radius, plan.volume_eval, p));
-                let volume = volume.map_err(ibl_err)?;
-                let m = meta("volume", ShininessMeta::roughness_volume(&volume), source, file_size, plan, dropped);
-                let bytes = msenv_io::ktx2::ibl_volume_bytes(&volume, plan.format, &m);
-                Some(BakedIblVolume { volume, bytes, seconds })
-            }
-            None => None,
+        let encode_volume = |volume: IblVolume, seconds: f64| {
+            let m = meta("volume", ShininessMeta::roughness_volume(&volume), source, file_size, plan, dropped);
+            let bytes = msenv_io::ktx2::ibl_volume_bytes(&volume, plan.format, &m);
+            BakedIblVolume { volume, bytes, seconds }
         };
-        return Ok(Baked { cube: None, volume: None, ibl: chain, ibl_volume: volume, passes: vec![] });
+        return match engine {
+            Engine::Cpu(filter) => {
+                let chain = match ibl.cube {
+                    Some((size, levels)) => {
+                        let (chain, seconds) = with_bar(bars, IblChain::work_units(size, levels), ibl.lobe.name(), |p| {
+                            IblChain::bake(filter, size, ibl.lobe, ibl.mapping, levels, plan.cube_eval, p)
+                        });
+                        Some(encode_chain(chain.map_err(ibl_err)?, seconds))
+                    }
+                    None => None,
+                };
+                let volume = match ibl.volume {
+                    Some((size, radius)) => {
+                        let (volume, seconds) = with_bar(bars, Volume::work_units(size), "ggx volume", |p| IblVolume::bake(filter, size, ibl.lobe, radius, plan.volume_eval, p));
+                        Some(encode_volume(volume.map_err(ibl_err)?, seconds))
+                    }
+                    None => None,
+                };
+                Ok(Baked { cube: None, volume: None, ibl: chain, ibl_volume: volume, passes: vec![] })
+            }
+            Engine::Gpu(baker, ll) => {
+                let chain = ibl.cube.map(|(size, levels)| (size, ibl.mapping, levels));
+                let g = baker.bake_ibl(ll, plan.quality.params(), energy_dropped, ibl.lobe, chain, ibl.volume)?;
+                let sum = |volume: bool| -> f64 { g.passes.iter().filter(|p| p.label.contains(" volume ") == volume && !p.label.starts_with("pyramid")).filter_map(|p| p.gpu_ms).sum::<f64>() * 1e-3 };
+                let (cube_s, vol_s) = if g.gpu_s.is_some() { (sum(false), sum(true)) } else { (g.wall_s, g.wall_s) };
+                Ok(Baked { cube: None, volume: None, ibl: g.chain.map(|c| encode_chain(c, cube_s)), ibl_volume: g.volume.map(|v| encode_volume(v, vol_s)), passes: g.passes })
+            }
+        };
     }
     match engine {
         Engine::Cpu(filter) => {

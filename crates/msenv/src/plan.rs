@@ -285,13 +285,14 @@ impl Plan {
         if a.shininess_max.is_some() {
             invalid!("--shininess-max is for the Phong lobe; --lobe {name} is indexed by roughness (--roughness-mapping, --roughness-min)");
         }
-        if a.device == Device::Gpu {
-            invalid!("--device gpu bakes the Phong lobe only; --lobe {name} bakes on the CPU (--device cpu)");
-        }
-        let (cube_eval, volume_eval) = match a.eval {
-            None => (IBL_CUBE_EVAL, IBL_VOLUME_EVAL),
-            Some(Evaluation::Domes) => invalid!("--eval domes is for the Phong lobe; --lobe {name} evaluates at texel centres or by rows"),
-            Some(e) => (e, e),
+        let (cube_eval, volume_eval) = match (a.device, a.eval) {
+            (Device::Gpu, Some(e)) if e != Evaluation::TexelCentres => {
+                invalid!("--device gpu evaluates at texel centres; --eval {} is CPU-only", e.name())
+            }
+            (Device::Gpu, _) => (Evaluation::TexelCentres, Evaluation::TexelCentres),
+            (Device::Cpu, None) => (IBL_CUBE_EVAL, IBL_VOLUME_EVAL),
+            (Device::Cpu, Some(Evaluation::Domes)) => invalid!("--eval domes is for the Phong lobe; --lobe {name} evaluates at texel centres or by rows"),
+            (Device::Cpu, Some(e)) => (e, e),
         };
         if a.layouts == Layouts::Both && a.size.is_some() {
             invalid!("--size is ambiguous with --layout both: use --cube-size and --volume-size");
@@ -340,7 +341,7 @@ impl Plan {
             cube: None,
             volume: None,
             ibl: Some(ibl),
-            device: Device::Cpu,
+            device: a.device,
         })
     }
 }

@@ -117,17 +117,50 @@ impl Kernel {
         }
     }
 
+    /// The one parameter of the per-texel weight `w(q)`: Phong's `s`; GGX's
+    /// `a = α²` (`a/(π τ²)·x` with `τ = (q + a(2 − q))/2`, 4a/π dropped);
+    /// Charlie's `m = 1/(2α)` (`x (1 − x)^m = (1 − q) q^m`); none for
+    /// Lambert's `x`.
+    pub fn weight_param(&self) -> f64 {
+        match *self {
+            Kernel::Phong { s } => s,
+            Kernel::Ggx(g) => g.alpha().0 * g.alpha().0,
+            Kernel::Charlie(c) => 0.5 / c.alpha().0,
+            Kernel::Lambert => 0.0,
+        }
+    }
+
+    /// The microfacet width `α` (`None` for Phong and Lambert).
+    pub fn alpha(&self) -> Option<f64> {
+        match self {
+            Kernel::Ggx(g) => Some(g.alpha().0),
+            Kernel::Charlie(c) => Some(c.alpha().0),
+            Kernel::Phong { .. } | Kernel::Lambert => None,
+        }
+    }
+
+    /// The code the GPU bake switches on (`KERNEL_*` in msenv-gpu's
+    /// prelude, generated from these).
+    pub const fn code(&self) -> u32 {
+        match self {
+            Kernel::Phong { .. } => Self::CODE_PHONG,
+            Kernel::Ggx(_) => Self::CODE_GGX,
+            Kernel::Charlie(_) => Self::CODE_CHARLIE,
+            Kernel::Lambert => Self::CODE_LAMBERT,
+        }
+    }
+    pub const CODE_PHONG: u32 = 0;
+    pub const CODE_GGX: u32 = 1;
+    pub const CODE_CHARLIE: u32 = 2;
+    pub const CODE_LAMBERT: u32 = 3;
+
     /// The per-texel weight the inner loop evaluates.
     pub(super) fn weight(&self) -> Weight {
+        let p = self.weight_param() as f32;
         match *self {
-            Kernel::Phong { s } => Weight::Phong(s as f32),
-            // a/(π τ²)·x with τ = (q + a(2 − q))/2: drop 4a/π.
-            Kernel::Ggx(g) => {
-                let a = g.alpha().0 * g.alpha().0;
-                Weight::Ggx(a as f32)
-            }
-            // x (1 − x)^m = (1 − q) q^m, m = 1/(2α).
-            Kernel::Charlie(c) => Weight::Charlie((0.5 / c.alpha().0) as f32),
+            Kernel::Phong { .. } => Weight::Phong(p),
+            Kernel::Ggx(_) => Weight::Ggx(p),
+            Kernel::Charlie(_) => Weight::Charlie(p),
             Kernel::Lambert => Weight::Lambert,
         }
     }

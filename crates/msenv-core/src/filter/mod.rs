@@ -32,7 +32,7 @@ mod polar_rows;
 mod rows;
 mod texel;
 
-pub use kernel::{Kernel, RING_TEXELS_PER_K};
+pub use kernel::{Kernel, BROAD_SIGMA, RING_TEXELS_PER_K};
 pub use kernel_map::KernelMap;
 pub use rows::LatLongMap;
 pub use texel::{eval_level, level_sums, normalise, Window};
@@ -191,8 +191,10 @@ impl Filter {
     /// The pyramid levels `eval_kernel` reads a kernel from, finest first,
     /// each with its share of the kernel (see there): one level over the
     /// whole cap, or for a kernel with rings ([`Kernel::ring_texels`]) a
-    /// disk and rings of doubling radius at ever coarser levels.
-    pub(crate) fn kernel_parts(&self, kernel: &Kernel, x_min: f64) -> Vec<(usize, Window)> {
+    /// disk and rings of doubling radius at ever coarser levels. The GPU
+    /// bake computes the same parts in WGSL (msenv-gpu's `bake.wgsl`,
+    /// checked against this by its tests).
+    pub fn kernel_parts(&self, kernel: &Kernel, x_min: f64) -> Vec<(usize, Window)> {
         let levels = &self.pyramid.levels;
         let k = self.params.texels_per_sigma;
         let l0 = level_for_sigma(levels.iter().map(|l| l.height), k, kernel.sigma());

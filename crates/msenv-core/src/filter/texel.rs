@@ -102,8 +102,9 @@ pub struct Window {
 impl Window {
     pub const WHOLE: Window = Window { rise: None, fall: None };
 
-    /// `(slope, offset)` pairs of the two ramps, `clamp(q·slope + offset, 0, 1)`.
-    pub(super) fn ramps_f64(&self) -> [(f64, f64); 2] {
+    /// `(slope, offset)` pairs of the two ramps, `clamp(q·slope + offset, 0, 1)`
+    /// (what the GPU bake's kernel parts hold too).
+    pub fn ramps_f64(&self) -> [(f64, f64); 2] {
         let rise = self.rise.map_or((0.0, 1.0), |(a, b)| {
             let k = 1.0 / (b - a);
             (k, -a * k)
