@@ -52,6 +52,7 @@ fn main() {
     let r = ExactReference::new(&l.env);
     let mut rng = SplitMix64(17);
     let (mut el, mut e8l, mut eb, mut e8b, mut ev, mut e8v) = (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let mut evr: Vec<f64> = vec![];
     for i in 0..nq {
         let d = rng.unit_vector();
         // At a level's own roughness (levels 1..7), and anywhere in [r_min, 1].
@@ -72,6 +73,7 @@ fn main() {
             let s = v.sample(d, rr).map(|v| v as f64);
             ev.push(relative_error(s, x));
             e8v.push(eight_bit(s, x, exposure));
+            evr.push(rr);
         }
     }
     // Per level, at the level's own roughness.
@@ -107,5 +109,11 @@ fn main() {
     stats("chain at any r in [r_min, 1]", &eb, &e8b);
     if !ev.is_empty() {
         stats("volume at any r in [r_min, 1]", &ev, &e8v);
+        // By roughness: four equal bands of [r_min, 1].
+        for b in 0..4 {
+            let (lo, hi) = (r_min + (1.0 - r_min) * b as f64 / 4.0, r_min + (1.0 - r_min) * (b + 1) as f64 / 4.0);
+            let pick = |v: &[f64]| -> Vec<f64> { v.iter().zip(&evr).filter(|(_, r)| **r >= lo && **r < hi).map(|(e, _)| *e).collect() };
+            stats(&format!("  volume, r in [{lo:.2}, {hi:.2})"), &pick(&ev), &pick(&e8v));
+        }
     }
 }

@@ -168,13 +168,16 @@ pub fn split_sum_maps_for(l: &LoadedScene, layout: Layouts, bars: &dyn Bars) -> 
             l.env_path.display()
         );
     };
-    split_sum_maps(&env.to_latlong(), layout, Quality::Default, bars)
+    split_sum_maps(&env.to_latlong(), layout, Quality::Default, None, bars)
 }
 
 /// The split sum's maps of a lat-long panorama at a quality: `Default` and
 /// `High` bake the `bake --lobe ggx` sizes with that filter; `Draft` the
 /// viewer's draft sizes (a 128² chain, a 64³ volume) with the draft filter.
-pub fn split_sum_maps(ll: &Image, layout: Layouts, quality: Quality, bars: &dyn Bars) -> Result<SplitSumMaps> {
+/// With a `baker` the GGX map and the irradiance bake on the GPU (at texel
+/// centres, `GpuBaker::bake_ibl`), else on the CPU by the microfacet
+/// defaults (rows).
+pub fn split_sum_maps(ll: &Image, layout: Layouts, quality: Quality, baker: Option<&msenv_gpu::bake::GpuBaker>, bars: &dyn Bars) -> Result<SplitSumMaps> {
     let layout = if layout == Layouts::Both { Layouts::Volume } else { layout };
     let draft = quality == Quality::Draft;
     let plan = Plan::from_options(&BakeOptions {
@@ -183,9 +186,23 @@ pub fn split_sum_maps(ll: &Image, layout: Layouts, quality: Quality, bars: &dyn 
         quality,
         cube_size: draft.then_some(crate::defaults::DRAFT_CUBE_SIZE),
         volume_size: draft.then_some(crate::defaults::DRAFT_VOLUME_SIZE),
+        device: if baker.is_some() { crate::plan::Device::Gpu } else { crate::plan::Device::Cpu },
         ..Default::default()
     })?;
     let ibl = plan.ibl.expect("a microfacet plan");
+    if let Some(b) = baker {
+        let params = plan.quality.params();
+        let eps = Filter::energy_dropped_for(ll, params);
+        let g = b.bake_ibl(ll, params, eps, IblLobe::Ggx, ibl.cube.map(|(size, levels)| (size, ibl.mapping, levels)), ibl.volume)?;
+        let specular = match (g.volume, g.chain) {
+            (Some(v), _) => GgxMap::Volume(v),
+            (None, Some(c)) => GgxMap::Chain(c),
+            (None, None) => unreachable!("a GGX plan has a chain or a volume"),
+        };
+        let irr = b.bake_ibl(ll, params, eps, IblLobe::Lambertian, Some((IRRADIANCE_SIZE, ibl.mapping, 1)), None)?;
+        let irradiance = irr.chain.expect("the irradiance chain was asked for");
+        return Ok(SplitSumMaps { specular, irradiance, dfg: DfgTable::standard().clone() });
+    }
     let filter = Filter::new(ll, plan.quality.params());
     let err = |e: msenv_core::ibl::IblError| crate::Error::Invalid(e.to_string());
     let specular = match (ibl.volume, ibl.cube) {

@@ -1,0 +1,50 @@
+//! The split sum's maps baked on the GPU (`split_sum_maps` with a baker, what
+//! `render --sequence` and the viewer use on a hardware GPU) against the
+//! CPU's texel evaluation of the same maps. Runs on any wgpu adapter
+//! (llvmpipe's GL or lavapipe in CI); without one it says SKIPPED, unless
+//! MSENV_REQUIRE_GPU=1.
+
+use msenv::Layouts;
+use msenv::scene::{GgxMap, split_sum_maps};
+use msenv_core::dir;
+use msenv_core::filter::{Evaluation, Filter, Quality};
+use msenv_core::ibl::{IblChain, IblLobe, IblVolume, RoughnessMapping};
+use msenv_core::image::Image;
+use msenv_core::progress::NoProgress;
+
+/// Median of |a − b| / max(|b|, 1e-3) over every channel.
+fn median_rel(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let mut r: Vec<f64> = a.iter().zip(b).flat_map(|(p, q)| (0..3).map(move |c| ((p[c] - q[c]).abs() / q[c].abs().max(1e-3)) as f64)).collect();
+    r.sort_by(f64::total_cmp);
+    r[r.len() / 2]
+}
+
+#[test]
+fn split_sum_maps_bake_on_the_gpu_as_the_cpu_texel_evaluation() {
+    let gpu = match msenv_gpu::Gpu::new() {
+        Ok(g) => g,
+        Err(e) => {
+            assert!(!std::env::var("MSENV_REQUIRE_GPU").is_ok_and(|v| v == "1"), "MSENV_REQUIRE_GPU=1 but {e}");
+            eprintln!("SKIPPED: no GPU adapter ({e})");
+            return;
+        }
+    };
+    let baker = msenv_gpu::bake::GpuBaker::new(&gpu).unwrap();
+    let sun = msenv_core::DVec3::new(0.3, 0.5, -0.8).normalize();
+    let ll = Image::from_fn(128, 64, |x, y| {
+        let d = dir::latlong_texel_dir(x, y, 128, 64);
+        let s = if d.dot(sun) > 0.99 { 30.0 } else { 0.0 };
+        [(0.4 + 0.6 * d.y.max(0.0) + s) as f32, (0.5 + 0.3 * d.x.abs() + s) as f32, (0.7 + 0.2 * d.z + s) as f32]
+    });
+    let g = split_sum_maps(&ll, Layouts::Volume, Quality::Draft, Some(&baker), &msenv::NoBars).unwrap();
+    let filter = Filter::new(&ll, Quality::Draft.params());
+    let GgxMap::Volume(v) = &g.specular else { panic!("a volume was asked for") };
+    let cpu = IblVolume::bake(&filter, v.size, IblLobe::Ggx, v.radius, Evaluation::TexelCentres, &NoProgress).unwrap();
+    let m = median_rel(&v.data, &cpu.data);
+    eprintln!("GGX volume {}³: median {m:.2e}", v.size);
+    assert!(m <= 1e-3, "GGX volume: median relative difference {m}");
+    let irr = IblChain::bake(&filter, g.irradiance.size, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, Evaluation::TexelCentres, &NoProgress).unwrap();
+    let m = median_rel(&g.irradiance.levels[0], &irr.levels[0]);
+    assert!(m <= 1e-3, "irradiance: median relative difference {m}");
+}
