@@ -47,6 +47,10 @@ pub struct Args {
     /// "Microfacet maps").
     #[arg(long, value_enum, default_value = "phong")]
     pub lobe: crate::opts::LobeArg,
+    /// The volume's radius of s = 1 (Phong) or r = 1 (GGX), as `bake
+    /// --rho-min` (default: each lobe's measured default).
+    #[arg(long)]
+    pub rho_min: Option<f64>,
 }
 
 fn default_envs() -> Vec<PathBuf> {
@@ -101,7 +105,7 @@ pub fn run(a: Args) -> Result<()> {
         if a.lobe != crate::opts::LobeArg::Ggx {
             bail!("bench --lobe: phong or ggx (the ggx bench also measures the irradiance cube)");
         }
-        let opts = msenv::BakeOptions { lobe: Some(msenv_core::ibl::IblLobe::Ggx), quality: a.quality.quality(), eval: a.eval.evaluation(), ..Default::default() };
+        let opts = msenv::BakeOptions { lobe: Some(msenv_core::ibl::IblLobe::Ggx), quality: a.quality.quality(), eval: a.eval.evaluation(), rho_min: a.rho_min, ..Default::default() };
         let plan = Plan::from_options(&opts)?;
         let evals = (plan.cube_eval, plan.volume_eval);
         let ibl = plan.ibl.expect("a microfacet plan");
@@ -114,6 +118,9 @@ pub fn run(a: Args) -> Result<()> {
     let mut plan = Plan::defaults(a.layout.layouts());
     (plan.cube_eval, plan.volume_eval) = a.eval.evaluations();
     plan.quality = a.quality.quality();
+    if let (Some(rho_min), Some((_, m))) = (a.rho_min, plan.volume.as_mut()) {
+        *m = msenv::plan::radius_map(m.kind, m.s_max, rho_min)?;
+    }
     println!("# msenv bench — {}", machine());
     println!();
     if let Some((n, m)) = plan.cube {

@@ -67,9 +67,10 @@ pub struct BakeOpts {
     /// Volume shininess↔radius function.
     #[arg(long, value_enum, default_value = "log")]
     pub radius: RadiusArg,
-    /// Volume radius of s = 1 (the centre is singular: keep the roughest shell out).
-    #[arg(long, default_value_t = msenv::defaults::VOLUME_RHO_MIN)]
-    pub rho_min: f64,
+    /// Volume radius of s = 1 (Phong; default 0.15) or r = 1 (GGX; default
+    /// 0.25): the centre is singular, so the roughest shell stays out of it.
+    #[arg(long)]
+    pub rho_min: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

@@ -44,7 +44,8 @@ fn main() {
     let t = Instant::now();
     let chain = IblChain::bake(&f, 256, IblLobe::Ggx, RoughnessMapping::Gltf, 8, msenv_core::filter::Evaluation::RowKernels, &NoProgress).unwrap();
     let t_chain = t.elapsed().as_secs_f64();
-    let radius = RoughnessRadius { kind, r_min, rho_min: 0.15 };
+    let rho_min: f64 = std::env::var("RHO_MIN").ok().and_then(|v| v.parse().ok()).unwrap_or(0.15);
+    let radius = RoughnessRadius { kind, r_min, rho_min };
     let t = Instant::now();
     let vol = (n > 0).then(|| IblVolume::bake(&f, n, IblLobe::Ggx, radius, vol_eval, &NoProgress).unwrap());
     let t_vol = t.elapsed().as_secs_f64();
@@ -53,6 +54,7 @@ fn main() {
     let mut rng = SplitMix64(17);
     let (mut el, mut e8l, mut eb, mut e8b, mut ev, mut e8v) = (vec![], vec![], vec![], vec![], vec![], vec![]);
     let mut evr: Vec<f64> = vec![];
+    let mut evt: Vec<f64> = vec![];
     for i in 0..nq {
         let d = rng.unit_vector();
         // At a level's own roughness (levels 1..7), and anywhere in [r_min, 1].
@@ -74,6 +76,10 @@ fn main() {
             ev.push(relative_error(s, x));
             e8v.push(eight_bit(s, x, exposure));
             evr.push(rr);
+            // The texel evaluator at the query itself: the volume's error
+            // apart from its interpolation.
+            let t = f.eval_kernel(d, &kr).map(|v| v as f64);
+            evt.push(relative_error(t, x));
         }
     }
     // Per level, at the level's own roughness.
@@ -114,6 +120,8 @@ fn main() {
             let (lo, hi) = (r_min + (1.0 - r_min) * b as f64 / 4.0, r_min + (1.0 - r_min) * (b + 1) as f64 / 4.0);
             let pick = |v: &[f64]| -> Vec<f64> { v.iter().zip(&evr).filter(|(_, r)| **r >= lo && **r < hi).map(|(e, _)| *e).collect() };
             stats(&format!("  volume, r in [{lo:.2}, {hi:.2})"), &pick(&ev), &pick(&e8v));
+            let t = pick(&evt);
+            println!("      texel evaluation at the query itself: median {:.3}%  p99 {:.2}%", 100.0 * quantile(&t, 0.5), 100.0 * quantile(&t, 0.99));
         }
     }
 }

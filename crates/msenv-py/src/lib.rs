@@ -165,6 +165,7 @@ fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     out.set_item("volume_size", d::VOLUME_SIZE)?;
     out.set_item("volume_shininess_max", d::VOLUME_S_MAX)?;
     out.set_item("volume_rho_min", d::VOLUME_RHO_MIN)?;
+    out.set_item("ggx_volume_rho_min", d::GGX_VOLUME_RHO_MIN)?;
     out.set_item("volume_radius", d::VOLUME_RADIUS.name())?;
     out.set_item("cube_eval", d::CUBE_EVAL.name())?;
     out.set_item("volume_eval", d::VOLUME_EVAL.name())?;

@@ -289,8 +289,8 @@ fn lobe_of(s: &str) -> PyResult<Option<IblLobe>> {
 ///   device: 'cpu' (all cores) or 'gpu' (WGSL compute; texel evaluation,
 ///     every lobe).
 ///   radius: the Phong volume's shininess-to-radius function, 'log' or 'sqrt'.
-///   rho_min: the volume radius of s = 1 (Phong) or r = 1 (GGX): the
-///     centre is singular.
+///   rho_min: the volume radius of s = 1 (Phong, default 0.15) or r = 1
+///     (GGX, default 0.25): the centre is singular.
 ///   projection: how to read the source: 'latlong', 'hcross', 'vcross' or
 ///     'faces' (default: from its shape).
 ///   fov, lens_center, lens_radius, view_dir: the lens of a disk
@@ -318,7 +318,7 @@ fn lobe_of(s: &str) -> PyResult<Option<IblLobe>> {
 /// RuntimeError for the GPU. The GIL is released; Ctrl-C interrupts the
 /// bake (KeyboardInterrupt).
 #[pyfunction]
-#[pyo3(signature = (source=None, *, layout=None, lobe="phong", roughness_mapping="gltf", roughness_min=None, size=None, cube_size=None, volume_size=None, levels=None, shininess_max=None, quality="default", format="rgba16f", eval="auto", device="cpu", radius="log", rho_min=0.15, projection=None, fov=None, lens_center=None, lens_radius=None, view_dir=None, max_pixels=134217728, out=None, dump=None, sh=false, threads=None))]
+#[pyo3(signature = (source=None, *, layout=None, lobe="phong", roughness_mapping="gltf", roughness_min=None, size=None, cube_size=None, volume_size=None, levels=None, shininess_max=None, quality="default", format="rgba16f", eval="auto", device="cpu", radius="log", rho_min=None, projection=None, fov=None, lens_center=None, lens_radius=None, view_dir=None, max_pixels=134217728, out=None, dump=None, sh=false, threads=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn bake<'py>(
     py: Python<'py>,
@@ -337,7 +337,7 @@ pub fn bake<'py>(
     eval: &str,
     device: &str,
     radius: &str,
-    rho_min: f64,
+    rho_min: Option<f64>,
     projection: Option<&str>,
     fov: Option<&Bound<'py, PyAny>>,
     lens_center: Option<&Bound<'py, PyAny>>,

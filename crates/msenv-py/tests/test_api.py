@@ -329,7 +329,11 @@ def test_keyword_defaults_are_the_measured_defaults():
     import inspect
 
     sig = inspect.signature(msenv.bake).parameters
-    assert sig["rho_min"].default == msenv.DEFAULTS["volume_rho_min"]
+    # rho_min: each lobe's own default (volume_rho_min for Phong, ggx_volume_rho_min for GGX).
+    assert sig["rho_min"].default is None
+    ones = np.ones((8, 16, 3), np.float32)
+    assert msenv.bake(ones, layout="volume", size=8).coordinate(1.0) == pytest.approx(msenv.DEFAULTS["volume_rho_min"])
+    assert msenv.bake(ones, lobe="ggx", layout="volume", size=8).rho_min == msenv.DEFAULTS["ggx_volume_rho_min"]
     assert sig["max_pixels"].default == msenv.DEFAULTS["max_pixels"]
     assert sig["format"].default == "rgba16f" and sig["quality"].default == "default"
     # The CLI's: --layout both for phong, the cube chain for a microfacet lobe; --lobe phong; --roughness-mapping gltf.

@@ -28,6 +28,19 @@ pub const GGX_VOLUME_R_MIN: f64 = 0.18;
 /// median 0.038 %, p99 0.59 %, mean 8-bit 0.036; log (`ln r / ln r_min`)
 /// 0.062 %, 0.47 %, 0.048 (docs/PERFORMANCE.md, "GGX volume").
 pub const GGX_VOLUME_RADIUS: msenv_core::ibl::RoughnessRadiusKind = msenv_core::ibl::RoughnessRadiusKind::Linear;
+/// The GGX volume's radius of r = 1, its roughest shell, chosen by
+/// measurement (128³ by rows, 1200 queries, r uniform in [0.18, 1], against
+/// the exact integral; `RHO_MIN=… cargo run --release -p msenv-io --example
+/// ggx_maps -- PANO.hdr 128 1200 linear 0.18 rows`, or `msenv bench --lobe
+/// ggx --rho-min …`). The rough lobes' inner shells have few voxels around,
+/// and a bright source crossing a rough lobe's horizon puts a kink in P(d)
+/// that trilinear reads smear: at 0.15 the band r ∈ [0.79, 1] had p99 5.1 %
+/// on colorful_studio_2k (the texel evaluation at the same queries: 0.20 %).
+/// At 0.25 the median fell on all seven panoramas (e.g. courtyard 0.051 →
+/// 0.037 %), colorful_studio_2k's p99 2.11 → 1.41 %, and the worst p99 of
+/// the seven is 1.63 % (interior, 1.51 % at 0.15); 0.35 is no better
+/// (docs/PERFORMANCE.md, "The GGX volume's ρ_min").
+pub const GGX_VOLUME_RHO_MIN: f64 = 0.25;
 pub const VOLUME_S_MAX: f64 = 1024.0;
 pub const VOLUME_RHO_MIN: f64 = 0.15;
 pub const VOLUME_RADIUS: RadiusKind = RadiusKind::Log;

@@ -52,7 +52,9 @@ pub struct BakeOptions {
     pub eval: Option<Evaluation>,
     pub device: Device,
     pub radius: RadiusKind,
-    pub rho_min: f64,
+    /// The volume radius of s = 1 (Phong) or r = 1 (GGX); `None`: the
+    /// measured default of each ([`VOLUME_RHO_MIN`], [`GGX_VOLUME_RHO_MIN`]).
+    pub rho_min: Option<f64>,
     /// `None`: the Phong lobe (the maps above). `Some`: a microfacet chain
     /// (`msenv_core::ibl`) instead: GGX or Charlie indexed by roughness, or
     /// the Lambertian irradiance cube.
@@ -76,7 +78,7 @@ impl Default for BakeOptions {
             eval: None,
             device: Device::Cpu,
             radius: VOLUME_RADIUS,
-            rho_min: VOLUME_RHO_MIN,
+            rho_min: None,
             lobe: None,
             roughness_mapping: RoughnessMapping::Gltf,
             roughness_min: None,
@@ -261,7 +263,7 @@ impl Plan {
             if !(2..=512).contains(&size) {
                 invalid!("volume size {size}: must be 2 to 512");
             }
-            Some((size, radius_map(a.radius, a.shininess_max.unwrap_or(VOLUME_S_MAX), a.rho_min)?))
+            Some((size, radius_map(a.radius, a.shininess_max.unwrap_or(VOLUME_S_MAX), a.rho_min.unwrap_or(VOLUME_RHO_MIN))?))
         } else {
             None
         };
@@ -322,10 +324,11 @@ impl Plan {
             if !(r_min.is_finite() && r_min > 0.0 && r_min < 1.0) {
                 invalid!("--roughness-min {r_min}: must be in (0, 1)");
             }
-            if !(0.0..0.9).contains(&a.rho_min) {
-                invalid!("--rho-min {}: must be in [0, 0.9)", a.rho_min);
+            let rho_min = a.rho_min.unwrap_or(GGX_VOLUME_RHO_MIN);
+            if !(0.0..0.9).contains(&rho_min) {
+                invalid!("--rho-min {rho_min}: must be in [0, 0.9)");
             }
-            Some((size, RoughnessRadius { kind: GGX_VOLUME_RADIUS, r_min, rho_min: a.rho_min }))
+            Some((size, RoughnessRadius { kind: GGX_VOLUME_RADIUS, r_min, rho_min }))
         } else {
             if a.roughness_min.is_some() {
                 invalid!("--roughness-min is for the GGX volume (--layout volume or both)");
@@ -387,7 +390,7 @@ mod tests {
         bad(BakeOptions { size: Some(64), ..Default::default() }, "--size is ambiguous");
         bad(BakeOptions { layouts: Layouts::Cube, levels: Some(20), ..Default::default() }, "--levels 20");
         bad(BakeOptions { shininess_max: Some(0.5), ..Default::default() }, "--shininess-max");
-        bad(BakeOptions { rho_min: 0.95, ..Default::default() }, "--rho-min");
+        bad(BakeOptions { rho_min: Some(0.95), ..Default::default() }, "--rho-min");
         bad(BakeOptions { roughness_min: Some(0.3), ..Default::default() }, "--roughness-min is for the GGX volume");
         bad(BakeOptions { device: Device::Gpu, eval: Some(Evaluation::RowKernels), ..Default::default() }, "--eval rows is CPU-only");
         // The draft quality is the viewer's: smaller maps, the draft filter.
