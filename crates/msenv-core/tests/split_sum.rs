@@ -79,9 +79,23 @@ fn white_furnace_split_sum() {
                     assert!((got - want).abs() <= 3e-3 * want, "{model:?} r={r} μ={mu}: {got} vs {want}");
                 }
                 let p = msenv_core::render::material::SurfaceParams { kd, ks, s: 0.0, r };
-                let fast = ss.shade(&glam::DMat3::IDENTITY, n, v, &p)[0] as f64;
+                let fast = ss.shade(&glam::DMat3::IDENTITY, n, v, &p, Some(&im))[0] as f64;
                 assert!((fast - want).abs() <= 4e-3 * want, "fast r={r} μ={mu}: {fast} vs {want}");
             }
+        }
+    }
+    // Below the volume's r_min the fast path blends the panorama (the
+    // mirror) into the r_min shell: a constant sky stays exact there too.
+    for &r in &[0.0, 0.05, 0.12, 0.17] {
+        for &mu in &[0.15, 0.5, 0.95] {
+            let n = rng.unit_vector();
+            let (t, _) = msenv_core::dir::orthonormal_basis(n);
+            let v = (mu * n + (1.0 - mu * mu).sqrt() * t).normalize();
+            let (a, b) = ggx_dfg(n.dot(v), Alpha(f64::max(r, msenv_core::shininess::MIN_ROUGHNESS).powi(2))).unwrap();
+            let want = c as f64 * (a + b);
+            let p = msenv_core::render::material::SurfaceParams { kd: [0.0; 3], ks: [1.0; 3], s: 0.0, r };
+            let fast = ss.shade(&glam::DMat3::IDENTITY, n, v, &p, Some(&im))[0] as f64;
+            assert!((fast - want).abs() <= 4e-3 * want, "fast r={r} μ={mu}: {fast} vs {want}");
         }
     }
 }

@@ -137,6 +137,16 @@ fn msenv_ggx_roughness(rho: f32, r_min: f32, rho_min: f32, kind: u32) -> f32 {
     return 1.0 - g * (1.0 - r_min);
 }
 
+// render::split_sum::sharp_blend: below the GGX volume's r_min, the weight
+// of its r_min lobe against the mirror (the panorama), linear in α = r²:
+// clamp(r²/r_min², 0, 1).
+fn msenv_sharp_blend(r: f32, r_min: f32) -> f32 {
+    if r_min <= 0.0 {
+        return 1.0;
+    }
+    return clamp(r * r / (r_min * r_min), 0.0, 1.0);
+}
+
 // ibl::RoughnessMapping::lod: the level a GGX chain of `levels` levels is
 // read at for roughness r (clamped to [0, 1]), m = levels − 1:
 // r·m (MAPPING_GLTF) or m·r·(2 − r) (MAPPING_FILAMENT).

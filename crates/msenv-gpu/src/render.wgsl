@@ -97,12 +97,20 @@ fn lookup(d: vec3<f32>, s: f32) -> vec3<f32> {
 }
 
 // The GGX map in world direction d at perceptual roughness r:
-// ibl::IblVolume::sample or ibl::IblChain::sample, one fetch.
+// ibl::IblVolume::sample or ibl::IblChain::sample, one fetch; below the
+// volume's r_min (g.map.x) the panorama (the mirror, read as the background
+// is) blended into the r_min shell, render::split_sum::specular.
 fn lookup_rough(d: vec3<f32>, r: f32) -> vec3<f32> {
     let de = normalize((g.env_rot * vec4<f32>(d, 0.0)).xyz);
     if g.mode.x == LAYOUT_VOLUME {
         let t = vec3<f32>(0.5) + 0.5 * msenv_ggx_rho(r, g.map.x, g.map.y, g.mode.y) * de;
-        return textureSampleLevel(volume_tex, map_sampler, t, 0.0).rgb;
+        let p = textureSampleLevel(volume_tex, map_sampler, t, 0.0).rgb;
+        if r < g.map.x {
+            let uv = msenv_latlong_uv(de);
+            let m = bilinear(latlong_tex, vec2<f32>(uv.x - floor(uv.x), uv.y), true);
+            return m + msenv_sharp_blend(r, g.map.x) * (p - m);
+        }
+        return p;
     }
     return textureSampleLevel(cube_tex, map_sampler, de, msenv_ggx_lod(r, g.map.x, g.mode.y)).rgb;
 }

@@ -333,6 +333,11 @@ fn every_shared_wgsl_mapping_matches_its_rust_definition() {
         2e-6,
     );
 
+    // The split sum's mirror blend below r_min, r over [−0.1, 1.1], r_min over (0, 0.6] and 0.
+    let mut x: Vec<[f32; 4]> = (0..N).map(|_| [(r.next_f64() * 1.2 - 0.1) as f32, r.log_uniform(0.01, 0.6) as f32, 0.0, 0.0]).collect();
+    x.extend([[0.0, 0.18, 0.0, 0.0], [0.18, 0.18, 0.0, 0.0], [0.1, 0.0, 0.0, 0.0], [0.5, 0.18, 0.0, 0.0]]);
+    check("sharp_blend", &x, &run(&g, 28, &x), |x| vec![msenv_core::render::split_sum::sharp_blend(x[0], x[1])], 1e-6, 1e-6);
+
     // The GGX chain's lod for both mappings, 1 to 12 levels.
     let x: Vec<[f32; 4]> = (0..N).map(|i| [(r.next_f64() * 1.2 - 0.1) as f32, (1 + i % 12) as f32, (i / 12 % 2) as f32, 0.0]).collect();
     let mapping = |k: f64| if k == 0.0 { RoughnessMapping::Gltf } else { RoughnessMapping::Filament };

@@ -125,11 +125,12 @@ pub enum Shading<'a> {
 }
 
 impl Shading<'_> {
-    /// One pixel; `rot` takes world directions into the environment's frame.
-    pub fn shade(&self, rot: &DMat3, n: DVec3, v: DVec3, p: &SurfaceParams) -> [f32; 3] {
+    /// One pixel; `rot` takes world directions into the environment's
+    /// frame; `background` gives the split sum its mirror (the panorama).
+    pub fn shade(&self, rot: &DMat3, n: DVec3, v: DVec3, p: &SurfaceParams, background: &Background) -> [f32; 3] {
         match self {
             Shading::Phong(map, model) => shade_point(*map, rot, n, v, p, *model),
-            Shading::SplitSum(ss) => ss.shade(rot, n, v, p),
+            Shading::SplitSum(ss) => ss.shade(rot, n, v, p, background.latlong()),
         }
     }
 }
@@ -144,6 +145,14 @@ pub enum Background<'a> {
 }
 
 impl Background<'_> {
+    /// The panorama, where the background is one.
+    pub fn latlong(&self) -> Option<&Image> {
+        match self {
+            Background::LatLong(im) => Some(im),
+            _ => None,
+        }
+    }
+
     pub fn sample(&self, d: DVec3) -> [f32; 3] {
         match self {
             Background::LatLong(im) => sample_latlong_bilinear(im, d),
@@ -185,7 +194,7 @@ pub fn render_cpu_with(scene: &Scene, shading: &Shading, background: &Background
     let rot = scene.env_from_world();
     let shade = |f: &raster::Fragment, p: &SurfaceParams| {
         let d = |v: glam::Vec3| DVec3::new(v.x as f64, v.y as f64, v.z as f64);
-        shading.shade(&rot, d(f.n), d(f.v), p)
+        shading.shade(&rot, d(f.n), d(f.v), p, background)
     };
     let bg = |d: DVec3| background.sample(rot * d);
     let data = raster::resolve(scene, &cov, &shade, &bg);
@@ -205,7 +214,7 @@ pub fn shade_gbuffer_with(scene: &Scene, g: &GBuffer, shading: &Shading, backgro
     data.par_iter_mut().enumerate().for_each(|(i, px)| {
         *px = if g.mask[i] > 0.5 {
             let (n, v, p) = g.point(i);
-            shading.shade(&rot, n, v, &p)
+            shading.shade(&rot, n, v, &p, background)
         } else {
             let r = g.ray[i];
             background.sample(rot * DVec3::new(r[0] as f64, r[1] as f64, r[2] as f64))

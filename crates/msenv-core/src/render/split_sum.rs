@@ -26,11 +26,18 @@ use super::scene::reflect;
 use crate::ibl::{IblChain, IblVolume};
 use crate::microfacet::dfg;
 use crate::shininess::MIN_ROUGHNESS;
+use crate::image::Image;
 use glam::{DMat3, DVec3};
 
 /// A baked microfacet map the split sum can read: `P(d, r)`.
 pub trait RoughLookup: Sync {
     fn lookup(&self, d: DVec3, r: f64) -> [f32; 3];
+    /// The smallest roughness the map holds where it cannot hold sharper
+    /// lobes (the GGX volume's `r_min`), `None` where it holds every
+    /// roughness down to the mirror (a chain: its level 0 is the source).
+    fn sharpest(&self) -> Option<f64> {
+        None
+    }
 }
 
 impl RoughLookup for IblChain {
@@ -42,6 +49,38 @@ impl RoughLookup for IblChain {
 impl RoughLookup for IblVolume {
     fn lookup(&self, d: DVec3, r: f64) -> [f32; 3] {
         self.sample(d, r)
+    }
+    fn sharpest(&self) -> Option<f64> {
+        Some(self.radius.r_min)
+    }
+}
+
+/// Below a map's sharpest roughness `r_min` ([`RoughLookup::sharpest`]) the
+/// fast path blends the panorama itself (the mirror, `r = 0`) into the
+/// map's `r_min` lobe; this is the `r_min` lobe's weight, linear in the lobe
+/// width `α = r²` (as `lobe::width_blend` is in Phong's width 1/√s):
+/// `clamp(r²/r_min², 0, 1)`, 1 at and above `r_min`, so the blend meets the
+/// map there. (A 128³ volume's shells cannot hold a lobe sharper than a
+/// voxel or two, and clamping r to r_min blurred every sharper material.)
+pub fn sharp_blend(r: f64, r_min: f64) -> f64 {
+    if r_min <= 0.0 {
+        return 1.0;
+    }
+    (r * r / (r_min * r_min)).clamp(0.0, 1.0)
+}
+
+/// `P(d, r)` as the split sum's fast path reads it: the map, except below
+/// its sharpest roughness, where [`sharp_blend`] mixes in the `mirror`
+/// panorama read bilinearly (`shade::sample_latlong_bilinear`, the GPU's
+/// read of the same texture). Without a mirror the map is read clamped.
+pub fn specular(map: &dyn RoughLookup, mirror: Option<&Image>, d: DVec3, r: f64) -> [f32; 3] {
+    match (map.sharpest(), mirror) {
+        (Some(r_min), Some(im)) if r < r_min => {
+            let w = sharp_blend(r, r_min) as f32;
+            let (m, p) = (super::shade::sample_latlong_bilinear(im, d), map.lookup(d, r_min));
+            std::array::from_fn(|c| m[c] + w * (p[c] - m[c]))
+        }
+        _ => map.lookup(d, r),
     }
 }
 
@@ -150,12 +189,14 @@ pub struct SplitSum<'a> {
 pub const MIN_N_DOT_V: f64 = 1e-4;
 
 impl SplitSum<'_> {
-    /// One pixel; `rot` takes world directions into the environment's frame.
-    pub fn shade(&self, rot: &DMat3, n: DVec3, v: DVec3, p: &SurfaceParams) -> [f32; 3] {
+    /// One pixel; `rot` takes world directions into the environment's
+    /// frame; `mirror` is the panorama (for roughness below the GGX map's
+    /// sharpest, [`specular`]).
+    pub fn shade(&self, rot: &DMat3, n: DVec3, v: DVec3, p: &SurfaceParams, mirror: Option<&Image>) -> [f32; 3] {
         let nv = n.dot(v).clamp(MIN_N_DOT_V, 1.0);
         let r = reflect(n, v);
         let diffuse = self.irradiance.lookup(*rot * n, 1.0);
-        let spec = self.specular.lookup(*rot * r, p.r);
+        let spec = specular(self.specular, mirror, *rot * r, p.r);
         let [a, b, _] = self.dfg.sample(nv, p.r);
         std::array::from_fn(|c| p.kd[c] * diffuse[c] + spec[c] * (p.ks[c] * a + b))
     }
@@ -179,6 +220,41 @@ mod tests {
         assert_eq!(t.sample(0.0, 1.0), [0.0, 3.0, 0.0]);
         assert_eq!(t.sample(1.0, 0.0), [3.0, 0.0, 0.0]);
         assert_eq!(t.sample(-1.0, 2.0), [0.0, 3.0, 0.0]);
+    }
+
+    /// Below a volume's r_min the panorama is blended in, linearly in α:
+    /// the mirror at r = 0, the map's r_min lobe from r_min on (so the two
+    /// meet), half and half at α = α_min/2; a map that holds every
+    /// roughness (a chain), or no panorama, is read as it is.
+    #[test]
+    fn specular_blends_the_mirror_below_the_sharpest_lobe() {
+        struct Shells;
+        impl RoughLookup for Shells {
+            fn lookup(&self, _: DVec3, r: f64) -> [f32; 3] {
+                [r as f32, 1.0, 2.0]
+            }
+            fn sharpest(&self) -> Option<f64> {
+                Some(0.2)
+            }
+        }
+        struct Chain;
+        impl RoughLookup for Chain {
+            fn lookup(&self, _: DVec3, r: f64) -> [f32; 3] {
+                [r as f32, 1.0, 2.0]
+            }
+        }
+        let im = Image::filled(8, 4, [5.0, 5.0, 5.0]);
+        let d = DVec3::new(0.3, 0.4, -0.5).normalize();
+        assert_eq!(specular(&Shells, Some(&im), d, 0.0), [5.0; 3]);
+        assert_eq!(specular(&Shells, Some(&im), d, 0.2), [0.2, 1.0, 2.0]);
+        assert_eq!(specular(&Shells, Some(&im), d, 0.6), [0.6, 1.0, 2.0]);
+        let half = specular(&Shells, Some(&im), d, 0.2 / 2f64.sqrt());
+        assert!((half[1] - 3.0).abs() < 1e-6 && (half[0] - 2.6).abs() < 1e-6, "{half:?}");
+        let below = specular(&Shells, Some(&im), d, 0.2 - 1e-9);
+        assert!((below[0] - 0.2).abs() < 1e-6 && (below[1] - 1.0).abs() < 1e-6, "continuous at r_min: {below:?}");
+        assert_eq!(specular(&Shells, None, d, 0.05), [0.05, 1.0, 2.0]);
+        assert_eq!(specular(&Chain, Some(&im), d, 0.05), [0.05, 1.0, 2.0]);
+        assert_eq!(sharp_blend(0.1, 0.0), 1.0);
     }
 
     /// The shared table, asked for from inside parallel work, is the table.
