@@ -89,7 +89,8 @@ pub fn relative_stats(a: &[[f32; 3]], b: &[[f32; 3]], floor: f32) -> (f64, f64, 
 }
 
 /// A map's texels part by part (cube levels, or the volume), each with its
-/// label, and the map's shape in words.
+/// label, and the map's shape in words: its layout, size and mapping, so
+/// that maps whose texels mean different things are refused, not compared.
 struct MapParts {
     shape: String,
     parts: Vec<(String, Vec<[f32; 3]>)>,
@@ -103,22 +104,26 @@ fn map_parts(path: &std::path::Path) -> Result<MapParts> {
     Ok(match (microfacet, k.depth > 0) {
         (true, true) => {
             let (v, _) = msenv_io::ktx2::read_ibl_volume(path)?;
-            let shape = format!("{} volume {}³", v.lobe.name(), v.size);
-            MapParts { parts: vec![(shape.clone(), v.data)], shape }
+            let r = v.radius;
+            let label = format!("{} volume {}³", v.lobe.name(), v.size);
+            MapParts { shape: format!("{label} (r {} … 1, ρ {} from {})", r.r_min, r.kind.name(), r.rho_min), parts: vec![(label, v.data)] }
         }
         (true, false) => {
             let (c, _) = msenv_io::ktx2::read_ibl(path)?;
             let labels: Vec<String> = (0..c.levels.len()).map(|k| format!("level {k} (r = {:.3})", c.roughness(k))).collect();
-            MapParts { shape: format!("{} {}² × {} cube", c.lobe.name(), c.size, c.levels.len()), parts: labels.into_iter().zip(c.levels).collect() }
+            let shape = format!("{} {}² × {} cube ({} mapping)", c.lobe.name(), c.size, c.levels.len(), c.mapping.name());
+            MapParts { shape, parts: labels.into_iter().zip(c.levels).collect() }
         }
         (false, _) => match msenv_io::ktx2::read_map(path)?.0 {
             msenv_io::ktx2::Map::Cube(c) => {
                 let labels: Vec<String> = (0..c.levels.len()).map(|k| format!("level {k} (s = {:.3})", c.map.shininess(k))).collect();
-                MapParts { shape: format!("{}² × {} cube", c.size, c.levels.len()), parts: labels.into_iter().zip(c.levels).collect() }
+                let shape = format!("{}² × {} cube (s {} … {})", c.size, c.levels.len(), c.map.shininess(0), c.map.shininess(c.levels.len() - 1));
+                MapParts { shape, parts: labels.into_iter().zip(c.levels).collect() }
             }
             msenv_io::ktx2::Map::Volume(v) => {
-                let shape = format!("{}³ volume", v.size);
-                MapParts { parts: vec![(shape.clone(), v.data)], shape }
+                let label = format!("{}³ volume", v.size);
+                let m = v.map;
+                MapParts { shape: format!("{label} (s 1 … {}, ρ {} from {})", m.s_max, m.kind.name(), m.rho_min), parts: vec![(label, v.data)] }
             }
         },
     })

@@ -260,9 +260,11 @@ fn run_sequence(a: &Args) -> Result<()> {
     // The split sum's irradiance is a cube map whatever the layout.
     let gpu = render_gpu(a.device, layout == LayoutArg::Cube || ggx)?;
     // Live bakes go to the GPU only where it is real hardware (lavapipe is
-    // slower than the CPU bake): the Phong map, or the split sum's GGX map
-    // and irradiance.
-    let bake_on_gpu = gpu.as_ref().is_some_and(|g| !g.is_software() && g.cannot_bake().is_none());
+    // slower than the CPU bake), and for Phong only: the GPU's GGX bake
+    // evaluates at texel centres, 20–30× the work of the CPU's rows, and is
+    // unmeasured on a hardware GPU (scripts/gpu-bench times it); until it
+    // is, a GGX scene's maps bake by rows on the CPU.
+    let bake_on_gpu = !ggx && gpu.as_ref().is_some_and(|g| !g.is_software() && g.cannot_bake().is_none());
     let mut plan = Plan::defaults(layout.layouts());
     if bake_on_gpu {
         plan = plan.on_gpu();
@@ -299,7 +301,7 @@ fn run_sequence(a: &Args) -> Result<()> {
                     None => msenv_io::load::load_environment(std::slice::from_ref(&f.path), &Default::default())?.env.to_latlong().into_owned(),
                 };
                 let maps = if ggx {
-                    ShadingMaps::SplitSum(msenv::scene::split_sum_maps(&ll, layout.layouts(), msenv_core::filter::Quality::Default, baker.as_ref(), &NoBars)?)
+                    ShadingMaps::SplitSum(msenv::scene::split_sum_maps(&ll, layout.layouts(), msenv_core::filter::Quality::Default, None, &NoBars)?)
                 } else {
                     let baked = bake_latlong(&ll, &plan, baker.as_ref(), "frame", (ll.width, ll.height), &NoBars)?;
                     ShadingMaps::Phong(baked.into_map().ok_or_else(|| anyhow::anyhow!("the bake made no map"))?)

@@ -581,6 +581,14 @@ fn microfacet_bake_info_probe_and_errors() {
     assert!(o.status.success(), "{}", stderr(&o));
     let o = msenv(&["info", tmp.path().join("sky.ggx.ktx2").to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("lod = (levels - 1) * r * (2 - r)"));
+    // compare reads microfacet maps, and refuses two whose levels hold
+    // different roughness (same size, other mapping) by name.
+    let gltf = tmp.path().join("gltf.ggx.ktx2");
+    assert!(msenv(&["bake", e, "--lobe", "ggx", "--size", "8", "--levels", "3", "-o", gltf.to_str().unwrap()]).status.success());
+    let o = msenv(&["compare", gltf.to_str().unwrap(), gltf.to_str().unwrap(), "--json"]);
+    assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains("level 2 (r = 1.000)"), "{}", stderr(&o));
+    let o = msenv(&["compare", gltf.to_str().unwrap(), tmp.path().join("sky.ggx.ktx2").to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("(gltf mapping)") && stderr(&o).contains("(filament mapping)"), "{}", stderr(&o));
     // --eval texel: every texel evaluated at its centre (the reference), close to the rows bake.
     let texel = tmp.path().join("texel.ggx.ktx2");
     let o = msenv(&["bake", e, "--lobe", "ggx", "--size", "32", "--levels", "4", "--eval", "texel", "-o", texel.to_str().unwrap()]);

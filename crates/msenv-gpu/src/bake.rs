@@ -499,8 +499,12 @@ impl<'g> GpuBaker<'g> {
             }
         }
         let vol_bytes = volume.map_or(0, |(n, _)| (n * n * n * 16) as u64);
-        let cube_bytes = chain.map_or(0, |(n, _, _)| (6 * n * n * 16) as u64);
-        let py = self.layout_for(im.width, im.height, &[("the volume", vol_bytes), ("cube level 0", cube_bytes)])?;
+        // The largest chain level the GPU computes (level 0 of a GGX or
+        // Charlie chain is the source, resampled on the CPU).
+        let first_gpu_level = chain.and_then(|(_, mapping, levels)| (0..levels).find(|&k| IblChain::level_kernel(lobe, mapping, k, levels).is_some()));
+        let cube_label = format!("cube level {}", first_gpu_level.unwrap_or(0));
+        let cube_bytes = chain.zip(first_gpu_level).map_or(0, |((n, _, _), k)| (6 * (n >> k).max(1).pow(2) * 16) as u64);
+        let py = self.layout_for(im.width, im.height, &[("the volume", vol_bytes), (cube_label.as_str(), cube_bytes)])?;
         let mut passes = py.passes();
         let mut outs = vec![];
         // Per chain level: the GPU output it reads, or None (the source).

@@ -142,6 +142,22 @@ fn gpu_matches_cpu_for_the_split_sum() {
             }
         }
     }
+    // Below the volume's r_min (0.18) both paths blend the panorama into the
+    // r_min shell (split_sum::specular): a sharp gold sphere and plane, where
+    // every pixel reads that blend (a GPU that clamped r to r_min instead
+    // would be far from the CPU here: the sky has a sun).
+    let mut sharp = sc.clone();
+    for (o, r) in sharp.objects.iter_mut().zip([0.06, 0.12]) {
+        o.material = MetallicRoughness { base: Colour::Const([0.95, 0.7, 0.4]), metallic: Colour::Const([1.0; 3]), roughness: ShininessSource::roughness(r) }.material();
+    }
+    let r = Renderer::new_split_sum(&gpu, &sharp, SplitSumRef { specular: MapRef::GgxVolume(&vol), irradiance: &irr, dfg: &dfg }, BackgroundRef::LatLong(&im), 1).unwrap();
+    let g = r.render().unwrap();
+    let ss = Shading::SplitSum(SplitSum { specular: &vol, irradiance: &irr, dfg: &dfg });
+    let c = render_cpu_with(&sharp, &ss, &Background::LatLong(&im), 1);
+    let d = compare(&g, &c, "split sum, ggx volume below r_min ×1", sharp.exposure);
+    for ch in 0..3 {
+        assert!(d.mean[ch] <= 0.1, "below r_min: {d:?}");
+    }
     // A Phong map cannot stand in for the GGX map, nor a GGX map for a Phong one.
     assert!(Renderer::new_split_sum(&gpu, &sc, SplitSumRef { specular: MapRef::Volume(&Volume::bake(&f, 8, RadiusMap { kind: RadiusKind::Log, s_max: 64.0, rho_min: 0.15 }, Evaluation::TexelCentres, &NoProgress)), irradiance: &irr, dfg: &dfg }, BackgroundRef::LatLong(&im), 1).is_err());
     assert!(Renderer::new(&gpu, &sc, MapRef::GgxVolume(&vol), BackgroundRef::LatLong(&im), 1, FastModel::Prefiltered).is_err());
@@ -309,8 +325,12 @@ fn gpu_microfacet_bake_matches_cpu_bake() {
         if let Some((n, radius)) = volume {
             let cpu_vol = IblVolume::bake(&filter, n, lobe, radius, Evaluation::TexelCentres, &NoProgress).unwrap();
             let gv = g.volume.unwrap();
-            let (med, p99) = relative_stats(&gv.data, &cpu_vol.data, 1e-3);
-            eprintln!("ggx volume {n}³: median {med:.2e}, p99 {p99:.2e}");
+            // The voxels within reach (those beyond are 0 on both sides).
+            let inside: Vec<usize> = (0..cpu_vol.data.len()).filter(|&i| cpu_vol.data[i][1] > 0.0).collect();
+            assert!(inside.len() > n * n * n / 3);
+            let pick = |d: &[[f32; 3]]| inside.iter().map(|&i| d[i]).collect::<Vec<_>>();
+            let (med, p99) = relative_stats(&pick(&gv.data), &pick(&cpu_vol.data), 1e-3);
+            eprintln!("ggx volume {n}³ ({} voxels within reach): median {med:.2e}, p99 {p99:.2e}", inside.len());
             assert!(med <= 1e-3 && p99 <= 1e-2, "ggx volume: median {med}, p99 {p99}");
             assert!(gv.data.iter().filter(|p| p[1] > 0.0).count() > n * n * n / 3);
         }

@@ -44,7 +44,7 @@ fn main() {
     let t = Instant::now();
     let chain = IblChain::bake(&f, 256, IblLobe::Ggx, RoughnessMapping::Gltf, 8, msenv_core::filter::Evaluation::RowKernels, &NoProgress).unwrap();
     let t_chain = t.elapsed().as_secs_f64();
-    let rho_min: f64 = std::env::var("RHO_MIN").ok().and_then(|v| v.parse().ok()).unwrap_or(0.15);
+    let rho_min: f64 = std::env::var("RHO_MIN").ok().and_then(|v| v.parse().ok()).unwrap_or(0.25); // msenv::defaults::GGX_VOLUME_RHO_MIN
     let radius = RoughnessRadius { kind, r_min, rho_min };
     let t = Instant::now();
     let vol = (n > 0).then(|| IblVolume::bake(&f, n, IblLobe::Ggx, radius, vol_eval, &NoProgress).unwrap());

@@ -288,12 +288,12 @@ impl Plan {
             invalid!("--shininess-max is for the Phong lobe; --lobe {name} is indexed by roughness (--roughness-mapping, --roughness-min)");
         }
         let (cube_eval, volume_eval) = match (a.device, a.eval) {
+            (_, Some(Evaluation::Domes)) => invalid!("--eval domes is for the Phong lobe; --lobe {name} evaluates at texel centres or by rows"),
             (Device::Gpu, Some(e)) if e != Evaluation::TexelCentres => {
                 invalid!("--device gpu evaluates at texel centres; --eval {} is CPU-only", e.name())
             }
             (Device::Gpu, _) => (Evaluation::TexelCentres, Evaluation::TexelCentres),
             (Device::Cpu, None) => (IBL_CUBE_EVAL, IBL_VOLUME_EVAL),
-            (Device::Cpu, Some(Evaluation::Domes)) => invalid!("--eval domes is for the Phong lobe; --lobe {name} evaluates at texel centres or by rows"),
             (Device::Cpu, Some(e)) => (e, e),
         };
         if a.layouts == Layouts::Both && a.size.is_some() {
@@ -393,6 +393,13 @@ mod tests {
         bad(BakeOptions { rho_min: Some(0.95), ..Default::default() }, "--rho-min");
         bad(BakeOptions { roughness_min: Some(0.3), ..Default::default() }, "--roughness-min is for the GGX volume");
         bad(BakeOptions { device: Device::Gpu, eval: Some(Evaluation::RowKernels), ..Default::default() }, "--eval rows is CPU-only");
+        // Domes are Phong's, on either device.
+        let ggx = Some(msenv_core::ibl::IblLobe::Ggx);
+        bad(BakeOptions { lobe: ggx, layouts: Layouts::Cube, device: Device::Gpu, eval: Some(Evaluation::Domes), ..Default::default() }, "--eval domes is for the Phong lobe");
+        bad(BakeOptions { lobe: ggx, layouts: Layouts::Cube, device: Device::Gpu, eval: Some(Evaluation::RowKernels), ..Default::default() }, "--eval rows is CPU-only");
+        let p = Plan::from_options(&BakeOptions { lobe: ggx, layouts: Layouts::Volume, device: Device::Gpu, ..Default::default() }).unwrap();
+        assert_eq!((p.device, p.volume_eval), (Device::Gpu, Evaluation::TexelCentres), "a microfacet plan keeps the device asked for");
+        assert_eq!(p.ibl.unwrap().volume.unwrap().1.rho_min, GGX_VOLUME_RHO_MIN);
         // The draft quality is the viewer's: smaller maps, the draft filter.
         let q = Plan::at_quality(Layouts::Both, Quality::Draft);
         assert_eq!((q.cube.unwrap().0, q.volume.unwrap().0), (DRAFT_CUBE_SIZE, DRAFT_VOLUME_SIZE));

@@ -1,6 +1,5 @@
-//! The split sum's maps baked on the GPU (`split_sum_maps` with a baker, what
-//! `render --sequence` and the viewer use on a hardware GPU) against the
-//! CPU's texel evaluation of the same maps. Runs on any wgpu adapter
+//! The split sum's maps baked on the GPU (`split_sum_maps` with a baker)
+//! against the CPU's texel evaluation of the same maps. Runs on any wgpu adapter
 //! (llvmpipe's GL or lavapipe in CI); without one it says SKIPPED, unless
 //! MSENV_REQUIRE_GPU=1.
 
@@ -12,12 +11,16 @@ use msenv_core::ibl::{IblChain, IblLobe, IblVolume, RoughnessMapping};
 use msenv_core::image::Image;
 use msenv_core::progress::NoProgress;
 
-/// Median of |a − b| / max(|b|, 1e-3) over every channel.
-fn median_rel(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
+/// Median and 99th percentile of |a − b| / max(|b|, 1e-3) over every
+/// channel of the texels where `b` is not 0 (a volume's voxels beyond the
+/// reach of a fetch are 0 on both sides).
+fn rel_stats(a: &[[f32; 3]], b: &[[f32; 3]]) -> (f64, f64) {
     assert_eq!(a.len(), b.len());
-    let mut r: Vec<f64> = a.iter().zip(b).flat_map(|(p, q)| (0..3).map(move |c| ((p[c] - q[c]).abs() / q[c].abs().max(1e-3)) as f64)).collect();
+    let mut r: Vec<f64> =
+        a.iter().zip(b).filter(|(_, q)| q[1] > 0.0).flat_map(|(p, q)| (0..3).map(move |c| ((p[c] - q[c]).abs() / q[c].abs().max(1e-3)) as f64)).collect();
+    assert!(r.len() * 3 > a.len(), "most texels are lit");
     r.sort_by(f64::total_cmp);
-    r[r.len() / 2]
+    (r[r.len() / 2], r[r.len() * 99 / 100])
 }
 
 #[test]
@@ -41,10 +44,10 @@ fn split_sum_maps_bake_on_the_gpu_as_the_cpu_texel_evaluation() {
     let filter = Filter::new(&ll, Quality::Draft.params());
     let GgxMap::Volume(v) = &g.specular else { panic!("a volume was asked for") };
     let cpu = IblVolume::bake(&filter, v.size, IblLobe::Ggx, v.radius, Evaluation::TexelCentres, &NoProgress).unwrap();
-    let m = median_rel(&v.data, &cpu.data);
-    eprintln!("GGX volume {}³: median {m:.2e}", v.size);
-    assert!(m <= 1e-3, "GGX volume: median relative difference {m}");
+    let (m, p99) = rel_stats(&v.data, &cpu.data);
+    eprintln!("GGX volume {}³: median {m:.2e}, p99 {p99:.2e}", v.size);
+    assert!(m <= 1e-3 && p99 <= 1e-2, "GGX volume: median relative difference {m}, p99 {p99}");
     let irr = IblChain::bake(&filter, g.irradiance.size, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, Evaluation::TexelCentres, &NoProgress).unwrap();
-    let m = median_rel(&g.irradiance.levels[0], &irr.levels[0]);
-    assert!(m <= 1e-3, "irradiance: median relative difference {m}");
+    let (m, p99) = rel_stats(&g.irradiance.levels[0], &irr.levels[0]);
+    assert!(m <= 1e-3 && p99 <= 1e-2, "irradiance: median relative difference {m}, p99 {p99}");
 }

@@ -74,13 +74,14 @@ pub(super) enum Job {
     Map { serial: u64, path: PathBuf, frame: Option<usize> },
 }
 
-/// Bakes on the GPU when a Phong `plan` says so, or for the split sum's
-/// maps whenever a `baker` is given (its pipelines compiled once: the
-/// viewer's `--bake-device gpu`), else on the CPU.
+/// Bakes on the GPU when a Phong `plan` says so (with the pipelines
+/// compiled once, in `baker`), else on the CPU.
 pub(super) fn bake_env(baker: Option<&msenv_gpu::bake::GpuBaker>, ll: &Image, recipe: &Recipe) -> Result<ShadingMaps> {
     Ok(match recipe {
         Recipe::Phong(plan) => ShadingMaps::Phong(bake_latlong(ll, plan, baker, "viewer", (ll.width, ll.height), &NoBars)?.into_map().ok_or_else(|| anyhow!("the bake made no map"))?),
-        Recipe::SplitSum(layout, quality) => ShadingMaps::SplitSum(msenv::scene::split_sum_maps(ll, *layout, *quality, baker, &NoBars)?),
+        // The split sum's maps bake by rows on the CPU (see render.rs: the
+        // GPU's texel-centre GGX bake is unmeasured on hardware).
+        Recipe::SplitSum(layout, quality) => ShadingMaps::SplitSum(msenv::scene::split_sum_maps(ll, *layout, *quality, None, &NoBars)?),
     })
 }
 
