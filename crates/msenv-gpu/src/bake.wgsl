@@ -347,6 +347,22 @@ fn bake_cube(@builtin(global_invocation_id) gid: vec3<u32>) {
     out[idx] = vec4<f32>(eval_level(P.level, cube_dir(f, i, j, n), P.s, P.x_min), 1.0);
 }
 
+// Voxel `idx` of an n³ volume (x fastest): its centre's direction (xyz; +y
+// at the centre itself) and radius |p| (w) in the [−1, 1]³ cube, as
+// layout::Volume::bake and ibl::IblVolume::bake place voxels.
+fn voxel(idx: u32, n: u32) -> vec4<f32> {
+    let i = idx % n;
+    let j = (idx / n) % n;
+    let k = idx / (n * n);
+    let c = 2.0 * (vec3<f32>(f32(i), f32(j), f32(k)) + 0.5) / f32(n) - 1.0;
+    let r = length(c);
+    var d = vec3<f32>(0.0, 1.0, 0.0);
+    if (r > 1e-7) {
+        d = c / r;
+    }
+    return vec4<f32>(d, r);
+}
+
 // filter::level_for: the coarsest level with π/H ≤ σ(s)/k.
 fn level_for(s: f32) -> u32 {
     return level_for_sigma(msenv_sigma(s), P.level);
@@ -359,20 +375,13 @@ fn bake_volume(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (idx >= n * n * n) {
         return;
     }
-    let i = idx % n;
-    let j = (idx / n) % n;
-    let k = idx / (n * n);
-    let c = 2.0 * (vec3<f32>(f32(i), f32(j), f32(k)) + 0.5) / f32(n) - 1.0;
-    let r = length(c);
-    if (r > P.reach) {
+    let v = voxel(idx, n);
+    if (v.w > P.reach) {
         out[idx] = vec4<f32>(0.0);
         return;
     }
-    var d = vec3<f32>(0.0, 1.0, 0.0);
-    if (r > 1e-7) {
-        d = c / r;
-    }
-    let s = msenv_radius_shininess(r, P.s, P.rho_min, P.radius_kind);
+    let d = v.xyz;
+    let s = msenv_radius_shininess(v.w, P.s, P.rho_min, P.radius_kind);
     let x_min = msenv_truncation_cos(s, P.x_min);
     out[idx] = vec4<f32>(eval_level(level_for(s), d, s, x_min), 1.0);
 }
@@ -441,21 +450,13 @@ fn bake_ibl_volume(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (idx >= n * n * n) {
         return;
     }
-    let i = idx % n;
-    let j = (idx / n) % n;
-    let k = idx / (n * n);
-    let c = 2.0 * (vec3<f32>(f32(i), f32(j), f32(k)) + 0.5) / f32(n) - 1.0;
-    let r = length(c);
-    if (r > P.reach) {
+    let v = voxel(idx, n);
+    if (v.w > P.reach) {
         out[idx] = vec4<f32>(0.0);
         return;
     }
-    var d = vec3<f32>(0.0, 1.0, 0.0);
-    if (r > 1e-7) {
-        d = c / r;
-    }
-    let rough = msenv_ggx_roughness(r, P.r_min, P.rho_min, P.radius_kind);
-    out[idx] = vec4<f32>(eval_kernel(d, KERNEL_GGX, rough * rough, 0.0), 1.0);
+    let rough = msenv_ggx_roughness(v.w, P.r_min, P.rho_min, P.radius_kind);
+    out[idx] = vec4<f32>(eval_kernel(v.xyz, KERNEL_GGX, rough * rough, 0.0), 1.0);
 }
 
 // The kernel-parts probe (msenv-gpu's tests): thread i reads α = tex[i] and
