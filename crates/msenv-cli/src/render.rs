@@ -261,7 +261,7 @@ fn run_sequence(a: &Args) -> Result<()> {
     let gpu = render_gpu(a.device, layout == LayoutArg::Cube || ggx)?;
     // Live bakes go to the GPU only where it is real hardware (lavapipe is
     // slower than the CPU bake), and for Phong only: the GPU's GGX bake
-    // evaluates at texel centres, 20–30× the work of the CPU's rows, and is
+    // evaluates at texel centres, 10–30× the work of the CPU's rows, and is
     // unmeasured on a hardware GPU (scripts/gpu-bench times it); until it
     // is, a GGX scene's maps bake by rows on the CPU.
     let bake_on_gpu = !ggx && gpu.as_ref().is_some_and(|g| !g.is_software() && g.cannot_bake().is_none());

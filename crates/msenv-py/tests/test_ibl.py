@@ -201,15 +201,15 @@ def test_gpu_microfacet_bake_agrees_with_the_cpu():
     sky = np.zeros((64, 128, 3), np.float32)
     v = np.linspace(0, np.pi, 64)[:, None]
     u = np.linspace(0, 2 * np.pi, 128)[None, :]
-    sky[..., 0] = 1 + np.cos(v) + 0.3 * np.sin(3 * u)
+    sky[..., 0] = 1.5 + np.cos(v) + 0.3 * np.sin(3 * u)
     sky[..., 1] = 1.2 + 0.5 * np.sin(2 * u) * np.sin(v)
     sky[..., 2] = 0.8 + 0.2 * np.cos(5 * v)
     try:
-        gpu = msenv.bake(sky, lobe="ggx", layout="both", cube_size=16, levels=4, volume_size=12, device="gpu")
+        gpu = msenv.bake(sky, lobe="ggx", layout="both", cube_size=16, levels=4, volume_size=12, device="gpu", format="rgba32f")
     except RuntimeError as e:
         assert os.environ.get("MSENV_REQUIRE_GPU") != "1", f"MSENV_REQUIRE_GPU=1 but: {e}"
         pytest.skip(f"no GPU adapter: {e}")
-    cpu = msenv.bake(sky, lobe="ggx", layout="both", cube_size=16, levels=4, volume_size=12, eval="texel")
+    cpu = msenv.bake(sky, lobe="ggx", layout="both", cube_size=16, levels=4, volume_size=12, eval="texel", format="rgba32f")
     rng = np.random.default_rng(7)
     d = rng.normal(size=(500, 3))
     for r in (0.1, 0.3, 0.6, 1.0):
@@ -217,6 +217,7 @@ def test_gpu_microfacet_bake_agrees_with_the_cpu():
             a, b = g.sample(d, r), c.sample(d, r)
             rel = np.abs(a - b) / np.maximum(np.abs(b), 1e-3)
             assert np.median(rel) <= 1e-3, (r, np.median(rel))
-    # The GPU's f32 sums differ from the CPU's in the last bits: equal maps
-    # would mean the bake never reached the GPU.
+    # The GPU's f32 sums differ from the CPU's in the last bits (kept by
+    # rgba32f; rgba16f would round them away): equal maps would mean the
+    # bake never reached the GPU.
     assert not np.array_equal(gpu.cube.sample(d, 0.5), cpu.cube.sample(d, 0.5))
