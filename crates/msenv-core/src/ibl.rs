@@ -418,12 +418,7 @@ impl IblVolume {
     /// shells linearly in radius, as the GPU's trilinear fetch blends
     /// voxels. Domes are Phong's only.
     pub fn bake(filter: &Filter, size: usize, lobe: IblLobe, radius: RoughnessRadius, eval: Evaluation, progress: &dyn Progress) -> Result<Self, IblError> {
-        if lobe != IblLobe::Ggx {
-            return Err(IblError::VolumeLobe(lobe));
-        }
-        if !(2..=512).contains(&size) {
-            return Err(IblError::VolumeSize(size));
-        }
+        Self::check(size, lobe)?;
         if eval == Evaluation::Domes {
             return Err(IblError::Evaluation(eval));
         }
@@ -473,6 +468,18 @@ impl IblVolume {
             progress.inc(n as u64);
         });
         Ok(IblVolume { size, lobe, radius, data })
+    }
+
+    /// Checks a volume's shape before anything is baked (the CPU and GPU
+    /// bakes both ask): GGX only, 2 to 512 voxels a side.
+    pub fn check(size: usize, lobe: IblLobe) -> Result<(), IblError> {
+        if lobe != IblLobe::Ggx {
+            return Err(IblError::VolumeLobe(lobe));
+        }
+        if !(2..=512).contains(&size) {
+            return Err(IblError::VolumeSize(size));
+        }
+        Ok(())
     }
 
     /// What a GPU reads for direction d at roughness r.

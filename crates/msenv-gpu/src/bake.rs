@@ -491,12 +491,7 @@ impl<'g> GpuBaker<'g> {
             IblChain::check(size, lobe, levels).map_err(|e| GpuError::Unsupported(e.to_string()))?;
         }
         if let Some((n, _)) = volume {
-            if lobe != IblLobe::Ggx {
-                return Err(GpuError::Unsupported(msenv_core::ibl::IblError::VolumeLobe(lobe).to_string()));
-            }
-            if !(2..=512).contains(&n) {
-                return Err(GpuError::Unsupported(msenv_core::ibl::IblError::VolumeSize(n).to_string()));
-            }
+            IblVolume::check(n, lobe).map_err(|e| GpuError::Unsupported(e.to_string()))?;
         }
         let vol_bytes = volume.map_or(0, |(n, _)| (n * n * n * 16) as u64);
         // The largest chain level the GPU computes (level 0 of a GGX or
@@ -596,6 +591,7 @@ impl<'g> GpuBaker<'g> {
             kind: Kind::Probe,
             out: Some(0),
         };
+        // `tex` holds the α values (a storage buffer may not be empty).
         let mut tex = alphas.to_vec();
         tex.resize(alphas.len().max(4), 0.0);
         let ran = self.run(&py, &tex, vec![pass], &[alphas.len() * stride])?;

@@ -330,6 +330,15 @@ fn cube_dir(f: u32, i: u32, j: u32, n: u32) -> vec3<f32> {
     return normalize(msenv_cube_point(f, a, b));
 }
 
+// The centre of texel `idx` of six n×n faces, face after face, rows of
+// columns (the layout of a cube level's output): cube_dir of (f, i, j).
+fn cube_texel_dir(idx: u32, n: u32) -> vec3<f32> {
+    let f = idx / (n * n);
+    let j = (idx / n) % n;
+    let i = idx % n;
+    return cube_dir(f, i, j, n);
+}
+
 fn thread_index(gid: vec3<u32>) -> u32 {
     return gid.x + gid.y * P.row_threads;
 }
@@ -341,10 +350,7 @@ fn bake_cube(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (idx >= 6u * n * n) {
         return;
     }
-    let f = idx / (n * n);
-    let j = (idx / n) % n;
-    let i = idx % n;
-    out[idx] = vec4<f32>(eval_level(P.level, cube_dir(f, i, j, n), P.s, P.x_min), 1.0);
+    out[idx] = vec4<f32>(eval_level(P.level, cube_texel_dir(idx, n), P.s, P.x_min), 1.0);
 }
 
 // Voxel `idx` of an n³ volume (x fastest): its centre's direction (xyz; +y
@@ -435,10 +441,7 @@ fn bake_ibl_cube(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (idx >= 6u * n * n) {
         return;
     }
-    let f = idx / (n * n);
-    let j = (idx / n) % n;
-    let i = idx % n;
-    out[idx] = vec4<f32>(eval_kernel(cube_dir(f, i, j, n), P.kernel, P.alpha, P.x_min), 1.0);
+    out[idx] = vec4<f32>(eval_kernel(cube_texel_dir(idx, n), P.kernel, P.alpha, P.x_min), 1.0);
 }
 
 // The GGX volume indexed by roughness (IblVolume::bake at voxel centres):
