@@ -16,6 +16,33 @@ pub fn sigma(s: f64) -> f64 {
     (1.0 / s.max(SIGMA_S_FLOOR).sqrt()).min(1.0)
 }
 
+/// The width that picks the pyramid level the filter reads for s
+/// (`filter::level_for`: the coarsest level whose rows are at most
+/// `level_sigma(s)/k` apart): `σ(s)`, capped at [`LEVEL_SIGMA_MAX`].
+#[inline]
+pub fn level_sigma(s: f64) -> f64 {
+    sigma(s).min(LEVEL_SIGMA_MAX)
+}
+
+/// The widest `σ` a Phong lobe's pyramid level is chosen for (s ≲ 44 all
+/// read the level of s = 44: 128×64 texels at the default k = 2.5).
+///
+/// Why a broad lobe must not read the level its width alone would pick:
+/// the filter places a coarse texel's radiance at its power centroid, and
+/// where a small bright source shares a 20° texel with dim surroundings, or
+/// straddles the edge of the cap (for s ≲ 5 the horizon `d·ω = 0`, where
+/// `max(0, x)^s` has a kink), that texel's weight is wrong by a large part
+/// of the source's. Measured against the exact reference (`phong_bands`
+/// example, 1000 queries, s log-uniform in [1, 1024], the seven shared
+/// panoramas, 2026-12-21), the filter's median error in s ∈ [1, 2):
+/// 0.17–0.57 % with the 1 rad cap, 0.04–0.12 % at 0.25, 0.008–0.04 % at
+/// 0.15, 0.004–0.009 % at 0.1; over all s 0.07–0.25 % → 0.02–0.09 % at
+/// 0.15. The default 128³ volume's median (texel centres) then meets
+/// 0.2 % on all seven (studio 0.32 → 0.18 %) for ~1.3× its bake time;
+/// 0.1 gains less and costs ~2× (docs/PERFORMANCE.md, "Broad Phong lobes
+/// read finer levels"). GGX's own cap is `filter::BROAD_SIGMA`.
+pub const LEVEL_SIGMA_MAX: f64 = 0.15;
+
 /// The shininess below which `sigma` treats s as this (s = 0 would divide by 0).
 pub const SIGMA_S_FLOOR: f64 = 1e-9;
 

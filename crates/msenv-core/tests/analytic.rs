@@ -145,6 +145,30 @@ fn filter_at_texel_centres_matches_exact_reference() {
     assert!(med < 2e-3 && p99 < 2e-2, "median {med}, p99 {p99}");
 }
 
+/// Broad lobes (s in [1, 4]) on a sky with a sun 2000x it: a coarse
+/// level's 20° texel placed at its power centroid weights the sun wrongly
+/// by a large part of its share, so the filter reads no level coarser than
+/// `lobe::LEVEL_SIGMA_MAX` asks for. Measured here: median 0.0061 %, p99
+/// 0.35 %; with the level of σ(s) alone (the 1 rad cap) 0.068 % / 2.4 %.
+#[test]
+fn broad_lobes_read_a_level_fine_enough_for_a_small_bright_source() {
+    let im = sky(512, 256, 2000.0);
+    let env = Environment::LatLong(im.clone());
+    let r = ExactReference::new(&env);
+    let f = Filter::new(&im, Quality::Default.params());
+    let mut rng = SplitMix64(12);
+    let errs: Vec<f64> = (0..300)
+        .map(|_| {
+            let (d, s) = (rng.unit_vector(), rng.log_uniform(1.0, 4.0));
+            relative_error(f.eval(d, s).map(|v| v as f64), r.eval(d, s))
+        })
+        .collect();
+    let (med, p99) = (quantile(&errs, 0.5), quantile(&errs, 0.99));
+    eprintln!("broad lobes: median {:.4} %, p99 {:.3} %", 100.0 * med, 100.0 * p99);
+    assert!(med < 5e-4 && p99 < 5e-3, "median {med}, p99 {p99}");
+    assert_eq!(f.level_for(1.0), f.level_for(40.0), "every broad lobe reads the level of the cap");
+}
+
 #[test]
 fn layouts_match_exact_reference_at_small_sizes() {
     // Smooth sky: tight tolerances. With a sun 4000x the sky, the far tails

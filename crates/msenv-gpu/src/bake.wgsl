@@ -369,9 +369,9 @@ fn voxel(idx: u32, n: u32) -> vec4<f32> {
     return vec4<f32>(d, r);
 }
 
-// filter::level_for: the coarsest level with π/H ≤ σ(s)/k.
+// filter::level_for: the coarsest level with π/H ≤ level_sigma(s)/k.
 fn level_for(s: f32) -> u32 {
-    return level_for_sigma(msenv_sigma(s), P.level);
+    return level_for_sigma(msenv_level_sigma(s), P.level);
 }
 
 @compute @workgroup_size(64)

@@ -6,9 +6,10 @@
 // the GPU over ≥ 10⁴ inputs (poles, seams, face edges, level boundaries
 // included) against its Rust original, so a drift on either side fails.
 
-// lobe::sigma: the lobe's angular width, σ(s) = min(1/√s, 1) rad.
-fn msenv_sigma(s: f32) -> f32 {
-    return min(1.0 / sqrt(max(s, SIGMA_S_FLOOR)), 1.0);
+// lobe::level_sigma: the width that picks the pyramid level read for s,
+// min(1/√s, LEVEL_SIGMA_MAX) rad.
+fn msenv_level_sigma(s: f32) -> f32 {
+    return min(1.0 / sqrt(max(s, SIGMA_S_FLOOR)), LEVEL_SIGMA_MAX);
 }
 
 // lobe::truncation_cos: the cap d·ω ≥ x_min drops ε of the lobe's energy

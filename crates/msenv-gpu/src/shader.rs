@@ -62,6 +62,7 @@ pub fn prelude() -> String {
         f("ALPHA_FLOOR", msenv_core::shininess::ALPHA_FLOOR as f32),
         f("MIN_N_DOT_V", msenv_core::render::split_sum::MIN_N_DOT_V as f32),
         f("SIGMA_S_FLOOR", msenv_core::lobe::SIGMA_S_FLOOR as f32),
+        f("LEVEL_SIGMA_MAX", msenv_core::lobe::LEVEL_SIGMA_MAX as f32),
         f("LUMA_R", luma[0]),
         f("LUMA_G", luma[1]),
         f("LUMA_B", luma[2]),

@@ -140,10 +140,11 @@ fn every_shared_wgsl_mapping_matches_its_rust_definition() {
     eprintln!("GPU: {}", g.describe());
     let mut r = rng();
 
-    // σ(s), s from 0 through 10⁶ (log-uniform) and the floor.
+    // The level's σ(s), s from 0 through 10⁶ (log-uniform), the floor and
+    // both sides of the cap (s = 1/LEVEL_SIGMA_MAX² ≈ 44.4).
     let mut x: Vec<[f32; 4]> = (0..N).map(|_| [r.log_uniform(1e-12, 1e6) as f32, 0.0, 0.0, 0.0]).collect();
-    x.extend([[0.0; 4], [1.0, 0.0, 0.0, 0.0], [1e-9, 0.0, 0.0, 0.0]]);
-    check("sigma", &x, &run(&g, 0, &x), |x| vec![lobe::sigma(x[0])], 1e-7, 1e-6);
+    x.extend([[0.0; 4], [1.0, 0.0, 0.0, 0.0], [1e-9, 0.0, 0.0, 0.0], [44.0, 0.0, 0.0, 0.0], [45.0, 0.0, 0.0, 0.0]]);
+    check("level_sigma", &x, &run(&g, 0, &x), |x| vec![lobe::level_sigma(x[0])], 1e-7, 1e-6);
 
     // ε^{1/(s+1)}: s in [0, 10⁴], ε in [1e-12, 1e-1].
     let x: Vec<[f32; 4]> = (0..N).map(|_| [r.log_uniform(1e-3, 1e4) as f32 - 1e-3, r.log_uniform(1e-12, 0.1) as f32, 0.0, 0.0]).collect();

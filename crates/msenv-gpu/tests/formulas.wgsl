@@ -15,7 +15,7 @@ struct Probe {
 
 fn eval(m: u32, x: vec4<f32>) -> vec4<f32> {
     switch m {
-        case 0u: { return vec4<f32>(msenv_sigma(x.x), 0.0, 0.0, 0.0); }
+        case 0u: { return vec4<f32>(msenv_level_sigma(x.x), 0.0, 0.0, 0.0); }
         case 1u: { return vec4<f32>(msenv_truncation_cos(x.x, x.y), 0.0, 0.0, 0.0); }
         case 2u: { return vec4<f32>(msenv_ln_one_minus(x.x), 0.0, 0.0, 0.0); }
         case 3u: { return vec4<f32>(msenv_width_blend(x.x, x.y, x.z), 0.0, 0.0, 0.0); }

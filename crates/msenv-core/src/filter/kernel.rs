@@ -41,7 +41,7 @@ impl Kernel {
     /// its weight is: the pyramid level read is the coarsest whose texels
     /// are at most `σ/k` apart (`FilterParams::texels_per_sigma`).
     ///
-    /// - Phong: `1/√s` (`lobe::sigma`).
+    /// - Phong: `1/√s` (`lobe::level_sigma`).
     /// - GGX: near the peak `D ∝ (1 + θ_h²/α²)^{−2} ≈ exp(−2θ_h²/α²)` and
     ///   `θ = 2θ_h`, so `exp(−θ²/(2α²))`: a Gaussian of deviation `α`.
     /// - Charlie: `K ∝ x (1 − x)^m ≈ x e^{−m x}` (`m = 1/(2α)`) near the
@@ -49,13 +49,13 @@ impl Kernel {
     ///   `1/m = 2α` in `x ≈ π/2 − θ`.
     /// - Lambert: the cosine, broad.
     ///
-    /// Phong's is capped at 1 rad (`lobe::sigma`), GGX's and Lambert's at
+    /// Phong's is capped at `lobe::LEVEL_SIGMA_MAX`, GGX's and Lambert's at
     /// [`BROAD_SIGMA`], Charlie's at half that (its weight sits near the
     /// horizon, where a bright source read in a coarse texel straddling
     /// the kink of `max(0, x)` errs most).
     pub fn sigma(&self) -> f64 {
         match self {
-            Kernel::Phong { s } => lobe::sigma(*s),
+            Kernel::Phong { s } => lobe::level_sigma(*s),
             Kernel::Ggx(g) => g.alpha().0.min(BROAD_SIGMA),
             Kernel::Charlie(c) => (2.0 * c.alpha().0).min(0.5 * BROAD_SIGMA),
             Kernel::Lambert => BROAD_SIGMA,

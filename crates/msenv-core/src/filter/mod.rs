@@ -74,9 +74,10 @@ impl Quality {
 
 /// The pyramid level read for shininess s, given the levels' heights
 /// (finest first): the coarsest whose row spacing π/H is at most
-/// σ(s)/k, k = `texels_per_sigma` — the lobe spans at least k texels.
+/// σ(s)/k, k = `texels_per_sigma` — the lobe spans at least k texels —
+/// with σ capped for broad lobes (`lobe::level_sigma`).
 pub fn level_for(heights: impl IntoIterator<Item = usize>, texels_per_sigma: f64, s: f64) -> usize {
-    level_for_sigma(heights, texels_per_sigma, lobe::sigma(s))
+    level_for_sigma(heights, texels_per_sigma, lobe::level_sigma(s))
 }
 
 /// The pyramid level read for a lobe of angular width `sigma`
