@@ -247,7 +247,13 @@ impl IblChain {
             return Err(IblError::Evaluation(eval));
         }
         let source = (lobe != IblLobe::Lambertian).then(|| filter.pyramid.levels[0].to_image());
+        // Levels in parallel as well as within (and a level's kernel-map
+        // shares, `Filter::kernel_map`): each level's serial set-up (padding,
+        // FFT plans, tap tables) left a core idle. The 256² × 8 GGX chain of
+        // a 1024×512 panorama on 2 cores: 0.185 → 0.162 s (median of 10
+        // bakes each, alternated; docs/PERFORMANCE.md), the same bits.
         let out = (0..levels)
+            .into_par_iter()
             .map(|k| {
                 let n = (size >> k).max(1);
                 let Some(kernel) = Self::level_kernel(lobe, mapping, k, levels) else {

@@ -32,6 +32,7 @@ use super::{Filter, Kernel};
 use crate::pyramid::Level;
 use crate::sample::sample_latlong_uv;
 use glam::DVec3;
+use rayon::prelude::*;
 use std::f64::consts::PI;
 
 /// A kernel's prefilter on the lat-long grids of the levels it reads.
@@ -52,9 +53,11 @@ impl Filter {
     /// it from, each share by row kernels (see the module notes).
     pub fn kernel_map(&self, kernel: &Kernel) -> KernelMap {
         let x_min = self.truncation_cos(kernel);
+        // The shares in parallel (each is parallel over its rows, too): a
+        // share's serial set-up then overlaps another's rows.
         let parts = self
             .kernel_parts(kernel, x_min)
-            .into_iter()
+            .into_par_iter()
             .map(|(l, window)| {
                 let level = &self.pyramid.levels[l];
                 let cap = window.x_min(x_min);
