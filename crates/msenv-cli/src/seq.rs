@@ -72,7 +72,14 @@ pub fn parse_shard(s: &str, env: impl Fn(&str) -> Option<String>) -> Result<(usi
 
 /// Everything that changes a map's bytes, as text, and its fingerprint.
 fn options_text(plan: &Plan, input: &InputArgs) -> String {
-    format!("msenv {} {:?} projection={:?}{}", env!("CARGO_PKG_VERSION"), plan, input.projection, input.lens.text())
+    format!(
+        "msenv {} filter r{} {:?} projection={:?}{}",
+        env!("CARGO_PKG_VERSION"),
+        msenv_core::filter::FILTER_REVISION,
+        plan,
+        input.projection,
+        input.lens.text()
+    )
 }
 
 fn frame_name(number: u64, digits: usize, layout: &str) -> String {

@@ -11,6 +11,7 @@ pub fn normalization(s: f64) -> f64 {
 
 /// Angular width of the lobe: `(cos θ)^s ≈ exp(−s θ²/2)` near its peak, a
 /// Gaussian of standard deviation `1/√s`; capped at 1 rad for broad lobes.
+/// (The pyramid level is chosen by [`level_sigma`], capped far lower.)
 #[inline]
 pub fn sigma(s: f64) -> f64 {
     (1.0 / s.max(SIGMA_S_FLOOR).sqrt()).min(1.0)
@@ -38,8 +39,9 @@ pub fn level_sigma(s: f64) -> f64 {
 /// 0.17–0.57 % with the 1 rad cap, 0.04–0.12 % at 0.25, 0.008–0.04 % at
 /// 0.15, 0.004–0.009 % at 0.1; over all s 0.07–0.25 % → 0.02–0.09 % at
 /// 0.15. The default 128³ volume's median (texel centres) then meets
-/// 0.2 % on all seven (studio 0.32 → 0.18 %) for ~1.3× its bake time;
-/// 0.1 gains less and costs ~2× (docs/PERFORMANCE.md, "Broad Phong lobes
+/// 0.2 % on all seven (studio 0.32 → 0.18 %) for +13–22 % bake time;
+/// 0.1 is more accurate still in the broad bands but doubles that bake time
+/// and lowers no p99 that misses (docs/PERFORMANCE.md, "Broad Phong lobes
 /// read finer levels"). GGX's own cap is `filter::BROAD_SIGMA`.
 pub const LEVEL_SIGMA_MAX: f64 = 0.15;
 

@@ -2,7 +2,7 @@
 //! for several caps on the lobe width σ that picks the pyramid level
 //! (`lobe::sigma` caps it at 1 rad, `lobe::level_sigma` at `LEVEL_SIGMA_MAX`).
 //! `cargo run --release -p msenv-io --example phong_bands -- PANO.hdr [queries] [caps…]`
-use msenv_core::filter::{eval_level, level_for_sigma, Filter, FilterParams};
+use msenv_core::filter::{eval_level, level_for_sigma, Filter, Quality};
 use msenv_core::metrics::{quantile, relative_error};
 use msenv_core::reference::ExactReference;
 use msenv_core::rng::SplitMix64;
@@ -16,7 +16,8 @@ fn main() {
     let caps: Vec<f64> = if args.len() > 3 { args[3..].iter().map(|s| s.parse().unwrap()).collect() } else { vec![1.0, 0.25, 0.1] };
     let l = msenv_io::load::load_environment(&[path], &Default::default()).unwrap();
     let ll = l.env.to_latlong();
-    let f = Filter::new(&ll, FilterParams { texels_per_sigma: 2.5, truncation_tolerance: 1e-2 });
+    let f = Filter::new(&ll, Quality::Default.params());
+    let k = f.params.texels_per_sigma;
     let r = ExactReference::new(&l.env);
     let bands = [(1.0, 2.0), (2.0, 4.0), (4.0, 16.0), (16.0, 64.0), (64.0, 1024.0)];
     let mut rng = SplitMix64(1);
@@ -28,8 +29,12 @@ fn main() {
         let mut e = vec![vec![]; bands.len()];
         let mut all = vec![];
         for (&(d, s), x) in q.iter().zip(&ex) {
-            let sigma = lobe::sigma(s).min(cap);
-            let lv = level_for_sigma(heights.iter().copied(), 2.5, sigma);
+            // The level `lobe::level_sigma` would pick with this cap (the
+            // filter's own choice at cap = LEVEL_SIGMA_MAX, checked).
+            let lv = level_for_sigma(heights.iter().copied(), k, lobe::sigma(s).min(cap));
+            if cap == lobe::LEVEL_SIGMA_MAX {
+                assert_eq!(lv, f.level_for(s));
+            }
             let v = eval_level(&f.pyramid.levels[lv], d.normalize(), s, lobe::truncation_cos(s, f.energy_dropped));
             let err = relative_error(v.map(|v| v as f64), *x);
             all.push(err);

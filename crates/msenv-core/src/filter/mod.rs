@@ -37,12 +37,20 @@ pub use kernel_map::KernelMap;
 pub use rows::LatLongMap;
 pub use texel::{eval_level, level_sums, normalise, Window};
 
+/// The revision of what a bake computes from the same input and options,
+/// bumped by every change that alters baked values: `bake-seq` fingerprints
+/// its frames with it, so a resumed sequence rebakes the frames an older
+/// filter made instead of mixing them with new ones. 1: broad Phong lobes
+/// read finer levels (`lobe::LEVEL_SIGMA_MAX`, 2026-12-21).
+pub const FILTER_REVISION: u32 = 1;
+
 /// How hard the filter works; the defaults come from measurement
 /// (docs/PERFORMANCE.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FilterParams {
     /// Source texels per lobe standard deviation `σ = 1/√s`: the pyramid
-    /// level read for shininess s is the coarsest with `π/H ≤ σ/k`.
+    /// level read for shininess s is the coarsest with `π/H ≤ σ/k`, σ
+    /// capped at `lobe::LEVEL_SIGMA_MAX` (`lobe::level_sigma`).
     pub texels_per_sigma: f64,
     /// Relative error budget for truncation; ε = tolerance·L_median/L_max.
     pub truncation_tolerance: f64,
