@@ -39,12 +39,40 @@ pub fn sample_latlong_raw<const N: usize>(data: &[[f32; N]], w: usize, h: usize,
 /// for callers that read several grids in one direction.
 #[inline]
 pub fn sample_latlong_uv<const N: usize>(data: &[[f32; N]], w: usize, h: usize, u: f64, v: f64) -> [f32; N] {
-    let (w, h) = (w as i64, h as i64);
+    let (x0, y0, wx, wy) = latlong_taps(w, h, u, v);
+    let (wi, hi) = (w as i64, h as i64);
+    // Away from the seam and the poles the 4×4 taps are one block: no
+    // wrapping (its integer divisions were about a quarter of a sample's
+    // cost, measured in `IblChain::source_level`), the same products in the
+    // same order as `sample_latlong_wrapped`, so the same bits (tested).
+    if x0 >= 1 && x0 + 2 < wi && y0 >= 1 && y0 + 2 < hi {
+        let base = ((y0 - 1) * wi + x0 - 1) as usize;
+        let mut out = [0.0f32; N];
+        for (dy, wyv) in wy.iter().enumerate() {
+            let row = &data[base + dy * w..][..4];
+            let mut acc = [0.0f32; N];
+            for (t, wxv) in row.iter().zip(&wx) {
+                for c in 0..N {
+                    acc[c] += wxv * t[c];
+                }
+            }
+            for c in 0..N {
+                out[c] += wyv * acc[c];
+            }
+        }
+        return out;
+    }
+    sample_latlong_wrapped(data, w, h, x0, y0, &wx, &wy)
+}
+
+/// The first tap's column and row of a bicubic lat-long sample at `(u, v)`
+/// and the Catmull-Rom weights of its four columns and four rows.
+#[inline]
+fn latlong_taps(w: usize, h: usize, u: f64, v: f64) -> (i64, i64, [f32; 4], [f32; 4]) {
     let x = u * w as f64 - 0.5;
     let y = v * h as f64 - 0.5;
     let (x0, y0) = (floor(x), floor(y));
     let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
-    let (x0, y0) = (x0 as i64, y0 as i64);
     let cr = |t: f32| {
         // Catmull-Rom weights for taps at −1, 0, 1, 2.
         let t2 = t * t;
@@ -56,7 +84,14 @@ pub fn sample_latlong_uv<const N: usize>(data: &[[f32; N]], w: usize, h: usize, 
             0.5 * (t3 - t2),
         ]
     };
-    let (wx, wy) = (cr(fx), cr(fy));
+    (x0 as i64, y0 as i64, cr(fx), cr(fy))
+}
+
+/// The 4×4 taps around column `x0`, row `y0`, each wrapped: in azimuth,
+/// and across a pole to the same row half a turn away.
+#[inline]
+fn sample_latlong_wrapped<const N: usize>(data: &[[f32; N]], w: usize, h: usize, x0: i64, y0: i64, wx: &[f32; 4], wy: &[f32; 4]) -> [f32; N] {
+    let (w, h) = (w as i64, h as i64);
     // The four rows read: across a pole, the row beyond is the same row
     // half a turn away; and the four columns, as they are and half a turn on.
     let rows: [(usize, bool); 4] = std::array::from_fn(|dy| {
@@ -72,10 +107,10 @@ pub fn sample_latlong_uv<const N: usize>(data: &[[f32; N]], w: usize, h: usize, 
     });
     let cols: [[usize; 4]; 2] = std::array::from_fn(|t| std::array::from_fn(|dx| (x0 + dx as i64 - 1 + if t == 1 { w / 2 } else { 0 }).rem_euclid(w) as usize));
     let mut out = [0.0f32; N];
-    for (&(row, turned), wyv) in rows.iter().zip(&wy) {
+    for (&(row, turned), wyv) in rows.iter().zip(wy) {
         let cols = &cols[turned as usize];
         let mut acc = [0.0f32; N];
-        for (&col, wxv) in cols.iter().zip(&wx) {
+        for (&col, wxv) in cols.iter().zip(wx) {
             let t = data[row + col];
             for c in 0..N {
                 acc[c] += wxv * t[c];
@@ -262,6 +297,28 @@ mod tests {
             assert_eq!(floor(x), x.floor(), "{x}");
         }
         assert_eq!(floor(f64::NAN), 0.0);
+    }
+
+    /// The interior block of `sample_latlong_uv` reads what the wrapped taps
+    /// read, bit for bit, on grids of every shape (a 4×2 grid has no
+    /// interior), at random points and next to the seam and the poles.
+    #[test]
+    fn latlong_interior_block_is_the_wrapped_rule() {
+        let mut rng = crate::rng::SplitMix64(13);
+        for (w, h) in [(4usize, 2usize), (5, 3), (8, 4), (64, 32), (1024, 512)] {
+            let data: Vec<[f32; 4]> = (0..w * h).map(|_| std::array::from_fn(|_| rng.next_f64() as f32)).collect();
+            let edge = [0.0, 1e-9, 1.5 / w as f64, 0.5, 1.0 - 1.5 / w as f64, 1.0 - 1e-9];
+            let mut interior = 0;
+            for k in 0..20_000 {
+                let (u, v) = if k < 36 { (edge[k % 6], edge[k / 6]) } else { (rng.next_f64(), rng.next_f64()) };
+                let (x0, y0, wx, wy) = latlong_taps(w, h, u, v);
+                let want = sample_latlong_wrapped(&data, w, h, x0, y0, &wx, &wy);
+                assert_eq!(sample_latlong_uv(&data, w, h, u, v).map(f32::to_bits), want.map(f32::to_bits), "{w}×{h} at ({u}, {v})");
+                interior += (x0 >= 1 && x0 + 2 < w as i64 && y0 >= 1 && y0 + 2 < h as i64) as usize;
+            }
+            // The block is taken where it exists (else this test tests nothing).
+            assert!(w < 64 || interior > 15_000, "{w}×{h}: {interior} interior samples");
+        }
     }
 
     /// Padded levels fetch what `sample_cube_face` fetches, bit for bit, on
