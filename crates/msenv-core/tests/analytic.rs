@@ -125,21 +125,29 @@ fn single_texel_environment_filter_matches_closed_form() {
 }
 
 
-#[test]
-fn filter_at_texel_centres_matches_exact_reference() {
-    let im = sky(256, 128, 2000.0);
+/// The filter (`Filter::eval`, default quality) against the exact reference
+/// on a `w`×`h` sky with a sun 2000× it, at `n` random directions with s
+/// log-uniform in `s_range`: the filter, and the median and p99 relative
+/// error.
+fn filter_on_the_sun_sky(w: usize, h: usize, seed: u64, n: usize, s_range: (f64, f64)) -> (Filter, f64, f64) {
+    let im = sky(w, h, 2000.0);
     let env = Environment::LatLong(im.clone());
     let r = ExactReference::new(&env);
     let f = Filter::new(&im, Quality::Default.params());
-    let mut rng = SplitMix64(11);
-    let mut errs = vec![];
-    for _ in 0..400 {
-        let d = rng.unit_vector();
-        let s = rng.log_uniform(1.0, 200.0);
-        let a = f.eval(d, s).map(|v| v as f64);
-        errs.push(relative_error(a, r.eval(d, s)));
-    }
+    let mut rng = SplitMix64(seed);
+    let errs: Vec<f64> = (0..n)
+        .map(|_| {
+            let (d, s) = (rng.unit_vector(), rng.log_uniform(s_range.0, s_range.1));
+            relative_error(f.eval(d, s).map(|v| v as f64), r.eval(d, s))
+        })
+        .collect();
     let (med, p99) = (quantile(&errs, 0.5), quantile(&errs, 0.99));
+    (f, med, p99)
+}
+
+#[test]
+fn filter_at_texel_centres_matches_exact_reference() {
+    let (_, med, p99) = filter_on_the_sun_sky(256, 128, 11, 400, (1.0, 200.0));
     eprintln!("filter at texel centres: median {med}, p99 {p99}");
     // Stated tolerances for the filter alone (no layout interpolation).
     assert!(med < 2e-3 && p99 < 2e-2, "median {med}, p99 {p99}");
@@ -152,18 +160,7 @@ fn filter_at_texel_centres_matches_exact_reference() {
 /// 0.35 %; with the level of σ(s) alone (the 1 rad cap) 0.068 % / 2.4 %.
 #[test]
 fn broad_lobes_read_a_level_fine_enough_for_a_small_bright_source() {
-    let im = sky(512, 256, 2000.0);
-    let env = Environment::LatLong(im.clone());
-    let r = ExactReference::new(&env);
-    let f = Filter::new(&im, Quality::Default.params());
-    let mut rng = SplitMix64(12);
-    let errs: Vec<f64> = (0..300)
-        .map(|_| {
-            let (d, s) = (rng.unit_vector(), rng.log_uniform(1.0, 4.0));
-            relative_error(f.eval(d, s).map(|v| v as f64), r.eval(d, s))
-        })
-        .collect();
-    let (med, p99) = (quantile(&errs, 0.5), quantile(&errs, 0.99));
+    let (f, med, p99) = filter_on_the_sun_sky(512, 256, 12, 300, (1.0, 4.0));
     eprintln!("broad lobes: median {:.4} %, p99 {:.3} %", 100.0 * med, 100.0 * p99);
     assert!(med < 5e-4 && p99 < 5e-3, "median {med}, p99 {p99}");
     assert_eq!(f.level_for(1.0), f.level_for(40.0), "every broad lobe reads the level of the cap");
