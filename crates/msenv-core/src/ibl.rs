@@ -255,31 +255,53 @@ impl IblChain {
         let out = (0..levels)
             .into_par_iter()
             .map(|k| {
-                let n = (size >> k).max(1);
-                let Some(kernel) = Self::level_kernel(lobe, mapping, k, levels) else {
-                    let level = Self::source_level(source.as_ref().expect("a GGX or Charlie chain keeps its source"), n);
-                    progress.inc((6 * n * n) as u64);
-                    return level;
-                };
-                // Charlie's and Lambert's truncation bisects: once per level.
-                let x_min = filter.truncation_cos(&kernel);
-                let map = (eval == Evaluation::RowKernels && filter.kernel_map_pays(&kernel, x_min, 6 * n * n)).then(|| filter.kernel_map(&kernel));
-                let mut data = vec![[0.0f32; 3]; 6 * n * n];
-                data.par_chunks_mut(n).enumerate().for_each(|(row, px)| {
-                    let (f, j) = (row / n, row % n);
-                    for (i, p) in px.iter_mut().enumerate() {
-                        let d = dir::cube_texel_dir(f, i, j, n);
-                        *p = match map.as_ref().and_then(|m| m.sample(d)) {
-                            Some(v) => v,
-                            None => filter.eval_kernel_cut(d, &kernel, x_min),
-                        };
-                    }
-                    progress.inc(n as u64);
-                });
-                data
+                let kernel = Self::level_kernel(lobe, mapping, k, levels);
+                Self::bake_level(filter, source.as_ref(), kernel.as_ref(), (size >> k).max(1), eval, progress)
             })
             .collect();
         Ok(IblChain { size, lobe, mapping, levels: out })
+    }
+
+    /// One `n`² level as the chain stores it: with no kernel the mirror,
+    /// `source` itself (`source_level`); else `kernel`, faces up to
+    /// `cube_fit::FIT_FACE` fitted to the fetch (`cube_fit`) from the level
+    /// baked at `cube_fit::field_size(n)`, larger ones the point values
+    /// (`centre_values`).
+    pub fn bake_level(filter: &Filter, source: Option<&crate::image::Image>, kernel: Option<&Kernel>, n: usize, eval: Evaluation, progress: &dyn Progress) -> Vec<[f32; 3]> {
+        let Some(kernel) = kernel else {
+            let level = Self::source_level(source.expect("a GGX or Charlie chain keeps its source"), n);
+            progress.inc((6 * n * n) as u64);
+            return level;
+        };
+        match crate::cube_fit::field_size(n) {
+            Some(m) => {
+                let field = Self::centre_values(filter, kernel, m, eval, &crate::progress::NoProgress);
+                progress.inc((6 * n * n) as u64);
+                crate::cube_fit::fit_from_field(n, &field)
+            }
+            None => Self::centre_values(filter, kernel, n, eval, progress),
+        }
+    }
+
+    /// One `n`² level of `kernel` at the texel centres (through the kernel
+    /// map where `eval` asks for row kernels and the map pays).
+    pub fn centre_values(filter: &Filter, kernel: &Kernel, n: usize, eval: Evaluation, progress: &dyn Progress) -> Vec<[f32; 3]> {
+        // Charlie's and Lambert's truncation bisects: once per level.
+        let x_min = filter.truncation_cos(kernel);
+        let map = (eval == Evaluation::RowKernels && filter.kernel_map_pays(kernel, x_min, 6 * n * n)).then(|| filter.kernel_map(kernel));
+        let mut data = vec![[0.0f32; 3]; 6 * n * n];
+        data.par_chunks_mut(n).enumerate().for_each(|(row, px)| {
+            let (f, j) = (row / n, row % n);
+            for (i, p) in px.iter_mut().enumerate() {
+                let d = dir::cube_texel_dir(f, i, j, n);
+                *p = match map.as_ref().and_then(|m| m.sample(d)) {
+                    Some(v) => v,
+                    None => filter.eval_kernel_cut(d, kernel, x_min),
+                };
+            }
+            progress.inc(n as u64);
+        });
+        data
     }
 
     /// The kernel level `k` of a chain of `levels` is prefiltered with:

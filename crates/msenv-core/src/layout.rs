@@ -286,29 +286,43 @@ impl CubeChain {
 
     /// Bakes every level with the filter, all cores.
     pub fn bake(filter: &Filter, size: usize, map: LevelMap, eval: Evaluation, progress: &dyn Progress) -> Self {
-        let levels = (0..map.levels)
-            .map(|k| {
-                let n = (size >> k).max(1);
-                let s = map.shininess(k);
-                // Faces of 16² or fewer texels are evaluated at their centres: it
-                // costs nothing there, and resampling a lat-long grid onto such
-                // coarse faces is where the row kernels lose accuracy (measured
-                // against texel centres on a 128² chain: median 1.3e-3 at 8²,
-                // 9.2e-3 at 4², 2.8e-2 at 2²).
-                let eval = if n <= DIRECT_FACE { Evaluation::TexelCentres } else { eval };
-                let grid = Grid::new(filter, s, eval, 6 * n * n);
-                let mut data = vec![[0.0f32; 3]; 6 * n * n];
-                data.par_chunks_mut(n).enumerate().for_each(|(row, out)| {
-                    let (f, j) = (row / n, row % n);
-                    for (i, px) in out.iter_mut().enumerate() {
-                        *px = grid.sample(filter, dir::cube_texel_dir(f, i, j, n), s);
-                    }
-                    progress.inc(n as u64);
-                });
-                data
-            })
-            .collect();
+        let levels = (0..map.levels).map(|k| Self::bake_level(filter, (size >> k).max(1), map.shininess(k), eval, progress)).collect();
         Self { size, map, levels }
+    }
+
+    /// One `n`² level at shininess s as the chain stores it: faces up to
+    /// `cube_fit::FIT_FACE` fitted to the fetch (`cube_fit`) from the level
+    /// baked at `cube_fit::field_size(n)`, larger ones the point values.
+    pub fn bake_level(filter: &Filter, n: usize, s: f64, eval: Evaluation, progress: &dyn Progress) -> Vec<[f32; 3]> {
+        match crate::cube_fit::field_size(n) {
+            Some(m) => {
+                let field = Self::centre_values(filter, m, s, eval, &crate::progress::NoProgress);
+                progress.inc((6 * n * n) as u64);
+                crate::cube_fit::fit_from_field(n, &field)
+            }
+            None => Self::centre_values(filter, n, s, eval, progress),
+        }
+    }
+
+    /// One `n`² level at shininess s, its texels the filter at their centres
+    /// (through a lat-long grid as `eval` asks, for faces over `DIRECT_FACE`).
+    pub fn centre_values(filter: &Filter, n: usize, s: f64, eval: Evaluation, progress: &dyn Progress) -> Vec<[f32; 3]> {
+        // Faces of 16² or fewer texels are evaluated at their centres: it
+        // costs nothing there, and resampling a lat-long grid onto such
+        // coarse faces is where the row kernels lose accuracy (measured
+        // against texel centres on a 128² chain: median 1.3e-3 at 8²,
+        // 9.2e-3 at 4², 2.8e-2 at 2²).
+        let eval = if n <= DIRECT_FACE { Evaluation::TexelCentres } else { eval };
+        let grid = Grid::new(filter, s, eval, 6 * n * n);
+        let mut data = vec![[0.0f32; 3]; 6 * n * n];
+        data.par_chunks_mut(n).enumerate().for_each(|(row, out)| {
+            let (f, j) = (row / n, row % n);
+            for (i, px) in out.iter_mut().enumerate() {
+                *px = grid.sample(filter, dir::cube_texel_dir(f, i, j, n), s);
+            }
+            progress.inc(n as u64);
+        });
+        data
     }
 
     /// Units of work `bake` reports (texels).

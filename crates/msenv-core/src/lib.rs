@@ -13,6 +13,7 @@
 //! a GPU does. No file I/O and no GPU live here.
 
 pub mod dir;
+pub mod cube_fit;
 pub mod dome;
 pub mod env;
 pub mod filter;

@@ -129,9 +129,17 @@ fn sample_latlong_wrapped<const N: usize>(data: &[[f32; N]], w: usize, h: usize,
 /// "Cube Map Edge Handling"). `None` for a corner (both out of range).
 #[inline]
 fn cube_texel(data: &[[f32; 3]], n: usize, f: usize, i: i64, j: i64) -> Option<[f32; 3]> {
+    cube_texel_index(n, f, i, j).map(|k| data[k])
+}
+
+/// Where `cube_texel` reads: the index of texel (i, j) of face f in a
+/// level's `6·n²` texels, across an edge on the neighbouring face; `None`
+/// for a corner.
+#[inline]
+fn cube_texel_index(n: usize, f: usize, i: i64, j: i64) -> Option<usize> {
     let inside = |k: i64| k >= 0 && k < n as i64;
     match (inside(i), inside(j)) {
-        (true, true) => Some(data[(f * n + j as usize) * n + i as usize]),
+        (true, true) => Some((f * n + j as usize) * n + i as usize),
         (false, false) => None,
         _ => {
             let a = 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
@@ -144,9 +152,32 @@ fn cube_texel(data: &[[f32; 3]], n: usize, f: usize, i: i64, j: i64) -> Option<[
             let (f2, a2, b2) = cube_face_ab(q);
             let i2 = (((a2 + 1.0) * 0.5 * n as f64) as usize).min(n - 1);
             let j2 = (((b2 + 1.0) * 0.5 * n as f64) as usize).min(n - 1);
-            Some(data[(f2 * n + j2) * n + i2])
+            Some((f2 * n + j2) * n + i2)
         }
     }
+}
+
+/// The texels a seamless bilinear fetch (`sample_cube_face`) at face
+/// coordinates `(f, a, b)` of an n² level reads, with their weights: the
+/// fetch is `Σ w·texel` over these (to f32 rounding). At a corner the
+/// missing texel's weight goes a third to each of the other three, as its
+/// stand-in, their mean, does. A fit of a level's texels to a field
+/// (`cube_fit`) solves with these.
+pub fn fetch_taps(n: usize, f: usize, a: f64, b: f64) -> [(usize, f32); 4] {
+    let (i0, j0, fu, fv) = footprint(n, a, b);
+    let w = [(1.0 - fu) * (1.0 - fv), fu * (1.0 - fv), (1.0 - fu) * fv, fu * fv];
+    let idx = [(0, 0), (1, 0), (0, 1), (1, 1)].map(|(di, dj)| cube_texel_index(n, f, i0 + di, j0 + dj));
+    let mut taps = [(0usize, 0.0f32); 4];
+    let missing = idx.iter().position(Option::is_none);
+    let share = missing.map_or(0.0, |m| w[m] / 3.0);
+    for (t, (k, wt)) in taps.iter_mut().zip(idx.iter().zip(w)) {
+        // The missing texel's own tap keeps weight 0 on texel 0.
+        *t = match k {
+            Some(k) => (*k, wt + share),
+            None => (0, 0.0),
+        };
+    }
+    taps
 }
 
 /// Seamless bilinear sample of one cube level (6·n² texels) in direction d.
@@ -318,6 +349,37 @@ mod tests {
             }
             // The block is taken where it exists (else this test tests nothing).
             assert!(w < 64 || interior > 15_000, "{w}×{h}: {interior} interior samples");
+        }
+    }
+
+    /// `fetch_taps` is the fetch: `Σ w·texel` over its taps is what
+    /// `sample_cube_face` reads (to f32 rounding), at edges and corners
+    /// too, on faces of every size; its weights sum to 1.
+    #[test]
+    fn fetch_taps_are_the_fetch() {
+        let mut rng = crate::rng::SplitMix64(14);
+        for n in [1usize, 2, 3, 8, 33] {
+            let data: Vec<[f32; 3]> = (0..6 * n * n).map(|_| [rng.next_f64() as f32, rng.next_f64() as f32, rng.next_f64() as f32]).collect();
+            let mut corners = 0;
+            for k in 0..5000 {
+                let mut d = rng.unit_vector();
+                if k % 3 == 0 {
+                    // Near a corner: all three coordinates close in size.
+                    let s = d.x.abs();
+                    d = DVec3::new(d.x, s.copysign(d.y) * (1.0 - 1e-2 * rng.next_f64()), s.copysign(d.z) * (1.0 - 1e-2 * rng.next_f64()));
+                }
+                let (f, a, b) = cube_face_ab(d);
+                let taps = fetch_taps(n, f, a, b);
+                let sum: f32 = taps.iter().map(|t| t.1).sum();
+                assert!((sum - 1.0).abs() < 1e-6, "n {n} d {d}: weights sum to {sum}");
+                let want = sample_cube_face(&data, n, f, a, b);
+                for c in 0..3 {
+                    let got: f32 = taps.iter().map(|&(k, w)| w * data[k][c]).sum();
+                    assert!((got - want[c]).abs() < 1e-5, "n {n} d {d}: {got} vs {}", want[c]);
+                }
+                corners += taps.iter().any(|t| t.1 == 0.0) as usize;
+            }
+            assert!(corners > 0 || n > 8, "n {n}: no corner fetch tested");
         }
     }
 

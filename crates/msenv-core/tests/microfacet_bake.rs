@@ -4,6 +4,7 @@
 
 mod common;
 use common::sky;
+use msenv_core::cube_fit;
 use msenv_core::dir;
 use msenv_core::env::Environment;
 use msenv_core::filter::{Evaluation, Filter, Kernel, Quality};
@@ -226,11 +227,18 @@ fn chain_levels_hold_their_roughness_and_level_zero_is_the_source() {
             assert_eq!(chain.levels[k].len(), 6 * n * n);
             let rk = chain.roughness(k);
             let kernel = (k > 0).then(|| IblLobe::Ggx.kernel(PerceptualRoughness(rk)).unwrap());
+            // The kernel's levels: faces this small are stored fitted to the
+            // fetch from the level's field at twice the size (`cube_fit`).
+            let fitted = kernel.as_ref().map(|kr| {
+                let m = cube_fit::field_size(n).expect("a 16² chain's levels are all fitted");
+                let field: Vec<[f32; 3]> = (0..6 * m * m).map(|t| f.eval_kernel(dir::cube_texel_dir(t / (m * m), t % m, (t / m) % m, m), kr)).collect();
+                cube_fit::fit_from_field(n, &field)
+            });
             for (t, px) in chain.levels[k].iter().enumerate().step_by(7) {
                 let (face, j, i) = (t / (n * n), (t / n) % n, t % n);
                 let d = dir::cube_texel_dir(face, i, j, n);
-                let want = match &kernel {
-                    Some(kr) => f.eval_kernel(d, kr),
+                let want = match &fitted {
+                    Some(level) => level[t],
                     None => sample_latlong(&im, d),
                 };
                 assert_eq!(*px, want, "{mapping:?} level {k} texel {t}");

@@ -9,6 +9,7 @@
 
 use crate::{Gpu, GpuError};
 use bytemuck::{Pod, Zeroable};
+use msenv_core::cube_fit;
 use msenv_core::dir;
 use msenv_core::filter::{FilterParams, Kernel};
 use msenv_core::ibl::{IblChain, IblLobe, IblVolume, RoughnessMapping, RoughnessRadius};
@@ -418,7 +419,8 @@ impl<'g> GpuBaker<'g> {
         self.gpu.check()?;
         let t0 = Instant::now();
         let vol_bytes = volume.map_or(0, |(n, _)| (n * n * n * 16) as u64);
-        let cube_bytes = cube.map_or(0, |(n, _)| (6 * n * n * 16) as u64);
+        // Level 0's output, or its field where even level 0 is fitted.
+        let cube_bytes = cube.map_or(0, |(n, _)| (6 * cube_fit::field_size(n).unwrap_or(n).pow(2) * 16) as u64);
         let py = self.layout_for(im.width, im.height, &[("the volume", vol_bytes), ("cube level 0", cube_bytes)])?;
         let heights: Vec<usize> = py.sizes.iter().map(|&(_, h)| h).collect();
         let mut passes = py.passes();
@@ -426,14 +428,17 @@ impl<'g> GpuBaker<'g> {
         if let Some((size, map)) = cube {
             for k in 0..map.levels {
                 let n = (size >> k).max(1);
+                // A level the chain stores fitted (`cube_fit`) is baked at
+                // its field's size here and fitted on the CPU after.
+                let m = cube_fit::field_size(n).unwrap_or(n);
                 let s = map.shininess(k);
                 let lvl = msenv_core::filter::level_for(heights.iter().copied(), params.texels_per_sigma, s);
                 let x_min = msenv_core::lobe::truncation_cos(s, energy_dropped);
-                outs.push(6 * n * n);
+                outs.push(6 * m * m);
                 passes.push(Pass {
-                    label: format!("cube level {k} {n}² s={s:.3}"),
-                    params: Params { mode: 0, size: n as u32, level: lvl as u32, s: s as f32, x_min: x_min as f32, ..Default::default() },
-                    threads: (6 * n * n) as u32,
+                    label: if m == n { format!("cube level {k} {n}² s={s:.3}") } else { format!("cube level {k} {n}² s={s:.3} (its field, {m}²)") },
+                    params: Params { mode: 0, size: m as u32, level: lvl as u32, s: s as f32, x_min: x_min as f32, ..Default::default() },
+                    threads: (6 * m * m) as u32,
                     kind: Kind::Cube,
                     out: Some(outs.len() - 1),
                 });
@@ -461,7 +466,7 @@ impl<'g> GpuBaker<'g> {
         }
         let ran = self.run(&py, &py.initial(im), passes, &outs)?;
         let mut data = ran.outputs.into_iter().map(|o| o.into_iter().map(|c| [c[0], c[1], c[2]]).collect::<Vec<_>>());
-        let cube = cube.map(|(size, map)| CubeChain { size, map, levels: (0..map.levels).map(|_| data.next().unwrap_or_default()).collect() });
+        let cube = cube.map(|(size, map)| CubeChain { size, map, levels: (0..map.levels).map(|k| stored_level((size >> k).max(1), data.next().unwrap_or_default())).collect() });
         let volume = volume.map(|(size, map)| Volume { size, map, data: data.next().unwrap_or_default() });
         Ok(GpuBaked { cube, volume, passes: ran.passes, wall_s: t0.elapsed().as_secs_f64(), gpu_s: ran.gpu_s })
     }
@@ -473,7 +478,10 @@ impl<'g> GpuBaker<'g> {
     /// levels) and the GGX volume (`volume`: side, roughness ↔ radius).
     /// Each level's kernel comes from `IblChain::level_kernel`; a level at
     /// `r = 0` is the source itself, resampled on the CPU
-    /// (`IblChain::source_level`: a bicubic read per texel, no filter).
+    /// (`IblChain::source_level`: a bicubic read per texel, no filter). A
+    /// level the chain stores fitted to the fetch (`cube_fit`, faces up to
+    /// `cube_fit::FIT_FACE`) is computed at its field's size and fitted on
+    /// the CPU, as the CPU bake does (`bake`'s Phong chain alike).
     /// `energy_dropped` is the truncation's ε (`Filter::energy_dropped_for`):
     /// Charlie's and Lambert's caps drop it, GGX is read whole.
     pub fn bake_ibl(
@@ -498,7 +506,10 @@ impl<'g> GpuBaker<'g> {
         // Charlie chain is the source, resampled on the CPU).
         let first_gpu_level = chain.and_then(|(_, mapping, levels)| (0..levels).find(|&k| IblChain::level_kernel(lobe, mapping, k, levels).is_some()));
         let cube_label = format!("cube level {}", first_gpu_level.unwrap_or(0));
-        let cube_bytes = chain.zip(first_gpu_level).map_or(0, |((n, _, _), k)| (6 * (n >> k).max(1).pow(2) * 16) as u64);
+        let cube_bytes = chain.zip(first_gpu_level).map_or(0, |((n, _, _), k)| {
+            let n = (n >> k).max(1);
+            (6 * cube_fit::field_size(n).unwrap_or(n).pow(2) * 16) as u64
+        });
         let py = self.layout_for(im.width, im.height, &[("the volume", vol_bytes), (cube_label.as_str(), cube_bytes)])?;
         let mut passes = py.passes();
         let mut outs = vec![];
@@ -512,23 +523,26 @@ impl<'g> GpuBaker<'g> {
                     continue;
                 };
                 let x_min = kernel.truncation_cos(energy_dropped);
-                outs.push(6 * n * n);
+                // Fitted levels: their field here, the fit on the CPU after.
+                let m = cube_fit::field_size(n).unwrap_or(n);
+                outs.push(6 * m * m);
                 chain_levels.push(Some(outs.len() - 1));
+                let label = match lobe {
+                    IblLobe::Lambertian => format!("lambertian level {k} {n}²"),
+                    _ => format!("{} level {k} {n}² r={:.3}", lobe.name(), mapping.roughness(k, levels)),
+                };
                 passes.push(Pass {
-                    label: match lobe {
-                        IblLobe::Lambertian => format!("lambertian level {k} {n}²"),
-                        _ => format!("{} level {k} {n}² r={:.3}", lobe.name(), mapping.roughness(k, levels)),
-                    },
+                    label: if m == n { label } else { format!("{label} (its field, {m}²)") },
                     params: Params {
                         mode: 3,
-                        size: n as u32,
+                        size: m as u32,
                         kernel: kernel.code(),
                         alpha: kernel.alpha().unwrap_or(1.0) as f32,
                         x_min: x_min as f32,
                         texels_per_sigma: params.texels_per_sigma as f32,
                         ..Default::default()
                     },
-                    threads: (6 * n * n) as u32,
+                    threads: (6 * m * m) as u32,
                     kind: Kind::IblCube,
                     out: Some(outs.len() - 1),
                 });
@@ -562,7 +576,7 @@ impl<'g> GpuBaker<'g> {
                 .iter()
                 .enumerate()
                 .map(|(k, out)| match out {
-                    Some(i) => outputs[*i].take().unwrap_or_default(),
+                    Some(i) => stored_level((size >> k).max(1), outputs[*i].take().unwrap_or_default()),
                     None => IblChain::source_level(im, (size >> k).max(1)),
                 })
                 .collect();
@@ -604,6 +618,17 @@ impl<'g> GpuBaker<'g> {
                     .collect()
             })
             .collect())
+    }
+}
+
+/// A chain level as the CPU bake stores it, from what the GPU computed:
+/// the fit (`cube_fit::fit_from_field`) of a level the chain stores
+/// fitted, else the texels themselves. An output of the wrong length (a
+/// failed readback's empty one) is passed through.
+fn stored_level(n: usize, out: Vec<[f32; 3]>) -> Vec<[f32; 3]> {
+    match cube_fit::field_size(n) {
+        Some(m) if out.len() == 6 * m * m => cube_fit::fit_from_field(n, &out),
+        _ => out,
     }
 }
 

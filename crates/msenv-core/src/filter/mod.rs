@@ -41,8 +41,9 @@ pub use texel::{eval_level, level_sums, normalise, Window};
 /// bumped by every change that alters baked values: `bake-seq` fingerprints
 /// its frames with it, so a resumed sequence rebakes the frames an older
 /// filter made instead of mixing them with new ones. 1: broad Phong lobes
-/// read finer levels (`lobe::LEVEL_SIGMA_MAX`, 2026-12-21).
-pub const FILTER_REVISION: u32 = 1;
+/// read finer levels (`lobe::LEVEL_SIGMA_MAX`, 2026-12-21). 2: cube levels
+/// of 32² and less are fitted to the fetch (`cube_fit`, 2026-12-21).
+pub const FILTER_REVISION: u32 = 2;
 
 /// How hard the filter works; the defaults come from measurement
 /// (docs/PERFORMANCE.md).
