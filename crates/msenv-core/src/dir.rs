@@ -131,6 +131,67 @@ pub fn cube_texel_dir(f: usize, i: usize, j: usize, n: usize) -> DVec3 {
     cube_point(f, a, b).normalize()
 }
 
+/// The lat-long texture coordinates (`latlong_uv`) of the texel centres of
+/// an n² cube, found by the cube's symmetry with a third of the arc
+/// functions: on the four side faces (±X, ±Z) the row is −Y, so v depends
+/// on (a, b) alone, the same on all four, and u on a alone
+/// (`offset − atan(a)/2π`); −Y's texel (i, j) has +Y's u at row n−1−j
+/// and 1 − its v. Resampling a lat-long grid onto a cube calls `uv` once
+/// per texel (a chain's source level and every lat-long or kernel map),
+/// where a normalised direction and two arc functions per texel were
+/// ~10 % of the CPU (perf): the 256² × 8 chains of courtyard filter in
+/// 0.112 → 0.097 s (Phong) and 0.126 → 0.106 s (GGX), medians of 10
+/// alternated bakes, the same KTX2 bytes. Within 1e-12 of `latlong_uv` of
+/// `cube_texel_dir` (tested); u ∈ (0, 1].
+pub struct CubeUv {
+    n: usize,
+    /// Side faces: `atan(a_i)/2π` per column, and v per (column, row).
+    side_u: Vec<f64>,
+    side_v: Vec<f64>,
+    /// +Y: u and v per (column, row).
+    top_u: Vec<f64>,
+    top_v: Vec<f64>,
+}
+
+impl CubeUv {
+    pub fn new(n: usize) -> Self {
+        let coord = |k: usize| 2.0 * (k as f64 + 0.5) / n as f64 - 1.0;
+        let side_u = (0..n).map(|i| coord(i).atan() / (2.0 * PI)).collect();
+        let mut side_v = Vec::with_capacity(n * n);
+        let mut top_u = Vec::with_capacity(n * n);
+        let mut top_v = Vec::with_capacity(n * n);
+        for j in 0..n {
+            for i in 0..n {
+                let (a, b) = (coord(i), coord(j));
+                let r = (1.0 + a * a + b * b).sqrt();
+                side_v.push((-b / r).clamp(-1.0, 1.0).acos() / PI);
+                top_u.push(a.atan2(-b) / (2.0 * PI) + 0.5);
+                top_v.push((1.0 / r).clamp(-1.0, 1.0).acos() / PI);
+            }
+        }
+        CubeUv { n, side_u, side_v, top_u, top_v }
+    }
+
+    /// `latlong_uv(cube_texel_dir(f, i, j, n))`.
+    #[inline]
+    pub fn uv(&self, f: usize, i: usize, j: usize) -> (f64, f64) {
+        let n = self.n;
+        let side = |offset: f64| {
+            let u = offset - self.side_u[i];
+            (if u > 1.0 { u - 1.0 } else { u }, self.side_v[j * n + i])
+        };
+        match f {
+            0 => side(0.75),
+            1 => side(0.25),
+            2 => (self.top_u[j * n + i], self.top_v[j * n + i]),
+            3 => (self.top_u[(n - 1 - j) * n + i], 1.0 - self.top_v[j * n + i]),
+            4 => side(1.0),
+            5 => side(0.5),
+            _ => panic!("cube face index {f} out of range"),
+        }
+    }
+}
+
 /// Exact solid angle of texel (i, j) of an n×n cube face.
 ///
 /// The area element of the plane at distance 1 is `dA / (1 + a² + b²)^{3/2}`,
@@ -304,6 +365,26 @@ mod tests {
             assert!((t.length() - 1.0).abs() < 1e-9 && (b.length() - 1.0).abs() < 1e-9);
             assert!(t.dot(b).abs() < 1e-9 && t.dot(n).abs() < 1e-9 && b.dot(n).abs() < 1e-9);
             assert!((t.cross(b) - n).length() < 1e-9, "{n:?}");
+        }
+    }
+
+    /// `CubeUv` is `latlong_uv` of `cube_texel_dir` on every face, u taken
+    /// round the seam (≡ mod 1), faces of every size.
+    #[test]
+    fn cube_uv_is_latlong_uv_of_the_texel_centres() {
+        for n in [1usize, 2, 3, 16, 255] {
+            let table = CubeUv::new(n);
+            for f in 0..6 {
+                for j in 0..n {
+                    for i in 0..n {
+                        let (u, v) = table.uv(f, i, j);
+                        let (u0, v0) = latlong_uv(cube_texel_dir(f, i, j, n));
+                        let du = (u - u0).rem_euclid(1.0);
+                        assert!(du.min(1.0 - du) < 1e-12 && (v - v0).abs() < 1e-12, "n {n} face {f} ({i}, {j}): ({u}, {v}) vs ({u0}, {v0})");
+                        assert!(u > 0.0 && u <= 1.0, "u {u} outside (0, 1]");
+                    }
+                }
+            }
         }
     }
 }

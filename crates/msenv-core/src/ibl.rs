@@ -29,7 +29,7 @@ use crate::dir;
 use crate::filter::{Evaluation, Filter, Kernel, KernelMap};
 use crate::microfacet::{LobeError, PerceptualRoughness};
 use crate::progress::Progress;
-use crate::sample::sample_latlong;
+use crate::sample::sample_latlong_at;
 use glam::DVec3;
 use rayon::prelude::*;
 use std::fmt;
@@ -289,14 +289,18 @@ impl IblChain {
         // Charlie's and Lambert's truncation bisects: once per level.
         let x_min = filter.truncation_cos(kernel);
         let map = (eval == Evaluation::RowKernels && filter.kernel_map_pays(kernel, x_min, 6 * n * n)).then(|| filter.kernel_map(kernel));
+        let uv = map.as_ref().map(|_| dir::CubeUv::new(n));
         let mut data = vec![[0.0f32; 3]; 6 * n * n];
         data.par_chunks_mut(n).enumerate().for_each(|(row, px)| {
             let (f, j) = (row / n, row % n);
             for (i, p) in px.iter_mut().enumerate() {
-                let d = dir::cube_texel_dir(f, i, j, n);
-                *p = match map.as_ref().and_then(|m| m.sample(d)) {
+                let read = map.as_ref().zip(uv.as_ref()).and_then(|(m, uv)| {
+                    let (u, v) = uv.uv(f, i, j);
+                    m.sample_uv(u, v)
+                });
+                *p = match read {
                     Some(v) => v,
-                    None => filter.eval_kernel_cut(d, kernel, x_min),
+                    None => filter.eval_kernel_cut(dir::cube_texel_dir(f, i, j, n), kernel, x_min),
                 };
             }
             progress.inc(n as u64);
@@ -321,11 +325,13 @@ impl IblChain {
     /// sampled bicubically (Catmull-Rom, `sample::sample_latlong`) at the
     /// texel centres, face after face.
     pub fn source_level(source: &crate::image::Image, n: usize) -> Vec<[f32; 3]> {
+        let uv = dir::CubeUv::new(n);
         let mut data = vec![[0.0f32; 3]; 6 * n * n];
         data.par_chunks_mut(n).enumerate().for_each(|(row, px)| {
             let (f, j) = (row / n, row % n);
             for (i, p) in px.iter_mut().enumerate() {
-                *p = sample_latlong(source, dir::cube_texel_dir(f, i, j, n));
+                let (u, v) = uv.uv(f, i, j);
+                *p = sample_latlong_at(source, u, v);
             }
         });
         data

@@ -10,7 +10,7 @@
 //!   bilinear within a level, linear between levels.
 
 use crate::dir;
-use crate::sample::{PaddedLevels, sample_cube_face, sample_latlong};
+use crate::sample::{PaddedLevels, sample_cube_face, sample_latlong, sample_latlong_at};
 use crate::filter::{Evaluation, Filter};
 use crate::progress::Progress;
 use glam::DVec3;
@@ -314,11 +314,18 @@ impl CubeChain {
         // 9.2e-3 at 4², 2.8e-2 at 2²).
         let eval = if n <= DIRECT_FACE { Evaluation::TexelCentres } else { eval };
         let grid = Grid::new(filter, s, eval, 6 * n * n);
+        let uv = matches!(grid, Grid::LatLong(_)).then(|| dir::CubeUv::new(n));
         let mut data = vec![[0.0f32; 3]; 6 * n * n];
         data.par_chunks_mut(n).enumerate().for_each(|(row, out)| {
             let (f, j) = (row / n, row % n);
             for (i, px) in out.iter_mut().enumerate() {
-                *px = grid.sample(filter, dir::cube_texel_dir(f, i, j, n), s);
+                *px = match (&grid, &uv) {
+                    (Grid::LatLong(m), Some(uv)) => {
+                        let (u, v) = uv.uv(f, i, j);
+                        sample_latlong_at(&m.image, u, v)
+                    }
+                    _ => grid.sample(filter, dir::cube_texel_dir(f, i, j, n), s),
+                };
             }
             progress.inc(n as u64);
         });

@@ -27,6 +27,12 @@ pub fn sample_latlong(im: &crate::image::Image, d: DVec3) -> [f32; 3] {
     sample_latlong_raw(&im.data, im.width, im.height, d).map(|v| v.max(0.0))
 }
 
+/// `sample_latlong` at the direction's texture coordinates (`dir::latlong_uv`,
+/// or a `dir::CubeUv` table's).
+pub fn sample_latlong_at(im: &crate::image::Image, u: f64, v: f64) -> [f32; 3] {
+    sample_latlong_uv(&im.data, im.width, im.height, u, v).map(|v| v.max(0.0))
+}
+
 /// `sample_latlong` of a `w`×`h` lat-long grid of any number of channels,
 /// without the clamp at 0 (the filter's kernel maps interpolate sums of
 /// weighted radiance and of weights alike, then divide).

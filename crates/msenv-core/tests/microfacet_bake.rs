@@ -237,11 +237,18 @@ fn chain_levels_hold_their_roughness_and_level_zero_is_the_source() {
             for (t, px) in chain.levels[k].iter().enumerate().step_by(7) {
                 let (face, j, i) = (t / (n * n), (t / n) % n, t % n);
                 let d = dir::cube_texel_dir(face, i, j, n);
-                let want = match &fitted {
-                    Some(level) => level[t],
-                    None => sample_latlong(&im, d),
-                };
-                assert_eq!(*px, want, "{mapping:?} level {k} texel {t}");
+                match &fitted {
+                    Some(level) => assert_eq!(*px, level[t], "{mapping:?} level {k} texel {t}"),
+                    // The source read at the texel centre (its texture
+                    // coordinates from `dir::CubeUv`, within 1e-12 of
+                    // `latlong_uv`'s, so to f32 rounding).
+                    None => {
+                        let want = sample_latlong(&im, d);
+                        for c in 0..3 {
+                            assert!((px[c] - want[c]).abs() <= 1e-6 * want[c].abs().max(1e-3), "{mapping:?} level 0 texel {t}: {px:?} vs {want:?}");
+                        }
+                    }
+                }
                 // The sampler at the level's own roughness reads the level
                 // (bilinear at a texel centre is the texel).
                 let got = chain.sample(d, rk);
