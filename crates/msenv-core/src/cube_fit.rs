@@ -30,8 +30,8 @@ use glam::DVec3;
 /// the larger ones as point values. A 64² level gains as well (courtyard,
 /// Phong: median 0.162 → 0.073 %), but its 128² field and fit took
 /// ~35 ms, a third of a whole chain's bake; a 32² level's take ~7 ms
-/// (`chain_fit` example with TIMING=1; docs/PERFORMANCE.md, "Coarse levels
-/// fitted to the fetch").
+/// (`chain_fit` example with TIMING=1; docs/PERFORMANCE.md, "Coarse cube
+/// levels fitted to the fetch").
 pub const FIT_FACE: usize = 32;
 
 /// Samples per texel side of the field a level is fitted to: the field is
@@ -87,8 +87,9 @@ pub fn sample_dirs(n: usize, q: usize) -> Vec<DVec3> {
 
 /// The texels of an n² level (`6·n²`, face-major, row-major) whose seamless
 /// bilinear fetch best fits `field`, the field's values at `sample_dirs(n, q)`,
-/// relative to them, starting from `start` (the point values) and taking
-/// `iterations` conjugate-gradient steps per channel.
+/// relative to them, starting from `start` (`fit_from_field` passes the
+/// means of each texel's samples) and taking `iterations`
+/// conjugate-gradient steps per channel.
 pub fn fit_level(n: usize, q: usize, field: &[[f32; 3]], start: &[[f32; 3]], iterations: usize) -> Vec<[f32; 3]> {
     let m = n * q;
     assert_eq!(field.len(), 6 * m * m, "the field holds sample_dirs(n, q)");
@@ -113,7 +114,13 @@ pub fn fit_level(n: usize, q: usize, field: &[[f32; 3]], start: &[[f32; 3]], ite
         return start.to_vec();
     }
     let floor = 1e-3 * mean;
-    let w: Vec<f64> = field.iter().enumerate().map(|(k, v)| solid[k % (m * m)] / total(v).max(floor).powi(2)).collect();
+    let mut w: Vec<f64> = field.iter().enumerate().map(|(k, v)| solid[k % (m * m)] / total(v).max(floor).powi(2)).collect();
+    // Scaled to a mean of 1 (the minimiser is the same): the solver keeps
+    // `a·w` in f32, which a radiance of 1e20 or 1e-20 would overflow.
+    let w_mean = w.iter().sum::<f64>() / w.len() as f64;
+    for w in &mut w {
+        *w /= w_mean;
+    }
     let y: Vec<[f64; 3]> = field.iter().map(|v| v.map(|c| c as f64)).collect();
     let x0: Vec<[f64; 3]> = start.iter().map(|v| v.map(|c| c as f64)).collect();
     conjugate_gradients(&taps, &w, &y, x0, iterations).into_iter().map(|v| v.map(|c| c.max(0.0) as f32)).collect()
@@ -185,8 +192,9 @@ fn conjugate_gradients(taps: &[[(usize, f32); 4]], w: &[f64], y: &[[f64; 3]], mu
         sum
     };
     let precondition = |r: &[[f64; 3]]| -> Vec<[f64; 3]> { r.iter().zip(&inv_diag).map(|(r, d)| r.map(|v| v * d)).collect() };
-    // Serial: a 32² level's 10 steps take ~4 ms, and threads gained
-    // nothing measurable on 2 cores (the chains bake levels side by side).
+    // Serial: a 32² level's 10 steps take ~4 ms, threads within a fit gained
+    // nothing measurable on 2 cores, and both chains bake their levels side
+    // by side (`CubeChain::bake`, `IblChain::bake`).
     let fetch_all = |x: &[[f64; 3]]| -> Vec<[f64; 3]> { (0..taps.len()).map(|s| fetch(x, s)).collect() };
     let resid: Vec<[f64; 3]> = fetch_all(&x).iter().zip(y).map(|(f, y)| std::array::from_fn(|c| y[c] - f[c])).collect();
     let mut r = apply_t(&resid);
@@ -307,9 +315,11 @@ mod tests {
         }
     }
 
-    /// Texels stay ≥ 0 next to a bright spot, where a least-squares fit
-    /// rings, and the fetch at the sample points is closer to the field
-    /// than the start's (the means of each texel's samples).
+    /// Next to a bright spot, where a least-squares fit rings, the fetch at
+    /// the sample points is closer to the field than the start's (the means
+    /// of each texel's samples), by half or more, and the texels are ≥ 0
+    /// (`fit_level` clamps them: this guards the clamp's place, after the
+    /// solve, not the solver).
     #[test]
     fn a_bright_spot_leaves_no_negative_texel() {
         let n = 8;

@@ -275,8 +275,13 @@ pub struct CubeChain {
     pub levels: Vec<Vec<[f32; 3]>>,
 }
 
-/// Cube levels with faces this small or smaller are evaluated at texel
-/// centres whatever the requested evaluation.
+/// Faces this small or smaller are evaluated at texel centres whatever the
+/// requested evaluation (`CubeChain::centre_values`). A level the chain
+/// stores fitted (`cube_fit`) is evaluated at its field's size, so this
+/// applies to the fields of levels up to 8²; the fields of the 16² and 32²
+/// levels (32², 64²) come from the lat-long grid. Rows for the 8² level's
+/// field were measured worse on all seven shared panoramas
+/// (docs/PERFORMANCE.md, "Coarse cube levels fitted to the fetch").
 pub const DIRECT_FACE: usize = 16;
 
 impl CubeChain {
@@ -284,9 +289,12 @@ impl CubeChain {
         (self.size >> k).max(1)
     }
 
-    /// Bakes every level with the filter, all cores.
+    /// Bakes every level with the filter, all cores: the levels in parallel
+    /// as well as within (the coarse levels' fits are serial; side by side
+    /// the 256² × 8 chain of courtyard filters in 0.096–0.106 → 0.075–0.081 s,
+    /// `msenv bench --no-error --layout cube`, 3 alternated runs, the same bytes).
     pub fn bake(filter: &Filter, size: usize, map: LevelMap, eval: Evaluation, progress: &dyn Progress) -> Self {
-        let levels = (0..map.levels).map(|k| Self::bake_level(filter, (size >> k).max(1), map.shininess(k), eval, progress)).collect();
+        let levels = (0..map.levels).into_par_iter().map(|k| Self::bake_level(filter, (size >> k).max(1), map.shininess(k), eval, progress)).collect();
         Self { size, map, levels }
     }
 

@@ -22,9 +22,10 @@ fn main() {
     let l = msenv_io::load::load_environment(&[PathBuf::from(&args[1])], &Default::default()).unwrap();
     let ggx = args.get(2).is_some_and(|s| s == "ggx");
     let max_face: usize = args.get(3).map_or(32, |s| s.parse().unwrap());
-    let q: usize = args.get(4).map_or(4, |s| s.parse().unwrap());
-    let iters: usize = args.get(5).map_or(30, |s| s.parse().unwrap());
-    let nq: usize = args.get(6).map_or(700, |s| s.parse().unwrap());
+    // Defaults: the library's fit.
+    let q: usize = args.get(4).map_or(cube_fit::FIT_SUBSAMPLES, |s| s.parse().unwrap());
+    let iters: usize = args.get(5).map_or(cube_fit::FIT_ITERATIONS, |s| s.parse().unwrap());
+    let nq: usize = args.get(6).map_or(1400, |s| s.parse().unwrap());
     let ll = l.env.to_latlong();
     let f = Filter::new(&ll, Quality::Default.params());
     let f = &f;

@@ -1,6 +1,8 @@
 //! The microfacet chain by row kernels (`Filter::kernel_map`) against the
 //! texel evaluation, both against the exact prefilter integral at random
-//! texels of each level, with the bake time of each and of each level's map.
+//! texels of each level (values at the texel centres, before the chain's fit
+//! of its coarse levels to the fetch), with the bake time of each whole chain
+//! (the fit included since 2026-12-21) and of each level's map.
 //! `cargo run --release -p msenv-io --example ggx_rows -- PANORAMA [ggx|charlie|lambertian] [size] [levels] [texels per level]`
 use msenv_core::dir::cube_texel_dir;
 use msenv_core::filter::{Evaluation, Filter, Quality};
@@ -63,7 +65,7 @@ fn main() {
         let t = Instant::now();
         let by_map: Vec<[f32; 3]> = texels.par_iter().map(|&i| map.sample(cube_texel_dir(i / (n * n), i % n, (i / n) % n, n)).unwrap()).collect();
         let t_sample = t.elapsed().as_secs_f64();
-        std::hint::black_box((by_texel, by_map));
+        std::hint::black_box(&by_map);
         let mut et = vec![];
         let mut er = vec![];
         for _ in 0..nq {
@@ -71,7 +73,9 @@ fn main() {
             let (face, j, col) = (i / (n * n), (i / n) % n, i % n);
             let d = cube_texel_dir(face, col, j, n);
             let e = exact.eval_kernel(d, &kernel);
-            et.push(relative_error(texel.levels[k][i].map(|v| v as f64), e));
+            // The texel evaluation's own error: its value at the centre (the
+            // chain's coarse levels store texels fitted to the fetch instead).
+            et.push(relative_error(by_texel[i].map(|v| v as f64), e));
             er.push(relative_error(map.sample(d).unwrap().map(|v| v as f64), e));
         }
         println!(

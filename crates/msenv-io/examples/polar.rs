@@ -5,6 +5,7 @@
 //! `cargo run --release -p msenv-io --example polar -- PANORAMA…`
 //! (it uses only `CubeChain::bake`, `Filter::polar_cap` and
 //! `ExactReference`, so the same file times and measures an older checkout).
+use msenv_core::cube_fit;
 use msenv_core::dir::cube_texel_dir;
 use msenv_core::env::Environment;
 use msenv_core::filter::{Evaluation, Filter, Quality};
@@ -57,6 +58,9 @@ fn main() {
                 continue;
             }
             let cap = f.polar_cap(s).cos();
+            // The rows' values at the texel centres (a chain stores its
+            // levels of `cube_fit::FIT_FACE` and less fitted to the fetch).
+            let values = if cube_fit::field_size(n).is_some() { CubeChain::centre_values(&f, n, s, Evaluation::RowKernels, &msenv_core::progress::NoProgress) } else { chain.levels[k].clone() };
             let (mut np, mut nr) = (0, 0);
             while np < 150 || nr < 150 {
                 let t = (rng.next_u64() % (6 * n * n) as u64) as usize;
@@ -66,7 +70,7 @@ fn main() {
                 if (is_polar && np >= 150) || (!is_polar && nr >= 150) {
                     continue;
                 }
-                let e = relative_error(chain.levels[k][t].map(|v| v as f64), exact.eval(d, s));
+                let e = relative_error(values[t].map(|v| v as f64), exact.eval(d, s));
                 if is_polar {
                     polar.push(e);
                     np += 1;
