@@ -192,9 +192,10 @@ fn conjugate_gradients(taps: &[[(usize, f32); 4]], w: &[f64], y: &[[f64; 3]], mu
         sum
     };
     let precondition = |r: &[[f64; 3]]| -> Vec<[f64; 3]> { r.iter().zip(&inv_diag).map(|(r, d)| r.map(|v| v * d)).collect() };
-    // Serial: a 32² level's 10 steps take ~4 ms, threads within a fit gained
-    // nothing measurable on 2 cores, and both chains bake their levels side
-    // by side (`CubeChain::bake`, `IblChain::bake`).
+    // Serial: a 32² level's 10 steps take ~4 ms, and threads within a fit
+    // gained nothing measurable on 2 cores. (The GGX chain bakes its levels
+    // side by side, `IblChain::bake`; the Phong chain one after another,
+    // for its peak memory, `CubeChain::bake`.)
     let fetch_all = |x: &[[f64; 3]]| -> Vec<[f64; 3]> { (0..taps.len()).map(|s| fetch(x, s)).collect() };
     let resid: Vec<[f64; 3]> = fetch_all(&x).iter().zip(y).map(|(f, y)| std::array::from_fn(|c| y[c] - f[c])).collect();
     let mut r = apply_t(&resid);

@@ -289,12 +289,15 @@ impl CubeChain {
         (self.size >> k).max(1)
     }
 
-    /// Bakes every level with the filter, all cores: the levels in parallel
-    /// as well as within (the coarse levels' fits are serial; side by side
-    /// the 256² × 8 chain of courtyard filters in 0.096–0.106 → 0.075–0.081 s,
-    /// `msenv bench --no-error --layout cube`, 3 alternated runs, the same bytes).
+    /// Bakes every level with the filter, all cores, one level after
+    /// another (each is parallel within). Levels side by side filtered the
+    /// 256² × 8 chain of courtyard 13–20 % faster (each coarse level's fit
+    /// is serial), but raised a 1024×512 bake's peak memory from 3.9 to
+    /// 5.2 × (input + output), over its bound of 4; only the fitted levels
+    /// side by side, to 4.3 ×, for no gain measurable on a busy host
+    /// (docs/PERFORMANCE.md, "Coarse cube levels fitted to the fetch").
     pub fn bake(filter: &Filter, size: usize, map: LevelMap, eval: Evaluation, progress: &dyn Progress) -> Self {
-        let levels = (0..map.levels).into_par_iter().map(|k| Self::bake_level(filter, (size >> k).max(1), map.shininess(k), eval, progress)).collect();
+        let levels = (0..map.levels).map(|k| Self::bake_level(filter, (size >> k).max(1), map.shininess(k), eval, progress)).collect();
         Self { size, map, levels }
     }
 
