@@ -96,7 +96,7 @@ pub enum Engine<'a> {
 /// The metadata a map file carries (`msenv info` prints it).
 pub fn meta(layout: &str, shininess: ShininessMeta, source: &str, size: (usize, usize), plan: &Plan, energy_dropped: f64) -> MapMeta {
     let eval = if layout == "cube" { plan.cube_eval } else { plan.volume_eval };
-    let quantity = match (shininess.is_microfacet().and_then(IblLobe::from_name), layout) {
+    let mut quantity = match (shininess.is_microfacet().and_then(IblLobe::from_name), layout) {
         (Some(IblLobe::Lambertian), _) => IblLobe::Lambertian.quantity().to_string(),
         (Some(lobe), "cube") => format!("{}; level 0 (r=0) is the source, sampled bicubically (Catmull-Rom)", lobe.quantity()),
         (Some(lobe), _) => format!("{}; r clamped to [r_min, 1]", lobe.quantity()),
@@ -104,6 +104,12 @@ pub fn meta(layout: &str, shininess: ShininessMeta, source: &str, size: (usize, 
                       Phong lobe map; S(N,1) is irradiance/pi"
             .to_string(),
     };
+    if layout == "cube" {
+        quantity += &format!(
+            "; filtered levels of {0}x{0} and less hold the texels whose seamless bilinear fetch best fits that (msenv_core::cube_fit), not point values",
+            msenv_core::cube_fit::FIT_FACE
+        );
+    }
     MapMeta {
         msenv: env!("CARGO_PKG_VERSION").into(),
         layout: layout.into(),
