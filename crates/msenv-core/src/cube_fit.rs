@@ -132,13 +132,16 @@ pub fn fit_level(n: usize, q: usize, field: &[[f32; 3]], start: &[[f32; 3]], ite
 /// relative weights span orders of magnitude between a bright source and
 /// its surroundings). The three channels share A and W, so one pass over
 /// the taps serves them all; each has its own step lengths.
-fn conjugate_gradients(taps: &[[(usize, f32); 4]], w: &[f64], y: &[[f64; 3]], mut x: Vec<[f64; 3]>, iterations: usize) -> Vec<[f64; 3]> {
+///
+/// Public for fits of other fetches (the `chain_blend_fit` example fits a
+/// chain's levels jointly to the trilinear fetch, 8 taps a sample).
+pub fn conjugate_gradients<T: AsRef<[(usize, f32)]>>(taps: &[T], w: &[f64], y: &[[f64; 3]], mut x: Vec<[f64; 3]>, iterations: usize) -> Vec<[f64; 3]> {
     let len = x.len();
     // Aᵀ W as rows of (sample, weight) per texel: `Aᵀ W r` is then a
     // gather per texel.
     let mut start = vec![0usize; len + 1];
     for t in taps {
-        for &(k, _) in t {
+        for &(k, _) in t.as_ref() {
             start[k + 1] += 1;
         }
     }
@@ -148,7 +151,7 @@ fn conjugate_gradients(taps: &[[(usize, f32); 4]], w: &[f64], y: &[[f64; 3]], mu
     let mut fill = start.clone();
     let mut entries = vec![(0u32, 0.0f32); start[len]];
     for (s, t) in taps.iter().enumerate() {
-        for &(k, a) in t {
+        for &(k, a) in t.as_ref() {
             entries[fill[k]] = (s as u32, (a as f64 * w[s]) as f32);
             fill[k] += 1;
         }
@@ -168,7 +171,7 @@ fn conjugate_gradients(taps: &[[(usize, f32); 4]], w: &[f64], y: &[[f64; 3]], mu
     };
     let fetch = |x: &[[f64; 3]], s: usize| -> [f64; 3] {
         let mut v = [0.0; 3];
-        for &(k, a) in &taps[s] {
+        for &(k, a) in taps[s].as_ref() {
             for c in 0..3 {
                 v[c] += a as f64 * x[k][c];
             }
@@ -177,7 +180,7 @@ fn conjugate_gradients(taps: &[[(usize, f32); 4]], w: &[f64], y: &[[f64; 3]], mu
     };
     let mut diag = vec![0.0; len];
     for (s, t) in taps.iter().enumerate() {
-        for &(k, a) in t {
+        for &(k, a) in t.as_ref() {
             diag[k] += w[s] * (a as f64).powi(2);
         }
     }
