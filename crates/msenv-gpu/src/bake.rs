@@ -68,6 +68,10 @@ pub struct GpuBaked {
     pub wall_s: f64,
     /// Sum of the passes' GPU times, seconds (None without timestamps).
     pub gpu_s: Option<f64>,
+    /// CPU seconds spent after the read-back on the chain: the fits of
+    /// its coarse levels (`cube_fit`) and, for a microfacet chain, its
+    /// source level. Within `wall_s`, not within `gpu_s`.
+    pub cpu_s: f64,
 }
 
 /// What a microfacet GPU bake gives back (`GpuBaker::bake_ibl`).
@@ -79,6 +83,10 @@ pub struct GpuIblBaked {
     pub wall_s: f64,
     /// Sum of the passes' GPU times, seconds (None without timestamps).
     pub gpu_s: Option<f64>,
+    /// CPU seconds spent after the read-back on the chain: the fits of
+    /// its coarse levels (`cube_fit`) and, for a microfacet chain, its
+    /// source level. Within `wall_s`, not within `gpu_s`.
+    pub cpu_s: f64,
 }
 
 /// One kernel part as the GPU computes it (`GpuBaker::probe_kernel_parts`):
@@ -466,9 +474,11 @@ impl<'g> GpuBaker<'g> {
         }
         let ran = self.run(&py, &py.initial(im), passes, &outs)?;
         let mut data = ran.outputs.into_iter().map(|o| o.into_iter().map(|c| [c[0], c[1], c[2]]).collect::<Vec<_>>());
+        let t_cpu = Instant::now();
         let cube = cube.map(|(size, map)| CubeChain { size, map, levels: (0..map.levels).map(|k| stored_level((size >> k).max(1), data.next().unwrap_or_default())).collect() });
+        let cpu_s = t_cpu.elapsed().as_secs_f64();
         let volume = volume.map(|(size, map)| Volume { size, map, data: data.next().unwrap_or_default() });
-        Ok(GpuBaked { cube, volume, passes: ran.passes, wall_s: t0.elapsed().as_secs_f64(), gpu_s: ran.gpu_s })
+        Ok(GpuBaked { cube, volume, passes: ran.passes, wall_s: t0.elapsed().as_secs_f64(), gpu_s: ran.gpu_s, cpu_s })
     }
 
     /// Bakes the microfacet maps of `im` (already sanitised) at texel
@@ -571,6 +581,7 @@ impl<'g> GpuBaker<'g> {
         });
         let ran = self.run(&py, &py.initial(im), passes, &outs)?;
         let mut outputs: Vec<Option<Vec<[f32; 3]>>> = ran.outputs.into_iter().map(|o| Some(o.into_iter().map(|c| [c[0], c[1], c[2]]).collect())).collect();
+        let t_cpu = Instant::now();
         let chain = chain.map(|(size, mapping, levels)| {
             let data = chain_levels
                 .iter()
@@ -583,8 +594,9 @@ impl<'g> GpuBaker<'g> {
             debug_assert_eq!(chain_levels.len(), levels);
             IblChain { size, lobe, mapping, levels: data }
         });
+        let cpu_s = t_cpu.elapsed().as_secs_f64();
         let volume = volume.map(|(size, radius)| IblVolume { size, lobe, radius, data: volume_out.and_then(|i| outputs[i].take()).unwrap_or_default() });
-        Ok(GpuIblBaked { chain, volume, passes: ran.passes, wall_s: t0.elapsed().as_secs_f64(), gpu_s: ran.gpu_s })
+        Ok(GpuIblBaked { chain, volume, passes: ran.passes, wall_s: t0.elapsed().as_secs_f64(), gpu_s: ran.gpu_s, cpu_s })
     }
 
     /// The kernel parts (`Filter::kernel_parts`) as `bake.wgsl` computes

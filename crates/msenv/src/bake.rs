@@ -177,7 +177,8 @@ pub fn bake_maps(engine: &Engine, energy_dropped: f64, plan: &Plan, source: &str
                 let chain = ibl.cube.map(|(size, levels)| (size, ibl.mapping, levels));
                 let g = baker.bake_ibl(ll, plan.quality.params(), energy_dropped, ibl.lobe, chain, ibl.volume)?;
                 let sum = |volume: bool| -> f64 { g.passes.iter().filter(|p| p.label.contains(" volume ") == volume && !p.label.starts_with("pyramid")).filter_map(|p| p.gpu_ms).sum::<f64>() * 1e-3 };
-                let (cube_s, vol_s) = if g.gpu_s.is_some() { (sum(false), sum(true)) } else { (g.wall_s, g.wall_s) };
+                // The chain's time: its GPU passes and what the CPU did after (fits, the source level).
+                let (cube_s, vol_s) = if g.gpu_s.is_some() { (sum(false) + g.cpu_s, sum(true)) } else { (g.wall_s, g.wall_s) };
                 Ok(Baked { cube: None, volume: None, ibl: g.chain.map(|c| encode_chain(c, cube_s)), ibl_volume: g.volume.map(|v| encode_volume(v, vol_s)), passes: g.passes })
             }
         };
@@ -197,7 +198,7 @@ pub fn bake_maps(engine: &Engine, energy_dropped: f64, plan: &Plan, source: &str
         Engine::Gpu(baker, ll) => {
             let g = baker.bake(ll, plan.quality.params(), energy_dropped, plan.cube, plan.volume)?;
             let sum = |prefix: &str| -> f64 { g.passes.iter().filter(|p| p.label.starts_with(prefix)).filter_map(|p| p.gpu_ms).sum::<f64>() * 1e-3 };
-            let (cube_s, vol_s) = if g.gpu_s.is_some() { (sum("cube"), sum("volume")) } else { (g.wall_s, g.wall_s) };
+            let (cube_s, vol_s) = if g.gpu_s.is_some() { (sum("cube") + g.cpu_s, sum("volume")) } else { (g.wall_s, g.wall_s) };
             Ok(Baked { cube: g.cube.map(|c| encode_cube(c, cube_s)), volume: g.volume.map(|v| encode_volume(v, vol_s)), ibl: None, ibl_volume: None, passes: g.passes })
         }
     }
