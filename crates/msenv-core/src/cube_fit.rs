@@ -116,7 +116,8 @@ pub fn fit_level(n: usize, q: usize, field: &[[f32; 3]], start: &[[f32; 3]], ite
     let floor = 1e-3 * mean;
     let mut w: Vec<f64> = field.iter().enumerate().map(|(k, v)| solid[k % (m * m)] / total(v).max(floor).powi(2)).collect();
     // Scaled to a mean of 1 (the minimiser is the same): the solver keeps
-    // `a·w` in f32, which a radiance of 1e20 or 1e-20 would overflow.
+    // `a·w` in f32, which a radiance of 1e-20 or 1e20 would overflow or
+    // underflow unscaled.
     let w_mean = w.iter().sum::<f64>() / w.len() as f64;
     for w in &mut w {
         *w /= w_mean;
