@@ -320,6 +320,25 @@ mod tests {
         }
     }
 
+    /// The fit does not depend on the field's scale, down to radiances of
+    /// 1e-25 and up to 1e25 (its weights, `ΔΩ / y²`, would leave f32's range
+    /// there unscaled).
+    #[test]
+    fn the_fit_is_scale_free() {
+        let n = 4;
+        let mut rng = SplitMix64(9);
+        let field: Vec<[f32; 3]> = sample_dirs(n, FIT_SUBSAMPLES).into_iter().map(|d| [(1.5 + d.x + 0.3 * rng.next_f64()) as f32; 3]).collect();
+        let unit = fit_from_field(n, &field);
+        for scale in [1e-25f32, 1e25] {
+            let scaled: Vec<[f32; 3]> = field.iter().map(|v| v.map(|c| c * scale)).collect();
+            for (a, b) in fit_from_field(n, &scaled).iter().zip(&unit) {
+                for c in 0..3 {
+                    assert!((a[c] / scale - b[c]).abs() <= 1e-4 * b[c], "scale {scale}: {} vs {}", a[c] / scale, b[c]);
+                }
+            }
+        }
+    }
+
     /// Next to a bright spot, where a least-squares fit rings, the fetch at
     /// the sample points is closer to the field than the start's (the means
     /// of each texel's samples), by half or more, and the texels are ≥ 0
