@@ -23,6 +23,7 @@
 //! (radiance).
 
 use crate::dir;
+use crate::progress::{NoProgress, Progress};
 use crate::sample::fetch_taps;
 use glam::DVec3;
 
@@ -50,6 +51,22 @@ pub const FIT_ITERATIONS: usize = 10;
 /// as point values.
 pub fn field_size(n: usize) -> Option<usize> {
     (n <= FIT_FACE).then_some(FIT_SUBSAMPLES * n)
+}
+
+/// An n² chain level as it is stored, from `centre_values(size, progress)`
+/// (the level's values at the texel centres of `size`² faces): fitted
+/// from its field at `field_size(n)` where there is one, else the centre
+/// values themselves. `progress` counts the level's own `6·n²` texels
+/// either way. Both chains' `bake_level` (`CubeChain`, `IblChain`).
+pub fn stored_level(n: usize, progress: &dyn Progress, centre_values: impl FnOnce(usize, &dyn Progress) -> Vec<[f32; 3]>) -> Vec<[f32; 3]> {
+    match field_size(n) {
+        Some(m) => {
+            let field = centre_values(m, &NoProgress);
+            progress.inc((6 * n * n) as u64);
+            fit_from_field(n, &field)
+        }
+        None => centre_values(n, progress),
+    }
 }
 
 /// The n² level fitted to its field, `6·m²` values at the texel centres of

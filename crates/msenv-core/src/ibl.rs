@@ -273,14 +273,7 @@ impl IblChain {
             progress.inc((6 * n * n) as u64);
             return level;
         };
-        match crate::cube_fit::field_size(n) {
-            Some(m) => {
-                let field = Self::centre_values(filter, kernel, m, eval, &crate::progress::NoProgress);
-                progress.inc((6 * n * n) as u64);
-                crate::cube_fit::fit_from_field(n, &field)
-            }
-            None => Self::centre_values(filter, kernel, n, eval, progress),
-        }
+        crate::cube_fit::stored_level(n, progress, |m, p| Self::centre_values(filter, kernel, m, eval, p))
     }
 
     /// One `n`² level of `kernel` at the texel centres (through the kernel

@@ -305,14 +305,7 @@ impl CubeChain {
     /// `cube_fit::FIT_FACE` fitted to the fetch (`cube_fit`) from the level
     /// baked at `cube_fit::field_size(n)`, larger ones the point values.
     pub fn bake_level(filter: &Filter, n: usize, s: f64, eval: Evaluation, progress: &dyn Progress) -> Vec<[f32; 3]> {
-        match crate::cube_fit::field_size(n) {
-            Some(m) => {
-                let field = Self::centre_values(filter, m, s, eval, &crate::progress::NoProgress);
-                progress.inc((6 * n * n) as u64);
-                crate::cube_fit::fit_from_field(n, &field)
-            }
-            None => Self::centre_values(filter, n, s, eval, progress),
-        }
+        crate::cube_fit::stored_level(n, progress, |m, p| Self::centre_values(filter, m, s, eval, p))
     }
 
     /// One `n`² level at shininess s, its texels the filter at their centres
