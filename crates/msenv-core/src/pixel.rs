@@ -82,6 +82,37 @@ impl Format {
         }
     }
 
+    /// The little-endian encoding of every texel, in order: `encode` of
+    /// each, the same bytes, in parallel chunks (and RGBA16F by the `half`
+    /// crate's slice conversion, which uses the CPU's F16C instructions
+    /// where it has them).
+    pub fn encode_all(self, texels: &[[f32; 3]]) -> Vec<u8> {
+        use half::slice::HalfFloatSliceExt;
+        use rayon::prelude::*;
+        const CHUNK: usize = 4096;
+        let n = self.texel_bytes();
+        let mut out = vec![0u8; texels.len() * n];
+        out.par_chunks_mut(CHUNK * n).zip(texels.par_chunks(CHUNK)).for_each(|(out, texels)| match self {
+            Format::Rgba16f => {
+                let rgba: Vec<f32> = texels.iter().flat_map(|c| [c[0], c[1], c[2], 1.0]).collect();
+                let mut halves = vec![f16::ZERO; rgba.len()];
+                halves.convert_from_f32_slice(&rgba);
+                for (o, h) in out.chunks_exact_mut(2).zip(&halves) {
+                    o.copy_from_slice(&h.to_bits().to_le_bytes());
+                }
+            }
+            _ => {
+                let mut buf = Vec::with_capacity(n);
+                for (o, &c) in out.chunks_exact_mut(n).zip(texels) {
+                    buf.clear();
+                    self.encode(c, &mut buf);
+                    o.copy_from_slice(&buf);
+                }
+            }
+        });
+        out
+    }
+
     /// Decodes one texel from exactly `texel_bytes()` bytes.
     pub fn decode(self, b: &[u8]) -> [f32; 3] {
         match self {
@@ -181,6 +212,29 @@ pub fn decode_b10g11r11(v: u32) -> [f32; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `encode_all` is `encode` of every texel, byte for byte, in every
+    /// format, over more than one parallel chunk and with the values a
+    /// conversion gets wrong first: f16 subnormals, overflow, ties, NaN,
+    /// infinities, negative zero.
+    #[test]
+    fn encode_all_is_encode_of_every_texel() {
+        let special = [0.0f32, -0.0, 1.0, -2.5, 6.0e-8, 3.0e-5, 65504.0, 65520.0, 1e6, 1.0009765625, 1.00048828125, f32::NAN, f32::INFINITY, f32::NEG_INFINITY, f32::MIN_POSITIVE];
+        let mut rng = crate::rng::SplitMix64(7);
+        let texels: Vec<[f32; 3]> = (0..10_000)
+            .map(|i| {
+                let mut v = || if i % 3 == 0 { special[(rng.next_u64() % special.len() as u64) as usize] } else { (rng.next_f64() * 40.0 - 20.0).exp2() as f32 };
+                [v(), v(), v()]
+            })
+            .collect();
+        for f in Format::ALL {
+            let mut want = Vec::new();
+            for &t in &texels {
+                f.encode(t, &mut want);
+            }
+            assert!(f.encode_all(&texels) == want, "{}", f.name());
+        }
+    }
 
     #[test]
     fn rgb9e5_known_values_and_precision() {

@@ -165,11 +165,7 @@ fn build(format: Format, w: u32, h: u32, depth: u32, faces: u32, orientation: &s
 }
 
 fn encode(format: Format, texels: &[[f32; 3]]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(texels.len() * format.texel_bytes());
-    for &t in texels {
-        format.encode(t, &mut out);
-    }
-    out
+    format.encode_all(texels)
 }
 
 pub fn cube_bytes(chain: &CubeChain, format: Format, meta: &MapMeta) -> Vec<u8> {
