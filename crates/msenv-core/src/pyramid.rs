@@ -60,40 +60,58 @@ impl Level {
     }
 
     /// The next coarser level, or None when a side is odd or too small.
+    /// Rows in parallel, each texel's arithmetic as a serial loop's (the
+    /// same bits whatever the thread count).
     pub fn downsample(&self) -> Option<Level> {
+        use rayon::prelude::*;
         let (w, h) = (self.width, self.height);
         let (w2, h2) = next_size(w, h)?;
         let mut planes = [vec![0.0f32; w2 * h2], vec![0.0f32; w2 * h2], vec![0.0f32; w2 * h2]];
         let src = [&self.r, &self.g, &self.b];
-        for y in 0..h2 {
-            let (wa, wb) = (self.solid_angle[2 * y], self.solid_angle[2 * y + 1]);
-            let (na, nb) = ((wa / (2.0 * (wa + wb))) as f32, (wb / (2.0 * (wa + wb))) as f32);
-            for (plane, s) in planes.iter_mut().zip(src) {
+        for (plane, s) in planes.iter_mut().zip(src) {
+            plane.par_chunks_mut(w2).enumerate().with_min_len(8).for_each(|(y, out)| {
+                let (wa, wb) = (self.solid_angle[2 * y], self.solid_angle[2 * y + 1]);
+                let (na, nb) = ((wa / (2.0 * (wa + wb))) as f32, (wb / (2.0 * (wa + wb))) as f32);
                 let (ra, rb) = (&s[2 * y * w..(2 * y + 1) * w], &s[(2 * y + 1) * w..(2 * y + 2) * w]);
-                for x in 0..w2 {
-                    plane[y * w2 + x] = na * (ra[2 * x] + ra[2 * x + 1]) + nb * (rb[2 * x] + rb[2 * x + 1]);
+                for (x, o) in out.iter_mut().enumerate() {
+                    *o = na * (ra[2 * x] + ra[2 * x + 1]) + nb * (rb[2 * x] + rb[2 * x + 1]);
                 }
-            }
+            });
         }
         let [r, g, b] = planes;
         let mut next = Level::from_planes(w2, h2, r, g, b);
         // Power centroids: Σ (luminance·ΔΩ)·ω over the children, normalised.
-        let n2 = w2 * h2;
-        let (mut wx, mut wy, mut wz) = (vec![0.0f32; n2], vec![0.0f32; n2], vec![0.0f32; n2]);
-        for y in 0..h2 {
-            for x in 0..w2 {
+        // At level 0 the children's directions are their texel centres:
+        // `dir::latlong_dir`'s arithmetic with the sines and cosines of each
+        // row and column computed once (the same bits as `Level::dir`).
+        let centres = self.wx.is_empty().then(|| {
+            let cols: Vec<(f64, f64)> = (0..w).map(|x| (2.0 * std::f64::consts::PI * ((x as f64 + 0.5) / w as f64 - 0.5)).sin_cos()).collect();
+            let rows: Vec<(f64, f64)> = (0..h).map(|y| (std::f64::consts::PI * ((y as f64 + 0.5) / h as f64)).sin_cos()).collect();
+            (cols, rows)
+        });
+        let child_dir = |cx: usize, cy: usize| match &centres {
+            Some((cols, rows)) => {
+                let ((sp, cp), (st, ct)) = (cols[cx], rows[cy]);
+                glam::DVec3::new(st * sp, ct, -st * cp)
+            }
+            None => self.dir(cx, cy),
+        };
+        let mut centroids = vec![[0.0f32; 3]; w2 * h2];
+        centroids.par_chunks_mut(w2).enumerate().for_each(|(y, out)| {
+            for (x, o) in out.iter_mut().enumerate() {
                 let mut acc = glam::DVec3::ZERO;
                 for (cy, cx) in [(2 * y, 2 * x), (2 * y, 2 * x + 1), (2 * y + 1, 2 * x), (2 * y + 1, 2 * x + 1)] {
                     let i = cy * w + cx;
                     let p = crate::image::luminance([self.r[i], self.g[i], self.b[i]]) as f64 * self.solid_angle[cy];
-                    acc += p * self.dir(cx, cy);
+                    acc += p * child_dir(cx, cy);
                 }
                 let d = if acc.length_squared() > 0.0 { acc.normalize() } else { dir::latlong_texel_dir(x, y, w2, h2) };
-                let i = y * w2 + x;
-                (wx[i], wy[i], wz[i]) = (d.x as f32, d.y as f32, d.z as f32);
+                *o = [d.x as f32, d.y as f32, d.z as f32];
             }
-        }
-        (next.wx, next.wy, next.wz) = (wx, wy, wz);
+        });
+        next.wx = centroids.iter().map(|c| c[0]).collect();
+        next.wy = centroids.iter().map(|c| c[1]).collect();
+        next.wz = centroids.iter().map(|c| c[2]).collect();
         Some(next)
     }
 
@@ -156,6 +174,37 @@ impl Pyramid {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every level's planes and power centroids are the plain serial
+    /// formulas' bits (`Level::dir` for the children's directions), though
+    /// `downsample` computes rows in parallel and level 0's directions from
+    /// tables of row and column sines.
+    #[test]
+    fn downsample_is_the_serial_formula_bit_for_bit() {
+        let im = Image::from_fn(96, 48, |x, y| [((x * 13 + y * 7) % 17) as f32 * 0.7, (y % 5) as f32 + 0.25, if (x + y) % 9 == 0 { 0.0 } else { 1.5 }]);
+        let p = Pyramid::new(&im);
+        assert!(p.levels.len() >= 4);
+        for k in 1..p.levels.len() {
+            let (a, b) = (&p.levels[k - 1], &p.levels[k]);
+            let (w, w2) = (a.width, b.width);
+            for y in 0..b.height {
+                for x in 0..w2 {
+                    let mut acc = glam::DVec3::ZERO;
+                    for (cy, cx) in [(2 * y, 2 * x), (2 * y, 2 * x + 1), (2 * y + 1, 2 * x), (2 * y + 1, 2 * x + 1)] {
+                        let i = cy * w + cx;
+                        acc += crate::image::luminance([a.r[i], a.g[i], a.b[i]]) as f64 * a.solid_angle[cy] * a.dir(cx, cy);
+                    }
+                    let d = if acc.length_squared() > 0.0 { acc.normalize() } else { dir::latlong_texel_dir(x, y, w2, b.height) };
+                    let i = y * w2 + x;
+                    assert_eq!((b.wx[i], b.wy[i], b.wz[i]), (d.x as f32, d.y as f32, d.z as f32), "level {k} texel ({x}, {y})");
+                    let (wa, wb) = (a.solid_angle[2 * y], a.solid_angle[2 * y + 1]);
+                    let (na, nb) = ((wa / (2.0 * (wa + wb))) as f32, (wb / (2.0 * (wa + wb))) as f32);
+                    let at = |cx: usize, cy: usize| a.g[cy * w + cx];
+                    assert_eq!(b.g[i], na * (at(2 * x, 2 * y) + at(2 * x + 1, 2 * y)) + nb * (at(2 * x, 2 * y + 1) + at(2 * x + 1, 2 * y + 1)));
+                }
+            }
+        }
+    }
 
     #[test]
     fn pyramid_keeps_total_power_at_every_level() {
