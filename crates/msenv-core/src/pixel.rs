@@ -219,7 +219,7 @@ mod tests {
     /// infinities, negative zero.
     #[test]
     fn encode_all_is_encode_of_every_texel() {
-        let special = [0.0f32, -0.0, 1.0, -2.5, 6.0e-8, 3.0e-5, 65504.0, 65520.0, 1e6, 1.0009765625, 1.00048828125, f32::NAN, f32::INFINITY, f32::NEG_INFINITY, f32::MIN_POSITIVE];
+        let special = [0.0f32, -0.0, 1.0, -2.5, 6.0e-8, 3.0e-5, 65504.0, 65520.0, 1e6, 1.0 + 1.0 / 1024.0, 1.0 + 1.0 / 2048.0, 1.0 + 3.0 / 2048.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY, f32::MIN_POSITIVE];
         let mut rng = crate::rng::SplitMix64(7);
         let texels: Vec<[f32; 3]> = (0..10_000)
             .map(|i| {
