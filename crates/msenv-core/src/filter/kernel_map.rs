@@ -102,7 +102,7 @@ fn part(level: &Level, cap: f64, window: &Window, weight: impl Fn(f64) -> f64 + 
     // Rows near the poles by FFT, or every row for a broad cap.
     let polar = polar_band(radial.theta_c).unwrap_or(PI);
     let (w, h) = (level.width, level.height);
-    let (sums, wsums) = row_map(level, &radial, |i| is_polar_row(i, h, polar), Rows::Raw, true);
+    let (sums, wsums) = row_map(level, &radial, |i| is_polar_row(i, h, polar), |_| false, Rows::Raw, true);
     let data = sums.data.iter().enumerate().map(|(k, p)| [p[0], p[1], p[2], wsums[k / w] as f32]).collect();
     Part { width: w, height: h, data }
 }

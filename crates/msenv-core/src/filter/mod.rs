@@ -18,7 +18,9 @@
 //! Two evaluators, one file each: `texel` (S at one direction, the
 //! reference evaluator, vectorised per row span) and `rows` (S on a whole
 //! lat-long grid by tabulated row kernels, portable and register-blocked
-//! AVX2). Domes are `crate::dome`.
+//! AVX2; its polar rows by FFT, `polar_rows`, and Phong's other rows where
+//! it pays by a separable kernel of low rank, `separable`). Domes are
+//! `crate::dome`.
 
 use crate::image::Image;
 use crate::lobe;
@@ -30,6 +32,7 @@ mod kernel;
 mod kernel_map;
 mod polar_rows;
 mod rows;
+mod separable;
 mod texel;
 
 pub use kernel::{Kernel, BROAD_SIGMA, RING_TEXELS_PER_K};
@@ -42,8 +45,10 @@ pub use texel::{eval_level, level_sums, normalise, Window};
 /// its frames with it, so a resumed sequence rebakes the frames an older
 /// filter made instead of mixing them with new ones. 1: broad Phong lobes
 /// read finer levels (`lobe::LEVEL_SIGMA_MAX`, 2026-12-21). 2: cube levels
-/// of 32² and less are fitted to the fetch (`cube_fit`, 2026-12-21).
-pub const FILTER_REVISION: u32 = 2;
+/// of 32² and less are fitted to the fetch (`cube_fit`, 2026-12-21). 3:
+/// Phong row maps compute most rows by a separable kernel of low rank,
+/// within the truncation's bound (`separable`, 2026-12-22).
+pub const FILTER_REVISION: u32 = 3;
 
 /// How hard the filter works; the defaults come from measurement
 /// (docs/PERFORMANCE.md).

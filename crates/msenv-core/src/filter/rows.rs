@@ -3,10 +3,12 @@
 //! column offset, so `x^s` is tabulated once per row pair and the filter is
 //! multiply-adds (portable, and register-blocked AVX2 four output rows at a
 //! time); rows near the poles, where a lobe's cap covers whole source rows,
-//! by FFT along the row (`polar_rows`).
+//! by FFT along the row (`polar_rows`); Phong's rows elsewhere, where it is
+//! cheaper, by a separable kernel of low rank (`separable`).
 
 use super::Filter;
 use super::polar_rows::PolarRows;
+use super::separable;
 use super::texel::cap_rows;
 use crate::image::Image;
 use crate::lobe;
@@ -38,7 +40,7 @@ impl<F: Fn(f64) -> f64 + Sync> Radial<F> {
 
 /// Phong's row weight `x^s` over the cap `x ≥ x_min` (`latlong_map`'s),
 /// by the branch-free pow (vectorises; within 1e-12 of `powf`).
-fn phong_radial(s: f64, x_min: f64) -> Radial<impl Fn(f64) -> f64 + Sync> {
+pub(super) fn phong_radial(s: f64, x_min: f64) -> Radial<impl Fn(f64) -> f64 + Sync> {
     Radial::new(move |x: f64| lobe::pow_unit(x.max(1e-300), s), x_min)
 }
 
@@ -78,17 +80,35 @@ impl Filter {
     /// Rows whose centre is within `polar_cap(s)` of a pole are computed by
     /// FFT along the row (`polar_rows`): there the lobe's cap covers whole
     /// source rows, and the direct convolution of such a row costs ~10–40×
-    /// an equatorial one. The map covers the whole sphere.
+    /// an equatorial one. Where the CPU has AVX2, rows whose kernel a
+    /// separable one of low rank stands in for within the truncation's
+    /// bound, at fewer multiply-adds, are computed that way (`separable`).
+    /// The map covers the whole sphere.
     pub fn latlong_map(&self, s: f64) -> LatLongMap {
-        self.latlong_map_with(s, true)
+        self.latlong_map_with(s, true, true)
     }
 
-    /// `latlong_map`; `simd`: allow the AVX2 kernel (else the portable one).
-    fn latlong_map_with(&self, s: f64, simd: bool) -> LatLongMap {
+    /// `latlong_map`; `simd`: allow the AVX2 kernel (else the portable
+    /// one); `low_rank`: allow the separable rows (`separable`) where the CPU
+    /// has AVX2 and they pay.
+    fn latlong_map_with(&self, s: f64, simd: bool, low_rank: bool) -> LatLongMap {
+        use rayon::prelude::*;
         let level = &self.pyramid.levels[self.level_for(s)];
+        let (w, h) = (level.width, level.height);
         let radial = phong_radial(s, lobe::truncation_cos(s, self.energy_dropped));
         let polar = self.polar_cap(s);
-        let (image, _) = row_map(level, &radial, |i| is_polar_row(i, level.height, polar), Rows::Normalised, simd);
+        let polar_row = |i| is_polar_row(i, h, polar);
+        let plans: Vec<Option<separable::Plan>> = if low_rank && simd && has_avx2_fma() {
+            (0..h).into_par_iter().map(|i| if polar_row(i) { None } else { separable::plan(level, i, s, radial.x_min, radial.theta_c, self.energy_dropped) }).collect()
+        } else {
+            vec![None; h]
+        };
+        let (mut image, _) = row_map(level, &radial, polar_row, |i| plans[i].is_some(), Rows::Normalised, simd);
+        image.data.par_chunks_mut(w).zip(plans.par_iter()).for_each_init(separable::Scratch::default, |scratch, (row, plan)| {
+            if let Some(plan) = plan {
+                separable::apply(level, plan, scratch, row);
+            }
+        });
         LatLongMap { image }
     }
 
@@ -101,21 +121,31 @@ impl Filter {
     }
 }
 
-/// The radial filter `radial` on the lat-long grid of `level`, every row:
-/// those where `by_fft(i)` by FFT along the row (`polar_rows`), the others
-/// by the direct row kernels (register-blocked AVX2 where the CPU has it and
+/// Whether this CPU runs the AVX2 + FMA kernels.
+pub(super) fn has_avx2_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// The radial filter `radial` on the lat-long grid of `level`, every row
+/// but those where `skip(i)` (left zero, their weight sum 0): those where
+/// `by_fft(i)` by FFT along the row (`polar_rows`), the others by the
+/// direct row kernels (register-blocked AVX2 where the CPU has it and
 /// `simd`, else portable). Returns the rows as `rows` asks, and each row's
 /// weight sum `Σ w ΔΩ`.
-pub(super) fn row_map<F: Fn(f64) -> f64 + Sync>(level: &Level, radial: &Radial<F>, by_fft: impl Fn(usize) -> bool + Sync, rows: Rows, simd: bool) -> (Image, Vec<f64>) {
+pub(super) fn row_map<F: Fn(f64) -> f64 + Sync>(level: &Level, radial: &Radial<F>, by_fft: impl Fn(usize) -> bool + Sync, skip: impl Fn(usize) -> bool + Sync, rows: Rows, simd: bool) -> (Image, Vec<f64>) {
     use rayon::prelude::*;
     let (w, h) = (level.width, level.height);
     let mut out = Image::new(w, h);
     let mut wsums = vec![0.0f64; h];
+    let by_fft = |i: usize| by_fft(i) && !skip(i);
     let fft_rows: Vec<usize> = (0..h).filter(|&i| by_fft(i)).collect();
     #[cfg(not(target_arch = "x86_64"))]
     let _ = simd;
     #[cfg(target_arch = "x86_64")]
-    let fast = simd && std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+    let fast = simd && has_avx2_fma();
     #[cfg(target_arch = "x86_64")]
     let padded = fast.then(|| Padded::new(level));
     #[cfg(target_arch = "x86_64")]
@@ -125,7 +155,7 @@ pub(super) fn row_map<F: Fn(f64) -> f64 + Sync>(level: &Level, radial: &Radial<F
             .par_chunks_mut(QROWS * w)
             .enumerate()
             .flat_map_iter(|(g, group)| {
-                let wanted: Vec<usize> = (g * QROWS..(g * QROWS + group.len() / w)).filter(|&i| !by_fft(i)).collect();
+                let wanted: Vec<usize> = (g * QROWS..(g * QROWS + group.len() / w)).filter(|&i| !by_fft(i) && !skip(i)).collect();
                 let sums = if wanted.is_empty() {
                     vec![]
                 } else {
@@ -149,10 +179,10 @@ pub(super) fn row_map<F: Fn(f64) -> f64 + Sync>(level: &Level, radial: &Radial<F
             .data
             .par_chunks_mut(w)
             .enumerate()
-            .map(|(i, out_row)| if by_fft(i) { 0.0 } else { latlong_row::<false, _>(level, i, radial, rows, out_row) })
+            .map(|(i, out_row)| if by_fft(i) || skip(i) { 0.0 } else { latlong_row::<false, _>(level, i, radial, rows, out_row) })
             .collect();
         for (i, s) in sums.into_iter().enumerate() {
-            if !by_fft(i) {
+            if !by_fft(i) && !skip(i) {
                 wsums[i] = s;
             }
         }
@@ -411,7 +441,7 @@ unsafe fn latlong_rows_blocked<F: Fn(f64) -> f64 + Sync>(level: &Level, p: &Padd
 /// One output row of `Filter::latlong_map`. `FMA`: fused multiply-adds
 /// (only where the CPU has them; elsewhere `mul_add` would be a libm call).
 #[inline(always)]
-fn latlong_row<const FMA: bool, F: Fn(f64) -> f64 + Sync>(level: &Level, i: usize, radial: &Radial<F>, mode: Rows, out_row: &mut [[f32; 3]]) -> f64 {
+pub(super) fn latlong_row<const FMA: bool, F: Fn(f64) -> f64 + Sync>(level: &Level, i: usize, radial: &Radial<F>, mode: Rows, out_row: &mut [[f32; 3]]) -> f64 {
     let (w, h) = (level.width, level.height);
     let (x_min, theta_c) = (radial.x_min, radial.theta_c);
     let (st, ct) = crate::dir::latlong_row_theta(i, h).sin_cos();
@@ -579,7 +609,7 @@ mod tests {
             });
             let f = Filter::new(&im, Quality::Default.params());
             for s in [0.3, 4.0, 60.0, 900.0] {
-                let (a, b) = (f.latlong_map_with(s, true), f.latlong_map_with(s, false));
+                let (a, b) = (f.latlong_map_with(s, true, false), f.latlong_map_with(s, false, false));
                 let mut worst = 0.0f32;
                 for (p, q) in a.image.data.iter().zip(&b.image.data) {
                     for c in 0..3 {
