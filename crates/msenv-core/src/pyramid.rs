@@ -96,9 +96,10 @@ impl Level {
             }
             None => self.dir(cx, cy),
         };
-        let mut centroids = vec![[0.0f32; 3]; w2 * h2];
-        centroids.par_chunks_mut(w2).enumerate().for_each(|(y, out)| {
-            for (x, o) in out.iter_mut().enumerate() {
+        let n2 = w2 * h2;
+        let (mut wx, mut wy, mut wz) = (vec![0.0f32; n2], vec![0.0f32; n2], vec![0.0f32; n2]);
+        wx.par_chunks_mut(w2).zip(wy.par_chunks_mut(w2)).zip(wz.par_chunks_mut(w2)).enumerate().for_each(|(y, ((ox, oy), oz))| {
+            for x in 0..w2 {
                 let mut acc = glam::DVec3::ZERO;
                 for (cy, cx) in [(2 * y, 2 * x), (2 * y, 2 * x + 1), (2 * y + 1, 2 * x), (2 * y + 1, 2 * x + 1)] {
                     let i = cy * w + cx;
@@ -106,12 +107,10 @@ impl Level {
                     acc += p * child_dir(cx, cy);
                 }
                 let d = if acc.length_squared() > 0.0 { acc.normalize() } else { dir::latlong_texel_dir(x, y, w2, h2) };
-                *o = [d.x as f32, d.y as f32, d.z as f32];
+                (ox[x], oy[x], oz[x]) = (d.x as f32, d.y as f32, d.z as f32);
             }
         });
-        next.wx = centroids.iter().map(|c| c[0]).collect();
-        next.wy = centroids.iter().map(|c| c[1]).collect();
-        next.wz = centroids.iter().map(|c| c[2]).collect();
+        (next.wx, next.wy, next.wz) = (wx, wy, wz);
         Some(next)
     }
 
