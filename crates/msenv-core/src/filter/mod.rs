@@ -47,7 +47,8 @@ pub use texel::{eval_level, level_sums, normalise, Window};
 /// read finer levels (`lobe::LEVEL_SIGMA_MAX`, 2026-12-21). 2: cube levels
 /// of 32² and less are fitted to the fetch (`cube_fit`, 2026-12-21). 3:
 /// Phong row maps compute most rows by a separable kernel of low rank,
-/// within the truncation's bound (`separable`, 2026-12-22).
+/// within the truncation's bound, on CPUs with AVX2 and FMA (elsewhere the
+/// direct kernel, within that bound of them; `separable`, 2026-12-22).
 pub const FILTER_REVISION: u32 = 3;
 
 /// How hard the filter works; the defaults come from measurement

@@ -34,14 +34,27 @@
 //! on coarser grids more.
 //!
 //! The separable kernel covers the cap's bounding box (its rows, offsets
-//! `|m| ≤ M`) untruncated, and each row's plan measures its own error against
-//! the exact weights over that box, in f64 from the f32 factors it stores:
-//! the rank K is the smallest whose L1 error `Σ|w̃ − w|` is at most
-//! `ε·Σ w` (ε the filter's `energy_dropped`, the truncation's own bound), so
-//! a row's total error stays within 2ε of the untruncated lobe. A row that
-//! needs a rank too high to pay (or whose cap holds a pole) keeps the direct
-//! kernel. The normaliser is the separable kernel's own sum, so a constant
-//! environment stays that constant (white furnace).
+//! `|m| ≤ M`) untruncated. Each row's rank K is the smallest whose bound on
+//! the interpolation's L1 error `Σ|w̃ − w|` over that box (the Chebyshev
+//! remainder, summed in closed form: `plan`) is at most `ε·Σ w`, ε the
+//! filter's `energy_dropped`, the truncation's own bound; so a row's total
+//! error stays within 2ε of the untruncated lobe, plus the rounding of the
+//! f32 factors it stores (~1e-7 relative per product, times the Lebesgue
+//! function's ≤ 3; the direct kernel's taps are f32 too). Measuring each
+//! rank's error against the exact weights instead was tried: it chose the
+//! same rank or one less, at a cost that took the gain (docs/PERFORMANCE.md).
+//! Where `1 − g t` reaches 0 inside the box the function has a kink, and the
+//! remainder bound of a rank K ≥ 2 (which needs K derivatives) does not
+//! hold: it comes out infinite or NaN there, and the rank is refused (rank 1
+//! needs only the first derivative's bound, finite across the kink for
+//! s ≥ 1 and infinite below). A
+//! row that needs a rank too high to pay (or whose cap holds a pole) keeps
+//! the direct kernel. The normaliser is the separable kernel's own sum, so a
+//! constant environment stays that constant (white furnace).
+//!
+//! Only CPUs with AVX2 and FMA plan rows (`Filter::latlong_map`); elsewhere
+//! every row takes the direct kernel, so maps baked there differ from these
+//! by at most those bounds.
 //!
 //! Written here, not taken from a library: it is the filter's inner loop,
 //! specific to the Phong lobe on a lat-long grid.
@@ -56,9 +69,11 @@ use std::f64::consts::PI;
 /// columns) accumulators in the 16 AVX2 registers).
 pub(super) const MAX_RANK: usize = 8;
 
-/// Cost of one separable multiply-add against one direct row-kernel tap:
-/// the direct kernel shares each load among four output rows, the
-/// separable horizontal pass reads two values per multiply-add.
+/// Cost of one separable multiply-add against one direct row-kernel tap
+/// (the direct kernel shares each load among four output rows, the
+/// separable horizontal pass reads two values per multiply-add): measured
+/// about equal per tap at s = 2048 on a 1024×512 grid, and the chain's
+/// filter time was the same within noise for ratios 0.8–1.6.
 const SEPARABLE_COST: f64 = 1.2;
 
 /// One output row's separable kernel.
@@ -148,7 +163,9 @@ pub(super) fn plan(level: &Level, i: usize, s: f64, x_min: f64, theta_c: f64, to
             (at_lo[m] / lo.powi(k)).max(at_hi[m] / hi.powi(k))
         };
         let bound = paired(&|m| c * t[m].powi(k) * end(m));
-        if bound > tol * floor {
+        // A NaN bound (0·∞: an integer s below the rank, with a kink in the
+        // box) is refused too, not only one above the tolerance.
+        if bound.is_nan() || bound > tol * floor {
             continue;
         }
         let nodes: Vec<f64> = (0..rank).map(|k| 0.5 * (g_lo + g_hi) + 0.5 * spread * ((2 * k + 1) as f64 * PI / (2 * rank) as f64).cos()).collect();
@@ -373,14 +390,18 @@ mod tests {
 
     /// A plan's stored kernel against the exact Phong weights over its box,
     /// in f64: the L1 error stays within the bound it was accepted under
-    /// (ε of Σ w), at every rank the plans chose, on grids from 64 to 1024
-    /// wide and tolerances from 1e-3 to 1e-9. The bound is the Chebyshev
-    /// remainder; a wrong derivative order or interval length in it lets
-    /// rows through above ε (a rank one lower fails on most rows, checked).
+    /// (ε of Σ w) plus the rounding of its f32 factors (computed), at every
+    /// rank the plans chose, on grids from 64 to 1024 wide, tolerances from
+    /// 1e-3 to 1e-9, and broad lobes (s from 1, integer s included, where
+    /// `max(0, 1 − g t)^s` is a polynomial but for its kink at the horizon:
+    /// no plan of rank 2 or more may reach it, for there its bound does not
+    /// hold — a NaN bound once let such plans through, checked). The bound is the Chebyshev
+    /// remainder; with its interval taken 4× too short it lets rows through
+    /// above ε (checked).
     #[test]
     fn a_plans_error_is_within_its_bound() {
         let mut ranks = [0usize; MAX_RANK + 1];
-        for (w, s) in [(1024usize, 2048.0), (512, 575.0), (256, 160.0), (128, 45.0), (64, 12.0)] {
+        for (w, s) in [(1024usize, 2048.0), (512, 575.0), (256, 160.0), (128, 45.0), (64, 12.0), (128, 4.5), (128, 3.0), (128, 2.0), (128, 1.0), (256, 1.5)] {
             let im = scene(w, w / 2, 50.0);
             let f = Filter::new(&im, Quality::Default.params());
             let level = &f.pyramid.levels[0];
@@ -389,11 +410,14 @@ mod tests {
                 for i in (0..level.height).step_by(3) {
                     let Some(p) = plan(level, i, s, x_min, x_min.acos(), tol) else { continue };
                     ranks[p.rank] += 1;
-                    let (err, total) = box_error(level, i, s, &p);
-                    // The bound is on the interpolant; its f32 factors add
-                    // rounding of ~1e-7 relative per product.
-                    assert!(err <= tol * total + 4e-7 * total, "{w} wide, s {s}, tol {tol:e}, row {i}, rank {}: L1 error {:e} of Σ w", p.rank, err / total);
-                    assert!((p.wsum - total).abs() <= (tol + 4e-7) * total, "row {i}: Σ w {} against {total}", p.wsum);
+                    let (err, total, rounding) = box_error(level, i, s, &p);
+                    let (st, ct) = crate::dir::latlong_row_theta(i, level.height).sin_cos();
+                    let corner = (p.r0..p.r0 + p.rows).map(|r| ct * level.cos_theta[r] + st * level.sin_theta[r] * (2.0 * PI * p.reach as f64 / w as f64).cos()).fold(f64::INFINITY, f64::min);
+                    // Rank 1 needs only a Lipschitz f (the mean-value theorem), which
+                    // it is for s ≥ 1 across the kink; a higher rank needs C^K.
+                    assert!(corner > 0.0 || p.rank == 1, "{w} wide, s {s}, tol {tol:e}, row {i}, rank {}: the box reaches the horizon (x = {corner})", p.rank);
+                    assert!(err <= tol * total + rounding, "{w} wide, s {s}, tol {tol:e}, row {i}, rank {}: L1 error {:e} of Σ w (rounding {:e})", p.rank, err / total, rounding / total);
+                    assert!((p.wsum - total).abs() <= tol * total + rounding, "row {i}: Σ w {} against {total}", p.wsum);
                 }
             }
         }
@@ -401,22 +425,26 @@ mod tests {
     }
 
     /// The L1 distance of a plan's stored kernel from the exact weights over
-    /// its box, and the box's exact Σ w (each ±m twice), in f64.
-    fn box_error(level: &Level, i: usize, s: f64, p: &Plan) -> (f64, f64) {
+    /// its box, the box's exact Σ w (each ±m twice), and a bound on what
+    /// rounding the factors to f32 adds to the distance (each factor within
+    /// 2⁻²⁴ of its f64 value: a product within 2⁻²³ of theirs), in f64.
+    fn box_error(level: &Level, i: usize, s: f64, p: &Plan) -> (f64, f64, f64) {
         let (st, ct) = crate::dir::latlong_row_theta(i, level.height).sin_cos();
-        let (mut err, mut total) = (0.0f64, 0.0f64);
+        let (mut err, mut total, mut rounding) = (0.0f64, 0.0f64, 0.0f64);
         for q in 0..p.rows {
             let r = p.r0 + q;
             for m in 0..=p.reach {
                 let x = ct * level.cos_theta[r] + st * level.sin_theta[r] * (2.0 * PI * m as f64 / level.width as f64).cos();
                 let exact = level.solid_angle[r] * x.max(0.0).powf(s);
-                let approx: f64 = (0..p.rank).map(|k| p.u[q * p.rank + k] as f64 * p.v[k * (p.reach + 1) + m] as f64).sum();
+                let product = |k: usize| p.u[q * p.rank + k] as f64 * p.v[k * (p.reach + 1) + m] as f64;
+                let approx: f64 = (0..p.rank).map(product).sum();
                 let twice = if m == 0 { 1.0 } else { 2.0 };
                 err += twice * (approx - exact).abs();
                 total += twice * exact;
+                rounding += twice * (0..p.rank).map(|k| product(k).abs()).sum::<f64>() * 2f64.powi(-23) * (1.0 + 1e-6);
             }
         }
-        (err, total)
+        (err, total, rounding)
     }
 
     /// Separable rows against the direct row kernel at the same rows
@@ -443,7 +471,7 @@ mod tests {
                     let (mut sep, mut direct) = (vec![[0.0f32; 3]; lw], vec![[0.0f32; 3]; lw]);
                     apply(level, &p, &mut scratch, &mut sep);
                     let cap = latlong_row::<false, _>(level, i, &radial, Rows::Normalised, &mut direct);
-                    let (err, total) = box_error(level, i, s, &p);
+                    let (err, total, _) = box_error(level, i, s, &p);
                     let read = p.r0 * lw..(p.r0 + p.rows) * lw;
                     let l_max = [&level.r, &level.g, &level.b].iter().flat_map(|c| &c[read.clone()]).fold(0.0f32, |a, &b| a.max(b)) as f64;
                     let spread = 2.0 * l_max * (err + (total - cap).abs()) / cap;
