@@ -37,8 +37,21 @@ fn benches(c: &mut Criterion) {
     }
     g.finish();
     c.bench_function("pyramid_1024x512", |b| b.iter(|| Filter::new(black_box(&im), Quality::Default.params())));
+    // The row map at the 256² chain's two sharpest levels (s = 2048 reads the
+    // 1024×512 level, s = 575 the 512×256 one): direct row kernels, FFT
+    // polar rows and, on AVX2 CPUs, separable rows.
+    let mut g = c.benchmark_group("latlong_map");
+    g.sample_size(20);
+    for s in [2048.0, 575.0] {
+        g.bench_with_input(BenchmarkId::from_parameter(s), &s, |b, &s| b.iter(|| f.latlong_map(black_box(s))));
+    }
+    g.finish();
     let mut g = c.benchmark_group("bake");
     g.sample_size(10);
+    // The issue-14 target's chain: 1024×512 → 256² × 8 levels (filter only).
+    g.bench_function("cube_256x8_smax2048_rows", |b| {
+        b.iter(|| CubeChain::bake(&f, 256, LevelMap::resolution_matched(256, 8, 2048.0), Evaluation::RowKernels, &NoProgress))
+    });
     for ev in [Evaluation::TexelCentres, Evaluation::RowKernels] {
         g.bench_function(format!("cube_64x6_smax256_{}", ev.name()), |b| {
             b.iter(|| CubeChain::bake(&f, 64, LevelMap::resolution_matched(64, 6, 256.0), ev, &NoProgress))

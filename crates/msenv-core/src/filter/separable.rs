@@ -65,9 +65,12 @@ use crate::lobe;
 use crate::pyramid::Level;
 use std::f64::consts::PI;
 
-/// The highest rank a plan tries (the vertical pass keeps its K·(16 or 8
-/// columns) accumulators in the 16 AVX2 registers).
-pub(super) const MAX_RANK: usize = 8;
+/// The highest rank a plan tries. The vertical pass keeps K accumulators
+/// of 16 columns (K ≤ 6) or of 8 (K ≤ 12), a load and a broadcast in the
+/// 16 AVX2 registers. 12 against 8: criterion's `latlong_map/2048` (a sky
+/// whose sun makes ε small, so caps wide and ranks high) 44–52 → 37 ms;
+/// courtyard's level 0 the same within noise.
+pub(super) const MAX_RANK: usize = 12;
 
 /// Cost of one separable multiply-add against one direct row-kernel tap
 /// (the direct kernel shares each load among four output rows, the
@@ -244,7 +247,11 @@ fn vertical(src: &[f32], w: usize, plan: &Plan, t: &mut [f32], stride: usize) {
                 5 => vertical_avx2::<5, 2>(src, w, plan, t, stride),
                 6 => vertical_avx2::<6, 2>(src, w, plan, t, stride),
                 7 => vertical_avx2::<7, 1>(src, w, plan, t, stride),
-                _ => vertical_avx2::<8, 1>(src, w, plan, t, stride),
+                8 => vertical_avx2::<8, 1>(src, w, plan, t, stride),
+                9 => vertical_avx2::<9, 1>(src, w, plan, t, stride),
+                10 => vertical_avx2::<10, 1>(src, w, plan, t, stride),
+                11 => vertical_avx2::<11, 1>(src, w, plan, t, stride),
+                _ => vertical_avx2::<12, 1>(src, w, plan, t, stride),
             }
         }
         return;
