@@ -146,8 +146,14 @@ pub(super) fn row_map<F: Fn(f64) -> f64 + Sync>(level: &Level, radial: &Radial<F
     let _ = simd;
     #[cfg(target_arch = "x86_64")]
     let fast = simd && has_avx2_fma();
+    // The rows are wrapped by the widest reach of the rows the blocked
+    // kernel computes, not by W/2: at s = 2048 on 1024×512 that is ~110
+    // texels, and the padded copy 7.6 MB instead of 12.6.
     #[cfg(target_arch = "x86_64")]
-    let padded = fast.then(|| Padded::new(level));
+    let padded = fast.then(|| {
+        let pad = (0..h).filter(|&i| !by_fft(i) && !skip(i)).map(|i| reach_bound(crate::dir::latlong_row_theta(i, h), radial.theta_c, w)).max().unwrap_or(0);
+        Padded::new(level, pad)
+    });
     #[cfg(target_arch = "x86_64")]
     let blocked = if let Some(p) = &padded {
         let sums: Vec<(usize, f64)> = out
@@ -242,22 +248,37 @@ pub(super) fn row_pair_reach(a: f64, b: f64, x_min: f64, w: usize) -> Option<usi
     })
 }
 
-/// A level's planes with every row wrapped by W/2 texels on each side, so
-/// any azimuth offset |m| ≤ W/2 of any column is one unaligned load.
+/// An upper bound of `row_pair_reach` over every source row for output
+/// row polar angle `theta` and a cap of angular radius `theta_c`: a cap
+/// that holds no pole spans `asin(sin θc / sin θ)` of azimuth at its widest
+/// (the longitude half-width of a spherical cap), plus two texels for the
+/// rounding of `row_pair_reach`'s arc cosine; W/2 for a cap over a pole.
+fn reach_bound(theta: f64, theta_c: f64, w: usize) -> usize {
+    let half = w / 2;
+    if theta - theta_c <= 0.0 || theta + theta_c >= PI {
+        return half;
+    }
+    let dphi = (theta_c.sin() / theta.sin()).min(1.0).asin();
+    ((dphi * w as f64 / (2.0 * PI)).floor() as usize + 2).min(half)
+}
+
+/// A level's planes with every row wrapped by `pad` texels on each side
+/// (at most W/2), so any azimuth offset |m| ≤ pad of any column is one
+/// unaligned load.
 #[cfg(target_arch = "x86_64")]
 struct Padded {
     pad: usize,
     stride: usize,
     planes: [Vec<f32>; 3],
-    /// cos(2πm/W) for m = 0 … W/2.
+    /// cos(2πm/W) for m = 0 … pad.
     cos_m: Vec<f64>,
 }
 
 #[cfg(target_arch = "x86_64")]
 impl Padded {
-    fn new(level: &Level) -> Self {
+    fn new(level: &Level, pad: usize) -> Self {
         let (w, h) = (level.width, level.height);
-        let pad = w / 2;
+        let pad = pad.min(w / 2);
         let stride = w + 2 * pad;
         let plane = |src: &[f32]| {
             let mut p = vec![0.0f32; stride * h];
@@ -312,6 +333,8 @@ unsafe fn latlong_rows_blocked<F: Fn(f64) -> f64 + Sync>(level: &Level, p: &Padd
                     let Some(m_max) = row_pair_reach(a, b, x_min, w) else {
                         return vec![];
                     };
+                    // The loads below rely on it (`reach_bound`, tested).
+                    assert!(m_max <= p.pad, "row pair ({i}, {r}) reaches {m_max} texels, past the padding of {}", p.pad);
                     let da = level.solid_angle[r];
                     let x: Vec<f64> = p.cos_m[..=m_max].iter().map(|&c| a + b * c).collect();
                     let xs: Vec<f64> = x.iter().map(|&x| (radial.weight)(x)).collect();
@@ -593,6 +616,39 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// `reach_bound` bounds `row_pair_reach` over every source row of every
+    /// output row (the blocked kernel's loads rely on it), on grids from 3
+    /// to 2048 wide and caps from a fraction of a texel to past a pole; and
+    /// it is tight, within a few texels and 12 % of the widest reach, on the
+    /// rows the blocked kernel computes (else the padding would not shrink).
+    #[test]
+    fn reach_bound_bounds_every_row_pairs_reach() {
+        let mut tight = 0;
+        for (w, h) in [(3usize, 2usize), (8, 4), (45, 22), (200, 100), (1024, 512), (2048, 1024)] {
+            let level = &crate::pyramid::Pyramid::new(&Image::new(w, h)).levels[0];
+            for theta_c in [1e-3f64, 0.01, 0.05, 0.1064, 0.2, 0.5, 1.0, 1.6, 2.5, 3.1] {
+                let x_min = theta_c.cos();
+                for i in 0..h {
+                    let theta = crate::dir::latlong_row_theta(i, h);
+                    let (st, ct) = theta.sin_cos();
+                    let bound = reach_bound(theta, theta_c, w);
+                    let widest = (0..h).filter_map(|r| row_pair_reach(ct * level.cos_theta[r], st * level.sin_theta[r], x_min, w)).max();
+                    if let Some(m) = widest {
+                        assert!(m <= bound, "{w}x{h} θc {theta_c} row {i}: reach {m} past the bound {bound}");
+                        // Tight where the blocked kernel reads (outside the FFT band
+                        // of 1.5 cap radii): nearer a pole the cap's widest latitude
+                        // falls between rows, and the bound is the continuous one.
+                        if bound < w / 2 && w >= 200 && theta.min(PI - theta) >= 1.5 * theta_c {
+                            assert!(bound <= m + 3 + m / 8, "{w}x{h} θc {theta_c} row {i}: bound {bound} far above the reach {m}");
+                            tight += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(tight > 1000, "{tight} rows with a bound below W/2");
     }
 
     /// The register-blocked AVX2 row kernel against the portable one, on
