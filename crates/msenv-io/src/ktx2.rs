@@ -164,12 +164,8 @@ fn build(format: Format, w: u32, h: u32, depth: u32, faces: u32, orientation: &s
     out
 }
 
-fn encode(format: Format, texels: &[[f32; 3]]) -> Vec<u8> {
-    format.encode_all(texels)
-}
-
 pub fn cube_bytes(chain: &CubeChain, format: Format, meta: &MapMeta) -> Vec<u8> {
-    let levels: Vec<Vec<u8>> = chain.levels.iter().map(|l| encode(format, l)).collect();
+    let levels: Vec<Vec<u8>> = chain.levels.iter().map(|l| format.encode_all(l)).collect();
     let json = serde_json::to_string(meta).expect("metadata serialises");
     let n = chain.size as u32;
     build(format, n, n, 0, 6, "rd", &json, &levels)
@@ -178,7 +174,7 @@ pub fn cube_bytes(chain: &CubeChain, format: Format, meta: &MapMeta) -> Vec<u8> 
 /// A microfacet chain (`msenv_core::ibl::IblChain`): a cube map whose
 /// levels hold the lobe at each level's roughness.
 pub fn ibl_bytes(chain: &IblChain, format: Format, meta: &MapMeta) -> Vec<u8> {
-    let levels: Vec<Vec<u8>> = chain.levels.iter().map(|l| encode(format, l)).collect();
+    let levels: Vec<Vec<u8>> = chain.levels.iter().map(|l| format.encode_all(l)).collect();
     let json = serde_json::to_string(meta).expect("metadata serialises");
     let n = chain.size as u32;
     build(format, n, n, 0, 6, "rd", &json, &levels)
@@ -188,13 +184,13 @@ pub fn ibl_bytes(chain: &IblChain, format: Format, meta: &MapMeta) -> Vec<u8> {
 pub fn ibl_volume_bytes(vol: &IblVolume, format: Format, meta: &MapMeta) -> Vec<u8> {
     let json = serde_json::to_string(meta).expect("metadata serialises");
     let n = vol.size as u32;
-    build(format, n, n, n, 1, "rdi", &json, &[encode(format, &vol.data)])
+    build(format, n, n, n, 1, "rdi", &json, &[format.encode_all(&vol.data)])
 }
 
 pub fn volume_bytes(vol: &Volume, format: Format, meta: &MapMeta) -> Vec<u8> {
     let json = serde_json::to_string(meta).expect("metadata serialises");
     let n = vol.size as u32;
-    build(format, n, n, n, 1, "rdi", &json, &[encode(format, &vol.data)])
+    build(format, n, n, n, 1, "rdi", &json, &[format.encode_all(&vol.data)])
 }
 
 /// A 2-D table (the split-sum DFG table of `msenv lut`): one level of
@@ -202,7 +198,7 @@ pub fn volume_bytes(vol: &Volume, format: Format, meta: &MapMeta) -> Vec<u8> {
 /// with its own JSON under the `msenv` key.
 pub fn table_bytes(width: usize, height: usize, texels: &[[f32; 3]], format: Format, meta_json: &str) -> Vec<u8> {
     assert_eq!(texels.len(), width * height, "a {width}×{height} table");
-    build(format, width as u32, height as u32, 0, 1, "rd", meta_json, &[encode(format, texels)])
+    build(format, width as u32, height as u32, 0, 1, "rd", meta_json, &[format.encode_all(texels)])
 }
 
 struct Cursor<'a> {

@@ -236,7 +236,7 @@ pub(super) fn apply(level: &Level, plan: &Plan, scratch: &mut Scratch, out_row: 
 /// `T_k[M + j] = Σ_r u_k(r) L_r[j]` for every k and column j.
 fn vertical(src: &[f32], w: usize, plan: &Plan, t: &mut [f32], stride: usize) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+    if super::rows::has_avx2_fma() {
         // SAFETY: the CPU has AVX2 and FMA.
         unsafe {
             match plan.rank {
@@ -314,7 +314,7 @@ fn horizontal(t: &[f32], w: usize, plan: &Plan, stride: usize, sums: &mut Vec<f3
     #[cfg(not(target_arch = "x86_64"))]
     let _ = sums;
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+    if super::rows::has_avx2_fma() {
         sums.resize(w, 0.0);
         // SAFETY: the CPU has AVX2 and FMA.
         first = unsafe { horizontal_avx2(t, w, plan, stride, sums) };
