@@ -10,7 +10,7 @@
 //!   bilinear within a level, linear between levels.
 
 use crate::dir;
-use crate::sample::{PaddedLevels, sample_cube_face, sample_latlong, sample_latlong_at};
+use crate::sample::{sample_cube_face, sample_latlong_at, sample_latlong_taps, LatLongTaps, PaddedLevels};
 use crate::filter::{Evaluation, Filter};
 use crate::progress::Progress;
 use glam::DVec3;
@@ -328,7 +328,10 @@ impl CubeChain {
                         let (u, v) = uv.uv(f, i, j);
                         sample_latlong_at(&m.image, u, v)
                     }
-                    _ => grid.sample(filter, dir::cube_texel_dir(f, i, j, n), s),
+                    _ => {
+                        let d = dir::cube_texel_dir(f, i, j, n);
+                        grid.sample_at(filter, d, dir::latlong_uv(d), s)
+                    }
                 };
             }
             progress.inc(n as u64);
@@ -456,13 +459,37 @@ impl Grid {
         }
     }
 
-    fn sample(&self, filter: &Filter, d: DVec3, s: f64) -> [f32; 3] {
+    /// `S(d, s)` from this grid; `uv` is d's lat-long texture coordinates
+    /// (`dir::latlong_uv`), which a caller reading several grids computes once.
+    fn sample_at(&self, filter: &Filter, d: DVec3, uv: (f64, f64), s: f64) -> [f32; 3] {
         match self {
             Grid::Direct => filter.eval(d, s),
-            Grid::LatLong(m) => sample_latlong(&m.image, d),
+            Grid::LatLong(m) => crate::sample::sample_latlong_at(&m.image, uv.0, uv.1),
             Grid::Dome(dome) => dome.sample(d),
         }
     }
+}
+
+/// The weights of the shells at lobe widths `widths` (`1/√s`, two to four
+/// of them) that interpolate a function of the width at `width` by the
+/// polynomial through them (Lagrange: cubic for four). `S(d, s)` is a smooth
+/// function of the width between shells a factor 1.24 apart in s, except
+/// where a lobe's tail sweeps over a small bright source; there a linear
+/// blend of the two nearest shells errs by the curvature, which the cubic
+/// takes out (measured, docs/PERFORMANCE.md: 128³ volume by rows on studio
+/// p99 10.4 → 5.8 %). The weights sum to 1, so a constant stays constant.
+fn shell_weights(widths: &[f64], width: f64) -> ([f64; 4], usize) {
+    let mut weights = [0.0; 4];
+    for (a, out) in weights.iter_mut().enumerate().take(widths.len()) {
+        let mut l = 1.0;
+        for (b, &wb) in widths.iter().enumerate() {
+            if b != a {
+                l *= (width - wb) / (widths[a] - wb);
+            }
+        }
+        *out = l;
+    }
+    (weights, widths.len())
 }
 
 /// The paper's 3-D multi-scale map.
@@ -487,7 +514,7 @@ impl Volume {
         let mut data = vec![[0.0f32; 3]; n * n * n];
         let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
         // Rows and domes: grids at shells log-spaced in s, one per two voxels
-        // of radius, blended like cube levels (linear in 1/√s).
+        // of radius, interpolated in s by a cubic through four of them.
         let shells: Vec<(f64, Grid)> = if eval == Evaluation::TexelCentres {
             vec![]
         } else {
@@ -500,19 +527,42 @@ impl Volume {
                 })
                 .collect()
         };
+        let widths: Vec<f64> = shells.iter().map(|(s, _)| 1.0 / s.sqrt()).collect();
         let from_shells = |d: DVec3, s: f64| -> [f32; 3] {
             let count = shells.len();
             let x = s.max(1.0).ln() / map.s_max.ln() * (count - 1) as f64;
             let k = (x.floor() as usize).min(count - 2);
-            let (s0, s1) = (shells[k].0, shells[k + 1].0);
-            if !(shells[k].1.is_grid() && shells[k + 1].1.is_grid()) {
+            // The four shells around s (three or two where there are no
+            // more), the one s lies between and its neighbours.
+            let first = k.saturating_sub(1).min(count.saturating_sub(4));
+            let last = (first + 4).min(count);
+            if !shells[first..last].iter().all(|(_, g)| g.is_grid()) {
                 // No grid (a dome finer than the voxels): one direct
-                // evaluation at the voxel's own s beats two at the shells'.
+                // evaluation at the voxel's own s beats several at the shells'.
                 return filter.eval(d, s);
             }
-            let t = crate::lobe::width_blend(s0, s1, s) as f32;
-            let (a, b) = (shells[k].1.sample(filter, d, s0), shells[k + 1].1.sample(filter, d, s1));
-            [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2])]
+            let (weights, m) = shell_weights(&widths[first..last], 1.0 / s.max(1e-12).sqrt());
+            let (u, v) = dir::latlong_uv(d);
+            let mut acc = [0.0f32; 3];
+            let mut taps: Option<LatLongTaps> = None;
+            for ((s_k, grid), &w) in shells[first..last].iter().zip(&weights[..m]) {
+                let p = match grid {
+                    // Shells of one grid size (most neighbours) share the taps.
+                    Grid::LatLong(map) => {
+                        let im = &map.image;
+                        let t = match taps {
+                            Some(t) if (t.width, t.height) == (im.width, im.height) => t,
+                            _ => *taps.insert(LatLongTaps::new(im.width, im.height, u, v)),
+                        };
+                        sample_latlong_taps(&im.data, &t).map(|v| v.max(0.0))
+                    }
+                    _ => grid.sample_at(filter, d, (u, v), *s_k),
+                };
+                for (a, p) in acc.iter_mut().zip(p) {
+                    *a += w as f32 * p;
+                }
+            }
+            acc.map(|a| a.max(0.0))
         };
         data.par_chunks_mut(n).enumerate().for_each(|(row, out)| {
             let (j, k) = (row % n, row / n);
@@ -585,6 +635,27 @@ mod tests {
 
     fn texels(n: usize, rng: &mut SplitMix64) -> Vec<[f32; 3]> {
         (0..n).map(|_| [rng.next_f64() as f32, rng.next_f64() as f32, rng.next_f64() as f32]).collect()
+    }
+
+    /// The shells' weights reproduce any polynomial of degree below their
+    /// count in the lobe width exactly (a cubic from four shells, a line
+    /// from two) and sum to 1, at and between the shells.
+    #[test]
+    fn shell_weights_interpolate_polynomials_in_the_width() {
+        let widths: Vec<f64> = [1.0f64, 1.24, 1.5376, 1.9066].iter().map(|s| 1.0 / s.sqrt()).collect();
+        let cubic = |x: f64| 3.0 - 2.0 * x + 0.7 * x * x - 5.0 * x * x * x;
+        for m in 2..=4 {
+            let ws = &widths[..m];
+            for t in 0..=20 {
+                let x = ws[0] + (ws[m - 1] - ws[0]) * t as f64 / 20.0;
+                let (w, count) = shell_weights(ws, x);
+                assert_eq!(count, m);
+                assert!((w[..m].iter().sum::<f64>() - 1.0).abs() < 1e-12);
+                let p = |x: f64| if m == 4 { cubic(x) } else { 2.0 - 3.0 * x };
+                let got: f64 = w[..m].iter().zip(ws).map(|(w, &x)| w * p(x)).sum();
+                assert!((got - p(x)).abs() < 1e-9, "{m} shells at {x}: {got} against {}", p(x));
+            }
+        }
     }
 
     /// The batch sampler and the lod table give `sample`'s and `lod`'s

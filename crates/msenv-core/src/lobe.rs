@@ -45,6 +45,21 @@ pub fn level_sigma(s: f64) -> f64 {
 /// read finer levels"). GGX's own cap is `filter::BROAD_SIGMA`.
 pub const LEVEL_SIGMA_MAX: f64 = 0.15;
 
+/// The shininess whose lobe, blurred by the placement of a splatted
+/// pyramid level's power (`pyramid::Level::spread`: a variance `spread`
+/// rad² per axis about where it was), has the width of s's: near its peak
+/// `x^s ≈ exp(−sθ²/2)` has variance 1/s per axis, and variances add, so
+/// `1/s' = 1/s − spread`. The row kernels weigh a splatted level with s'
+/// (`Filter::latlong_map`); without it the map is the lobe widened by the
+/// splat, which measured 2–4× the error of the texel evaluator's
+/// centroids (`rows_bands` example; docs/PERFORMANCE.md). `spread·s` is
+/// at most `0.25/k²` (≤ 0.04 at k = 2.5: a level's rows are σ/k apart);
+/// capped at ½ so s' stays finite whatever the level.
+#[inline]
+pub fn deblurred(s: f64, spread: f64) -> f64 {
+    s / (1.0 - (s * spread).min(0.5))
+}
+
 /// The shininess below which `sigma` treats s as this (s = 0 would divide by 0).
 pub const SIGMA_S_FLOOR: f64 = 1e-9;
 

@@ -31,6 +31,11 @@ pub struct Level {
     pub sin_theta: Vec<f64>,
     /// Solid angle of one texel of each row.
     pub solid_angle: Vec<f64>,
+    /// The variance (rad², per axis: θ, and φ in radians of longitude) of
+    /// where a splatted level (`splat_down`) has put the power of level 0's
+    /// texels about their own centres: 0 for level 0 and for the box-mean
+    /// levels (`downsample`), which place it at the power centroids.
+    pub spread: f64,
     /// Power centroid direction of each texel (planar x, y, z); empty at
     /// level 0, where it is the texel centre.
     pub wx: Vec<f32>,
@@ -49,7 +54,7 @@ impl Level {
         let (sin_theta, cos_theta): (Vec<f64>, Vec<f64>) =
             (0..height).map(|y| dir::latlong_row_theta(y, height).sin_cos()).unzip();
         let solid_angle = (0..height).map(|y| dir::latlong_texel_solid_angle(y, width, height)).collect();
-        Self { width, height, r, g, b, cos_phi, sin_phi, cos_theta, sin_theta, solid_angle, wx: vec![], wy: vec![], wz: vec![] }
+        Self { width, height, r, g, b, cos_phi, sin_phi, cos_theta, sin_theta, solid_angle, spread: 0.0, wx: vec![], wy: vec![], wz: vec![] }
     }
 
     pub fn from_image(im: &Image) -> Self {
@@ -139,6 +144,99 @@ impl Level {
 /// Level 0 is the source; each next level halves both sides.
 pub struct Pyramid {
     pub levels: Vec<Level>,
+    /// Each level's power splatted onto its texel centres (`centred`),
+    /// made when first asked for.
+    centred: Vec<std::sync::OnceLock<Level>>,
+}
+
+/// The tent's taps from four fine texels (centres 1.5, 0.5, 0.5 and 1.5
+/// fine texels from the coarse centre, ¾ and ¼ of a coarse texel): the
+/// weights `1 − |offset|` of linear interpolation, so each fine texel's
+/// power goes to its two nearest coarse centres in shares that keep its
+/// position (`Level::splat_down`).
+const TENT: [f32; 4] = [0.25, 0.75, 0.75, 0.25];
+
+impl Level {
+    /// The next coarser level of a level whose texels sit at their centres
+    /// (level 0, or a level made by this): each texel's power `L·ΔΩ` goes
+    /// to the two nearest coarse centres along each axis with linear
+    /// interpolation's weights (its adjoint), so the coarse texel centres
+    /// hold the power with its first moment in (θ, φ) kept, not only its
+    /// sum as the box mean does. A row kernel, which must weigh every
+    /// texel at its centre (a centroid per texel would break the shift
+    /// invariance it rests on), then errs by the power's spread about the
+    /// centres (second order in the texel size) rather than by its offset
+    /// from them (first order): a sun a quarter of a coarse texel off
+    /// centre moved a lobe's tail weight `exp(−sθ²/2)` by `e^{sθδ}`.
+    ///
+    /// Across a pole a fine row's outer neighbour is the same row half a
+    /// turn round, so the first and last coarse rows take their outer tap
+    /// from there. The returned level's `solid_angle` is the splat of the
+    /// fine solid angles (what a constant environment puts on each coarse
+    /// texel; they sum to 4π) and its planes are power over it, so a
+    /// constant environment stays exactly that constant and row kernels
+    /// weigh the splatted power. `None` as for `downsample`.
+    pub fn splat_down(&self) -> Option<Level> {
+        use rayon::prelude::*;
+        let (w, h) = (self.width, self.height);
+        let (w2, h2) = next_size(w, h)?;
+        // Columns: Σ_k TENT[k]·P(2C − 1 + k) along a fine row, wrapped,
+        // with the row read `shift` columns round (half a turn: the row
+        // across the pole).
+        let columns = |plane: &[f32], y: usize, shift: usize, out: &mut [f32]| {
+            let row = &plane[y * w..(y + 1) * w];
+            let a = self.solid_angle[y] as f32;
+            for (c, o) in out.iter_mut().enumerate() {
+                let mut acc = 0.0f32;
+                for (k, t) in TENT.iter().enumerate() {
+                    acc += t * row[(2 * c + w - 1 + k + shift) % w];
+                }
+                *o = acc * a;
+            }
+        };
+        // Fine row index of tap k for coarse row R: 2R − 1 + k, where −1 and
+        // h are the first and last fine rows half a turn round.
+        let tap = |r: usize, k: usize| -> (usize, usize) {
+            let y = 2 * r + k;
+            if y == 0 {
+                (0, w / 2)
+            } else if y == h + 1 {
+                (h - 1, w / 2)
+            } else {
+                (y - 1, 0)
+            }
+        };
+        let area: Vec<f64> = (0..h2).map(|r| (0..4).map(|k| TENT[k] as f64 * self.solid_angle[tap(r, k).0]).sum::<f64>() * 2.0).collect();
+        let mut planes = [vec![0.0f32; w2 * h2], vec![0.0f32; w2 * h2], vec![0.0f32; w2 * h2]];
+        for (plane, src) in planes.iter_mut().zip([&self.r, &self.g, &self.b]) {
+            plane.par_chunks_mut(w2).enumerate().with_min_len(4).for_each_init(
+                || vec![0.0f32; w2],
+                |q, (r, out)| {
+                    out.fill(0.0);
+                    for (k, t) in TENT.iter().enumerate() {
+                        let (y, shift) = tap(r, k);
+                        columns(src, y, shift, q);
+                        for (o, v) in out.iter_mut().zip(q.iter()) {
+                            *o += t * v;
+                        }
+                    }
+                    let inv = (1.0 / area[r]) as f32;
+                    for o in out.iter_mut() {
+                        *o *= inv;
+                    }
+                },
+            );
+        }
+        let [r, g, b] = planes;
+        let mut next = Level::from_planes(w2, h2, r, g, b);
+        next.solid_angle = area;
+        // A fine texel ¼ of a coarse texel h from its nearest centre goes
+        // ¾ there and ¼ to the centre ¾h away: variance ¾(h/4)² + ¼(3h/4)²
+        // = 3h²/16 about where it was, added to what it had.
+        let h = std::f64::consts::PI / h2 as f64;
+        next.spread = self.spread + 0.1875 * h * h;
+        Some(next)
+    }
 }
 
 /// The size of the level below a `w`×`h` one: halved while both sides are
@@ -162,11 +260,22 @@ impl Pyramid {
         while let Some(next) = levels.last().unwrap().downsample() {
             levels.push(next);
         }
-        Self { levels }
+        let centred = levels.iter().map(|_| std::sync::OnceLock::new()).collect();
+        Self { levels, centred }
+    }
+
+    /// Level `l` for a row kernel: level 0 itself, a coarser one with its
+    /// power splatted onto the texel centres (`Level::splat_down`, from the
+    /// centred level above it), made on first use and kept.
+    pub fn centred(&self, l: usize) -> &Level {
+        if l == 0 {
+            return &self.levels[0];
+        }
+        self.centred[l].get_or_init(|| self.centred(l - 1).splat_down().expect("the pyramid's level sizes"))
     }
 
     pub fn bytes(&self) -> usize {
-        self.levels.iter().map(Level::bytes).sum()
+        self.levels.iter().map(Level::bytes).sum::<usize>() + self.centred.iter().filter_map(|c| c.get()).map(Level::bytes).sum::<usize>()
     }
 }
 
@@ -216,6 +325,64 @@ mod tests {
         let p0 = power(&p.levels[0]);
         for l in &p.levels {
             assert!((power(l) - p0).abs() < 1e-5 * p0, "{}x{}", l.width, l.height);
+        }
+    }
+
+    /// The splatted levels keep a constant exactly that constant, their
+    /// solid angles sum to 4π, and they keep the total power.
+    #[test]
+    fn centred_levels_keep_a_constant_and_the_power() {
+        let p = Pyramid::new(&Image::from_fn(64, 32, |_, _| [2.0, 2.0, 2.0]));
+        for l in 1..p.levels.len() {
+            let c = p.centred(l);
+            assert!((c.solid_angle.iter().sum::<f64>() * c.width as f64 - 4.0 * std::f64::consts::PI).abs() < 1e-9, "level {l}");
+            for v in c.r.iter().chain(&c.g).chain(&c.b) {
+                assert!((v - 2.0).abs() < 1e-6, "level {l}: {v}");
+            }
+        }
+        let im = Image::from_fn(64, 32, |x, y| [(x * 7 % 5) as f32, (y % 3) as f32 + 0.5, if x == 9 && y == 0 { 300.0 } else { 0.1 }]);
+        let p = Pyramid::new(&im);
+        let power = |l: &Level, plane: &[f32]| -> f64 { (0..l.height).map(|y| (0..l.width).map(|x| plane[y * l.width + x] as f64).sum::<f64>() * l.solid_angle[y]).sum() };
+        for ch in 0..3 {
+            let plane = |l: &'_ Level| -> Vec<f32> { [&l.r, &l.g, &l.b][ch].clone() };
+            let p0 = power(&p.levels[0], &plane(&p.levels[0]));
+            for l in 1..p.levels.len() {
+                let c = p.centred(l);
+                assert!((power(c, &plane(c)) - p0).abs() < 1e-5 * p0, "level {l} channel {ch}");
+            }
+        }
+    }
+
+    /// One bright texel's power, splatted, keeps its position (the first
+    /// moment in θ and in φ) at every level, and its spread about it is the
+    /// level's `spread`, in both axes: the truths the row kernels'
+    /// `lobe::deblurred` rests on.
+    #[test]
+    fn centred_levels_keep_a_texels_position_and_spread_it_by_their_spread() {
+        for (sx, sy) in [(100, 50), (37, 77), (128, 64)] {
+            let im = Image::from_fn(256, 128, |x, y| if (x, y) == (sx, sy) { [1.0; 3] } else { [0.0; 3] });
+            let p = Pyramid::new(&im);
+            let (theta0, phi0) = (dir::latlong_row_theta(sy, 128), dir::latlong_col_phi(sx, 256));
+            for l in 1..=4 {
+                let c = p.centred(l);
+                let (mut m0, mut mt, mut mp, mut vt, mut vp) = (0.0, 0.0, 0.0, 0.0, 0.0);
+                for y in 0..c.height {
+                    for x in 0..c.width {
+                        let pw = c.g[y * c.width + x] as f64 * c.solid_angle[y];
+                        let (dt, dp) = (dir::latlong_row_theta(y, c.height) - theta0, dir::latlong_col_phi(x, c.width) - phi0);
+                        m0 += pw;
+                        mt += pw * dt;
+                        mp += pw * dp;
+                        vt += pw * dt * dt;
+                        vp += pw * dp * dp;
+                    }
+                }
+                let h = std::f64::consts::PI / c.height as f64;
+                assert!((mt / m0).abs() < 1e-6 && (mp / m0).abs() < 1e-6, "texel ({sx}, {sy}) level {l}: moved by ({}, {})", mt / m0, mp / m0);
+                for v in [vt / m0, vp / m0] {
+                    assert!((v - c.spread).abs() < 1e-6 * h * h, "texel ({sx}, {sy}) level {l}: spread {v}, the level's {}", c.spread);
+                }
+            }
         }
     }
 }

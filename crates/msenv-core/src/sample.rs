@@ -45,7 +45,36 @@ pub fn sample_latlong_raw<const N: usize>(data: &[[f32; N]], w: usize, h: usize,
 /// for callers that read several grids in one direction.
 #[inline]
 pub fn sample_latlong_uv<const N: usize>(data: &[[f32; N]], w: usize, h: usize, u: f64, v: f64) -> [f32; N] {
-    let (x0, y0, wx, wy) = latlong_taps(w, h, u, v);
+    sample_latlong_taps(data, &LatLongTaps::new(w, h, u, v))
+}
+
+/// Where a bicubic lat-long sample at `(u, v)` on a `w`×`h` grid reads and
+/// with what weights: computed once for several grids of one size read at
+/// one point (`sample_latlong_taps`).
+#[derive(Clone, Copy, Debug)]
+pub struct LatLongTaps {
+    pub width: usize,
+    pub height: usize,
+    x0: i64,
+    y0: i64,
+    wx: [f32; 4],
+    wy: [f32; 4],
+}
+
+impl LatLongTaps {
+    #[inline]
+    pub fn new(w: usize, h: usize, u: f64, v: f64) -> Self {
+        let (x0, y0, wx, wy) = latlong_taps(w, h, u, v);
+        LatLongTaps { width: w, height: h, x0, y0, wx, wy }
+    }
+}
+
+/// `sample_latlong_uv` of a grid of the taps' size, the same bits.
+#[inline]
+pub fn sample_latlong_taps<const N: usize>(data: &[[f32; N]], t: &LatLongTaps) -> [f32; N] {
+    let (w, h) = (t.width, t.height);
+    debug_assert_eq!(data.len(), w * h);
+    let (x0, y0, wx, wy) = (t.x0, t.y0, &t.wx, &t.wy);
     let (wi, hi) = (w as i64, h as i64);
     // Away from the seam and the poles the 4×4 taps are one block: no
     // wrapping (its integer divisions were about a quarter of a sample's
@@ -57,7 +86,7 @@ pub fn sample_latlong_uv<const N: usize>(data: &[[f32; N]], w: usize, h: usize, 
         for (dy, wyv) in wy.iter().enumerate() {
             let row = &data[base + dy * w..][..4];
             let mut acc = [0.0f32; N];
-            for (t, wxv) in row.iter().zip(&wx) {
+            for (t, wxv) in row.iter().zip(wx) {
                 for c in 0..N {
                     acc[c] += wxv * t[c];
                 }
@@ -68,7 +97,7 @@ pub fn sample_latlong_uv<const N: usize>(data: &[[f32; N]], w: usize, h: usize, 
         }
         return out;
     }
-    sample_latlong_wrapped(data, w, h, x0, y0, &wx, &wy)
+    sample_latlong_wrapped(data, w, h, x0, y0, wx, wy)
 }
 
 /// The first tap's column and row of a bicubic lat-long sample at `(u, v)`

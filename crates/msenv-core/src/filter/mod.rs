@@ -48,8 +48,12 @@ pub use texel::{eval_level, level_sums, normalise, Window};
 /// of 32² and less are fitted to the fetch (`cube_fit`, 2026-12-21). 3:
 /// Phong row maps compute most rows by a separable kernel of low rank,
 /// within the truncation's bound, on CPUs with AVX2 and FMA (elsewhere the
-/// direct kernel, within that bound of them; `separable`, 2026-12-22).
-pub const FILTER_REVISION: u32 = 3;
+/// direct kernel, within that bound of them; `separable`, 2026-12-22). 4:
+/// Phong row maps read levels splatted onto their texel centres with the
+/// lobe sharpened by the splat's spread (`Pyramid::centred`,
+/// `lobe::deblurred`), and the volume by rows interpolates its shells by a
+/// cubic in the lobe width (2026-12-23).
+pub const FILTER_REVISION: u32 = 4;
 
 /// How hard the filter works; the defaults come from measurement
 /// (docs/PERFORMANCE.md).
