@@ -492,6 +492,11 @@ fn shell_weights(widths: &[f64], width: f64) -> ([f64; 4], usize) {
     (weights, widths.len())
 }
 
+/// The volume's sharpening for its trilinear fetch
+/// (`Volume::sharpen_for_trilinear`): measured on the seven shared
+/// panoramas, between 1/12 (a well-resolved field's) and 0.04.
+pub const SHARPEN: f32 = 0.05;
+
 /// The paper's 3-D multi-scale map.
 #[derive(Clone, Debug)]
 pub struct Volume {
@@ -508,9 +513,62 @@ impl Volume {
         1.0 + 2.0 * 3f64.sqrt() / size as f64
     }
 
+    /// How far out a bake evaluates `S`: [`Volume::reach_of`] and one voxel
+    /// more, the neighbours [`Volume::sharpen_for_trilinear`] reads (the
+    /// GPU bake evaluates as far).
+    pub fn field_reach(size: usize) -> f64 {
+        Self::reach_of(size) + 2.0 / size as f64
+    }
+
+    /// Turns voxel values of `S` at the voxel centres into values for the
+    /// trilinear fetch that reads them: `v = max(0, S − a·ΔS)`, Δ the 7-point
+    /// discrete Laplacian in voxels, [`SHARPEN`] = a; voxels past
+    /// `reach_of` are set to 0 (no fetch at radius ≤ 1 reads them).
+    ///
+    /// Linear interpolation between two samples of a smooth S overshoots it
+    /// by `t(1 − t)·h²S''/2` inside the cell: where S is convex (the dark
+    /// side of a lobe's tail sweeping past a light, the common worst case)
+    /// the fetch is high by up to `h²S''/8`, and it never is low. Taking
+    /// `a·h²S''` off the samples centres that error on zero: `a = 1/12`
+    /// zeroes its mean over a cell for a well-resolved S (the error then
+    /// runs from `−h²S''/12` at the samples to `+h²S''/24` mid-cell, 2.4×
+    /// lower in RMS). The sharp outer shells are not well resolved (2
+    /// voxels per σ at s = 1024), where 1/12 overshoots; `SHARPEN` was
+    /// measured (docs/PERFORMANCE.md, "The volume sharpened for its
+    /// fetch"). Neighbours outside the grid are the voxel itself (the
+    /// fetch's clamp to edge). A constant stays that constant.
+    pub fn sharpen_for_trilinear(data: &mut [[f32; 3]], n: usize) {
+        let src = data.to_vec();
+        let reach = Self::reach_of(n);
+        let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
+        data.par_chunks_mut(n).enumerate().for_each(|(row, out)| {
+            let (j, k) = (row % n, row / n);
+            let at = |i: usize, j: usize, k: usize| &src[(k * n + j) * n + i];
+            for (i, px) in out.iter_mut().enumerate() {
+                if DVec3::new(c(i), c(j), c(k)).length() > reach {
+                    *px = [0.0; 3];
+                    continue;
+                }
+                let f = at(i, j, k);
+                let nb = [
+                    at(i.saturating_sub(1), j, k),
+                    at((i + 1).min(n - 1), j, k),
+                    at(i, j.saturating_sub(1), k),
+                    at(i, (j + 1).min(n - 1), k),
+                    at(i, j, k.saturating_sub(1)),
+                    at(i, j, (k + 1).min(n - 1)),
+                ];
+                for ch in 0..3 {
+                    let lap = nb.iter().map(|v| v[ch]).sum::<f32>() - 6.0 * f[ch];
+                    px[ch] = (f[ch] - SHARPEN * lap).max(0.0);
+                }
+            }
+        });
+    }
+
     pub fn bake(filter: &Filter, size: usize, map: RadiusMap, eval: Evaluation, progress: &dyn Progress) -> Self {
         let n = size;
-        let reach = Self::reach_of(n);
+        let reach = Self::field_reach(n);
         let mut data = vec![[0.0f32; 3]; n * n * n];
         let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
         // Rows and domes: grids at shells log-spaced in s, one per two voxels
@@ -577,6 +635,7 @@ impl Volume {
             }
             progress.inc(n as u64);
         });
+        Self::sharpen_for_trilinear(&mut data, n);
         Self { size, map, data }
     }
 
@@ -635,6 +694,41 @@ mod tests {
 
     fn texels(n: usize, rng: &mut SplitMix64) -> Vec<[f32; 3]> {
         (0..n).map(|_| [rng.next_f64() as f32, rng.next_f64() as f32, rng.next_f64() as f32]).collect()
+    }
+
+    /// Sharpening for the fetch keeps a constant, zeroes what no fetch
+    /// reads, and takes `SHARPEN` times the discrete Laplacian off a
+    /// quadratic field (Δ(i² + 2j² + 3k²) = 12 in voxels), the grid's edge
+    /// read as clamped.
+    #[test]
+    fn sharpening_takes_the_laplacian_off_and_keeps_a_constant() {
+        let n = 16;
+        let reach = Volume::reach_of(n);
+        let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
+        let inside = |i: usize, j: usize, k: usize| DVec3::new(c(i), c(j), c(k)).length() <= reach;
+        let mut data = vec![[1.5f32, 0.25, 3.0]; n * n * n];
+        Volume::sharpen_for_trilinear(&mut data, n);
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    let v = data[(k * n + j) * n + i];
+                    assert_eq!(v, if inside(i, j, k) { [1.5, 0.25, 3.0] } else { [0.0; 3] }, "({i}, {j}, {k})");
+                }
+            }
+        }
+        let q = |i: usize, j: usize, k: usize| (i * i + 2 * j * j + 3 * k * k) as f32 + 10.0;
+        let mut data: Vec<[f32; 3]> = (0..n * n * n).map(|x| [q(x % n, x / n % n, x / (n * n)); 3]).collect();
+        Volume::sharpen_for_trilinear(&mut data, n);
+        for (k, j, i) in [(8, 8, 8), (5, 9, 11), (1, 7, 8)] {
+            assert!(inside(i, j, k));
+            let want = q(i, j, k) - SHARPEN * 12.0;
+            assert!((data[(k * n + j) * n + i][0] - want).abs() < 1e-4, "({i}, {j}, {k})");
+        }
+        // At i = 0 the clamped neighbour is the voxel itself: Δ along x is
+        // (1 − 0) + 0 = 1 instead of 2.
+        let (i, j, k) = (0, 8, 8);
+        assert!(inside(i, j, k));
+        assert!((data[(k * n + j) * n + i][0] - (q(i, j, k) - SHARPEN * 11.0)).abs() < 1e-4);
     }
 
     /// The shells' weights reproduce any polynomial of degree below their

@@ -464,7 +464,7 @@ impl<'g> GpuBaker<'g> {
                     x_min: energy_dropped as f32,
                     rho_min: map.rho_min as f32,
                     texels_per_sigma: params.texels_per_sigma as f32,
-                    reach: Volume::reach_of(n) as f32,
+                    reach: Volume::field_reach(n) as f32,
                     ..Default::default()
                 },
                 threads: (n * n * n) as u32,
@@ -477,7 +477,12 @@ impl<'g> GpuBaker<'g> {
         let t_cpu = Instant::now();
         let cube = cube.map(|(size, map)| CubeChain { size, map, levels: (0..map.levels).map(|k| stored_level((size >> k).max(1), data.next().unwrap_or_default())).collect() });
         let cpu_s = t_cpu.elapsed().as_secs_f64();
-        let volume = volume.map(|(size, map)| Volume { size, map, data: data.next().unwrap_or_default() });
+        let volume = volume.map(|(size, map)| {
+            // The same sharpening for the fetch as the CPU bake's, on the CPU.
+            let mut data = data.next().unwrap_or_default();
+            Volume::sharpen_for_trilinear(&mut data, size);
+            Volume { size, map, data }
+        });
         Ok(GpuBaked { cube, volume, passes: ran.passes, wall_s: t0.elapsed().as_secs_f64(), gpu_s: ran.gpu_s, cpu_s })
     }
 
