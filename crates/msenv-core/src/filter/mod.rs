@@ -51,8 +51,9 @@ pub use texel::{eval_level, level_sums, normalise, Window};
 /// direct kernel, within that bound of them; `separable`, 2026-12-22). 4:
 /// Phong row maps read levels splatted onto their texel centres with the
 /// lobe sharpened by the splat's spread (`Pyramid::centred`,
-/// `lobe::deblurred`), and the volume by rows interpolates its shells by a
-/// cubic in the lobe width (2026-12-23).
+/// `lobe::deblurred`), the volume by rows interpolates its shells by a
+/// cubic in the lobe width, and every Phong volume is sharpened for its
+/// trilinear fetch (`Volume::sharpen_for_trilinear`; 2026-12-23).
 pub const FILTER_REVISION: u32 = 4;
 
 /// How hard the filter works; the defaults come from measurement
