@@ -464,7 +464,7 @@ impl Grid {
     fn sample_at(&self, filter: &Filter, d: DVec3, uv: (f64, f64), s: f64) -> [f32; 3] {
         match self {
             Grid::Direct => filter.eval(d, s),
-            Grid::LatLong(m) => crate::sample::sample_latlong_at(&m.image, uv.0, uv.1),
+            Grid::LatLong(m) => sample_latlong_at(&m.image, uv.0, uv.1),
             Grid::Dome(dome) => dome.sample(d),
         }
     }
@@ -478,8 +478,18 @@ impl Grid {
 /// blend of the two nearest shells errs by the curvature, which the cubic
 /// takes out (measured, docs/PERFORMANCE.md: 128³ volume by rows on studio
 /// p99 10.4 → 5.8 %). The weights sum to 1, so a constant stays constant.
-fn shell_weights(widths: &[f64], width: f64) -> ([f64; 4], usize) {
+///
+/// `width` is clamped to the shells' range (no extrapolation); shells of one
+/// width (a volume with `s_max` = 1) give the first all the weight.
+fn shell_weights(widths: &[f64], width: f64) -> [f64; 4] {
+    debug_assert!((1..=4).contains(&widths.len()));
+    let (lo, hi) = widths.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &w| (lo.min(w), hi.max(w)));
     let mut weights = [0.0; 4];
+    if hi <= lo || hi.is_nan() || lo.is_nan() {
+        weights[0] = 1.0;
+        return weights;
+    }
+    let width = width.clamp(lo, hi);
     for (a, out) in weights.iter_mut().enumerate().take(widths.len()) {
         let mut l = 1.0;
         for (b, &wb) in widths.iter().enumerate() {
@@ -489,7 +499,7 @@ fn shell_weights(widths: &[f64], width: f64) -> ([f64; 4], usize) {
         }
         *out = l;
     }
-    (weights, widths.len())
+    weights
 }
 
 /// The volume's sharpening for its trilinear fetch
@@ -538,32 +548,46 @@ impl Volume {
     /// fetch"). Neighbours outside the grid are the voxel itself (the
     /// fetch's clamp to edge). A constant stays that constant.
     pub fn sharpen_for_trilinear(data: &mut [[f32; 3]], n: usize) {
-        let src = data.to_vec();
+        assert_eq!(data.len(), n * n * n, "an n³ volume");
         let reach = Self::reach_of(n);
         let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
-        data.par_chunks_mut(n).enumerate().for_each(|(row, out)| {
-            let (j, k) = (row % n, row / n);
-            let at = |i: usize, j: usize, k: usize| &src[(k * n + j) * n + i];
-            for (i, px) in out.iter_mut().enumerate() {
-                if DVec3::new(c(i), c(j), c(k)).length() > reach {
-                    *px = [0.0; 3];
-                    continue;
+        let plane = n * n;
+        // Slice by slice in z, keeping the unsharpened slices below and at
+        // k (two slices of copy, not the volume's); the slice above is read
+        // from `data` before it is sharpened.
+        let mut below: Vec<[f32; 3]> = data[..plane].to_vec();
+        let mut here: Vec<[f32; 3]> = below.clone();
+        for k in 0..n {
+            let (slice, rest) = data[k * plane..].split_at_mut(plane);
+            let above: &[[f32; 3]] = if k + 1 < n { &rest[..plane] } else { &here };
+            let (lower, mid) = (&below, &here);
+            slice.par_chunks_mut(n).enumerate().for_each(|(j, out)| {
+                let at = |p: &[[f32; 3]], i: usize, j: usize| p[j * n + i];
+                for (i, px) in out.iter_mut().enumerate() {
+                    if DVec3::new(c(i), c(j), c(k)).length() > reach {
+                        *px = [0.0; 3];
+                        continue;
+                    }
+                    let f = at(mid, i, j);
+                    let nb = [
+                        at(mid, i.saturating_sub(1), j),
+                        at(mid, (i + 1).min(n - 1), j),
+                        at(mid, i, j.saturating_sub(1)),
+                        at(mid, i, (j + 1).min(n - 1)),
+                        at(lower, i, j),
+                        at(above, i, j),
+                    ];
+                    for ch in 0..3 {
+                        let lap = nb.iter().map(|v| v[ch]).sum::<f32>() - 6.0 * f[ch];
+                        px[ch] = (f[ch] - SHARPEN * lap).max(0.0);
+                    }
                 }
-                let f = at(i, j, k);
-                let nb = [
-                    at(i.saturating_sub(1), j, k),
-                    at((i + 1).min(n - 1), j, k),
-                    at(i, j.saturating_sub(1), k),
-                    at(i, (j + 1).min(n - 1), k),
-                    at(i, j, k.saturating_sub(1)),
-                    at(i, j, (k + 1).min(n - 1)),
-                ];
-                for ch in 0..3 {
-                    let lap = nb.iter().map(|v| v[ch]).sum::<f32>() - 6.0 * f[ch];
-                    px[ch] = (f[ch] - SHARPEN * lap).max(0.0);
-                }
+            });
+            if k + 1 < n {
+                std::mem::swap(&mut below, &mut here);
+                here.copy_from_slice(&data[(k + 1) * plane..(k + 2) * plane]);
             }
-        });
+        }
     }
 
     pub fn bake(filter: &Filter, size: usize, map: RadiusMap, eval: Evaluation, progress: &dyn Progress) -> Self {
@@ -595,19 +619,21 @@ impl Volume {
             let first = k.saturating_sub(1).min(count.saturating_sub(4));
             let last = (first + 4).min(count);
             if !shells[first..last].iter().all(|(_, g)| g.is_grid()) {
-                // No grid (a dome finer than the voxels): one direct
-                // evaluation at the voxel's own s beats several at the shells'.
+                // No grid (a dome finer than the voxels) among the four: one
+                // direct evaluation at the voxel's own s beats several at the
+                // shells' (with domes, the interval next to a direct shell is
+                // evaluated directly too).
                 return filter.eval(d, s);
             }
-            let (weights, m) = shell_weights(&widths[first..last], 1.0 / s.max(1e-12).sqrt());
+            let weights = shell_weights(&widths[first..last], 1.0 / s.max(1e-12).sqrt());
             let (u, v) = dir::latlong_uv(d);
             let mut acc = [0.0f32; 3];
             let mut taps: Option<LatLongTaps> = None;
-            for ((s_k, grid), &w) in shells[first..last].iter().zip(&weights[..m]) {
+            for ((s_k, grid), &w) in shells[first..last].iter().zip(&weights) {
                 let p = match grid {
                     // Shells of one grid size (most neighbours) share the taps.
-                    Grid::LatLong(map) => {
-                        let im = &map.image;
+                    Grid::LatLong(shell) => {
+                        let im = &shell.image;
                         let t = match taps {
                             Some(t) if (t.width, t.height) == (im.width, im.height) => t,
                             _ => *taps.insert(LatLongTaps::new(im.width, im.height, u, v)),
@@ -742,14 +768,17 @@ mod tests {
             let ws = &widths[..m];
             for t in 0..=20 {
                 let x = ws[0] + (ws[m - 1] - ws[0]) * t as f64 / 20.0;
-                let (w, count) = shell_weights(ws, x);
-                assert_eq!(count, m);
+                let w = shell_weights(ws, x);
+                assert!(w[m..].iter().all(|&w| w == 0.0));
                 assert!((w[..m].iter().sum::<f64>() - 1.0).abs() < 1e-12);
                 let p = |x: f64| if m == 4 { cubic(x) } else { 2.0 - 3.0 * x };
                 let got: f64 = w[..m].iter().zip(ws).map(|(w, &x)| w * p(x)).sum();
                 assert!((got - p(x)).abs() < 1e-9, "{m} shells at {x}: {got} against {}", p(x));
             }
         }
+        // No extrapolation past the shells; one width takes all the weight.
+        assert_eq!(shell_weights(&widths, 2.0), shell_weights(&widths, widths[0]));
+        assert_eq!(shell_weights(&[1.0, 1.0], 0.5), [1.0, 0.0, 0.0, 0.0]);
     }
 
     /// The batch sampler and the lod table give `sample`'s and `lod`'s

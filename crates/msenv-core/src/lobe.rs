@@ -54,7 +54,11 @@ pub const LEVEL_SIGMA_MAX: f64 = 0.15;
 /// splat, which measured 2–4× the error of the texel evaluator's
 /// centroids (`rows_bands` example; docs/PERFORMANCE.md). `spread·s` is
 /// at most `0.25/k²` (≤ 0.04 at k = 2.5: a level's rows are σ/k apart);
-/// capped at ½ so s' stays finite whatever the level.
+/// capped at ½ so s' stays finite whatever the level. The spread is the
+/// same in θ and in radians of longitude, so across the lobe, where a
+/// radian of longitude is `sin θ` of arc, this over-sharpens towards the
+/// poles by up to `s·spread·cos²θ` (≤ 0.04); measured only in the mix of
+/// the shared panoramas' lights, not near a pole on its own.
 #[inline]
 pub fn deblurred(s: f64, spread: f64) -> f64 {
     s / (1.0 - (s * spread).min(0.5))

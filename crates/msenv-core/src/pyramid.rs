@@ -174,8 +174,8 @@ impl Level {
     /// from there. The returned level's `solid_angle` is the splat of the
     /// fine solid angles (what a constant environment puts on each coarse
     /// texel; they sum to 4π) and its planes are power over it, so a
-    /// constant environment stays exactly that constant and row kernels
-    /// weigh the splatted power. `None` as for `downsample`.
+    /// constant environment stays that constant (to f32 rounding) and row
+    /// kernels weigh the splatted power. `None` as for `downsample`.
     pub fn splat_down(&self) -> Option<Level> {
         use rayon::prelude::*;
         let (w, h) = (self.width, self.height);
@@ -271,7 +271,16 @@ impl Pyramid {
         if l == 0 {
             return &self.levels[0];
         }
-        self.centred[l].get_or_init(|| self.centred(l - 1).splat_down().expect("the pyramid's level sizes"))
+        // Not `get_or_init`: the splat is a rayon job, and a worker waiting
+        // inside it can steal a task that asks for the same cell, which then
+        // blocks on its own initialisation (rayon#1251; `shared.rs`). Two
+        // threads asking at once both splat; the first to finish is kept.
+        if let Some(level) = self.centred[l].get() {
+            return level;
+        }
+        let level = self.centred(l - 1).splat_down().expect("the pyramid's level sizes");
+        let _ = self.centred[l].set(level);
+        self.centred[l].get().expect("set above")
     }
 
     pub fn bytes(&self) -> usize {
@@ -328,8 +337,9 @@ mod tests {
         }
     }
 
-    /// The splatted levels keep a constant exactly that constant, their
-    /// solid angles sum to 4π, and they keep the total power.
+    /// The splatted levels keep a constant that constant (to f32
+    /// rounding), their solid angles sum to 4π, and they keep the total
+    /// power.
     #[test]
     fn centred_levels_keep_a_constant_and_the_power() {
         let p = Pyramid::new(&Image::from_fn(64, 32, |_, _| [2.0, 2.0, 2.0]));
@@ -383,6 +393,30 @@ mod tests {
                     assert!((v - c.spread).abs() < 1e-6 * h * h, "texel ({sx}, {sy}) level {l}: spread {v}, the level's {}", c.spread);
                 }
             }
+        }
+    }
+
+    /// Across a pole a texel's outer share goes to the same row half a turn
+    /// round: one bright texel in the first (or last) row keeps its
+    /// direction (the power-weighted mean of the coarse centres') to a small
+    /// part of a coarse texel, where splatting both shares on its own side
+    /// would move it a quarter of one.
+    #[test]
+    fn centred_levels_split_a_polar_texel_across_the_pole() {
+        for (sx, sy) in [(10, 0), (77, 127)] {
+            let im = Image::from_fn(256, 128, |x, y| if (x, y) == (sx, sy) { [1.0; 3] } else { [0.0; 3] });
+            let p = Pyramid::new(&im);
+            let want = dir::latlong_texel_dir(sx, sy, 256, 128);
+            let c = p.centred(1);
+            let mut acc = glam::DVec3::ZERO;
+            for y in 0..c.height {
+                for x in 0..c.width {
+                    acc += c.g[y * c.width + x] as f64 * c.solid_angle[y] * dir::latlong_texel_dir(x, y, c.width, c.height);
+                }
+            }
+            let h = std::f64::consts::PI / c.height as f64;
+            let moved = acc.normalize().angle_between(want);
+            assert!(moved < 0.05 * h, "texel ({sx}, {sy}): moved {} coarse texels", moved / h);
         }
     }
 }

@@ -476,13 +476,13 @@ impl<'g> GpuBaker<'g> {
         let mut data = ran.outputs.into_iter().map(|o| o.into_iter().map(|c| [c[0], c[1], c[2]]).collect::<Vec<_>>());
         let t_cpu = Instant::now();
         let cube = cube.map(|(size, map)| CubeChain { size, map, levels: (0..map.levels).map(|k| stored_level((size >> k).max(1), data.next().unwrap_or_default())).collect() });
-        let cpu_s = t_cpu.elapsed().as_secs_f64();
         let volume = volume.map(|(size, map)| {
             // The same sharpening for the fetch as the CPU bake's, on the CPU.
             let mut data = data.next().unwrap_or_default();
             Volume::sharpen_for_trilinear(&mut data, size);
             Volume { size, map, data }
         });
+        let cpu_s = t_cpu.elapsed().as_secs_f64();
         Ok(GpuBaked { cube, volume, passes: ran.passes, wall_s: t0.elapsed().as_secs_f64(), gpu_s: ran.gpu_s, cpu_s })
     }
 

@@ -108,7 +108,6 @@ fn main() {
     }
 }
 
-#[allow(dead_code)]
 pub fn maps(f: &Filter, r: &ExactReference) {
     let mut rng = SplitMix64(7);
     for &s in &[1.5, 3.0, 6.0, 12.0, 25.0, 50.0, 100.0, 200.0, 400.0, 800.0] {

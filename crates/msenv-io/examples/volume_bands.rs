@@ -50,7 +50,6 @@ fn main() {
         let mut e = vec![vec![]; bands.len()];
         let mut all = vec![];
         let voxels = std::env::var("VOXELS").is_ok();
-        let mut vrng = SplitMix64(5);
         for (&(d, s), x) in q.iter().zip(&ex) {
             let err = if voxels {
                 // A voxel at the query's radius near its direction: its value against the exact S there.
@@ -58,7 +57,6 @@ fn main() {
                 let p = d * vm.rho(s);
                 let idx = |t: f64| (((t + 1.0) * 0.5 * n as f64).floor() as usize).min(n - 1);
                 let (i, j, k) = (idx(p.x), idx(p.y), idx(p.z));
-                let _ = vrng.next_f64();
                 let pc = glam::DVec3::new(c(i), c(j), c(k));
                 let (dv, sv) = (pc / pc.length(), vm.shininess(pc.length()));
                 let v = vol.data[(k * n + j) * n + i];

@@ -75,7 +75,9 @@ impl Filter {
     /// `x^s` is evaluated per (i, r, c − j), not per texel pair — and the
     /// rest is multiply-adds. The normaliser `Σ w` is the same along a row.
     /// Texel centres are used (no power centroids: they break the shift
-    /// invariance).
+    /// invariance), so a level ≥ 1 is read splatted onto them
+    /// (`Pyramid::centred`) and the lobe sharpened by the splat's spread
+    /// (`lobe::deblurred`).
     ///
     /// Rows whose centre is within `polar_cap(s)` of a pole are computed by
     /// FFT along the row (`polar_rows`): there the lobe's cap covers whole
@@ -562,10 +564,6 @@ mod tests {
     use super::*;
     use crate::filter::Quality;
 
-    /// The polar rows, by FFT, against the direct row kernel at the same
-    /// rows (`latlong_row` computes any row): the same sum, to f32 rounding,
-    /// on even and odd widths, with a source 10⁴ brighter than the rest at
-    /// the pole (a spectrum mixes it into every dark texel of its row).
     /// A map read from a splatted level (`Pyramid::centred`, two splats
     /// down) with the lobe sharpened by the splat's spread
     /// (`lobe::deblurred`) against the exact filter (every level-0 texel
@@ -604,19 +602,30 @@ mod tests {
         assert!(worst < 0.015 && mean < 0.006, "worst {worst}, mean {mean}");
     }
 
+    /// The polar rows, by FFT, against the direct row kernel at the same
+    /// rows (`latlong_row` computes any row): the same sum, to f32 rounding,
+    /// on even and odd widths, with a source 10⁴ brighter than the rest at
+    /// the pole (a spectrum mixes it into every dark texel of its row); at
+    /// level 0 and, on the 1024×512 sky at s = 900, a splatted level with
+    /// its sharpened lobe, as `latlong_map` reads them.
     #[test]
     fn polar_rows_by_fft_match_the_direct_row_kernel() {
         let mut total = 0;
-        for (w, h) in [(256usize, 128usize), (200, 100), (45, 22), (1, 64), (2, 64), (3, 64)] {
+        let mut splatted = 0;
+        for (w, h) in [(256usize, 128usize), (200, 100), (45, 22), (1, 64), (2, 64), (3, 64), (1024, 512)] {
             let im = Image::from_fn(w, h, |x, y| {
                 let spot = if y == 1 && x % 17 < 2 { 1e4 } else { 0.0 };
                 [((x * 7 + y * 3) % 11) as f32 * 0.3 + spot, (y % 5) as f32 + 0.1, 1.0 + (x % 3) as f32]
             });
             let f = Filter::new(&im, Quality::Default.params());
-            for s in [900.0, 5000.0, 30000.0] {
+            // The 1024×512 sky is here for s = 900, which reads level 1.
+            for s in if w == 1024 { vec![900.0] } else { vec![900.0, 5000.0, 30000.0] } {
                 let map = f.latlong_map(s);
-                let level = &f.pyramid.levels[f.level_for(s)];
+                let l = f.level_for(s);
+                let level = f.pyramid.centred(l);
+                splatted += usize::from(l > 0);
                 let (lw, lh) = (level.width, level.height);
+                let s = lobe::deblurred(s, level.spread);
                 let radial = phong_radial(s, lobe::truncation_cos(s, f.energy_dropped));
                 let polar = f.polar_cap(s);
                 let mut checked = 0;
@@ -637,6 +646,7 @@ mod tests {
             }
         }
         assert!(total >= 20, "{total} polar rows checked");
+        assert!(splatted >= 1, "no splatted level checked");
     }
 
     /// Images one to three texels wide (the FFT's smallest lengths, which
