@@ -544,8 +544,8 @@ impl Volume {
     /// runs from `−h²S''/12` at the samples to `+h²S''/24` mid-cell, 2.4×
     /// lower in RMS). The sharp outer shells are not well resolved (2
     /// voxels per σ at s = 1024), where 1/12 overshoots; `SHARPEN` was
-    /// measured (docs/PERFORMANCE.md, "The volume sharpened for its
-    /// fetch"). Neighbours outside the grid are the voxel itself (the
+    /// measured (docs/PERFORMANCE.md, "Splatted levels, cubic shells, and
+    /// the volume sharpened for its fetch"). Neighbours outside the grid are the voxel itself (the
     /// fetch's clamp to edge). A constant stays that constant.
     pub fn sharpen_for_trilinear(data: &mut [[f32; 3]], n: usize) {
         assert_eq!(data.len(), n * n * n, "an n³ volume");
