@@ -89,6 +89,8 @@ pub enum EvalArg {
     Rows,
     /// At the vertices of geodesic domes (finer for sharper lobes), interpolated.
     Domes,
+    /// Spherical harmonics: the exact reference's sum, the Phong lobe's series cut at 1e-7 of its peak, on a lat-long grid per shininess, then resampled.
+    Harmonics,
 }
 
 impl EvalArg {
@@ -99,6 +101,7 @@ impl EvalArg {
             EvalArg::Texel => Some(msenv_core::filter::Evaluation::TexelCentres),
             EvalArg::Rows => Some(msenv_core::filter::Evaluation::RowKernels),
             EvalArg::Domes => Some(msenv_core::filter::Evaluation::Domes),
+            EvalArg::Harmonics => Some(msenv_core::filter::Evaluation::Harmonics),
         }
     }
 

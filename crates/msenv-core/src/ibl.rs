@@ -243,7 +243,7 @@ impl IblChain {
         progress: &dyn Progress,
     ) -> Result<Self, IblError> {
         Self::check(size, lobe, levels)?;
-        if eval == Evaluation::Domes {
+        if matches!(eval, Evaluation::Domes | Evaluation::Harmonics) {
             return Err(IblError::Evaluation(eval));
         }
         let source = (lobe != IblLobe::Lambertian).then(|| filter.pyramid.levels[0].to_image());
@@ -446,7 +446,7 @@ impl IblVolume {
     /// voxels. Domes are Phong's only.
     pub fn bake(filter: &Filter, size: usize, lobe: IblLobe, radius: RoughnessRadius, eval: Evaluation, progress: &dyn Progress) -> Result<Self, IblError> {
         Self::check(size, lobe)?;
-        if eval == Evaluation::Domes {
+        if matches!(eval, Evaluation::Domes | Evaluation::Harmonics) {
             return Err(IblError::Evaluation(eval));
         }
         let n = size;

@@ -10,7 +10,7 @@
 //!   bilinear within a level, linear between levels.
 
 use crate::dir;
-use crate::sample::{sample_cube_face, sample_latlong_at, sample_latlong_taps, LatLongTaps, PaddedLevels};
+use crate::sample::{sample_cube_face, sample_latlong_at, sample_latlong_mix, LatLongTaps, PaddedLevels};
 use crate::filter::{Evaluation, Filter};
 use crate::progress::Progress;
 use glam::DVec3;
@@ -297,6 +297,10 @@ impl CubeChain {
     /// side by side, to 4.3 ×, for no gain measurable on a busy host
     /// (docs/PERFORMANCE.md, "Coarse cube levels fitted to the fetch").
     pub fn bake(filter: &Filter, size: usize, map: LevelMap, eval: Evaluation, progress: &dyn Progress) -> Self {
+        if eval == Evaluation::Harmonics {
+            // Analysed once, to the highest degree a level reads.
+            filter.harmonics(Filter::harmonics_degree((0..map.levels).filter(|&k| (size >> k).max(1) > DIRECT_FACE).map(|k| map.shininess(k))));
+        }
         let levels = (0..map.levels).map(|k| Self::bake_level(filter, (size >> k).max(1), map.shininess(k), eval, progress)).collect();
         Self { size, map, levels }
     }
@@ -439,6 +443,8 @@ impl Grid {
         match eval {
             Evaluation::TexelCentres => Grid::Direct,
             Evaluation::RowKernels => Grid::LatLong(filter.latlong_map(s)),
+            // A lobe too sharp for the series: its row kernel.
+            Evaluation::Harmonics => Grid::LatLong(filter.harmonics_map(s).unwrap_or_else(|| filter.latlong_map(s))),
             Evaluation::Domes => {
                 let spacing = crate::lobe::sigma(s) / filter.params.texels_per_sigma;
                 let f = crate::dome::Dome::frequency_for(spacing);
@@ -467,6 +473,35 @@ impl Grid {
             Grid::LatLong(m) => sample_latlong_at(&m.image, uv.0, uv.1),
             Grid::Dome(dome) => dome.sample(d),
         }
+    }
+}
+
+/// Which shells a voxel of shininess `s` reads, with what weights
+/// (`shell_weights`): the four around s (three or two where there are no
+/// more), the one s lies between and its neighbours; `direct` where one of
+/// them is no grid (a dome finer than the voxels), where one direct
+/// evaluation at the voxel's own s beats several at the shells'.
+struct ShellMix {
+    s: f64,
+    first: usize,
+    len: usize,
+    direct: bool,
+    weights: [f32; 4],
+}
+
+impl ShellMix {
+    fn new(shells: &[(f64, Grid)], widths: &[f64], map: RadiusMap, s: f64) -> Self {
+        let count = shells.len();
+        if count == 0 {
+            return ShellMix { s, first: 0, len: 0, direct: true, weights: [0.0; 4] };
+        }
+        let x = s.max(1.0).ln() / map.s_max.ln() * (count - 1) as f64;
+        let k = (x.floor() as usize).min(count - 2);
+        let first = k.saturating_sub(1).min(count.saturating_sub(4));
+        let last = (first + 4).min(count);
+        let direct = !shells[first..last].iter().all(|(_, g)| g.is_grid());
+        let weights = shell_weights(&widths[first..last], 1.0 / s.max(1e-12).sqrt()).map(|w| w as f32);
+        ShellMix { s, first, len: last - first, direct, weights }
     }
 }
 
@@ -503,9 +538,26 @@ fn shell_weights(widths: &[f64], width: f64) -> [f64; 4] {
 }
 
 /// The volume's sharpening for its trilinear fetch
-/// (`Volume::sharpen_for_trilinear`): measured on the seven shared
-/// panoramas, between 1/12 (a well-resolved field's) and 0.04.
+/// (`Volume::sharpen_for_trilinear`) of voxels evaluated at their centres
+/// from power centroids (`Evaluation::TexelCentres`, on the CPU and the
+/// GPU): measured on the seven shared panoramas, between 1/12 (a
+/// well-resolved field's) and 0.04.
 pub const SHARPEN: f32 = 0.05;
+
+/// The same for voxels from exact shells (`Evaluation::Harmonics`): the
+/// centroids' own error no longer offsets part of the fetch's, and 1/16
+/// measured best (p99 on the seven shared panoramas at 0, 0.04, 1/16,
+/// 0.0725 and 1/12; docs/PERFORMANCE.md, "The volume by spherical
+/// harmonics").
+pub const SHARPEN_EXACT: f32 = 0.0625;
+
+/// The sharpening a volume evaluated by `eval` gets.
+pub fn sharpening(eval: Evaluation) -> f32 {
+    match eval {
+        Evaluation::Harmonics => SHARPEN_EXACT,
+        _ => SHARPEN,
+    }
+}
 
 /// The paper's 3-D multi-scale map.
 #[derive(Clone, Debug)]
@@ -532,7 +584,7 @@ impl Volume {
 
     /// Turns voxel values of `S` at the voxel centres into values for the
     /// trilinear fetch that reads them: `v = max(0, S − a·ΔS)`, Δ the 7-point
-    /// discrete Laplacian in voxels, [`SHARPEN`] = a; voxels past
+    /// discrete Laplacian in voxels, a = `amount` ([`sharpening`]); voxels past
     /// `reach_of` are set to 0 (no fetch at radius ≤ 1 reads them).
     ///
     /// Linear interpolation between two samples of a smooth S overshoots it
@@ -543,11 +595,12 @@ impl Volume {
     /// zeroes its mean over a cell for a well-resolved S (the error then
     /// runs from `−h²S''/12` at the samples to `+h²S''/24` mid-cell, 2.4×
     /// lower in RMS). The sharp outer shells are not well resolved (2
-    /// voxels per σ at s = 1024), where 1/12 overshoots; `SHARPEN` was
+    /// voxels per σ at s = 1024), where 1/12 overshoots; [`sharpening`] was
     /// measured (docs/PERFORMANCE.md, "Splatted levels, cubic shells, and
-    /// the volume sharpened for its fetch"). Neighbours outside the grid are the voxel itself (the
+    /// the volume sharpened for its fetch", and "The volume by spherical
+    /// harmonics"). Neighbours outside the grid are the voxel itself (the
     /// fetch's clamp to edge). A constant stays that constant.
-    pub fn sharpen_for_trilinear(data: &mut [[f32; 3]], n: usize) {
+    pub fn sharpen_for_trilinear(data: &mut [[f32; 3]], n: usize, amount: f32) {
         assert_eq!(data.len(), n * n * n, "an n³ volume");
         let reach = Self::reach_of(n);
         let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
@@ -579,7 +632,7 @@ impl Volume {
                     ];
                     for ch in 0..3 {
                         let lap = nb.iter().map(|v| v[ch]).sum::<f32>() - 6.0 * f[ch];
-                        px[ch] = (f[ch] - SHARPEN * lap).max(0.0);
+                        px[ch] = (f[ch] - amount * lap).max(0.0);
                     }
                 }
             });
@@ -594,74 +647,88 @@ impl Volume {
         let n = size;
         let reach = Self::field_reach(n);
         let mut data = vec![[0.0f32; 3]; n * n * n];
-        let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
-        // Rows and domes: grids at shells log-spaced in s, one per two voxels
+        // Rows, harmonics and domes: grids at shells log-spaced in s, one per two voxels
         // of radius, interpolated in s by a cubic through four of them.
         let shells: Vec<(f64, Grid)> = if eval == Evaluation::TexelCentres {
             vec![]
         } else {
             let count = (n / 4).max(2) + 1;
             let texels = (n * n * n / count).max(1);
+            let shell_s = |k: usize| map.s_max.powf(k as f64 / (count - 1) as f64);
+            if eval == Evaluation::Harmonics {
+                // Analysed once, to the highest degree a shell reads.
+                filter.harmonics(Filter::harmonics_degree((0..count).map(shell_s)));
+            }
             (0..count)
                 .map(|k| {
-                    let s = map.s_max.powf(k as f64 / (count - 1) as f64);
+                    let s = shell_s(k);
                     (s, Grid::new(filter, s, eval, texels))
                 })
                 .collect()
         };
         let widths: Vec<f64> = shells.iter().map(|(s, _)| 1.0 / s.sqrt()).collect();
-        let from_shells = |d: DVec3, s: f64| -> [f32; 3] {
-            let count = shells.len();
-            let x = s.max(1.0).ln() / map.s_max.ln() * (count - 1) as f64;
-            let k = (x.floor() as usize).min(count - 2);
-            // The four shells around s (three or two where there are no
-            // more), the one s lies between and its neighbours.
-            let first = k.saturating_sub(1).min(count.saturating_sub(4));
-            let last = (first + 4).min(count);
-            if !shells[first..last].iter().all(|(_, g)| g.is_grid()) {
-                // No grid (a dome finer than the voxels) among the four: one
-                // direct evaluation at the voxel's own s beats several at the
-                // shells' (with domes, the interval next to a direct shell is
-                // evaluated directly too).
-                return filter.eval(d, s);
+        // A voxel's radius is √m/n for the integer m = Σ (2i+1−n)² over its
+        // three coordinates: its shininess, and which shells it reads with
+        // what weights, are computed once per m (not per voxel: ln, powf
+        // and the Lagrange weights were a third of the fill).
+        let m_max = 3 * (n - 1) * (n - 1);
+        let mixes: Vec<Option<ShellMix>> = (0..=m_max)
+            .into_par_iter()
+            .map(|m| {
+                let r = (m as f64).sqrt() / n as f64;
+                (r <= reach).then(|| ShellMix::new(&shells, &widths, map, map.shininess(r)))
+            })
+            .collect();
+        let sample_shells = |d: DVec3, mix: &ShellMix| -> [f32; 3] {
+            if mix.direct {
+                return filter.eval(d, mix.s);
             }
-            let weights = shell_weights(&widths[first..last], 1.0 / s.max(1e-12).sqrt());
             let (u, v) = dir::latlong_uv(d);
+            let mine = &shells[mix.first..mix.first + mix.len];
             let mut acc = [0.0f32; 3];
-            let mut taps: Option<LatLongTaps> = None;
-            for ((s_k, grid), &w) in shells[first..last].iter().zip(&weights) {
-                let p = match grid {
-                    // Shells of one grid size (most neighbours) share the taps.
+            let mut i = 0;
+            while i < mine.len() {
+                let (p, next) = match &mine[i].1 {
+                    // Neighbouring shells of one grid size (most) share
+                    // the taps and are summed tap by tap.
                     Grid::LatLong(shell) => {
-                        let im = &shell.image;
-                        let t = match taps {
-                            Some(t) if (t.width, t.height) == (im.width, im.height) => t,
-                            _ => *taps.insert(LatLongTaps::new(im.width, im.height, u, v)),
-                        };
-                        sample_latlong_taps(&im.data, &t).map(|v| v.max(0.0))
+                        let size = (shell.image.width, shell.image.height);
+                        let mut grids: [&[[f32; 3]]; 4] = [&[]; 4];
+                        let mut j = i;
+                        while j < mine.len() {
+                            match &mine[j].1 {
+                                Grid::LatLong(m) if (m.image.width, m.image.height) == size => grids[j - i] = &m.image.data,
+                                _ => break,
+                            }
+                            j += 1;
+                        }
+                        let taps = LatLongTaps::new(size.0, size.1, u, v);
+                        (sample_latlong_mix(&grids[..j - i], &mix.weights[i..j], &taps), j)
                     }
-                    _ => grid.sample_at(filter, d, (u, v), *s_k),
+                    grid => (grid.sample_at(filter, d, (u, v), mine[i].0).map(|p| mix.weights[i] * p), i + 1),
                 };
                 for (a, p) in acc.iter_mut().zip(p) {
-                    *a += w as f32 * p;
+                    *a += p;
                 }
+                i = next;
             }
             acc.map(|a| a.max(0.0))
         };
+        let o = |i: usize| 2 * i as i64 + 1 - n as i64;
         data.par_chunks_mut(n).enumerate().for_each(|(row, out)| {
             let (j, k) = (row % n, row / n);
+            let (b, c) = (o(j), o(k));
             for (i, px) in out.iter_mut().enumerate() {
-                let p = DVec3::new(c(i), c(j), c(k));
-                let r = p.length();
-                if r <= reach {
-                    let d = if r > 1e-12 { p / r } else { DVec3::Y };
-                    let s = map.shininess(r);
-                    *px = if shells.is_empty() { filter.eval(d, s) } else { from_shells(d, s) };
+                let a = o(i);
+                let m = (a * a + b * b + c * c) as usize;
+                if let Some(mix) = &mixes[m] {
+                    let d = if m > 0 { DVec3::new(a as f64, b as f64, c as f64) / (m as f64).sqrt() } else { DVec3::Y };
+                    *px = if shells.is_empty() { filter.eval(d, mix.s) } else { sample_shells(d, mix) };
                 }
             }
             progress.inc(n as u64);
         });
-        Self::sharpen_for_trilinear(&mut data, n);
+        Self::sharpen_for_trilinear(&mut data, n, sharpening(eval));
         Self { size, map, data }
     }
 
@@ -733,7 +800,7 @@ mod tests {
         let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
         let inside = |i: usize, j: usize, k: usize| DVec3::new(c(i), c(j), c(k)).length() <= reach;
         let mut data = vec![[1.5f32, 0.25, 3.0]; n * n * n];
-        Volume::sharpen_for_trilinear(&mut data, n);
+        Volume::sharpen_for_trilinear(&mut data, n, SHARPEN);
         for k in 0..n {
             for j in 0..n {
                 for i in 0..n {
@@ -744,7 +811,7 @@ mod tests {
         }
         let q = |i: usize, j: usize, k: usize| (i * i + 2 * j * j + 3 * k * k) as f32 + 10.0;
         let mut data: Vec<[f32; 3]> = (0..n * n * n).map(|x| [q(x % n, x / n % n, x / (n * n)); 3]).collect();
-        Volume::sharpen_for_trilinear(&mut data, n);
+        Volume::sharpen_for_trilinear(&mut data, n, SHARPEN);
         for (k, j, i) in [(8, 8, 8), (5, 9, 11), (1, 7, 8)] {
             assert!(inside(i, j, k));
             let want = q(i, j, k) - SHARPEN * 12.0;

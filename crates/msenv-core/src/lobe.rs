@@ -9,6 +9,34 @@ pub fn normalization(s: f64) -> f64 {
     (s + 1.0) / (2.0 * PI)
 }
 
+/// The lobe's Legendre coefficients `K_l = 2π ∫₋₁¹ K(x) P_l(x) dx` of
+/// `K(x) = (s+1)/(2π) · max(0, x)^s`, for l = 0 … `l_max` — what the
+/// spherical-harmonic convolution (`filter::harmonics`) multiplies degree l
+/// by.
+///
+/// Derivation. `K_l = (s+1) a_l` with `a_l = ∫₀¹ xˢ P_l(x) dx`. For
+/// `s > −1` (Gradshteyn & Ryzhik 7.126.2)
+/// `a_l = √π Γ(s+1) / (2^(s+1) Γ(1 + (s−l)/2) Γ((s+l+3)/2))`, so
+/// `a_{l+2}/a_l = (s − l)/(s + l + 3)` (Γ(z+1) = zΓ(z) on both factors),
+/// with `a₀ = 1/(s+1)` and `a₁ = 1/(s+2)` directly. Hence `K₀ = 1` (the
+/// white furnace), `K₁ = (s+1)/(s+2)`, and the recurrence; for integer s,
+/// `K_l = 0` for every `l > s` with `l − s` even. The coefficients fall as
+/// `exp(−l²/(2s))` for `l ≪ s` (the Gaussian near the peak) and as
+/// `l^−(s+3/2)` beyond (the clip at the horizon, where `K` has s − 1
+/// continuous derivatives): broad lobes need degrees past their width.
+pub fn legendre_coefficients(s: f64, l_max: usize) -> Vec<f64> {
+    let mut a = vec![0.0; l_max + 1];
+    a[0] = 1.0 / (s + 1.0);
+    if l_max >= 1 {
+        a[1] = 1.0 / (s + 2.0);
+    }
+    for l in 0..l_max.saturating_sub(1) {
+        let lf = l as f64;
+        a[l + 2] = a[l] * (s - lf) / (s + lf + 3.0);
+    }
+    a.iter().map(|&a| (s + 1.0) * a).collect()
+}
+
 /// Angular width of the lobe: `(cos θ)^s ≈ exp(−s θ²/2)` near its peak, a
 /// Gaussian of standard deviation `1/√s`; capped at 1 rad for broad lobes.
 /// (The pyramid level is chosen by [`level_sigma`], capped far lower.)
@@ -229,6 +257,45 @@ pub fn pow_unit(x: f64, s: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The closed form's recurrence against `2π ∫₀¹ K(x) P_l(x) dx` by
+    /// composite Simpson on 200 001 points (Legendre's recurrence per
+    /// point), integer and non-integer s, to degree 40; integer s's zeros.
+    #[test]
+    fn legendre_coefficients_are_the_integrals() {
+        let l_max = 40;
+        for s in [0.0, 1.0, 2.5, 7.3, 40.0] {
+            let k = legendre_coefficients(s, l_max);
+            assert_eq!(k[0], 1.0, "K₀ = 1: the white furnace");
+            let n = 200_000;
+            let mut integral = vec![0.0f64; l_max + 1];
+            for i in 0..=n {
+                let x = i as f64 / n as f64;
+                let w = if i == 0 || i == n { 1.0 } else if i % 2 == 1 { 4.0 } else { 2.0 } / (3.0 * n as f64);
+                let kx = 2.0 * PI * normalization(s) * x.powf(s);
+                let (mut p0, mut p1) = (1.0, x);
+                for (l, acc) in integral.iter_mut().enumerate() {
+                    let p = match l {
+                        0 => 1.0,
+                        1 => x,
+                        _ => {
+                            let lf = l as f64;
+                            let p2 = ((2.0 * lf - 1.0) * x * p1 - (lf - 1.0) * p0) / lf;
+                            (p0, p1) = (p1, p2);
+                            p2
+                        }
+                    };
+                    *acc += w * kx * p;
+                }
+            }
+            for l in 0..=l_max {
+                assert!((k[l] - integral[l]).abs() < 1e-9, "s {s} l {l}: {} vs {}", k[l], integral[l]);
+            }
+            if s == 1.0 {
+                assert!(k[3] == 0.0 && k[5] == 0.0 && k[2] != 0.0, "x^1: every odd l > 1 vanishes");
+            }
+        }
+    }
 
     #[test]
     fn fast_pow_is_accurate_over_the_lobe() {

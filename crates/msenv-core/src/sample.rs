@@ -100,6 +100,49 @@ pub fn sample_latlong_taps<const N: usize>(data: &[[f32; N]], t: &LatLongTaps) -
     sample_latlong_wrapped(data, w, h, x0, y0, wx, wy)
 }
 
+/// `Σ_k weights[k] · sample_latlong_taps(grids[k], t)` for grids of the
+/// taps' size (a volume voxel's shells, `Volume::bake`), with the shells
+/// summed first, tap by tap, as twelve lanes (4 texels × 3 channels: the
+/// sums vectorise), then the rows' and columns' weights: ~4× fewer
+/// operations than four samples. Not the same bits as those (the sums are
+/// in another order); within f32 rounding of them (tested).
+#[inline]
+pub fn sample_latlong_mix(grids: &[&[[f32; 3]]], weights: &[f32], t: &LatLongTaps) -> [f32; 3] {
+    let (w, h) = (t.width, t.height);
+    let (x0, y0) = (t.x0, t.y0);
+    if x0 >= 1 && x0 + 2 < w as i64 && y0 >= 1 && y0 + 2 < h as i64 {
+        let base = ((y0 - 1) * w as i64 + x0 - 1) as usize;
+        let mut acc = [0.0f32; 12];
+        for (dy, &wy) in t.wy.iter().enumerate() {
+            let mut row = [0.0f32; 12];
+            for (g, &wk) in grids.iter().zip(weights) {
+                let taps: &[f32; 12] = g[base + dy * w..][..4].as_flattened().try_into().expect("4 texels of 3");
+                for (r, &v) in row.iter_mut().zip(taps) {
+                    *r += wk * v;
+                }
+            }
+            for (a, &r) in acc.iter_mut().zip(&row) {
+                *a += wy * r;
+            }
+        }
+        let mut out = [0.0f32; 3];
+        for (x, &wx) in t.wx.iter().enumerate() {
+            for c in 0..3 {
+                out[c] += wx * acc[3 * x + c];
+            }
+        }
+        return out;
+    }
+    let mut out = [0.0f32; 3];
+    for (g, &wk) in grids.iter().zip(weights) {
+        let p = sample_latlong_wrapped(g, w, h, x0, y0, &t.wx, &t.wy);
+        for c in 0..3 {
+            out[c] += wk * p[c];
+        }
+    }
+    out
+}
+
 /// The first tap's column and row of a bicubic lat-long sample at `(u, v)`
 /// and the Catmull-Rom weights of its four columns and four rows.
 #[inline]
@@ -353,6 +396,34 @@ impl PaddedLevels {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Four shells mixed tap by tap are the weighted sum of their samples,
+    /// within f32 rounding, inside and across the seam and the poles.
+    #[test]
+    #[allow(clippy::needless_range_loop)]
+    fn latlong_mix_is_the_weighted_sum_of_samples() {
+        let mut rng = crate::rng::SplitMix64(29);
+        for (w, h) in [(8usize, 4usize), (64, 32), (256, 128)] {
+            let grids: Vec<Vec<[f32; 3]>> = (0..4).map(|_| (0..w * h).map(|_| std::array::from_fn(|_| rng.next_f64() as f32)).collect()).collect();
+            let refs: Vec<&[[f32; 3]]> = grids.iter().map(|g| g.as_slice()).collect();
+            let weights = [-0.0625f32, 0.5625, 0.5625, -0.0625];
+            for i in 0..2000 {
+                let (u, v) = match i % 4 {
+                    0 => (rng.next_f64(), 1e-9 + 0.5 * rng.next_f64() / h as f64),
+                    1 => (1.0 - 1e-9, rng.next_f64()),
+                    _ => (rng.next_f64(), rng.next_f64()),
+                };
+                let t = LatLongTaps::new(w, h, u, v);
+                for n in 1..=4 {
+                    let got = sample_latlong_mix(&refs[..n], &weights[..n], &t);
+                    for c in 0..3 {
+                        let want: f32 = (0..n).map(|k| weights[k] * sample_latlong_taps(refs[k], &t)[c]).sum();
+                        assert!((got[c] - want).abs() < 1e-5, "{w}×{h} at ({u}, {v}), {n} shells: {} vs {want}", got[c]);
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn floor_is_f64_floor() {

@@ -29,6 +29,7 @@ fn white_furnace_every_level_and_layout() {
         (Quality::High, Evaluation::TexelCentres),
         (Quality::Default, Evaluation::RowKernels),
         (Quality::Default, Evaluation::Domes),
+        (Quality::Default, Evaluation::Harmonics),
     ] {
         let f = Filter::new(&im, q.params());
         let chain = CubeChain::bake(&f, 16, LevelMap::new(512.0, 1.0, 5), ev, &NoProgress);
@@ -175,7 +176,7 @@ fn layouts_match_exact_reference_at_small_sizes() {
     // Domes interpolate linearly between vertices σ/2.5 apart (before the
     // layout interpolates again): a looser p99 on the smooth sky.
     for (ev, smooth_p99, sun_p99) in
-        [(Evaluation::TexelCentres, 3e-2, 0.6), (Evaluation::RowKernels, 3e-2, 0.6), (Evaluation::Domes, 5e-2, 0.8)]
+        [(Evaluation::TexelCentres, 3e-2, 0.6), (Evaluation::RowKernels, 3e-2, 0.6), (Evaluation::Domes, 5e-2, 0.8), (Evaluation::Harmonics, 3e-2, 0.6)]
     {
         for (sun, med_tol, p99_tol) in [(0.0, 5e-3, smooth_p99), (2000.0, 1e-2, sun_p99)] {
             check_layouts(&sky(256, 128, sun), ev, med_tol, p99_tol);

@@ -479,7 +479,7 @@ impl<'g> GpuBaker<'g> {
         let volume = volume.map(|(size, map)| {
             // The same sharpening for the fetch as the CPU bake's, on the CPU.
             let mut data = data.next().unwrap_or_default();
-            Volume::sharpen_for_trilinear(&mut data, size);
+            Volume::sharpen_for_trilinear(&mut data, size, msenv_core::layout::SHARPEN);
             Volume { size, map, data }
         });
         let cpu_s = t_cpu.elapsed().as_secs_f64();

@@ -24,7 +24,19 @@ fn main() {
     let ex: Vec<_> = q.iter().map(|&(d, s)| r.eval(d, s)).collect();
     println!("{}", l.source);
     let mut per = vec![];
-    for ev in [Evaluation::TexelCentres, Evaluation::RowKernels] {
+    // EVALS=texel,rows,harmonics (the default: texel,rows); WORST compares
+    // the first two.
+    let evals: Vec<Evaluation> = std::env::var("EVALS")
+        .unwrap_or_else(|_| "texel,rows".into())
+        .split(',')
+        .map(|e| match e {
+            "texel" => Evaluation::TexelCentres,
+            "rows" => Evaluation::RowKernels,
+            "harmonics" => Evaluation::Harmonics,
+            other => panic!("EVALS: {other}?"),
+        })
+        .collect();
+    for (which, &ev) in evals.iter().enumerate() {
         let t = std::time::Instant::now();
         let vol = Volume::bake(&f, n, vm, ev, &NoProgress);
         let secs = t.elapsed().as_secs_f64();
@@ -65,7 +77,7 @@ fn main() {
                 relative_error(vol.sample(d, s).map(|v| v as f64), *x)
             };
             all.push(err);
-            if ev == Evaluation::RowKernels { per.push((err, s, d)); }
+            if which == 1 { per.push((err, s, d)); }
             for (b, &(lo, hi)) in bands.iter().enumerate() {
                 if s >= lo && s < hi {
                     e[b].push(err);
@@ -77,7 +89,7 @@ fn main() {
             print!(" | [{lo},{hi}) {:.3}/{:.2}", 100.0 * quantile(&e[b], 0.5), 100.0 * quantile(&e[b], 0.99));
         }
         println!();
-        if ev == Evaluation::TexelCentres {
+        if which == 0 {
             per = q.iter().zip(&ex).map(|(&(d, s), x)| (relative_error(vol.sample(d, s).map(|v| v as f64), *x), s, d)).collect();
         }
     }

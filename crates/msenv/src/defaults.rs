@@ -47,10 +47,14 @@ pub const VOLUME_RADIUS: RadiusKind = RadiusKind::Log;
 
 /// Per layout: for the cube, error is dominated by the blend between levels
 /// and the row kernels are 6× faster for the same error; for the volume,
-/// direct evaluation (with the pyramid's power centroids, and no extra shell
-/// interpolation) is 2–5× more accurate.
+/// spherical harmonics (`filter::harmonics`: each shell the exact
+/// reference's sum, to 1e-7 of the lobe's peak): against the texel
+/// evaluation, median 1.5–2.8× and p99 up to 1.1–2.8× lower on the seven
+/// shared panoramas, and ~20× faster (docs/PERFORMANCE.md, "The volume by
+/// spherical harmonics"). The texel evaluation stays the reference
+/// evaluator, and the GPU's.
 pub const CUBE_EVAL: Evaluation = Evaluation::RowKernels;
-pub const VOLUME_EVAL: Evaluation = Evaluation::TexelCentres;
+pub const VOLUME_EVAL: Evaluation = Evaluation::Harmonics;
 /// The microfacet chains (GGX, Charlie, Lambertian): each level's lobe on
 /// lat-long grids by row kernels (`Filter::kernel_map`) where that costs
 /// less than evaluating its texels: 10–15× faster at 256² × 8, the median

@@ -288,7 +288,7 @@ impl Plan {
             invalid!("--shininess-max is for the Phong lobe; --lobe {name} is indexed by roughness (--roughness-mapping, --roughness-min)");
         }
         let (cube_eval, volume_eval) = match (a.device, a.eval) {
-            (_, Some(Evaluation::Domes)) => invalid!("--eval domes is for the Phong lobe; --lobe {name} evaluates at texel centres or by rows"),
+            (_, Some(e @ (Evaluation::Domes | Evaluation::Harmonics))) => invalid!("--eval {} is for the Phong lobe; --lobe {name} evaluates at texel centres or by rows", e.name()),
             (Device::Gpu, Some(e)) if e != Evaluation::TexelCentres => {
                 invalid!("--device gpu evaluates at texel centres; --eval {} is CPU-only", e.name())
             }

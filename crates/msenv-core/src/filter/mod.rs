@@ -28,6 +28,7 @@ use crate::pyramid::Pyramid;
 use glam::DVec3;
 use std::f64::consts::PI;
 
+pub mod harmonics;
 mod kernel;
 mod kernel_map;
 mod polar_rows;
@@ -53,8 +54,10 @@ pub use texel::{eval_level, level_sums, normalise, Window};
 /// lobe sharpened by the splat's spread (`Pyramid::centred`,
 /// `lobe::deblurred`), the volume by rows interpolates its shells by a
 /// cubic in the lobe width, and every Phong volume is sharpened for its
-/// trilinear fetch (`Volume::sharpen_for_trilinear`; 2026-12-23).
-pub const FILTER_REVISION: u32 = 4;
+/// trilinear fetch (`Volume::sharpen_for_trilinear`; 2026-12-23). 5: the
+/// volume is evaluated by spherical harmonics by default (`harmonics`),
+/// sharpened by `layout::SHARPEN_EXACT` (2026-12-23).
+pub const FILTER_REVISION: u32 = 5;
 
 /// How hard the filter works; the defaults come from measurement
 /// (docs/PERFORMANCE.md).
@@ -119,6 +122,9 @@ pub struct Filter {
     pub params: FilterParams,
     /// Energy fraction ε dropped by truncation (chosen from the environment).
     pub energy_dropped: f64,
+    /// Level 0's spherical-harmonic coefficients (`harmonics`), to the
+    /// highest degree asked for yet; made on first use.
+    harmonics: std::sync::Mutex<Option<std::sync::Arc<harmonics::Harmonics>>>,
 }
 
 /// Where the filter evaluates `S`.
@@ -132,6 +138,11 @@ pub enum Evaluation {
     /// At the vertices of a geodesic dome per level (vertex spacing σ/k),
     /// then interpolated linearly over the dome's triangles.
     Domes,
+    /// On a lat-long grid per shininess by spherical harmonics
+    /// (`harmonics`): the reference's own sum over level 0's texels, the
+    /// lobe cut at a degree that holds it to 1e-7 of its peak; then
+    /// resampled (Catmull-Rom) into the layout.
+    Harmonics,
 }
 
 impl Evaluation {
@@ -140,13 +151,14 @@ impl Evaluation {
             Evaluation::TexelCentres => "texel",
             Evaluation::RowKernels => "rows",
             Evaluation::Domes => "domes",
+            Evaluation::Harmonics => "harmonics",
         }
     }
 }
 
 impl Filter {
     pub fn new(im: &Image, params: FilterParams) -> Self {
-        Self { pyramid: Pyramid::new(im), params, energy_dropped: Self::energy_dropped_for(im, params) }
+        Self { pyramid: Pyramid::new(im), params, energy_dropped: Self::energy_dropped_for(im, params), harmonics: Default::default() }
     }
 
     /// The truncation's dropped energy fraction ε for this environment
@@ -157,6 +169,39 @@ impl Filter {
         let mid = lum.len() / 2;
         let l_median = if lum.is_empty() { 0.0 } else { *lum.select_nth_unstable_by(mid, f32::total_cmp).1 as f64 };
         lobe::energy_bound_for(params.truncation_tolerance, l_median, l_max)
+    }
+
+    /// Level 0's spherical-harmonic coefficients to at least `degree`
+    /// (kept: a bake that will ask for several degrees asks for the highest
+    /// first). Not computed under the lock: the analysis is a rayon job,
+    /// and a worker waiting for the lock could steal a task that takes it
+    /// (rayon#1251; `shared.rs`). Two threads asking at once both compute.
+    pub fn harmonics(&self, degree: usize) -> std::sync::Arc<harmonics::Harmonics> {
+        let lock = || self.harmonics.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(h) = lock().as_ref().filter(|h| h.l_max() >= degree) {
+            return h.clone();
+        }
+        let h = std::sync::Arc::new(harmonics::Harmonics::new(&self.pyramid.levels[0], degree));
+        let mut cell = lock();
+        if cell.as_ref().is_none_or(|old| old.l_max() < degree) {
+            *cell = Some(h.clone());
+        }
+        h
+    }
+
+    /// `S(·, s)` on a lat-long grid by spherical harmonics
+    /// (`harmonics::Plan::phong`: the grid's size is the plan's); `None`
+    /// for a lobe too sharp for `harmonics::MAX_DEGREE`.
+    pub fn harmonics_map(&self, s: f64) -> Option<LatLongMap> {
+        let plan = harmonics::Plan::phong(s, harmonics::GRID_TEXELS_PER_SIGMA)?;
+        let sh = self.harmonics(plan.degree());
+        Some(LatLongMap { image: sh.convolve(&plan.zonal, plan.width, plan.height) })
+    }
+
+    /// The highest degree `harmonics_map` reads for any of `shininesses`
+    /// (to analyse once, before the maps); 0 if none is held.
+    pub fn harmonics_degree(shininesses: impl IntoIterator<Item = f64>) -> usize {
+        shininesses.into_iter().filter_map(|s| harmonics::Plan::phong(s, harmonics::GRID_TEXELS_PER_SIGMA)).map(|p| p.degree()).max().unwrap_or(0)
     }
 
     /// The pyramid level read for shininess s.
