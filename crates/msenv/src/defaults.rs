@@ -49,10 +49,10 @@ pub const VOLUME_RADIUS: RadiusKind = RadiusKind::Log;
 /// and the row kernels are 6× faster for the same error; for the volume,
 /// spherical harmonics (`filter::harmonics`: each shell the exact
 /// reference's sum, to 1e-7 of the lobe's peak): against the texel
-/// evaluation, median 1.5–2.8× and p99 up to 1.1–2.8× lower on the seven
-/// shared panoramas, and ~20× faster (docs/PERFORMANCE.md, "The volume by
-/// spherical harmonics"). The texel evaluation stays the reference
-/// evaluator, and the GPU's.
+/// evaluation, median 1.9–2.5× lower on the seven shared panoramas, p99
+/// lower on six (studio: 1.86 against 1.73 %), and ~20× faster
+/// (docs/PERFORMANCE.md, "The volume by spherical harmonics"). The texel
+/// evaluation stays the reference evaluator, and the GPU's.
 pub const CUBE_EVAL: Evaluation = Evaluation::RowKernels;
 pub const VOLUME_EVAL: Evaluation = Evaluation::Harmonics;
 /// The microfacet chains (GGX, Charlie, Lambertian): each level's lobe on
