@@ -89,7 +89,7 @@ pub enum EvalArg {
     Rows,
     /// At the vertices of geodesic domes (finer for sharper lobes), interpolated.
     Domes,
-    /// Spherical harmonics: the exact reference's sum, the Phong lobe's series cut at 1e-7 of its peak, on a lat-long grid per shininess, then resampled.
+    /// Spherical harmonics (Phong, CPU): the exact reference's sum, the lobe's series cut at 1e-7 of its peak (broad lobes: 1.5e-5 at s = 2), on a lat-long grid per shininess, then resampled.
     Harmonics,
 }
 

@@ -179,7 +179,7 @@ pub enum IblError {
     /// `r_min` in (0, 1), `ρ_min` in [0, 0.9).
     RoughnessMin(f64),
     RhoMin(f64),
-    /// Domes are Phong's only.
+    /// Domes and harmonics are Phong's only.
     Evaluation(Evaluation),
 }
 
@@ -232,7 +232,7 @@ impl IblChain {
     /// `TexelCentres` evaluates each texel at its centre (the reference);
     /// `RowKernels` computes the lobe once on lat-long grids
     /// (`Filter::kernel_map`) and resamples it, at the levels where that
-    /// costs less ([`Filter::kernel_map_pays`]). Domes are Phong's only.
+    /// costs less ([`Filter::kernel_map_pays`]). Domes and harmonics are Phong's only.
     pub fn bake(
         filter: &Filter,
         size: usize,
@@ -443,7 +443,7 @@ impl IblVolume {
     /// `RowKernels` computes kernel maps (`Filter::kernel_map`) at shells
     /// one voxel of radius apart and blends each voxel's two neighbouring
     /// shells linearly in radius, as the GPU's trilinear fetch blends
-    /// voxels. Domes are Phong's only.
+    /// voxels. Domes and harmonics are Phong's only.
     pub fn bake(filter: &Filter, size: usize, lobe: IblLobe, radius: RoughnessRadius, eval: Evaluation, progress: &dyn Progress) -> Result<Self, IblError> {
         Self::check(size, lobe)?;
         if matches!(eval, Evaluation::Domes | Evaluation::Harmonics) {

@@ -299,7 +299,11 @@ impl CubeChain {
     pub fn bake(filter: &Filter, size: usize, map: LevelMap, eval: Evaluation, progress: &dyn Progress) -> Self {
         if eval == Evaluation::Harmonics {
             // Analysed once, to the highest degree a level reads.
-            filter.harmonics(Filter::harmonics_degree((0..map.levels).filter(|&k| (size >> k).max(1) > DIRECT_FACE).map(|k| map.shininess(k))));
+            // (A fitted level is baked at its field's size.)
+            let baked = |k: usize| crate::cube_fit::field_size((size >> k).max(1)).unwrap_or((size >> k).max(1));
+            if let Some(degree) = filter.harmonics_degree((0..map.levels).filter(|&k| baked(k) > DIRECT_FACE).map(|k| map.shininess(k))) {
+                filter.harmonics(degree);
+            }
         }
         let levels = (0..map.levels).map(|k| Self::bake_level(filter, (size >> k).max(1), map.shininess(k), eval, progress)).collect();
         Self { size, map, levels }
@@ -657,7 +661,9 @@ impl Volume {
             let shell_s = |k: usize| map.s_max.powf(k as f64 / (count - 1) as f64);
             if eval == Evaluation::Harmonics {
                 // Analysed once, to the highest degree a shell reads.
-                filter.harmonics(Filter::harmonics_degree((0..count).map(shell_s)));
+                if let Some(degree) = filter.harmonics_degree((0..count).map(shell_s)) {
+                    filter.harmonics(degree);
+                }
             }
             (0..count)
                 .map(|k| {

@@ -34,7 +34,10 @@ pub fn legendre_coefficients(s: f64, l_max: usize) -> Vec<f64> {
         let lf = l as f64;
         a[l + 2] = a[l] * (s - lf) / (s + lf + 3.0);
     }
-    a.iter().map(|&a| (s + 1.0) * a).collect()
+    let mut k: Vec<f64> = a.iter().map(|&a| (s + 1.0) * a).collect();
+    // Exactly (`(s+1)·(1/(s+1))` rounds off 1 for some s).
+    k[0] = 1.0;
+    k
 }
 
 /// Angular width of the lobe: `(cos θ)^s ≈ exp(−s θ²/2)` near its peak, a

@@ -167,6 +167,23 @@ fn broad_lobes_read_a_level_fine_enough_for_a_small_bright_source() {
     assert_eq!(f.level_for(1.0), f.level_for(40.0), "every broad lobe reads the level of the cap");
 }
 
+/// A small source (64×32: degrees past its width alias onto the
+/// constant's orders) with sharp shells: the volume by harmonics still keeps
+/// a constant, its sharp shells by row kernels.
+#[test]
+fn harmonics_keep_a_constant_on_a_small_source() {
+    let c = [0.7f32, 1.3, 2.9];
+    for (w, h) in [(64, 32), (128, 64)] {
+        let f = Filter::new(&Image::filled(w, h, c), Quality::Default.params());
+        let vol = Volume::bake(&f, 16, RadiusMap { kind: RadiusKind::Log, s_max: 1024.0, rho_min: 0.15 }, Evaluation::Harmonics, &NoProgress);
+        let mut rng = SplitMix64(3);
+        for _ in 0..500 {
+            let (d, s) = (rng.unit_vector(), rng.log_uniform(1.0, 1024.0));
+            assert!(close(vol.sample(d, s), c, 1e-5), "{w}×{h} at {d:?} s={s}: {:?}", vol.sample(d, s));
+        }
+    }
+}
+
 #[test]
 fn layouts_match_exact_reference_at_small_sizes() {
     // Smooth sky: tight tolerances. With a sun 4000x the sky, the far tails

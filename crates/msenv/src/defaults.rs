@@ -48,7 +48,8 @@ pub const VOLUME_RADIUS: RadiusKind = RadiusKind::Log;
 /// Per layout: for the cube, error is dominated by the blend between levels
 /// and the row kernels are 6× faster for the same error; for the volume,
 /// spherical harmonics (`filter::harmonics`: each shell the exact
-/// reference's sum, to 1e-7 of the lobe's peak): against the texel
+/// reference's sum, to 1e-7 of the lobe's peak, broad lobes to 1.5e-5 at
+/// s = 2 and 2.5e-3 at s = 1): against the texel
 /// evaluation, median 1.9–2.5× lower on the seven shared panoramas, p99
 /// lower on six (studio: 1.86 against 1.73 %), and ~20× faster
 /// (docs/PERFORMANCE.md, "The volume by spherical harmonics"). The texel

@@ -397,6 +397,8 @@ mod tests {
         let ggx = Some(msenv_core::ibl::IblLobe::Ggx);
         bad(BakeOptions { lobe: ggx, layouts: Layouts::Cube, device: Device::Gpu, eval: Some(Evaluation::Domes), ..Default::default() }, "--eval domes is for the Phong lobe");
         bad(BakeOptions { lobe: ggx, layouts: Layouts::Cube, device: Device::Gpu, eval: Some(Evaluation::RowKernels), ..Default::default() }, "--eval rows is CPU-only");
+        bad(BakeOptions { lobe: ggx, layouts: Layouts::Cube, eval: Some(Evaluation::Harmonics), ..Default::default() }, "--eval harmonics is for the Phong lobe");
+        bad(BakeOptions { device: Device::Gpu, eval: Some(Evaluation::Harmonics), ..Default::default() }, "--eval harmonics is CPU-only");
         let p = Plan::from_options(&BakeOptions { lobe: ggx, layouts: Layouts::Volume, device: Device::Gpu, ..Default::default() }).unwrap();
         assert_eq!((p.device, p.volume_eval), (Device::Gpu, Evaluation::TexelCentres), "a microfacet plan keeps the device asked for");
         assert_eq!(p.ibl.unwrap().volume.unwrap().1.rho_min, GGX_VOLUME_RHO_MIN);

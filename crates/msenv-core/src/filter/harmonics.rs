@@ -62,11 +62,12 @@ const SEED_FLOOR: f64 = 1e-200;
 /// `lobe::legendre_coefficients`).
 pub const MAX_DEGREE: usize = 255;
 
-/// The degree of a broad lobe's series, at most (whose clip at the horizon makes it
-/// fall as a power of l, not a Gaussian: s = 2 needs degree 29 000 for 1e-7
-/// by the tail's bound): its sup error is then 1.5e-5 of the peak at s = 2,
-/// 2.9e-7 at s = 3, 1.6e-4 at s = 1.54 (measured on 20 001 points; the
-/// bound `Plan::bound` reports is the tail's, ~20× above).
+/// The degree of a broad lobe's series, at most (whose clip at the horizon
+/// makes it fall as a power of l, not a Gaussian: s = 2 needs degree 29 000
+/// for 1e-7 by the tail's bound): its sup error is then 2.5e-3 of the peak
+/// at s = 1 (the volume's innermost shell), 1.6e-4 at s = 1.54, 1.5e-5 at
+/// s = 2, 3.1e-7 at s = 3 (measured on 20 001 points; the bound
+/// `Plan::bound` reports is the tail's, ~20× above).
 pub const BROAD_DEGREE: usize = 127;
 
 /// Rows of a synthesised grid per lobe width `1/√s`: the Catmull-Rom
@@ -116,8 +117,12 @@ impl Plan {
     /// is within
     /// `SERIES_TOLERANCE` of the peak, up to `MAX_DEGREE`; a broad lobe
     /// that needs more (s ≲ 3: the power-law tail) gets `BROAD_DEGREE`, a
-    /// sharp one (s ≳ 1500: the Gaussian's width in l) none — `None`.
+    /// sharp one (s ≳ 2000: the Gaussian's width in l) none — `None`, as
+    /// for s that is not a number ≥ 0.
     pub fn phong(s: f64, texels_per_sigma: f64) -> Option<Self> {
+        if !(s >= 0.0 && s.is_finite()) {
+            return None;
+        }
         let all = crate::lobe::legendre_coefficients(s, 4 * MAX_DEGREE);
         let tails = series_tails(&all);
         let peak = crate::lobe::normalization(s);
@@ -384,7 +389,8 @@ impl Harmonics {
     /// ~1e-15 below).
     pub fn convolve(&self, zonal: &[f64], width: usize, height: usize) -> Image {
         use rayon::prelude::*;
-        let l_top = zonal.len().saturating_sub(1);
+        assert!(!zonal.is_empty(), "a zonal kernel of degree 0 at least");
+        let l_top = zonal.len() - 1;
         assert!(l_top <= self.rec.l_max, "degree {l_top} past the coefficients' {}", self.rec.l_max);
         assert!(2 * l_top < width, "a {width}-wide grid cannot hold degree {l_top}");
         let (w, h) = (width, height);
@@ -457,8 +463,9 @@ impl Harmonics {
                             spec[m] = Complex::new(cos, -sin) * phase[m];
                         }
                         spec[0].im = 0.0;
-                        if let Some(last) = spec.last_mut() {
-                            last.im = 0.0;
+                        if w % 2 == 0 {
+                            // The Nyquist bin (even widths only) is real.
+                            spec[w / 2].im = 0.0;
                         }
                         inverse.process(spec, signal).expect("realfft: buffer lengths are the plan's");
                         for (px, &v) in out.iter_mut().zip(signal.iter()) {
@@ -673,14 +680,19 @@ mod tests {
         for s in [1.0, 2.0, 3.0, 5.0, 16.0, 100.0, 400.0, 1024.0] {
             let p = Plan::phong(s, GRID_TEXELS_PER_SIGMA).unwrap();
             assert!(2 * p.degree() < p.width && p.width == 2 * p.height, "s {s}: {p:?}");
-            assert!(p.height as f64 >= PI * GRID_TEXELS_PER_SIGMA * s.sqrt() || p.height >= 32);
+            assert!(p.height as f64 >= PI * GRID_TEXELS_PER_SIGMA / lobe::sigma(s) && p.height > BROAD_DEGREE, "s {s}: {} rows", p.height);
             if p.degree() != BROAD_DEGREE {
                 assert!(p.bound <= SERIES_TOLERANCE, "s {s}: {}", p.bound);
                 assert!(sup_error(s, &p.zonal) <= p.bound * lobe::normalization(s) * (1.0 + 1e-6), "s {s}: the tail bounds the sup: {} vs {} (degree {})", sup_error(s, &p.zonal), p.bound * lobe::normalization(s), p.degree());
+            } else {
+                // The broad lobes' own error, as `BROAD_DEGREE` states it.
+                let stated = if s < 1.5 { 2.6e-3 } else if s < 2.5 { 1.6e-5 } else { 3.2e-7 };
+                assert!(sup_error(s, &p.zonal) <= stated * lobe::normalization(s), "s {s}: {}", sup_error(s, &p.zonal) / lobe::normalization(s));
             }
         }
         assert_eq!(Plan::phong(2.0, 4.0).unwrap().degree(), BROAD_DEGREE);
         assert!(Plan::phong(1024.0, 4.0).unwrap().degree() <= MAX_DEGREE);
         assert!(Plan::phong(4096.0, 4.0).is_none(), "too sharp for MAX_DEGREE");
+        assert!(Plan::phong(f64::NAN, 4.0).is_none() && Plan::phong(-2.0, 4.0).is_none());
     }
 }

@@ -56,7 +56,8 @@ pub use texel::{eval_level, level_sums, normalise, Window};
 /// cubic in the lobe width, and every Phong volume is sharpened for its
 /// trilinear fetch (`Volume::sharpen_for_trilinear`; 2026-12-23). 5: the
 /// volume is evaluated by spherical harmonics by default (`harmonics`),
-/// sharpened by `layout::SHARPEN_EXACT` (2026-12-23).
+/// sharpened by `layout::SHARPEN_EXACT`, and a volume's voxel sums its
+/// shells' samples before clamping at 0, not each (2026-12-23).
 pub const FILTER_REVISION: u32 = 5;
 
 /// How hard the filter works; the defaults come from measurement
@@ -140,8 +141,11 @@ pub enum Evaluation {
     Domes,
     /// On a lat-long grid per shininess by spherical harmonics
     /// (`harmonics`): the reference's own sum over level 0's texels, the
-    /// lobe cut at a degree that holds it to 1e-7 of its peak; then
-    /// resampled (Catmull-Rom) into the layout.
+    /// lobe cut at a degree that holds it to 1e-7 of its peak (broad lobes
+    /// to 1.5e-5 at s = 2, 2.5e-3 at s = 1: `harmonics::BROAD_DEGREE`);
+    /// then resampled (Catmull-Rom) into the layout. Lobes the series
+    /// cannot hold (s ≳ 2000, or a degree past a small source's width) by
+    /// row kernels.
     Harmonics,
 }
 
@@ -191,17 +195,23 @@ impl Filter {
 
     /// `S(·, s)` on a lat-long grid by spherical harmonics
     /// (`harmonics::Plan::phong`: the grid's size is the plan's); `None`
-    /// for a lobe too sharp for `harmonics::MAX_DEGREE`.
+    /// for a lobe too sharp for `harmonics::MAX_DEGREE`, or whose degree
+    /// reaches level 0's width (a small source: orders m ≥ W alias onto
+    /// the constant's, and the discrete furnace would need them too).
     pub fn harmonics_map(&self, s: f64) -> Option<LatLongMap> {
-        let plan = harmonics::Plan::phong(s, harmonics::GRID_TEXELS_PER_SIGMA)?;
+        let plan = self.harmonics_plan(s)?;
         let sh = self.harmonics(plan.degree());
         Some(LatLongMap { image: sh.convolve(&plan.zonal, plan.width, plan.height) })
     }
 
+    fn harmonics_plan(&self, s: f64) -> Option<harmonics::Plan> {
+        harmonics::Plan::phong(s, harmonics::GRID_TEXELS_PER_SIGMA).filter(|p| p.degree() < self.pyramid.levels[0].width)
+    }
+
     /// The highest degree `harmonics_map` reads for any of `shininesses`
-    /// (to analyse once, before the maps); 0 if none is held.
-    pub fn harmonics_degree(shininesses: impl IntoIterator<Item = f64>) -> usize {
-        shininesses.into_iter().filter_map(|s| harmonics::Plan::phong(s, harmonics::GRID_TEXELS_PER_SIGMA)).map(|p| p.degree()).max().unwrap_or(0)
+    /// (to analyse once, before the maps); `None` if it reads none.
+    pub fn harmonics_degree(&self, shininesses: impl IntoIterator<Item = f64>) -> Option<usize> {
+        shininesses.into_iter().filter_map(|s| self.harmonics_plan(s)).map(|p| p.degree()).max()
     }
 
     /// The pyramid level read for shininess s.
