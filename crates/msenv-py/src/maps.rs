@@ -200,7 +200,8 @@ pub fn eval_of(s: &str) -> PyResult<Option<Evaluation>> {
         "texel" => Ok(Some(Evaluation::TexelCentres)),
         "rows" => Ok(Some(Evaluation::RowKernels)),
         "domes" => Ok(Some(Evaluation::Domes)),
-        _ => Err(value_err(format!("eval='{s}': must be 'auto', 'texel', 'rows' or 'domes'"))),
+        "harmonics" => Ok(Some(Evaluation::Harmonics)),
+        _ => Err(value_err(format!("eval='{s}': must be 'auto', 'texel', 'rows', 'domes' or 'harmonics'"))),
     }
 }
 
@@ -283,9 +284,10 @@ fn lobe_of(s: &str) -> PyResult<Option<IblLobe>> {
 ///     lobe width 1.5 / 2.5 / 4, truncation tolerance 1e-2 / 1e-2 / 1e-3).
 ///   format: texel format of the file, 'rgba16f' | 'rgba32f' | 'rgb9e5' |
 ///     'b10g11r11'; the returned maps hold the texels quantised to it.
-///   eval: where the filter evaluates: 'auto' (rows for the cube, texel for
-///     the volume), 'texel', 'rows' or 'domes' (Phong; the microfacet maps
-///     evaluate at texel centres).
+///   eval: where the filter evaluates: 'auto' (rows for the cube,
+///     harmonics for the volume), 'texel', 'rows', 'domes' or 'harmonics'
+///     (the last two Phong's; the microfacet maps evaluate at texel centres
+///     or by rows).
 ///   device: 'cpu' (all cores) or 'gpu' (WGSL compute; texel evaluation,
 ///     every lobe).
 ///   radius: the Phong volume's shininess-to-radius function, 'log' or 'sqrt'.

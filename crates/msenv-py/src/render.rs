@@ -361,7 +361,7 @@ fn with_gbuffer<'py>(py: Python<'py>, im: &Image, g: Option<GBuffer>) -> PyResul
 ///     materials with textures as arrays). Its environment is baked with
 ///     the default plan for `layout` unless it is a Map (then used as is).
 ///   layout: 'volume' (default) or 'cube': the map baked and sampled.
-///   eval: filter evaluation of that bake ('auto', 'texel', 'rows', 'domes').
+///   eval: filter evaluation of that bake ('auto', 'texel', 'rows', 'domes', 'harmonics').
 ///   samples: 4 (MSAA, antialiased edges) or 1.
 ///   model: 'prefiltered' (kd·S(N,1) + ks·S(R,s)), 'phong' or 'modified'
 ///     (the specular term × the horizon table's H or M at (s, N·V), towards

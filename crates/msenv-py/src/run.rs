@@ -137,8 +137,8 @@ const FLAGS: [(&str, &str); 19] = [
 /// The library's message with its CLI flags written as keyword arguments:
 /// `--levels 20: …` → `levels=20: …`, `--size is ambiguous` → `size is ambiguous`.
 pub fn pythonize(msg: &str) -> String {
-    const WORDS: [&str; 20] = [
-        "both", "cube", "volume", "irradiance", "cpu", "gpu", "auto", "texel", "rows", "domes", "log", "sqrt", "latlong", "faces", "phong", "ggx",
+    const WORDS: [&str; 21] = [
+        "both", "cube", "volume", "irradiance", "cpu", "gpu", "auto", "texel", "rows", "domes", "harmonics", "log", "sqrt", "latlong", "faces", "phong", "ggx",
         "charlie", "lambertian", "gltf", "filament",
     ];
     let is_value = |t: &str| {

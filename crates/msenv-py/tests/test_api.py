@@ -43,6 +43,8 @@ def test_bad_arguments_are_value_errors_naming_the_argument(maps):
         (lambda: msenv.bake(ENV, format="rgb8"), "format='rgb8'"),
         (lambda: msenv.bake(ENV, layout="sphere"), "layout='sphere'"),
         (lambda: msenv.bake(ENV, device="gpu", eval="rows"), "device=gpu evaluates at texel centres; eval=rows is CPU-only"),
+        (lambda: msenv.bake(ENV, device="gpu", eval="harmonics"), "device=gpu evaluates at texel centres; eval=harmonics is CPU-only"),
+        (lambda: msenv.bake(ENV, eval="fourier"), "eval='fourier'"),
         (lambda: msenv.bake(ENV[:, :50]), "fits no environment layout"),
         (lambda: msenv.bake(ENV.astype(np.float16)), "dtype float16"),
         (lambda: msenv.bake(ENV * np.nan), "source: non-finite"),

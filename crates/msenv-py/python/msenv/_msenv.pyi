@@ -20,7 +20,7 @@ Lobe = Literal["phong", "ggx", "charlie", "lambertian"]
 RoughnessMapping = Literal["gltf", "filament"]
 Quality = Literal["draft", "default", "high"]
 Format = Literal["rgba16f", "rgba32f", "rgb9e5", "b10g11r11"]
-Eval = Literal["auto", "texel", "rows", "domes"]
+Eval = Literal["auto", "texel", "rows", "domes", "harmonics"]
 Projection = Literal["latlong", "hcross", "vcross", "faces", "angular", "mirrorball", "fisheye", "dual-fisheye"]
 Numbers = Union[float, Sequence[float]]
 
