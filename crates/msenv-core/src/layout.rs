@@ -550,9 +550,9 @@ pub const SHARPEN: f32 = 0.05;
 
 /// The same for voxels from exact shells (`Evaluation::Harmonics`): the
 /// centroids' own error no longer offsets part of the fetch's, and 1/16
-/// measured best (p99 on the seven shared panoramas at 0, 0.04, 1/16,
-/// 0.0725 and 1/12; docs/PERFORMANCE.md, "The volume by spherical
-/// harmonics").
+/// measured best (p99 on studio and colorful_studio_2k at 0, 0.04, 1/16,
+/// 0.0725 and 1/12, then all seven shared panoramas at 1/16;
+/// docs/PERFORMANCE.md, "The volume by spherical harmonics").
 pub const SHARPEN_EXACT: f32 = 0.0625;
 
 /// The sharpening a volume evaluated by `eval` gets.
