@@ -563,6 +563,13 @@ pub fn sharpening(eval: Evaluation) -> f32 {
     }
 }
 
+/// The volume's fill goes by blocks of `FILL_SLAB` slices in z and
+/// `FILL_TILE`² voxels in x and y (`Volume::bake`).
+const FILL_SLAB: usize = 8;
+const FILL_TILE: usize = 16;
+/// `Volume::sharpen_for_trilinear` goes by slabs of this many slices in z.
+const SHARPEN_SLAB: usize = 8;
+
 /// The paper's 3-D multi-scale map.
 #[derive(Clone, Debug)]
 pub struct Volume {
@@ -606,45 +613,70 @@ impl Volume {
     /// fetch's clamp to edge). A constant stays that constant.
     pub fn sharpen_for_trilinear(data: &mut [[f32; 3]], n: usize, amount: f32) {
         assert_eq!(data.len(), n * n * n, "an n³ volume");
+        if n == 0 {
+            return;
+        }
         let reach = Self::reach_of(n);
         let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
         let plane = n * n;
-        // Slice by slice in z, keeping the unsharpened slices below and at
-        // k (two slices of copy, not the volume's); the slice above is read
-        // from `data` before it is sharpened.
-        let mut below: Vec<[f32; 3]> = data[..plane].to_vec();
-        let mut here: Vec<[f32; 3]> = below.clone();
-        for k in 0..n {
-            let (slice, rest) = data[k * plane..].split_at_mut(plane);
-            let above: &[[f32; 3]] = if k + 1 < n { &rest[..plane] } else { &here };
-            let (lower, mid) = (&below, &here);
-            slice.par_chunks_mut(n).enumerate().for_each(|(j, out)| {
-                let at = |p: &[[f32; 3]], i: usize, j: usize| p[j * n + i];
-                for (i, px) in out.iter_mut().enumerate() {
-                    if DVec3::new(c(i), c(j), c(k)).length() > reach {
-                        *px = [0.0; 3];
-                        continue;
+        // Slabs of SHARPEN_SLAB slices in z, in parallel, each slice by
+        // slice with the unsharpened slices below and at k kept (two slices
+        // of copy per slab, not the volume's); the slice above is read from
+        // the slab before it is sharpened, and at the slab's top from a copy
+        // of the next slab's first slice, taken before any slab starts.
+        let tops: Vec<Vec<[f32; 3]>> = (0..n.div_ceil(SHARPEN_SLAB))
+            .map(|b| {
+                let k = ((b + 1) * SHARPEN_SLAB).min(n - 1);
+                data[k * plane..][..plane].to_vec()
+            })
+            .collect();
+        let bottoms: Vec<Vec<[f32; 3]>> = (0..n.div_ceil(SHARPEN_SLAB))
+            .map(|b| {
+                let k = (b * SHARPEN_SLAB).saturating_sub(1);
+                data[k * plane..][..plane].to_vec()
+            })
+            .collect();
+        let slabs = data.par_chunks_mut(plane * SHARPEN_SLAB).zip(tops).zip(bottoms).enumerate();
+        slabs.for_each(|(b, ((slab, top), mut below))| {
+            let depth = slab.len() / plane;
+            let mut here: Vec<[f32; 3]> = slab[..plane].to_vec();
+            for dk in 0..depth {
+                let k = b * SHARPEN_SLAB + dk;
+                let (slice, rest) = slab[dk * plane..].split_at_mut(plane);
+                let above: &[[f32; 3]] = if dk + 1 < depth { &rest[..plane] } else if k + 1 < n { &top } else { &here };
+                let (lower, mid) = (&below, &here);
+                let cz = c(k);
+                for (j, out) in slice.chunks_mut(n).enumerate() {
+                    let cy = c(j);
+                    let outside = |i: usize| DVec3::new(c(i), cy, cz).length() > reach;
+                    // The voxels within reach are one run of the row
+                    // (|c(i)| grows away from the centre, so does the
+                    // length): found from both ends.
+                    let lo = (0..n).find(|&i| !outside(i)).unwrap_or(n);
+                    let hi = if lo == n { n } else { (lo..n).rev().find(|&i| !outside(i)).map_or(n, |i| i + 1) };
+                    out[..lo].fill([0.0; 3]);
+                    out[hi..].fill([0.0; 3]);
+                    fn row(p: &[[f32; 3]], j: usize, n: usize) -> &[[f32; 3]] {
+                        &p[j * n..][..n]
                     }
-                    let f = at(mid, i, j);
-                    let nb = [
-                        at(mid, i.saturating_sub(1), j),
-                        at(mid, (i + 1).min(n - 1), j),
-                        at(mid, i, j.saturating_sub(1)),
-                        at(mid, i, (j + 1).min(n - 1)),
-                        at(lower, i, j),
-                        at(above, i, j),
-                    ];
-                    for ch in 0..3 {
-                        let lap = nb.iter().map(|v| v[ch]).sum::<f32>() - 6.0 * f[ch];
-                        px[ch] = (f[ch] - amount * lap).max(0.0);
+                    let (m, l, a) = (row(mid, j, n), row(lower, j, n), row(above, j, n));
+                    let (up, down) = (row(mid, j.saturating_sub(1), n), row(mid, (j + 1).min(n - 1), n));
+                    for i in lo..hi {
+                        let f = m[i];
+                        let nb = [m[i.saturating_sub(1)], m[(i + 1).min(n - 1)], up[i], down[i], l[i], a[i]];
+                        let px = &mut out[i];
+                        for ch in 0..3 {
+                            let lap = nb.iter().map(|v| v[ch]).sum::<f32>() - 6.0 * f[ch];
+                            px[ch] = (f[ch] - amount * lap).max(0.0);
+                        }
                     }
                 }
-            });
-            if k + 1 < n {
-                std::mem::swap(&mut below, &mut here);
-                here.copy_from_slice(&data[(k + 1) * plane..(k + 2) * plane]);
+                if dk + 1 < depth {
+                    std::mem::swap(&mut below, &mut here);
+                    here.copy_from_slice(&slab[(dk + 1) * plane..][..plane]);
+                }
             }
-        }
+        });
     }
 
     pub fn bake(filter: &Filter, size: usize, map: RadiusMap, eval: Evaluation, progress: &dyn Progress) -> Self {
@@ -721,18 +753,34 @@ impl Volume {
             acc.map(|a| a.max(0.0))
         };
         let o = |i: usize| 2 * i as i64 + 1 - n as i64;
-        data.par_chunks_mut(n).enumerate().for_each(|(row, out)| {
-            let (j, k) = (row % n, row / n);
-            let (b, c) = (o(j), o(k));
-            for (i, px) in out.iter_mut().enumerate() {
-                let a = o(i);
-                let m = (a * a + b * b + c * c) as usize;
-                if let Some(mix) = &mixes[m] {
-                    let d = if m > 0 { DVec3::new(a as f64, b as f64, c as f64) / (m as f64).sqrt() } else { DVec3::Y };
-                    *px = if shells.is_empty() { filter.eval(d, mix.s) } else { sample_shells(d, mix) };
+        // Filled block by block (slabs of FILL_SLAB slices in z, each in
+        // tiles of FILL_TILE² voxels): a block sees a small patch of the
+        // few shells around its radius, which stays in cache from voxel to
+        // voxel, where a row through the volume crosses every shell and a
+        // slice touches megabytes of them (the grids' loads were most of
+        // the fill, row by row).
+        data.par_chunks_mut(n * n * FILL_SLAB).enumerate().for_each(|(slab, out)| {
+            let depth = out.len() / (n * n);
+            for ty in (0..n).step_by(FILL_TILE) {
+                for tx in (0..n).step_by(FILL_TILE) {
+                    for dk in 0..depth {
+                        let c = o(slab * FILL_SLAB + dk);
+                        for j in ty..(ty + FILL_TILE).min(n) {
+                            let b = o(j);
+                            let row = &mut out[(dk * n + j) * n..][..n];
+                            for (i, px) in row.iter_mut().enumerate().skip(tx).take(FILL_TILE) {
+                                let a = o(i);
+                                let m = (a * a + b * b + c * c) as usize;
+                                if let Some(mix) = &mixes[m] {
+                                    let d = if m > 0 { DVec3::new(a as f64, b as f64, c as f64) / (m as f64).sqrt() } else { DVec3::Y };
+                                    *px = if shells.is_empty() { filter.eval(d, mix.s) } else { sample_shells(d, mix) };
+                                }
+                            }
+                        }
+                    }
                 }
             }
-            progress.inc(n as u64);
+            progress.inc((depth * n * n) as u64);
         });
         Self::sharpen_for_trilinear(&mut data, n, sharpening(eval));
         Self { size, map, data }
@@ -828,6 +876,48 @@ mod tests {
         let (i, j, k) = (0, 8, 8);
         assert!(inside(i, j, k));
         assert!((data[(k * n + j) * n + i][0] - (q(i, j, k) - SHARPEN * 11.0)).abs() < 1e-4);
+    }
+
+    /// The sharpening by slabs gives the plain definition's numbers bit
+    /// for bit: every voxel within reach its value less `amount` times the
+    /// 6-neighbour Laplacian of the unsharpened volume (clamped at the
+    /// edges), every other voxel zero — at sizes that are not multiples of
+    /// the slab, one slab or less, and even and odd n.
+    #[test]
+    fn sharpening_by_slabs_is_the_plain_definition() {
+        let plain = |v: &[[f32; 3]], n: usize, amount: f32| -> Vec<[f32; 3]> {
+            let reach = Volume::reach_of(n);
+            let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
+            let at = |i: usize, j: usize, k: usize| v[(k * n + j) * n + i];
+            let mut out = vec![[0.0f32; 3]; n * n * n];
+            for k in 0..n {
+                for j in 0..n {
+                    for i in 0..n {
+                        if DVec3::new(c(i), c(j), c(k)).length() > reach {
+                            continue;
+                        }
+                        let (lo, hi) = (|x: usize| x.saturating_sub(1), |x: usize| (x + 1).min(n - 1));
+                        let f = at(i, j, k);
+                        let nb = [at(lo(i), j, k), at(hi(i), j, k), at(i, lo(j), k), at(i, hi(j), k), at(i, j, lo(k)), at(i, j, hi(k))];
+                        for ch in 0..3 {
+                            let lap = nb.iter().map(|v| v[ch]).sum::<f32>() - 6.0 * f[ch];
+                            out[(k * n + j) * n + i][ch] = (f[ch] - amount * lap).max(0.0);
+                        }
+                    }
+                }
+            }
+            out
+        };
+        let mut rng = SplitMix64(5);
+        for n in [1, 2, 5, 8, 9, 13, 16, 20, 33] {
+            let v = texels(n * n * n, &mut rng);
+            let want = plain(&v, n, SHARPEN);
+            let mut got = v.clone();
+            Volume::sharpen_for_trilinear(&mut got, n, SHARPEN);
+            for (x, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert_eq!(g.map(f32::to_bits), w.map(f32::to_bits), "n {n}, voxel {x}");
+            }
+        }
     }
 
     /// The shells' weights reproduce any polynomial of degree below their
