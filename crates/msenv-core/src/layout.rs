@@ -15,6 +15,7 @@ use crate::filter::{Evaluation, Filter};
 use crate::progress::Progress;
 use glam::DVec3;
 use rayon::prelude::*;
+use std::f64::consts::PI;
 
 /// Shininess ↔ mip level of the cube chain: a geometric schedule
 /// `s_k = s_max · q^{−k}` (see `lod` for the blend between levels). With
@@ -491,13 +492,19 @@ struct ShellMix {
     len: usize,
     direct: bool,
     weights: [f32; 4],
+    /// The shells read as runs `first + runs[r].0 .. first + runs[r].1`:
+    /// neighbouring lat-long grids of one size together (most; they share
+    /// the taps and are summed tap by tap), any other grid alone. Found
+    /// once per radius, not per voxel.
+    runs: [(u8, u8); 4],
+    run_count: u8,
 }
 
 impl ShellMix {
     fn new(shells: &[(f64, Grid)], widths: &[f64], map: RadiusMap, s: f64) -> Self {
         let count = shells.len();
         if count == 0 {
-            return ShellMix { s, first: 0, len: 0, direct: true, weights: [0.0; 4] };
+            return ShellMix { s, first: 0, len: 0, direct: true, weights: [0.0; 4], runs: [(0, 0); 4], run_count: 0 };
         }
         let x = s.max(1.0).ln() / map.s_max.ln() * (count - 1) as f64;
         let k = (x.floor() as usize).min(count - 2);
@@ -505,7 +512,77 @@ impl ShellMix {
         let last = (first + 4).min(count);
         let direct = !shells[first..last].iter().all(|(_, g)| g.is_grid());
         let weights = shell_weights(&widths[first..last], 1.0 / s.max(1e-12).sqrt()).map(|w| w as f32);
-        ShellMix { s, first, len: last - first, direct, weights }
+        let size = |g: &Grid| match g {
+            Grid::LatLong(m) => Some((m.image.width, m.image.height)),
+            _ => None,
+        };
+        let mine = &shells[first..last];
+        let (mut runs, mut run_count, mut i) = ([(0u8, 0u8); 4], 0, 0);
+        while i < mine.len() {
+            let mut j = i + 1;
+            if let Some(here) = size(&mine[i].1) {
+                while j < mine.len() && size(&mine[j].1) == Some(here) {
+                    j += 1;
+                }
+            }
+            runs[run_count] = (i as u8, j as u8);
+            run_count += 1;
+            i = j;
+        }
+        ShellMix { s, first, len: last - first, direct, weights, runs, run_count: run_count as u8 }
+    }
+}
+
+/// `dir::latlong_uv` of the direction of every voxel centre of an n³
+/// volume, `(2i+1−n, 2j+1−n, 2k+1−n)`, from one octant's numbers: with
+/// t = atan2(|x|, |z|)/2π and v₀ = acos(|y|/|d|)/π, φ = atan2(x, −z) gives
+/// u = ½ + t or ½ − t (x ≥ 0 or not) where z < 0, and 1 − t or t where
+/// z ≥ 0 (−z = −0 is negative to atan2, so z = 0 is in this case); θ gives
+/// v = v₀ or 1 − v₀ (y ≥ 0 or not). The centre of an odd-sized volume has
+/// the direction +y (`Volume::bake`). An eighth of the voxels' acos and
+/// atan2 (a tenth of the fill when each voxel took its own); within 1e-12
+/// of `latlong_uv`'s (tested).
+struct OctantUv {
+    n: usize,
+    half: usize,
+    /// t at `qz · half + qx`, q = |o|/2 for a voxel's odd-or-even o.
+    t: Vec<f64>,
+    /// v₀ at `(qz · half + qy) · half + qx`.
+    v: Vec<f64>,
+}
+
+impl OctantUv {
+    fn new(n: usize) -> Self {
+        let half = n.div_ceil(2);
+        // |o| of the q-th voxel from the centre: 2q + 1 (n even) or 2q (odd).
+        let abs = |q: usize| (2 * q + (n + 1) % 2) as f64;
+        let t = (0..half * half).map(|x| abs(x % half).atan2(abs(x / half)) / (2.0 * PI)).collect();
+        let v = (0..half * half * half)
+            .into_par_iter()
+            .map(|x| {
+                let (a, b, c) = (abs(x % half), abs(x / half % half), abs(x / (half * half)));
+                let r = (a * a + b * b + c * c).sqrt();
+                if r > 0.0 { (b / r).min(1.0).acos() / PI } else { 0.0 }
+            })
+            .collect();
+        Self { n, half, t, v }
+    }
+
+    #[inline]
+    fn uv(&self, i: usize, j: usize, k: usize) -> (f64, f64) {
+        let o = |i: usize| 2 * i as i64 + 1 - self.n as i64;
+        let (a, b, c) = (o(i), o(j), o(k));
+        let q = |o: i64| o.unsigned_abs() as usize / 2;
+        let (qa, qb, qc) = (q(a), q(b), q(c));
+        let t = self.t[qc * self.half + qa];
+        let v0 = self.v[(qc * self.half + qb) * self.half + qa];
+        let u = match (c < 0, a >= 0) {
+            (true, true) => 0.5 + t,
+            (true, false) => 0.5 - t,
+            (false, true) => 1.0 - t,
+            (false, false) => t,
+        };
+        (u, if b >= 0 { v0 } else { 1.0 - v0 })
     }
 }
 
@@ -691,18 +768,16 @@ impl Volume {
             let count = (n / 4).max(2) + 1;
             let texels = (n * n * n / count).max(1);
             let shell_s = |k: usize| map.s_max.powf(k as f64 / (count - 1) as f64);
+            let ss: Vec<f64> = (0..count).map(shell_s).collect();
             if eval == Evaluation::Harmonics {
-                // Analysed once, to the highest degree a shell reads.
-                if let Some(degree) = filter.harmonics_degree((0..count).map(shell_s)) {
-                    filter.harmonics(degree);
-                }
+                // Analysed once, to the highest degree a shell reads; the
+                // shells on one grid synthesised together; a lobe too sharp
+                // for the series by its row kernel.
+                let maps = filter.harmonics_maps(&ss);
+                ss.iter().zip(maps).map(|(&s, map)| (s, Grid::LatLong(map.unwrap_or_else(|| filter.latlong_map(s))))).collect()
+            } else {
+                ss.iter().map(|&s| (s, Grid::new(filter, s, eval, texels))).collect()
             }
-            (0..count)
-                .map(|k| {
-                    let s = shell_s(k);
-                    (s, Grid::new(filter, s, eval, texels))
-                })
-                .collect()
         };
         let widths: Vec<f64> = shells.iter().map(|(s, _)| 1.0 / s.sqrt()).collect();
         // A voxel's radius is √m/n for the integer m = Σ (2i+1−n)² over its
@@ -717,42 +792,41 @@ impl Volume {
                 (r <= reach).then(|| ShellMix::new(&shells, &widths, map, map.shininess(r)))
             })
             .collect();
-        let sample_shells = |d: DVec3, mix: &ShellMix| -> [f32; 3] {
+        // A voxel's direction, for what is evaluated directly or read from
+        // a dome; the lat-long grids need only its (u, v).
+        let o = |i: usize| 2 * i as i64 + 1 - n as i64;
+        let voxel_dir = |i: usize, j: usize, k: usize, m: usize| {
+            if m > 0 { DVec3::new(o(i) as f64, o(j) as f64, o(k) as f64) / (m as f64).sqrt() } else { DVec3::Y }
+        };
+        let uvs = OctantUv::new(if shells.is_empty() { 0 } else { n });
+        let sample_shells = |(i, j, k): (usize, usize, usize), m: usize, mix: &ShellMix| -> [f32; 3] {
             if mix.direct {
-                return filter.eval(d, mix.s);
+                return filter.eval(voxel_dir(i, j, k, m), mix.s);
             }
-            let (u, v) = dir::latlong_uv(d);
+            let (u, v) = uvs.uv(i, j, k);
             let mine = &shells[mix.first..mix.first + mix.len];
             let mut acc = [0.0f32; 3];
-            let mut i = 0;
-            while i < mine.len() {
-                let (p, next) = match &mine[i].1 {
-                    // Neighbouring shells of one grid size (most) share
-                    // the taps and are summed tap by tap.
-                    Grid::LatLong(shell) => {
-                        let size = (shell.image.width, shell.image.height);
+            for &(start, end) in &mix.runs[..mix.run_count as usize] {
+                let (start, end) = (start as usize, end as usize);
+                let p = match &mine[start].1 {
+                    Grid::LatLong(first) => {
                         let mut grids: [&[[f32; 3]]; 4] = [&[]; 4];
-                        let mut j = i;
-                        while j < mine.len() {
-                            match &mine[j].1 {
-                                Grid::LatLong(m) if (m.image.width, m.image.height) == size => grids[j - i] = &m.image.data,
-                                _ => break,
+                        for (g, (_, shell)) in grids.iter_mut().zip(&mine[start..end]) {
+                            if let Grid::LatLong(m) = shell {
+                                *g = &m.image.data;
                             }
-                            j += 1;
                         }
-                        let taps = LatLongTaps::new(size.0, size.1, u, v);
-                        (sample_latlong_mix(&grids[..j - i], &mix.weights[i..j], &taps), j)
+                        let taps = LatLongTaps::new(first.image.width, first.image.height, u, v);
+                        sample_latlong_mix(&grids[..end - start], &mix.weights[start..end], &taps)
                     }
-                    grid => (grid.sample_at(filter, d, (u, v), mine[i].0).map(|p| mix.weights[i] * p), i + 1),
+                    grid => grid.sample_at(filter, voxel_dir(i, j, k, m), (u, v), mine[start].0).map(|p| mix.weights[start] * p),
                 };
                 for (a, p) in acc.iter_mut().zip(p) {
                     *a += p;
                 }
-                i = next;
             }
             acc.map(|a| a.max(0.0))
         };
-        let o = |i: usize| 2 * i as i64 + 1 - n as i64;
         // Filled block by block (slabs of FILL_SLAB slices in z, each in
         // tiles of FILL_TILE² voxels): a block sees a small patch of the
         // few shells around its radius, which stays in cache from voxel to
@@ -772,8 +846,8 @@ impl Volume {
                                 let a = o(i);
                                 let m = (a * a + b * b + c * c) as usize;
                                 if let Some(mix) = &mixes[m] {
-                                    let d = if m > 0 { DVec3::new(a as f64, b as f64, c as f64) / (m as f64).sqrt() } else { DVec3::Y };
-                                    *px = if shells.is_empty() { filter.eval(d, mix.s) } else { sample_shells(d, mix) };
+                                    let k = slab * FILL_SLAB + dk;
+                                    *px = if shells.is_empty() { filter.eval(voxel_dir(i, j, k, m), mix.s) } else { sample_shells((i, j, k), m, mix) };
                                 }
                             }
                         }
@@ -876,6 +950,33 @@ mod tests {
         let (i, j, k) = (0, 8, 8);
         assert!(inside(i, j, k));
         assert!((data[(k * n + j) * n + i][0] - (q(i, j, k) - SHARPEN * 11.0)).abs() < 1e-4);
+    }
+
+    /// The octant table gives every voxel direction's lat-long coordinates
+    /// as `dir::latlong_uv` does, seams, poles, the planes x = 0 and z = 0
+    /// of odd sizes and the centre included.
+    #[test]
+    fn octant_uv_is_latlong_uv() {
+        for n in [1, 2, 3, 4, 7, 10, 15] {
+            let table = OctantUv::new(n);
+            let o = |i: usize| 2 * i as i64 + 1 - n as i64;
+            for k in 0..n {
+                for j in 0..n {
+                    for i in 0..n {
+                        let (a, b, c) = (o(i), o(j), o(k));
+                        let m = a * a + b * b + c * c;
+                        let d = if m > 0 { DVec3::new(a as f64, b as f64, c as f64) / (m as f64).sqrt() } else { DVec3::Y };
+                        let (u, v) = dir::latlong_uv(d);
+                        let (tu, tv) = table.uv(i, j, k);
+                        assert!((0.0..=1.0).contains(&tu) && (0.0..=1.0).contains(&tv), "n {n} ({i}, {j}, {k}): {tu} {tv}");
+                        let du = (tu - u).abs();
+                        assert!(du.min(1.0 - du) < 1e-12 && (tv - v).abs() < 1e-12, "n {n} ({i}, {j}, {k}): ({tu}, {tv}) against ({u}, {v})");
+                        // Not only modulo 1: the same side of the seam.
+                        assert!(du < 1e-12, "n {n} ({i}, {j}, {k}): u {tu} against {u}");
+                    }
+                }
+            }
+        }
     }
 
     /// The sharpening by slabs gives the plain definition's numbers bit

@@ -388,78 +388,137 @@ impl Harmonics {
     /// clamped at 0 (`S` is a mean of radiance; the series' end can leave it
     /// ~1e-15 below).
     pub fn convolve(&self, zonal: &[f64], width: usize, height: usize) -> Image {
+        self.convolve_many(&[zonal], width, height).pop().expect("one image per kernel")
+    }
+
+    /// [`Harmonics::convolve`] of several kernels on one grid (a volume's
+    /// shells), sharing the associated Legendre functions: per order m,
+    /// every kernel's sums over l for every row are one matrix product,
+    /// `G = A·P` with `A[(kernel, part), l] = K_l c_lm` and `P[l, row] =
+    /// Ȳ_lm(θ_row)` (even and odd l+m apart), by `matrixmultiply`'s dgemm —
+    /// a blocked kernel where the kernels one by one were axpys over the
+    /// rows, each reading and writing its sums once per degree. A kernel
+    /// of lower degree than another has zeros past its own. The same sums
+    /// as one kernel at a time, in another order: the same images to f32
+    /// rounding (tested).
+    pub fn convolve_many(&self, zonals: &[&[f64]], width: usize, height: usize) -> Vec<Image> {
         use rayon::prelude::*;
-        assert!(!zonal.is_empty(), "a zonal kernel of degree 0 at least");
-        let l_top = zonal.len() - 1;
+        assert!(zonals.iter().all(|z| !z.is_empty()), "a zonal kernel of degree 0 at least");
+        let Some(l_top) = zonals.iter().map(|z| z.len() - 1).max() else {
+            return vec![];
+        };
         assert!(l_top <= self.rec.l_max, "degree {l_top} past the coefficients' {}", self.rec.l_max);
         assert!(2 * l_top < width, "a {width}-wide grid cannot hold degree {l_top}");
         let (w, h) = (width, height);
         let pairs = h.div_ceil(2);
+        let kernels = zonals.len();
+        // Rows of G per parity: kernel-major, then the part k = 0…5
+        // ([cos r, g, b, sin r, g, b]).
+        let parts = 6 * kernels;
         let (y, x): (Vec<f64>, Vec<f64>) = (0..pairs).map(|r| crate::dir::latlong_row_theta(r, h).sin_cos()).unzip();
         let seeds = self.rec.seeds(&y, l_top);
-        // Per order m, every output row's sums over l, even and odd l+m
-        // apart: g[k·R + r], k = 0…5 the even part's [cos r, g, b, sin r, g,
-        // b], 6…11 the odd part's — axpys over the rows.
+        // Per order m: g[(parity · parts + kernel · 6 + k) · R + r], the
+        // even (l+m) and odd sums of every kernel's part k at output row r.
         let per_order: Vec<Vec<f64>> = (0..l_top + 1)
             .into_par_iter()
             .with_max_len(1)
             .map_init(
                 || [vec![], vec![], vec![]],
                 |bufs, m| {
-                    let mut g = vec![0.0; 12 * pairs];
+                    let mut g = vec![0.0; 2 * parts * pairs];
                     let seed = &seeds[m * pairs..(m + 1) * pairs];
                     if seed.iter().all(|&v| v == 0.0) {
                         return g;
                     }
+                    let degrees = l_top + 1 - m;
+                    let depth = [degrees.div_ceil(2), degrees / 2];
+                    // P row-major (degree, row); A column-major (part, degree).
+                    let mut p = depth.map(|d| vec![0.0; d * pairs]);
+                    let mut a = depth.map(|d| vec![0.0; d * parts]);
                     let base = self.rec.offset[m];
-                    self.rec.for_each_degree(m, &x, seed, l_top, bufs, |j, p| {
-                        let off = if j % 2 == 0 { 0 } else { 6 };
+                    self.rec.for_each_degree(m, &x, seed, l_top, bufs, |j, pv| {
+                        let (par, q) = (j % 2, j / 2);
+                        p[par][q * pairs..][..pairs].copy_from_slice(pv);
                         let c = &self.coeffs[base + j];
-                        let k = zonal[m + j];
-                        for (i, &ci) in c.iter().enumerate() {
-                            let a = k * ci;
-                            for (gv, &pv) in g[(off + i) * pairs..(off + i + 1) * pairs].iter_mut().zip(p) {
-                                *gv += a * pv;
+                        let col = &mut a[par][q * parts..][..parts];
+                        for (z, out) in zonals.iter().zip(col.chunks_exact_mut(6)) {
+                            let k = z.get(m + j).copied().unwrap_or(0.0);
+                            for (o, &ci) in out.iter_mut().zip(c) {
+                                *o = k * ci;
                             }
                         }
                     });
+                    for par in 0..2 {
+                        if depth[par] == 0 {
+                            continue;
+                        }
+                        let out = &mut g[par * parts * pairs..][..parts * pairs];
+                        // SAFETY: A is parts × depth with strides (1, parts),
+                        // P depth × pairs with (pairs, 1), G parts × pairs
+                        // with (pairs, 1): each buffer holds exactly its
+                        // matrix, and G is not aliased.
+                        unsafe {
+                            matrixmultiply::dgemm(
+                                parts,
+                                depth[par],
+                                pairs,
+                                1.0,
+                                a[par].as_ptr(),
+                                1,
+                                parts as isize,
+                                p[par].as_ptr(),
+                                pairs as isize,
+                                1,
+                                0.0,
+                                out.as_mut_ptr(),
+                                pairs as isize,
+                                1,
+                            );
+                        }
+                    }
                     g
                 },
             )
             .collect();
-        // The discrete furnace per output row pair (even and odd degrees):
-        // the result is divided by it, so a constant environment gives that
-        // constant exactly (the reference's own sum is off it by its
-        // quadrature of the lobe: ~1e-4 for a lobe one source texel wide).
-        let mut furnace = [vec![0.0; pairs], vec![0.0; pairs]];
+        // The discrete furnace per kernel and output row pair (even and odd
+        // degrees): the result is divided by it, so a constant environment
+        // gives that constant exactly (the reference's own sum is off it by
+        // its quadrature of the lobe: ~1e-4 for a lobe one source texel wide).
+        let mut furnaces = vec![[vec![0.0; pairs], vec![0.0; pairs]]; kernels];
         let mut bufs = [vec![], vec![], vec![]];
         self.rec.for_each_degree(0, &x, &seeds[..pairs], l_top, &mut bufs, |l, p| {
-            let a = zonal[l] * self.furnace[l];
-            for (f, &pv) in furnace[l % 2].iter_mut().zip(p) {
-                *f += a * pv;
+            for (z, furnace) in zonals.iter().zip(furnaces.iter_mut()) {
+                if let Some(&k) = z.get(l) {
+                    let a = k * self.furnace[l];
+                    for (f, &pv) in furnace[l % 2].iter_mut().zip(p) {
+                        *f += a * pv;
+                    }
+                }
             }
         });
         let mut planner = RealFftPlanner::<f64>::new();
         let inverse = planner.plan_fft_inverse(w);
         let phi0 = crate::dir::latlong_col_phi(0, w);
         let phase: Vec<Complex<f64>> = (0..=l_top).map(|m| Complex::from_polar(if m == 0 { 1.0 } else { 0.5 }, m as f64 * phi0)).collect();
-        // Each output row (a row pair's north: even + odd; its mirror:
-        // even − odd): its spectrum per channel, g = g_cos − i g_sin turned
-        // by the grid's phase, then the inverse FFT.
-        let rows: Vec<(usize, Vec<[f32; 3]>)> = (0..h)
+        // Each kernel's output row (a row pair's north: even + odd; its
+        // mirror: even − odd): its spectrum per channel, g = g_cos − i g_sin
+        // turned by the grid's phase, then the inverse FFT.
+        let rows: Vec<Vec<[f32; 3]>> = (0..kernels * h)
             .into_par_iter()
             .map_init(
                 || (vec![Complex::default(); w / 2 + 1], vec![0.0; w]),
-                |(spec, signal), row| {
+                |(spec, signal), at_row| {
+                    let (kernel, row) = (at_row / h, at_row % h);
                     let (r, sign) = if row < pairs { (row, 1.0) } else { (h - 1 - row, -1.0) };
+                    let furnace = &furnaces[kernel];
                     let norm = 1.0 / (furnace[0][r] + sign * furnace[1][r]);
                     let mut out = vec![[0.0f32; 3]; w];
                     for ch in 0..3 {
                         spec.iter_mut().for_each(|z| *z = Complex::default());
                         for (m, g) in per_order.iter().enumerate() {
-                            let at = |k: usize| g[k * pairs + r];
-                            let cos = at(ch) + sign * at(6 + ch);
-                            let sin = at(3 + ch) + sign * at(9 + ch);
+                            let at = |par: usize, k: usize| g[(par * parts + kernel * 6 + k) * pairs + r];
+                            let cos = at(0, ch) + sign * at(1, ch);
+                            let sin = at(0, 3 + ch) + sign * at(1, 3 + ch);
                             spec[m] = Complex::new(cos, -sin) * phase[m];
                         }
                         spec[0].im = 0.0;
@@ -472,15 +531,13 @@ impl Harmonics {
                             px[ch] = (v * norm).max(0.0) as f32;
                         }
                     }
-                    (row, out)
+                    out
                 },
             )
             .collect();
-        let mut data = vec![[0.0f32; 3]; w * h];
-        for (r, row) in rows {
-            data[r * w..(r + 1) * w].copy_from_slice(&row);
-        }
-        Image { width: w, height: h, data }
+        rows.chunks(h)
+            .map(|image| Image { width: w, height: h, data: image.concat() })
+            .collect()
     }
 }
 
@@ -622,6 +679,32 @@ mod tests {
     /// sun, broad to sharp lobes, an odd-height source (its equator row
     /// unpaired) among them. A wrong order's sign, phase or normalisation
     /// is off by the sun's whole lobe, far past the bound.
+    /// Kernels of several degrees synthesised together give each one's
+    /// image as it is alone, to f32 rounding: each kernel reads its own
+    /// coefficients and furnace, and the zeros past a lower degree add
+    /// nothing; an odd height too; no kernel, no image.
+    #[test]
+    fn kernels_together_are_each_alone() {
+        let im = random_env(96, 48, 9);
+        let sh = Harmonics::new(&Level::from_image(&im), 63);
+        for (w, h) in [(128, 64), (130, 65)] {
+            let zonals: Vec<Vec<f64>> = [(2.0, 63), (30.0, 40), (300.0, 63), (5.0, 0), (60.0, 17)].map(|(s, l)| lobe::legendre_coefficients(s, l)).to_vec();
+            let refs: Vec<&[f64]> = zonals.iter().map(|z| z.as_slice()).collect();
+            let together = sh.convolve_many(&refs, w, h);
+            assert_eq!(together.len(), zonals.len());
+            for (z, t) in zonals.iter().zip(&together) {
+                let alone = sh.convolve_many(&[z], w, h).pop().unwrap();
+                assert_eq!((t.width, t.height), (w, h));
+                for (a, b) in alone.data.iter().zip(&t.data) {
+                    for c in 0..3 {
+                        assert!((a[c] - b[c]).abs() <= 2e-6 * a[c].abs().max(1e-3), "degree {}: {} against {}", z.len() - 1, b[c], a[c]);
+                    }
+                }
+            }
+        }
+        assert!(sh.convolve_many(&[], 128, 64).is_empty());
+    }
+
     #[test]
     fn phong_by_harmonics_is_the_exact_reference() {
         for (w, h) in [(96, 48), (90, 45)] {

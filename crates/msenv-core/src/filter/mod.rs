@@ -204,6 +204,40 @@ impl Filter {
         Some(LatLongMap { image: sh.convolve(&plan.zonal, plan.width, plan.height) })
     }
 
+    /// [`Filter::harmonics_map`] of each of `shininesses`, the lobes
+    /// that share a grid synthesised together
+    /// ([`harmonics::Harmonics::convolve_many`]), up to
+    /// `HARMONICS_BATCH` at a time (the products' sums are
+    /// `2 · 6 · batch · rows/2 · orders` numbers: ~6 MB at 8 shells of
+    /// 256×128 to degree 127).
+    pub fn harmonics_maps(&self, shininesses: &[f64]) -> Vec<Option<LatLongMap>> {
+        const HARMONICS_BATCH: usize = 8;
+        let plans: Vec<Option<harmonics::Plan>> = shininesses.iter().map(|&s| self.harmonics_plan(s)).collect();
+        let mut maps: Vec<Option<LatLongMap>> = plans.iter().map(|_| None).collect();
+        let Some(degree) = plans.iter().flatten().map(|p| p.degree()).max() else {
+            return maps;
+        };
+        let sh = self.harmonics(degree);
+        let mut i = 0;
+        while i < plans.len() {
+            let Some(first) = &plans[i] else {
+                i += 1;
+                continue;
+            };
+            let size = (first.width, first.height);
+            let mut j = i + 1;
+            while j < plans.len() && j - i < HARMONICS_BATCH && plans[j].as_ref().is_some_and(|p| (p.width, p.height) == size) {
+                j += 1;
+            }
+            let zonals: Vec<&[f64]> = plans[i..j].iter().flatten().map(|p| p.zonal.as_slice()).collect();
+            for (map, image) in maps[i..j].iter_mut().zip(sh.convolve_many(&zonals, size.0, size.1)) {
+                *map = Some(LatLongMap { image });
+            }
+            i = j;
+        }
+        maps
+    }
+
     fn harmonics_plan(&self, s: f64) -> Option<harmonics::Plan> {
         harmonics::Plan::phong(s, harmonics::GRID_TEXELS_PER_SIGMA).filter(|p| p.degree() < self.pyramid.levels[0].width)
     }
