@@ -81,7 +81,7 @@ pub enum ProjectionArg {
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum EvalArg {
-    /// The measured best per layout: rows for the cube, texel for the volume.
+    /// The measured best per layout: rows for the cube, harmonics for the volume (the GPU bake: texel).
     Auto,
     /// Directly at every texel and voxel centre.
     Texel,

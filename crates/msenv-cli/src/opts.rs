@@ -55,8 +55,9 @@ pub struct BakeOpts {
     #[arg(long, value_enum, default_value = "rgba16f")]
     pub format: FormatArg,
     /// Where the filter evaluates: directly at texel centres, by tabulated
-    /// row kernels on a lat-long grid, or on geodesic domes (both resampled
-    /// into the layout); auto = rows for the cube, texel for the volume
+    /// row kernels on a lat-long grid, on geodesic domes, or by spherical
+    /// harmonics on lat-long grids (the last three resampled into the
+    /// layout); auto = rows for the cube, harmonics for the volume
     /// (Phong), rows for the microfacet chains and the GGX volume.
     #[arg(long, value_enum, default_value = "auto")]
     pub eval: EvalArg,
