@@ -483,40 +483,56 @@ impl Grid {
 
 /// Which shells a voxel of shininess `s` reads, with what weights
 /// (`shell_weights`): the four around s (three or two where there are no
-/// more), the one s lies between and its neighbours; `direct` where one of
-/// them is no grid (a dome finer than the voxels), where one direct
-/// evaluation at the voxel's own s beats several at the shells'.
+/// more), the one s lies between and its neighbours. 20 bytes, kept per
+/// voxel radius (one per m ≤ 3(n−1)²: 48 k at n = 128, under 1 MB): the
+/// fill looks one up per voxel, and a 56-byte entry with the shells' runs
+/// and s missed the cache (a tenth of the fill's samples on that load).
+#[derive(Clone, Copy)]
 struct ShellMix {
-    s: f64,
-    first: usize,
-    len: usize,
-    direct: bool,
+    /// The first shell read; `u32::MAX` for a voxel past the reach.
+    first: u32,
     weights: [f32; 4],
-    /// The shells read as runs `first + runs[r].0 .. first + runs[r].1`:
-    /// neighbouring lat-long grids of one size together (most; they share
-    /// the taps and are summed tap by tap), any other grid alone. Found
-    /// once per radius, not per voxel.
-    runs: [(u8, u8); 4],
-    run_count: u8,
 }
 
 impl ShellMix {
+    const OUTSIDE: ShellMix = ShellMix { first: u32::MAX, weights: [0.0; 4] };
+
     fn new(shells: &[(f64, Grid)], widths: &[f64], map: RadiusMap, s: f64) -> Self {
         let count = shells.len();
         if count == 0 {
-            return ShellMix { s, first: 0, len: 0, direct: true, weights: [0.0; 4], runs: [(0, 0); 4], run_count: 0 };
+            return ShellMix { first: 0, weights: [0.0; 4] };
         }
         let x = s.max(1.0).ln() / map.s_max.ln() * (count - 1) as f64;
         let k = (x.floor() as usize).min(count - 2);
         let first = k.saturating_sub(1).min(count.saturating_sub(4));
         let last = (first + 4).min(count);
-        let direct = !shells[first..last].iter().all(|(_, g)| g.is_grid());
         let weights = shell_weights(&widths[first..last], 1.0 / s.max(1e-12).sqrt()).map(|w| w as f32);
+        ShellMix { first: first as u32, weights }
+    }
+}
+
+/// How the shells from `first` on are read (the same for every radius
+/// that starts there): `len` of them; `direct` where one is no grid (a dome
+/// finer than the voxels), where one direct evaluation at the voxel's own
+/// s beats several at the shells'; else as runs `runs[r].0 .. runs[r].1`
+/// (from `first`): neighbouring lat-long grids of one size together (most;
+/// they share the taps and are summed tap by tap), any other grid alone.
+struct ShellReads {
+    len: usize,
+    direct: bool,
+    runs: [(u8, u8); 4],
+    run_count: u8,
+}
+
+impl ShellReads {
+    fn new(shells: &[(f64, Grid)], first: usize) -> Self {
+        let last = (first + 4).min(shells.len());
+        let mine = &shells[first.min(last)..last];
+        let direct = mine.is_empty() || !mine.iter().all(|(_, g)| g.is_grid());
         let size = |g: &Grid| match g {
             Grid::LatLong(m) => Some((m.image.width, m.image.height)),
             _ => None,
         };
-        let mine = &shells[first..last];
         let (mut runs, mut run_count, mut i) = ([(0u8, 0u8); 4], 0, 0);
         while i < mine.len() {
             let mut j = i + 1;
@@ -529,7 +545,7 @@ impl ShellMix {
             run_count += 1;
             i = j;
         }
-        ShellMix { s, first, len: last - first, direct, weights, runs, run_count: run_count as u8 }
+        ShellReads { len: mine.len(), direct, runs, run_count: run_count as u8 }
     }
 }
 
@@ -646,6 +662,122 @@ const FILL_SLAB: usize = 8;
 const FILL_TILE: usize = 16;
 /// `Volume::sharpen_for_trilinear` goes by slabs of this many slices in z.
 const SHARPEN_SLAB: usize = 8;
+
+/// What `Volume::bake` fills the voxels from: the shells and, per voxel
+/// radius, which of them it reads with what weights.
+struct Fill<'a> {
+    filter: &'a Filter,
+    n: usize,
+    map: RadiusMap,
+    shells: &'a [(f64, Grid)],
+    /// Per m = Σ (2i+1−n)² (the voxel's radius √m/n).
+    mixes: &'a [ShellMix],
+    /// Per first shell.
+    reads: Vec<ShellReads>,
+    uvs: OctantUv,
+}
+
+impl Fill<'_> {
+    /// A voxel's direction, for what is evaluated directly or read from a
+    /// dome; the lat-long grids need only its (u, v).
+    #[inline(always)]
+    fn voxel_dir(&self, i: usize, j: usize, k: usize, m: usize) -> DVec3 {
+        let o = |i: usize| (2 * i as i64 + 1 - self.n as i64) as f64;
+        if m > 0 { DVec3::new(o(i), o(j), o(k)) / (m as f64).sqrt() } else { DVec3::Y }
+    }
+
+    /// `S(d, s)` at the voxel's own shininess, directly (texel centres, or
+    /// a shell that is no grid).
+    fn direct(&self, (i, j, k): (usize, usize, usize), m: usize) -> [f32; 3] {
+        let s = self.map.shininess((m as f64).sqrt() / self.n as f64);
+        self.filter.eval(self.voxel_dir(i, j, k, m), s)
+    }
+
+    #[inline(always)]
+    fn sample_shells(&self, (i, j, k): (usize, usize, usize), m: usize, mix: &ShellMix) -> [f32; 3] {
+        let first = mix.first as usize;
+        let reads = &self.reads[first];
+        if reads.direct {
+            return self.direct((i, j, k), m);
+        }
+        let (u, v) = self.uvs.uv(i, j, k);
+        let mine = &self.shells[first..first + reads.len];
+        let mut acc = [0.0f32; 3];
+        for &(start, end) in &reads.runs[..reads.run_count as usize] {
+            let (start, end) = (start as usize, end as usize);
+            let p = match &mine[start].1 {
+                Grid::LatLong(first) => {
+                    let mut grids: [&[[f32; 3]]; 4] = [&[]; 4];
+                    for (g, (_, shell)) in grids.iter_mut().zip(&mine[start..end]) {
+                        if let Grid::LatLong(m) = shell {
+                            *g = &m.image.data;
+                        }
+                    }
+                    let taps = LatLongTaps::new(first.image.width, first.image.height, u, v);
+                    sample_latlong_mix(&grids[..end - start], &mix.weights[start..end], &taps)
+                }
+                grid => grid.sample_at(self.filter, self.voxel_dir(i, j, k, m), (u, v), mine[start].0).map(|p| mix.weights[start] * p),
+            };
+            for (a, p) in acc.iter_mut().zip(p) {
+                *a += p;
+            }
+        }
+        acc.map(|a| a.max(0.0))
+    }
+
+    /// Slab `slab` (slices `slab · FILL_SLAB …`, `out`), tile by tile of
+    /// FILL_TILE² voxels: a block sees a small patch of the few shells
+    /// around its radius, which stays in cache from voxel to voxel, where a
+    /// row through the volume crosses every shell and a slice touches
+    /// megabytes of them (the grids' loads were most of the fill, row by
+    /// row). Voxels past the reach are left as they are (zero).
+    fn slab(&self, slab: usize, out: &mut [[f32; 3]]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                return unsafe { self.slab_avx2(slab, out) };
+            }
+        }
+        self.slab_impl(slab, out)
+    }
+
+    /// `slab_impl` compiled for AVX2: the shells' taps as 8 + 4 lanes
+    /// where SSE took three 4-lane vectors and shuffles (the same
+    /// arithmetic, no FMA contraction, so the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn slab_avx2(&self, slab: usize, out: &mut [[f32; 3]]) {
+        self.slab_impl(slab, out)
+    }
+
+    #[inline(always)]
+    fn slab_impl(&self, slab: usize, out: &mut [[f32; 3]]) {
+        let n = self.n;
+        let o = |i: usize| 2 * i as i64 + 1 - n as i64;
+        let depth = out.len() / (n * n);
+        for ty in (0..n).step_by(FILL_TILE) {
+            for tx in (0..n).step_by(FILL_TILE) {
+                for dk in 0..depth {
+                    let k = slab * FILL_SLAB + dk;
+                    let c = o(k);
+                    for j in ty..(ty + FILL_TILE).min(n) {
+                        let b = o(j);
+                        let row = &mut out[(dk * n + j) * n..][..n];
+                        for (i, px) in row.iter_mut().enumerate().skip(tx).take(FILL_TILE) {
+                            let a = o(i);
+                            let m = (a * a + b * b + c * c) as usize;
+                            let mix = &self.mixes[m];
+                            if mix.first != u32::MAX {
+                                *px = if self.shells.is_empty() { self.direct((i, j, k), m) } else { self.sample_shells((i, j, k), m, mix) };
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
 
 /// The paper's 3-D multi-scale map.
 #[derive(Clone, Debug)]
@@ -785,76 +917,19 @@ impl Volume {
         // what weights, are computed once per m (not per voxel: ln, powf
         // and the Lagrange weights were a third of the fill).
         let m_max = 3 * (n - 1) * (n - 1);
-        let mixes: Vec<Option<ShellMix>> = (0..=m_max)
+        let mixes: Vec<ShellMix> = (0..=m_max)
             .into_par_iter()
             .map(|m| {
                 let r = (m as f64).sqrt() / n as f64;
-                (r <= reach).then(|| ShellMix::new(&shells, &widths, map, map.shininess(r)))
+                if r <= reach { ShellMix::new(&shells, &widths, map, map.shininess(r)) } else { ShellMix::OUTSIDE }
             })
             .collect();
-        // A voxel's direction, for what is evaluated directly or read from
-        // a dome; the lat-long grids need only its (u, v).
-        let o = |i: usize| 2 * i as i64 + 1 - n as i64;
-        let voxel_dir = |i: usize, j: usize, k: usize, m: usize| {
-            if m > 0 { DVec3::new(o(i) as f64, o(j) as f64, o(k) as f64) / (m as f64).sqrt() } else { DVec3::Y }
-        };
+        let reads = (0..shells.len().max(1)).map(|first| ShellReads::new(&shells, first)).collect();
         let uvs = OctantUv::new(if shells.is_empty() { 0 } else { n });
-        let sample_shells = |(i, j, k): (usize, usize, usize), m: usize, mix: &ShellMix| -> [f32; 3] {
-            if mix.direct {
-                return filter.eval(voxel_dir(i, j, k, m), mix.s);
-            }
-            let (u, v) = uvs.uv(i, j, k);
-            let mine = &shells[mix.first..mix.first + mix.len];
-            let mut acc = [0.0f32; 3];
-            for &(start, end) in &mix.runs[..mix.run_count as usize] {
-                let (start, end) = (start as usize, end as usize);
-                let p = match &mine[start].1 {
-                    Grid::LatLong(first) => {
-                        let mut grids: [&[[f32; 3]]; 4] = [&[]; 4];
-                        for (g, (_, shell)) in grids.iter_mut().zip(&mine[start..end]) {
-                            if let Grid::LatLong(m) = shell {
-                                *g = &m.image.data;
-                            }
-                        }
-                        let taps = LatLongTaps::new(first.image.width, first.image.height, u, v);
-                        sample_latlong_mix(&grids[..end - start], &mix.weights[start..end], &taps)
-                    }
-                    grid => grid.sample_at(filter, voxel_dir(i, j, k, m), (u, v), mine[start].0).map(|p| mix.weights[start] * p),
-                };
-                for (a, p) in acc.iter_mut().zip(p) {
-                    *a += p;
-                }
-            }
-            acc.map(|a| a.max(0.0))
-        };
-        // Filled block by block (slabs of FILL_SLAB slices in z, each in
-        // tiles of FILL_TILE² voxels): a block sees a small patch of the
-        // few shells around its radius, which stays in cache from voxel to
-        // voxel, where a row through the volume crosses every shell and a
-        // slice touches megabytes of them (the grids' loads were most of
-        // the fill, row by row).
+        let fill = Fill { filter, n, map, shells: &shells, mixes: &mixes, reads, uvs };
         data.par_chunks_mut(n * n * FILL_SLAB).enumerate().for_each(|(slab, out)| {
-            let depth = out.len() / (n * n);
-            for ty in (0..n).step_by(FILL_TILE) {
-                for tx in (0..n).step_by(FILL_TILE) {
-                    for dk in 0..depth {
-                        let c = o(slab * FILL_SLAB + dk);
-                        for j in ty..(ty + FILL_TILE).min(n) {
-                            let b = o(j);
-                            let row = &mut out[(dk * n + j) * n..][..n];
-                            for (i, px) in row.iter_mut().enumerate().skip(tx).take(FILL_TILE) {
-                                let a = o(i);
-                                let m = (a * a + b * b + c * c) as usize;
-                                if let Some(mix) = &mixes[m] {
-                                    let k = slab * FILL_SLAB + dk;
-                                    *px = if shells.is_empty() { filter.eval(voxel_dir(i, j, k, m), mix.s) } else { sample_shells((i, j, k), m, mix) };
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-            progress.inc((depth * n * n) as u64);
+            fill.slab(slab, out);
+            progress.inc(out.len() as u64);
         });
         Self::sharpen_for_trilinear(&mut data, n, sharpening(eval));
         Self { size, map, data }

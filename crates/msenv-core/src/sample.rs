@@ -62,7 +62,7 @@ pub struct LatLongTaps {
 }
 
 impl LatLongTaps {
-    #[inline]
+    #[inline(always)]
     pub fn new(w: usize, h: usize, u: f64, v: f64) -> Self {
         let (x0, y0, wx, wy) = latlong_taps(w, h, u, v);
         LatLongTaps { width: w, height: h, x0, y0, wx, wy }
@@ -106,7 +106,7 @@ pub fn sample_latlong_taps<const N: usize>(data: &[[f32; N]], t: &LatLongTaps) -
 /// sums vectorise), then the rows' and columns' weights: ~4× fewer
 /// operations than four samples. Not the same bits as those (the sums are
 /// in another order); within f32 rounding of them (tested).
-#[inline]
+#[inline(always)]
 pub fn sample_latlong_mix(grids: &[&[[f32; 3]]], weights: &[f32], t: &LatLongTaps) -> [f32; 3] {
     let (w, h) = (t.width, t.height);
     let (x0, y0) = (t.x0, t.y0);
@@ -145,7 +145,7 @@ pub fn sample_latlong_mix(grids: &[&[[f32; 3]]], weights: &[f32], t: &LatLongTap
 
 /// The first tap's column and row of a bicubic lat-long sample at `(u, v)`
 /// and the Catmull-Rom weights of its four columns and four rows.
-#[inline]
+#[inline(always)]
 fn latlong_taps(w: usize, h: usize, u: f64, v: f64) -> (i64, i64, [f32; 4], [f32; 4]) {
     let x = u * w as f64 - 0.5;
     let y = v * h as f64 - 0.5;
