@@ -660,8 +660,9 @@ pub fn sharpening(eval: Evaluation) -> f32 {
 /// `FILL_TILE`² voxels in x and y (`Volume::bake`).
 const FILL_SLAB: usize = 8;
 const FILL_TILE: usize = 16;
-/// `Volume::sharpen_for_trilinear` goes by slabs of this many slices in z.
-const SHARPEN_SLAB: usize = 8;
+/// `Volume::sharpen_for_trilinear` goes by slabs of this many slices in z
+/// (each keeps copies of the slices beside it: 3 MB at 128³).
+const SHARPEN_SLAB: usize = 16;
 
 /// What `Volume::bake` fills the voxels from: the shells and, per voxel
 /// radius, which of them it reads with what weights.

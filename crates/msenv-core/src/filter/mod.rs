@@ -206,12 +206,12 @@ impl Filter {
 
     /// [`Filter::harmonics_map`] of each of `shininesses`, the lobes
     /// that share a grid synthesised together
-    /// ([`harmonics::Harmonics::convolve_many`]), up to
-    /// `HARMONICS_BATCH` at a time (the products' sums are
-    /// `2 · 6 · batch · rows/2 · orders` numbers: ~6 MB at 8 shells of
-    /// 256×128 to degree 127).
+    /// ([`harmonics::Harmonics::convolve_many`]), as many at a time as keep
+    /// the products' sums (`2 · 6 · rows/2 · orders` numbers per lobe:
+    /// 0.8 MB at 256×128 to degree 127, 2.2 MB at 512×256 to degree 181)
+    /// within `HARMONICS_BATCH_BYTES`, at least one.
     pub fn harmonics_maps(&self, shininesses: &[f64]) -> Vec<Option<LatLongMap>> {
-        const HARMONICS_BATCH: usize = 8;
+        const HARMONICS_BATCH_BYTES: usize = 4 << 20;
         let plans: Vec<Option<harmonics::Plan>> = shininesses.iter().map(|&s| self.harmonics_plan(s)).collect();
         let mut maps: Vec<Option<LatLongMap>> = plans.iter().map(|_| None).collect();
         let Some(degree) = plans.iter().flatten().map(|p| p.degree()).max() else {
@@ -226,7 +226,14 @@ impl Filter {
             };
             let size = (first.width, first.height);
             let mut j = i + 1;
-            while j < plans.len() && j - i < HARMONICS_BATCH && plans[j].as_ref().is_some_and(|p| (p.width, p.height) == size) {
+            let bytes = |degree: usize| 2 * 6 * first.height.div_ceil(2) * (degree + 1) * std::mem::size_of::<f64>();
+            let mut degree = first.degree();
+            while let Some(p) = plans.get(j).and_then(|p| p.as_ref()).filter(|p| (p.width, p.height) == size) {
+                let top = degree.max(p.degree());
+                if (j + 1 - i) * bytes(top) > HARMONICS_BATCH_BYTES {
+                    break;
+                }
+                degree = top;
                 j += 1;
             }
             let zonals: Vec<&[f64]> = plans[i..j].iter().flatten().map(|p| p.zonal.as_slice()).collect();
