@@ -410,6 +410,9 @@ impl Harmonics {
         assert!(l_top <= self.rec.l_max, "degree {l_top} past the coefficients' {}", self.rec.l_max);
         assert!(2 * l_top < width, "a {width}-wide grid cannot hold degree {l_top}");
         let (w, h) = (width, height);
+        if h == 0 {
+            return zonals.iter().map(|_| Image { width: w, height: 0, data: vec![] }).collect();
+        }
         let pairs = h.div_ceil(2);
         let kernels = zonals.len();
         // Rows of G per parity: kernel-major, then the part k = 0…5
@@ -674,11 +677,6 @@ mod tests {
         worst
     }
 
-    /// The convolution is the reference's own sum: a grid's every texel
-    /// against `ExactReference`, within the bound, on an environment with a
-    /// sun, broad to sharp lobes, an odd-height source (its equator row
-    /// unpaired) among them. A wrong order's sign, phase or normalisation
-    /// is off by the sun's whole lobe, far past the bound.
     /// Kernels of several degrees synthesised together give each one's
     /// image as it is alone, to f32 rounding: each kernel reads its own
     /// coefficients and furnace, and the zeros past a lower degree add
@@ -705,6 +703,37 @@ mod tests {
         assert!(sh.convolve_many(&[], 128, 64).is_empty());
     }
 
+    /// The filter's batches give each shininess its own map, as one at a
+    /// time: two grid sizes (256×128 and 512×256), a lobe too sharp for
+    /// the series (None) between them, batches cut by their bytes.
+    #[test]
+    fn batched_maps_are_each_lobes_own() {
+        let im = random_env(1024, 512, 4);
+        let filter = crate::filter::Filter::new(&im, crate::filter::Quality::Default.params());
+        let ss = [1.0, 3.0, 40.0, 300.0, 5000.0, 600.0, 1000.0, 7.0];
+        let maps = filter.harmonics_maps(&ss);
+        assert_eq!(maps.len(), ss.len());
+        for (&s, map) in ss.iter().zip(&maps) {
+            let alone = filter.harmonics_map(s);
+            assert_eq!(map.is_some(), alone.is_some(), "s {s}");
+            if let (Some(m), Some(a)) = (map, alone) {
+                assert_eq!((m.image.width, m.image.height), (a.image.width, a.image.height), "s {s}");
+                for (x, y) in m.image.data.iter().zip(&a.image.data) {
+                    for c in 0..3 {
+                        assert!((x[c] - y[c]).abs() <= 2e-6 * y[c].abs().max(1e-3), "s {s}: {} against {}", x[c], y[c]);
+                    }
+                }
+            }
+        }
+        assert!(maps[4].is_none(), "s = 5000 is past the series");
+        assert_eq!(maps[6].as_ref().map(|m| m.image.height), Some(256));
+    }
+
+    /// The convolution is the reference's own sum: a grid's every texel
+    /// against `ExactReference`, within the bound, on an environment with a
+    /// sun, broad to sharp lobes, an odd-height source (its equator row
+    /// unpaired) among them. A wrong order's sign, phase or normalisation
+    /// is off by the sun's whole lobe, far past the bound.
     #[test]
     fn phong_by_harmonics_is_the_exact_reference() {
         for (w, h) in [(96, 48), (90, 45)] {
