@@ -435,8 +435,26 @@ pub struct IblVolume {
     pub data: Vec<[f32; 3]>,
 }
 
+/// The GGX volume's sharpening for its trilinear fetch
+/// (`Volume::sharpen_for_trilinear`, as the Phong volume's): `bench --lobe
+/// ggx --layout volume --queries 600` on the seven shared panoramas, by row
+/// kernels, against none (docs/PERFORMANCE.md, "The GGX volume sharpened
+/// for its fetch"); 0.05 was measured too, on two of them, and did less.
+pub const GGX_VOLUME_SHARPEN: f32 = 0.0625;
+
 impl IblVolume {
-    /// Bakes every voxel within reach of a fetch (all cores). GGX only:
+    /// Bakes every voxel within reach of a fetch (all cores): the field
+    /// ([`IblVolume::bake_field`]) sharpened for the trilinear fetch that
+    /// reads it by [`GGX_VOLUME_SHARPEN`] (a constant stays that constant).
+    pub fn bake(filter: &Filter, size: usize, lobe: IblLobe, radius: RoughnessRadius, eval: Evaluation, progress: &dyn Progress) -> Result<Self, IblError> {
+        let mut volume = Self::bake_field(filter, size, lobe, radius, eval, progress)?;
+        crate::layout::Volume::sharpen_for_trilinear(&mut volume.data, size, GGX_VOLUME_SHARPEN);
+        Ok(volume)
+    }
+
+    /// The prefiltered field at every voxel centre out to
+    /// `Volume::field_reach` (the fetch's reach and the neighbours the
+    /// sharpening reads), unsharpened. GGX only:
     /// Charlie's truncation bound costs a bisection per voxel, and the
     /// Lambertian map has no roughness. `eval`: `TexelCentres` evaluates
     /// each voxel at its own centre and roughness (the reference);
@@ -444,13 +462,13 @@ impl IblVolume {
     /// one voxel of radius apart and blends each voxel's two neighbouring
     /// shells linearly in radius, as the GPU's trilinear fetch blends
     /// voxels. Domes and harmonics are Phong's only.
-    pub fn bake(filter: &Filter, size: usize, lobe: IblLobe, radius: RoughnessRadius, eval: Evaluation, progress: &dyn Progress) -> Result<Self, IblError> {
+    pub fn bake_field(filter: &Filter, size: usize, lobe: IblLobe, radius: RoughnessRadius, eval: Evaluation, progress: &dyn Progress) -> Result<Self, IblError> {
         Self::check(size, lobe)?;
         if matches!(eval, Evaluation::Domes | Evaluation::Harmonics) {
             return Err(IblError::Evaluation(eval));
         }
         let n = size;
-        let reach = crate::layout::Volume::reach_of(n);
+        let reach = crate::layout::Volume::field_reach(n);
         let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
         let kernel_at = |r: f64| lobe.kernel(PerceptualRoughness(r)).expect("r in [r_min, 1]");
         // Shells ρ_k = ρ_min + k·Δ, k = 0 … K, Δ ≤ one voxel of radius

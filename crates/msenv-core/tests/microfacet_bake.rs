@@ -264,9 +264,10 @@ fn chain_levels_hold_their_roughness_and_level_zero_is_the_source() {
 }
 
 /// The GGX volume: a constant environment everywhere (white furnace, every
-/// radius and roughness), and the volume at a voxel's own direction and
-/// roughness is the filter's value there (the mapping and the texcoord
-/// convention agree).
+/// radius and roughness, sharpened); its field at a voxel's own direction
+/// and roughness is the filter's value there (the mapping and the texcoord
+/// convention agree), out to the sharpening's reach; and the volume is that
+/// field sharpened for the fetch.
 #[test]
 fn ggx_volume_white_furnace_and_voxel_values() {
     use msenv_core::ibl::{IblVolume, RoughnessRadius, RoughnessRadiusKind};
@@ -290,19 +291,30 @@ fn ggx_volume_white_furnace_and_voxel_values() {
     let im = sky(128, 64, 50.0);
     let f = Filter::new(&im, Quality::Default.params());
     let n = 12;
-    let v = IblVolume::bake(&f, n, IblLobe::Ggx, radius, Evaluation::TexelCentres, &NoProgress).unwrap();
-    for (idx, px) in v.data.iter().enumerate().step_by(13) {
+    let v = IblVolume::bake_field(&f, n, IblLobe::Ggx, radius, Evaluation::TexelCentres, &NoProgress).unwrap();
+    let mut sharpened = v.data.clone();
+    msenv_core::layout::Volume::sharpen_for_trilinear(&mut sharpened, n, msenv_core::ibl::GGX_VOLUME_SHARPEN);
+    assert_eq!(IblVolume::bake(&f, n, IblLobe::Ggx, radius, Evaluation::TexelCentres, &NoProgress).unwrap().data, sharpened);
+    let field_reach = msenv_core::layout::Volume::field_reach(n);
+    let mut checked = 0;
+    for (idx, px) in v.data.iter().enumerate().step_by(7) {
         let (i, j, k) = (idx % n, (idx / n) % n, idx / (n * n));
         let p = DVec3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * (2.0 / n as f64) - DVec3::ONE;
         let len = p.length();
+        if len > field_reach {
+            assert_eq!(*px, [0.0; 3], "voxel {idx} past the reach");
+            continue;
+        }
         if !(0.2..=1.0).contains(&len) {
             continue;
         }
+        checked += 1;
         let r = radius.roughness(len);
         assert!((radius.rho(r) - len).abs() < 1e-12);
         let want = f.eval_kernel(p / len, &IblLobe::Ggx.kernel(PerceptualRoughness(r)).unwrap());
         assert_eq!(*px, want, "voxel {idx}");
     }
+    assert!(checked > 50, "{checked} voxels checked");
 }
 
 /// The GGX volume by shells of kernel maps (the default) against the exact

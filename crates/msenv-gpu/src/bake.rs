@@ -574,7 +574,7 @@ impl<'g> GpuBaker<'g> {
                     rho_min: radius.rho_min as f32,
                     r_min: radius.r_min as f32,
                     texels_per_sigma: params.texels_per_sigma as f32,
-                    reach: Volume::reach_of(n) as f32,
+                    reach: Volume::field_reach(n) as f32,
                     kernel: Kernel::CODE_GGX,
                     ..Default::default()
                 },
@@ -600,7 +600,12 @@ impl<'g> GpuBaker<'g> {
             IblChain { size, lobe, mapping, levels: data }
         });
         let cpu_s = t_cpu.elapsed().as_secs_f64();
-        let volume = volume.map(|(size, radius)| IblVolume { size, lobe, radius, data: volume_out.and_then(|i| outputs[i].take()).unwrap_or_default() });
+        let volume = volume.map(|(size, radius)| {
+            // The same sharpening for the fetch as `IblVolume::bake`'s, on the CPU.
+            let mut data = volume_out.and_then(|i| outputs[i].take()).unwrap_or_default();
+            Volume::sharpen_for_trilinear(&mut data, size, msenv_core::ibl::GGX_VOLUME_SHARPEN);
+            IblVolume { size, lobe, radius, data }
+        });
         Ok(GpuIblBaked { chain, volume, passes: ran.passes, wall_s: t0.elapsed().as_secs_f64(), gpu_s: ran.gpu_s, cpu_s })
     }
 

@@ -57,8 +57,12 @@ pub use texel::{eval_level, level_sums, normalise, Window};
 /// trilinear fetch (`Volume::sharpen_for_trilinear`; 2026-12-23). 5: the
 /// volume is evaluated by spherical harmonics by default (`harmonics`),
 /// sharpened by `layout::SHARPEN_EXACT`, and a volume's voxel sums its
-/// shells' samples before clamping at 0, not each (2026-12-23).
-pub const FILTER_REVISION: u32 = 5;
+/// shells' samples before clamping at 0, not each (2026-12-23). 6: the
+/// harmonics' shells of one grid are synthesised together
+/// (`Harmonics::convolve_many`: the same sums in another order, within f32
+/// rounding), and the GGX volume is sharpened for its trilinear fetch
+/// (`ibl::GGX_VOLUME_SHARPEN`, 2026-12-24).
+pub const FILTER_REVISION: u32 = 6;
 
 /// How hard the filter works; the defaults come from measurement
 /// (docs/PERFORMANCE.md).
