@@ -424,9 +424,11 @@ impl RoughnessRadius {
 
 /// The multi-scale volume indexed by roughness (the paper's layout for a
 /// microfacet lobe): `N³` voxels, texture coordinate `t = 0.5 + 0.5·ρ(r)·R`,
-/// trilinear, clamp to edge; voxel centre `p` holds `P(p/|p|, r(|p|))`. A
-/// material with a roughness texture reads its prefiltered radiance in one
-/// fetch, at any roughness, with no blend between mip levels.
+/// trilinear, clamp to edge; voxel centre `p` holds `P(p/|p|, r(|p|))`
+/// sharpened for that fetch ([`GGX_VOLUME_SHARPEN`]; [`IblVolume::bake_field`]
+/// is the field itself). A material with a roughness texture reads its
+/// prefiltered radiance in one fetch, at any roughness, with no blend between
+/// mip levels.
 #[derive(Clone, Debug)]
 pub struct IblVolume {
     pub size: usize,
@@ -440,6 +442,8 @@ pub struct IblVolume {
 /// ggx --layout volume --queries 600` on the seven shared panoramas, by row
 /// kernels, against none (docs/PERFORMANCE.md, "The GGX volume sharpened
 /// for its fetch"); 0.05 was measured too, on two of them, and did less.
+/// The texel evaluation and the GPU bake (voxel centres) use the same a,
+/// not measured apart (the Phong volume's texel centres take 0.05).
 pub const GGX_VOLUME_SHARPEN: f32 = 0.0625;
 
 impl IblVolume {

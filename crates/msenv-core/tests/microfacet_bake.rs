@@ -266,8 +266,8 @@ fn chain_levels_hold_their_roughness_and_level_zero_is_the_source() {
 /// The GGX volume: a constant environment everywhere (white furnace, every
 /// radius and roughness, sharpened); its field at a voxel's own direction
 /// and roughness is the filter's value there (the mapping and the texcoord
-/// convention agree), out to the sharpening's reach; and the volume is that
-/// field sharpened for the fetch.
+/// convention agree) for radii in [0.2, 1], and zero past the sharpening's
+/// reach; and the volume is that field sharpened for the fetch.
 #[test]
 fn ggx_volume_white_furnace_and_voxel_values() {
     use msenv_core::ibl::{IblVolume, RoughnessRadius, RoughnessRadiusKind};

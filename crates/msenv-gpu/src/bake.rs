@@ -599,13 +599,13 @@ impl<'g> GpuBaker<'g> {
             debug_assert_eq!(chain_levels.len(), levels);
             IblChain { size, lobe, mapping, levels: data }
         });
-        let cpu_s = t_cpu.elapsed().as_secs_f64();
         let volume = volume.map(|(size, radius)| {
             // The same sharpening for the fetch as `IblVolume::bake`'s, on the CPU.
             let mut data = volume_out.and_then(|i| outputs[i].take()).unwrap_or_default();
             Volume::sharpen_for_trilinear(&mut data, size, msenv_core::ibl::GGX_VOLUME_SHARPEN);
             IblVolume { size, lobe, radius, data }
         });
+        let cpu_s = t_cpu.elapsed().as_secs_f64();
         Ok(GpuIblBaked { chain, volume, passes: ran.passes, wall_s: t0.elapsed().as_secs_f64(), gpu_s: ran.gpu_s, cpu_s })
     }
 

@@ -444,7 +444,8 @@ fn bake_ibl_cube(@builtin(global_invocation_id) gid: vec3<u32>) {
     out[idx] = vec4<f32>(eval_kernel(cube_texel_dir(idx, n), P.kernel, P.alpha, P.x_min), 1.0);
 }
 
-// The GGX volume indexed by roughness (IblVolume::bake at voxel centres):
+// The GGX volume indexed by roughness (IblVolume::bake_field at voxel
+// centres, out to Volume::field_reach; sharpened on the CPU after read-back):
 // the voxel at p holds P(p/|p|, r(|p|)), α = r², read whole (x_min = 0).
 @compute @workgroup_size(64)
 fn bake_ibl_volume(@builtin(global_invocation_id) gid: vec3<u32>) {

@@ -12,8 +12,9 @@ theta=pi*v from +Y, phi=2*pi*(u-0.5), w=(sin(theta)sin(phi), cos(theta), -sin(th
 image centre looks at -Z, right half is +X. Cube faces in Vulkan/KTX2 order +X,-X,+Y,-Y,+Z,-Z \
 with Vulkan face orientation (sample with the direction itself). Volume: texcoord \
 t = 0.5 + 0.5*rho(s)*d, d the unit reflection direction; voxel (i,j,k), i fastest, has centre \
-p = 2*((i,j,k)+0.5)/N - 1 and holds S(p/|p|, rho^-1(|p|)); voxels farther than 1+2*sqrt(3)/N \
-from the centre are never fetched and hold 0.";
+p = 2*((i,j,k)+0.5)/N - 1 and holds the map's value for direction p/|p| at the shininess or \
+roughness of radius |p|, sharpened for the trilinear fetch (see quantity); voxels farther than \
+1+2*sqrt(3)/N from the centre are never fetched and hold 0.";
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct MapMeta {

@@ -96,7 +96,8 @@ impl PyMap {
 
     /// Volume: the N³ voxels as a read-only (N, N, N, 3) float32 array indexed
     /// [k, j, i] (voxel (i, j, k) has its centre at p = 2·((i,j,k)+½)/N − 1 and
-    /// holds S(p/|p|, ρ⁻¹(|p|))); a view of the map's memory (no copy).
+    /// holds S(p/|p|, ρ⁻¹(|p|)) sharpened for the trilinear fetch: the
+    /// metadata's `quantity` says how); a view of the map's memory (no copy).
     #[getter]
     fn voxels<'py>(slf: Bound<'py, Self>) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
         let me = slf.get();

@@ -109,6 +109,11 @@ pub fn meta(layout: &str, shininess: ShininessMeta, source: &str, size: (usize, 
             "; filtered levels of {0}x{0} and less hold the texels whose seamless bilinear fetch best fits that (msenv_core::cube_fit), not point values",
             msenv_core::cube_fit::FIT_FACE
         );
+    } else if shininess.is_microfacet().is_none() || shininess.is_microfacet().and_then(IblLobe::from_name) == Some(IblLobe::Ggx) {
+        let a = if shininess.is_microfacet().is_some() { msenv_core::ibl::GGX_VOLUME_SHARPEN } else { msenv_core::layout::sharpening(eval) };
+        quantity += &format!(
+            "; each voxel holds max(0, V - {a}*lap V) of that field V at the voxel centres (lap: the 7-point Laplacian in voxels, the grid's edge clamped), which the trilinear fetch reads back closer to V than V itself (msenv_core::layout::Volume::sharpen_for_trilinear), not point values"
+        );
     }
     MapMeta {
         msenv: env!("CARGO_PKG_VERSION").into(),

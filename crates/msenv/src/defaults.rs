@@ -65,7 +65,8 @@ pub const IBL_CUBE_EVAL: Evaluation = Evaluation::RowKernels;
 /// The GGX volume: kernel maps at shells one voxel of radius apart, each
 /// voxel blended from its two shells (`IblVolume::bake`): 128³ in 0.71 s
 /// against 17 s voxel by voxel, median 0.050 % against 0.038 % on courtyard
-/// (docs/PERFORMANCE.md, "GGX by row kernels").
+/// (docs/PERFORMANCE.md, "GGX by row kernels"); sharpened for the fetch
+/// since 2026-12-24, 0.023 % ("The GGX volume sharpened for its fetch").
 pub const IBL_VOLUME_EVAL: Evaluation = Evaluation::RowKernels;
 
 /// The viewer's draft quality: a 128² cube chain of 8 levels, a 64³ volume,
