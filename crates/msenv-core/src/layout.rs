@@ -707,14 +707,14 @@ impl Fill<'_> {
         for &(start, end) in &reads.runs[..reads.run_count as usize] {
             let (start, end) = (start as usize, end as usize);
             let p = match &mine[start].1 {
-                Grid::LatLong(first) => {
+                Grid::LatLong(lead) => {
                     let mut grids: [&[[f32; 3]]; 4] = [&[]; 4];
                     for (g, (_, shell)) in grids.iter_mut().zip(&mine[start..end]) {
                         if let Grid::LatLong(m) = shell {
                             *g = &m.image.data;
                         }
                     }
-                    let taps = LatLongTaps::new(first.image.width, first.image.height, u, v);
+                    let taps = LatLongTaps::new(lead.image.width, lead.image.height, u, v);
                     sample_latlong_mix(&grids[..end - start], &mix.weights[start..end], &taps)
                 }
                 grid => grid.sample_at(self.filter, self.voxel_dir(i, j, k, m), (u, v), mine[start].0).map(|p| mix.weights[start] * p),
@@ -834,10 +834,11 @@ impl Volume {
         // of copy per slab, not the volume's); the slice above is read from
         // the slab before it is sharpened, and at the slab's top from a copy
         // of the next slab's first slice, taken before any slab starts.
+        // (The last slab has none: its top slice's clamped neighbour is itself.)
         let tops: Vec<Vec<[f32; 3]>> = (0..n.div_ceil(SHARPEN_SLAB))
             .map(|b| {
-                let k = ((b + 1) * SHARPEN_SLAB).min(n - 1);
-                data[k * plane..][..plane].to_vec()
+                let k = (b + 1) * SHARPEN_SLAB;
+                if k < n { data[k * plane..][..plane].to_vec() } else { vec![] }
             })
             .collect();
         let bottoms: Vec<Vec<[f32; 3]>> = (0..n.div_ceil(SHARPEN_SLAB))

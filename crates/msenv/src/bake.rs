@@ -96,7 +96,8 @@ pub enum Engine<'a> {
 /// The metadata a map file carries (`msenv info` prints it).
 pub fn meta(layout: &str, shininess: ShininessMeta, source: &str, size: (usize, usize), plan: &Plan, energy_dropped: f64) -> MapMeta {
     let eval = if layout == "cube" { plan.cube_eval } else { plan.volume_eval };
-    let mut quantity = match (shininess.is_microfacet().and_then(IblLobe::from_name), layout) {
+    let lobe = shininess.is_microfacet().and_then(IblLobe::from_name);
+    let mut quantity = match (lobe, layout) {
         (Some(IblLobe::Lambertian), _) => IblLobe::Lambertian.quantity().to_string(),
         (Some(lobe), "cube") => format!("{}; level 0 (r=0) is the source, sampled bicubically (Catmull-Rom)", lobe.quantity()),
         (Some(lobe), _) => format!("{}; r clamped to [r_min, 1]", lobe.quantity()),
@@ -109,8 +110,11 @@ pub fn meta(layout: &str, shininess: ShininessMeta, source: &str, size: (usize, 
             "; filtered levels of {0}x{0} and less hold the texels whose seamless bilinear fetch best fits that (msenv_core::cube_fit), not point values",
             msenv_core::cube_fit::FIT_FACE
         );
-    } else if shininess.is_microfacet().is_none() || shininess.is_microfacet().and_then(IblLobe::from_name) == Some(IblLobe::Ggx) {
-        let a = if shininess.is_microfacet().is_some() { msenv_core::ibl::GGX_VOLUME_SHARPEN } else { msenv_core::layout::sharpening(eval) };
+    } else if let Some(a) = match lobe {
+        Some(IblLobe::Ggx) => Some(msenv_core::ibl::GGX_VOLUME_SHARPEN),
+        Some(_) => None,
+        None => shininess.is_microfacet().is_none().then(|| msenv_core::layout::sharpening(eval)),
+    } {
         quantity += &format!(
             "; each voxel holds max(0, V - {a}*lap V) of that field V at the voxel centres (lap: the 7-point Laplacian in voxels, the grid's edge clamped), which the trilinear fetch reads back closer to V than V itself (msenv_core::layout::Volume::sharpen_for_trilinear), not point values"
         );

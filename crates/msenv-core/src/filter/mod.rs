@@ -231,13 +231,13 @@ impl Filter {
             let size = (first.width, first.height);
             let mut j = i + 1;
             let bytes = |degree: usize| 2 * 6 * first.height.div_ceil(2) * (degree + 1) * std::mem::size_of::<f64>();
-            let mut degree = first.degree();
+            let mut batch_degree = first.degree();
             while let Some(p) = plans.get(j).and_then(|p| p.as_ref()).filter(|p| (p.width, p.height) == size) {
-                let top = degree.max(p.degree());
+                let top = batch_degree.max(p.degree());
                 if (j + 1 - i) * bytes(top) > HARMONICS_BATCH_BYTES {
                     break;
                 }
-                degree = top;
+                batch_degree = top;
                 j += 1;
             }
             let zonals: Vec<&[f64]> = plans[i..j].iter().flatten().map(|p| p.zonal.as_slice()).collect();
