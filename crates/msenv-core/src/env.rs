@@ -108,6 +108,20 @@ impl Environment {
         }
     }
 
+    /// The environment's bilinear reconstruction `L̃(d)`: what a renderer
+    /// shows as the background and the mirror (a lat-long read as
+    /// `render::shade::sample_latlong_bilinear` reads it, a cube with
+    /// seamless bilinear filtering, a projection from its disks'
+    /// bilinear pixels). The references integrate narrow lobes over it
+    /// (`near_field`).
+    pub fn radiance_bilinear(&self, d: DVec3) -> [f32; 3] {
+        match self {
+            Environment::LatLong(im) => crate::render::shade::sample_latlong_bilinear(im, d),
+            Environment::Cube(c) => sample_cube_level(&c.data, c.size, d),
+            Environment::Projected(p) => p.sample(d),
+        }
+    }
+
     /// Mean radiance weighted by solid angle (the white-furnace value).
     pub fn mean(&self) -> [f64; 3] {
         let mut acc = [0.0f64; 3];

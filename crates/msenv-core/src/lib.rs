@@ -23,6 +23,7 @@ pub mod layout;
 pub mod lobe;
 pub mod metrics;
 pub mod microfacet;
+pub mod near_field;
 pub mod pixel;
 pub mod progress;
 pub mod projection;

@@ -8,6 +8,13 @@
 //! accumulated in f64, nothing truncated, no pyramid — and the same sum for
 //! any other kernel (`eval_kernel`: GGX, Charlie, Lambert). Rows whose every texel
 //! has `d·ω ≤ 0` contribute exactly zero and are skipped; nothing else is.
+//!
+//! A GGX lobe narrower than the texels (`α < 3h`, `h` the texel pitch) is
+//! not resolved by texel centres: `eval_kernel` integrates its near field
+//! over the environment's bilinear reconstruction instead (`near_field`),
+//! handed over smoothly to the texel sum around it. Phong keeps the texel
+//! sum of DESIGN §2: its sharpest default lobe (s = 2048, σ = 0.022 rad)
+//! spans 3.6 texels of a 1024×512 panorama.
 
 use crate::dir;
 use crate::env::Environment;
@@ -18,6 +25,8 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 pub struct ExactReference<'a> {
+    env: &'a Environment,
+    grid: crate::near_field::Grid,
     inner: Inner<'a>,
 }
 
@@ -46,7 +55,7 @@ impl<'a> ExactReference<'a> {
                 Inner::Texels(t)
             }
         };
-        Self { inner }
+        Self { env, grid: crate::near_field::Grid::of(env), inner }
     }
 
     /// `S(d, s)`, exactly; `d` need not be unit.
@@ -57,7 +66,24 @@ impl<'a> ExactReference<'a> {
 
     /// `P(d) = Σⱼ Lⱼ ΔΩⱼ K(d·ωⱼ)` for any kernel (its normalised
     /// `Kernel::kernel`, every texel above the horizon, nothing truncated).
+    /// A narrow GGX lobe's near field over the bilinear reconstruction
+    /// (module notes), the texels outside it by their centres.
     pub fn eval_kernel(&self, d: DVec3, kernel: &Kernel) -> [f64; 3] {
+        match crate::near_field::NearField::for_kernel(kernel, self.grid) {
+            None => self.point_sum_kernel(d, kernel),
+            Some(near) => {
+                let d = d.normalize();
+                let far = self.sum(d, |x| (1.0 - near.share(x)) * kernel.kernel(x));
+                let inner = near.kernel_sum(d, kernel, |w| self.env.radiance_bilinear(w));
+                [0, 1, 2].map(|c| far[c] + inner[c])
+            }
+        }
+    }
+
+    /// `Σⱼ Lⱼ ΔΩⱼ K(d·ωⱼ)` over every texel centre, however narrow the
+    /// lobe: what `eval_kernel` does for wide lobes (and, for narrow ones,
+    /// what it mends).
+    pub fn point_sum_kernel(&self, d: DVec3, kernel: &Kernel) -> [f64; 3] {
         self.sum(d, |x| kernel.kernel(x))
     }
 

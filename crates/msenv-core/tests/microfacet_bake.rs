@@ -158,7 +158,10 @@ fn single_texel_exact_reference_is_the_closed_form_kernel() {
             let d = (omega + 0.8 * rng.unit_vector()).normalize();
             let x = d.dot(omega);
             let want = if x > 0.0 { 5.0 * da * d_ggx(((1.0 + x) / 2.0).sqrt(), alpha.0) * x / n } else { 0.0 };
-            let got = r.eval_kernel(d, &k)[0];
+            // The texel sum (`eval_kernel` integrates these lobes, narrower
+            // than 3 texels of 64×32 below r ≈ 0.54, over the bilinear
+            // reconstruction instead: `near_field`'s tests).
+            let got = r.point_sum_kernel(d, &k)[0];
             assert!((got - want).abs() <= 1e-12 * want.max(1e-30), "r={rough} x={x}: {got} vs {want}");
         }
     }
@@ -166,15 +169,13 @@ fn single_texel_exact_reference_is_the_closed_form_kernel() {
 
 /// The exact reference of a constant environment is that constant: the
 /// kernels are normalised over the sphere (up to the Riemann sum of the
-/// lobe over 512×256 texels, tiny for these widths).
+/// lobe over 512×256 texels, tiny for these widths; GGX's r = 0.1, α =
+/// 0.01, under a texel per σ, by its near field).
 #[test]
 fn exact_reference_of_a_constant_is_the_constant() {
     let env = Environment::LatLong(Image::filled(512, 256, [1.0; 3]));
     let r = ExactReference::new(&env);
     for (name, k) in kernels() {
-        if name.contains("r=0.100") {
-            continue; // α = 0.01: ~1.2 texels per σ, the Riemann sum is off by more
-        }
         let v = r.eval_kernel(DVec3::new(0.3, 0.5, -0.8), &k)[0];
         assert!((v - 1.0).abs() < 2e-3, "{name}: {v}");
     }

@@ -118,13 +118,45 @@ fn ggx_reference_culls_only_zeros() {
         if n.dot(v) <= 0.01 {
             continue;
         }
-        let r = PerceptualRoughness(0.2 + 0.8 * rng.next_f64());
+        // Lobes the texel sum resolves (α ≥ 3h: r ≥ 0.38 here); narrower
+        // ones get a near field (`narrow_lobes_pass_the_white_furnace`).
+        let r = PerceptualRoughness(0.4 + 0.6 * rng.next_f64());
         let a = m.ggx_specular(n, v, r, [0.5, 0.04, 1.0]).unwrap();
         let b = fast.ggx_specular(n, v, r, [0.5, 0.04, 1.0]).unwrap();
         let c = full.ggx_specular(n, v, r, [0.5, 0.04, 1.0]).unwrap();
         for ch in 0..3 {
             assert!((a[ch] - b[ch]).abs() <= 1e-12 * a[ch].abs().max(1e-300), "{a:?} {b:?}");
             assert_eq!(b[ch], c[ch]);
+        }
+    }
+}
+
+/// White furnace for lobes narrower than the texels: under a constant
+/// environment both microfacet references give the DFG albedo `F0·A + B`
+/// (the split sum's prefilter is 1) to 10⁻³ down to r = 0.01 (α = 10⁻⁴),
+/// where the texel centres alone weigh the lobe by up to 150× its mass.
+#[test]
+fn narrow_lobes_pass_the_white_furnace() {
+    let env = Environment::LatLong(Image::filled(128, 64, [1.0; 3]));
+    let rf = Reference::new(&env);
+    // The DFG integrals by a rule 4× finer than the table's (whose stated
+    // error, 10⁻³ absolute, is this test's whole margin).
+    let fine = msenv_core::microfacet::dfg::DfgQuadrature::new(80, 64);
+    let mut rng = msenv_core::rng::SplitMix64(9);
+    for r in [0.01, 0.03, 0.1, 0.2, 0.3] {
+        let kernel = msenv_core::filter::Kernel::ggx(Alpha(r * r)).unwrap();
+        for _ in 0..6 {
+            let n = rng.unit_vector();
+            let v = (n + 0.7 * rng.unit_vector()).normalize();
+            if n.dot(v) <= 0.05 {
+                continue;
+            }
+            let p = rf.prefiltered(rng.unit_vector(), &kernel)[0];
+            assert!((p - 1.0).abs() < 1e-4, "r {r}: prefilter of a constant {p}");
+            let got = rf.ggx_specular(n, v, PerceptualRoughness(r), [0.5; 3]).unwrap()[0];
+            let (a, b) = fine.ggx_dfg(n.dot(v), Alpha(r * r)).unwrap();
+            let want = 0.5 * a + b;
+            assert!((got - want).abs() < 1e-3 * want, "r {r}, N·V {:.3}: {got} against the DFG's {want}", n.dot(v));
         }
     }
 }

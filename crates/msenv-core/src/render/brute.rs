@@ -32,6 +32,15 @@
 //! `ε·(s+2)/(2π)·Σⱼ Lⱼ ΔΩⱼ`, which `Reference::skipped_bound` reports; it is
 //! below f32 resolution of any pixel the lobe's peak texels light, and the
 //! test suite checks the sum against the unskipped one.
+//!
+//! **Lobes narrower than the texels.** A GGX lobe (either microfacet
+//! model) of `α < 3h`, `h` the texel pitch, is not resolved by texel
+//! centres: its near field, a cap around R, is integrated over the
+//! environment's bilinear reconstruction and handed over smoothly to the
+//! texel sum (`near_field`). On a 1024×512 panorama that is r < 0.136. The
+//! Phong models keep the texel sum: their sharpest lobe (s = 2048, σ =
+//! 0.022 rad) spans 3.6 texels of a 1024×512 panorama; on coarser ones
+//! their sharpest lobes alias as the point sum does.
 
 use super::raster::GBuffer;
 use super::scene::{Scene, reflect};
@@ -41,6 +50,7 @@ use crate::filter::Kernel;
 use crate::lobe::pow_unit;
 use crate::microfacet::reference::{GgxView, split_sum};
 use crate::microfacet::{LobeError, PerceptualRoughness};
+use crate::near_field::NearField;
 use crate::shininess::MIN_ROUGHNESS;
 use crate::progress::Progress;
 use glam::DVec3;
@@ -167,6 +177,10 @@ pub struct Reference {
     rows: Option<LatLongRows>,
     /// Skip nothing (for the test of the skipping).
     pub no_skip: bool,
+    /// The environment itself, for the near field of narrow lobes
+    /// (`Environment::radiance_bilinear`), and its grid.
+    env: Environment,
+    grid: crate::near_field::Grid,
 }
 
 /// A lat-long environment as rows of constant polar angle, with per-row
@@ -309,6 +323,8 @@ impl Reference {
                 _ => None,
             },
             no_skip: false,
+            env: env.clone(),
+            grid: crate::near_field::Grid::of(env),
         };
         // Runs never straddle a row (lat-long) or a face row (cube): both
         // layouts emit texels row by row, so a row's width bounds a run.
@@ -600,28 +616,40 @@ impl Reference {
     /// below the surface (every `N·ω ≤ 0`) add exactly 0 and are skipped.
     pub fn ggx_specular(&self, n: DVec3, v: DVec3, r: PerceptualRoughness, f0: [f64; 3]) -> Result<[f64; 3], LobeError> {
         let g = GgxView::new(n, v, r)?;
+        if let Some(near) = NearField::for_lobe(r.alpha().0, self.grid) {
+            let axis = reflect(n, v).normalize();
+            let (a, b) = self.ggx_sums_dispatch::<true>(&g, n, v, axis, Some(&near));
+            let (na, nb) = self.ggx_near(&g, n, v, axis, &near);
+            return Ok(GgxView::combine([0, 1, 2].map(|c| a[c] + na[c]), [0, 1, 2].map(|c| b[c] + nb[c]), f0));
+        }
+        let (a, b) = self.ggx_sums_dispatch::<false>(&g, n, v, DVec3::ZERO, None);
+        Ok(GgxView::combine(a, b, f0))
+    }
+
+    /// `ggx_sums`, compiled for AVX2 and FMA where the CPU has them.
+    fn ggx_sums_dispatch<const CAP: bool>(&self, g: &GgxView, n: DVec3, v: DVec3, axis: DVec3, near: Option<&NearField>) -> ([f64; 3], [f64; 3]) {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
                 // SAFETY: the CPU supports AVX2 and FMA, checked just above.
-                let (a, b) = unsafe { self.ggx_sums_avx2(&g, n, v) };
-                return Ok(GgxView::combine(a, b, f0));
+                return unsafe { self.ggx_sums_avx2::<CAP>(g, n, v, axis, near) };
             }
         }
-        let (a, b) = self.ggx_sums(&g, n, v);
-        Ok(GgxView::combine(a, b, f0))
+        self.ggx_sums::<CAP>(g, n, v, axis, near)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn ggx_sums_avx2(&self, g: &GgxView, n: DVec3, v: DVec3) -> ([f64; 3], [f64; 3]) {
-        self.ggx_sums(g, n, v)
+    unsafe fn ggx_sums_avx2<const CAP: bool>(&self, g: &GgxView, n: DVec3, v: DVec3, axis: DVec3, near: Option<&NearField>) -> ([f64; 3], [f64; 3]) {
+        self.ggx_sums::<CAP>(g, n, v, axis, near)
     }
 
     /// `A = Σ L dv (1 − fc)` and `B = Σ L dv fc` over the runs above the
-    /// surface, lane by lane (the terms of `GgxView::term`).
+    /// surface, lane by lane (the terms of `GgxView::term`); with `CAP`,
+    /// each texel weighted by `1 − χ(axis·ω)`, the share the near field
+    /// leaves it.
     #[inline(always)]
-    fn ggx_sums(&self, g: &GgxView, n: DVec3, v: DVec3) -> ([f64; 3], [f64; 3]) {
+    fn ggx_sums<const CAP: bool>(&self, g: &GgxView, n: DVec3, v: DVec3, axis: DVec3, near: Option<&NearField>) -> ([f64; 3], [f64; 3]) {
         let (mut a, mut b) = ([[0.0f64; LANES]; 3], [[0.0f64; LANES]; 3]);
         for run in self.runs_facing(n) {
             for k in (run.start..run.end).step_by(LANES) {
@@ -629,7 +657,10 @@ impl Reference {
                 for l in 0..LANES {
                     let nl = n.x * x[l] + n.y * y[l] + n.z * z[l];
                     let vw = v.x * x[l] + v.y * y[l] + v.z * z[l];
-                    let (dv, fc) = g.term(nl, vw);
+                    let (mut dv, fc) = g.term(nl, vw);
+                    if CAP && let Some(near) = near {
+                        dv *= 1.0 - near.share(axis.x * x[l] + axis.y * y[l] + axis.z * z[l]);
+                    }
                     let (wa, wb) = (dv * (1.0 - fc), dv * fc);
                     a[0][l] += wa * lr[l];
                     a[1][l] += wa * lg[l];
@@ -644,15 +675,45 @@ impl Reference {
         (sum(a), sum(b))
     }
 
+    /// The full GGX integral's near field around R (`axis`): `A` and `B`
+    /// over the cap's nodes, `χ`-weighted, radiance bilinear.
+    fn ggx_near(&self, g: &GgxView, n: DVec3, v: DVec3, axis: DVec3, near: &NearField) -> ([f64; 3], [f64; 3]) {
+        let (mut a, mut b) = ([0.0f64; 3], [0.0f64; 3]);
+        near.for_each_node(axis, |w, da| {
+            let (dv, fc) = g.term(n.dot(w), v.dot(w));
+            if dv == 0.0 {
+                return;
+            }
+            let k = dv * near.share(axis.dot(w)) * da;
+            let l = self.env.radiance_bilinear(w);
+            for c in 0..3 {
+                a[c] += k * (1.0 - fc) * l[c] as f64;
+                b[c] += k * fc * l[c] as f64;
+            }
+        });
+        (a, b)
+    }
+
     /// `P(d) = Σⱼ Lⱼ ΔΩⱼ K(d·ωⱼ)` for a kernel that is 0 at `d·ω ≤ 0` (GGX,
     /// Charlie, Lambert: `Kernel::kernel`); runs wholly behind d skipped.
     pub fn prefiltered(&self, d: DVec3, kernel: &Kernel) -> [f64; 3] {
+        let Some(near) = crate::near_field::NearField::for_kernel(kernel, self.grid) else {
+            return self.prefiltered_far(d, kernel, None);
+        };
+        let far = self.prefiltered_far(d, kernel, Some(&near));
+        let inner = near.kernel_sum(d, kernel, |w| self.env.radiance_bilinear(w));
+        [0, 1, 2].map(|c| far[c] + inner[c])
+    }
+
+    /// The texel sum of `prefiltered`, each texel weighted by the share
+    /// `1 − χ(d·ω)` a near field leaves it.
+    fn prefiltered_far(&self, d: DVec3, kernel: &Kernel, near: Option<&NearField>) -> [f64; 3] {
         let mut acc = [0.0f64; 3];
         for run in self.runs_facing(d) {
             for k in run.start..run.end {
                 let x = d.x * self.x[k] + d.y * self.y[k] + d.z * self.z[k];
                 if x > 0.0 {
-                    let w = kernel.kernel(x);
+                    let w = kernel.kernel(x) * near.map_or(1.0, |nf| 1.0 - nf.share(x));
                     acc[0] += w * self.r[k];
                     acc[1] += w * self.g[k];
                     acc[2] += w * self.b[k];
