@@ -72,6 +72,17 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    // glibc's malloc raises its mmap threshold each time a mapped block is
+    // freed (up to 32 MiB); the bakes' buffers of a few MiB then come from
+    // the heap and stay resident after they are freed, so a 1024×512 GGX
+    // cube bake peaked at 68 MiB resident with 41 MiB of live heap (valgrind
+    // massif). A fixed threshold keeps blocks of 1 MiB and more mapped and
+    // gives them back when freed: 52 MiB (docs/PERFORMANCE.md, "Peak memory").
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets an allocator parameter; called before any thread starts.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
+    }
     let cli = Cli::parse();
     if let Some(n) = cli.threads {
         let _ = rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global();

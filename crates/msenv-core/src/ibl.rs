@@ -246,19 +246,30 @@ impl IblChain {
         if matches!(eval, Evaluation::Domes | Evaluation::Harmonics) {
             return Err(IblError::Evaluation(eval));
         }
-        let source = (lobe != IblLobe::Lambertian).then(|| filter.pyramid.levels[0].to_image());
+        let kernels: Vec<Option<Kernel>> = (0..levels).map(|k| Self::level_kernel(lobe, mapping, k, levels)).collect();
+        // The mirror levels first, from a copy of the source that is gone
+        // before the filtered levels' kernel maps are made: held through
+        // them, it kept a 1024×512 GGX cube bake's peak at 55–57 MiB
+        // resident instead of 49 (the CLI's fixed mmap threshold on both).
+        let mut out: Vec<Vec<[f32; 3]>> = vec![vec![]; levels];
+        if kernels.iter().any(Option::is_none) {
+            let source = filter.pyramid.levels[0].to_image();
+            for k in (0..levels).filter(|&k| kernels[k].is_none()) {
+                out[k] = Self::bake_level(filter, Some(&source), None, (size >> k).max(1), eval, progress);
+            }
+        }
         // Levels in parallel as well as within (and a level's kernel-map
         // shares, `Filter::kernel_map`): each level's serial set-up (padding,
         // FFT plans, tap tables) left a core idle. The 256² × 8 GGX chain of
         // a 1024×512 panorama on 2 cores: 0.185 → 0.162 s (median of 10
         // bakes each, alternated; docs/PERFORMANCE.md), the same bits.
-        let out = (0..levels)
+        let filtered: Vec<(usize, Vec<[f32; 3]>)> = (0..levels)
             .into_par_iter()
-            .map(|k| {
-                let kernel = Self::level_kernel(lobe, mapping, k, levels);
-                Self::bake_level(filter, source.as_ref(), kernel.as_ref(), (size >> k).max(1), eval, progress)
-            })
+            .filter_map(|k| kernels[k].as_ref().map(|kernel| (k, Self::bake_level(filter, None, Some(kernel), (size >> k).max(1), eval, progress))))
             .collect();
+        for (k, level) in filtered {
+            out[k] = level;
+        }
         Ok(IblChain { size, lobe, mapping, levels: out })
     }
 
