@@ -27,7 +27,8 @@ pub struct BakeOpts {
     #[arg(long, value_enum, default_value = "gltf")]
     pub roughness_mapping: MappingArg,
     /// The GGX volume's smallest roughness, held by its outer shell (rougher
-    /// shells inward); sharper queries read it. Default 0.18.
+    /// shells inward); sharper materials blend the mirror into it. Default
+    /// 0.149, the Phong volume's s_max = 1024 as roughness.
     #[arg(long)]
     pub roughness_min: Option<f64>,
     /// Cube face size (default 256) or volume side (default 128); with
