@@ -110,13 +110,13 @@ impl Environment {
 
     /// The environment's bilinear reconstruction `L̃(d)`: what a renderer
     /// shows as the background and the mirror (a lat-long read as
-    /// `render::shade::sample_latlong_bilinear` reads it, a cube with
+    /// `sample::sample_latlong_bilinear` reads it, a cube with
     /// seamless bilinear filtering, a projection from its disks'
     /// bilinear pixels). The references integrate narrow lobes over it
     /// (`near_field`).
     pub fn radiance_bilinear(&self, d: DVec3) -> [f32; 3] {
         match self {
-            Environment::LatLong(im) => crate::render::shade::sample_latlong_bilinear(im, d),
+            Environment::LatLong(im) => crate::sample::sample_latlong_bilinear(im, d),
             Environment::Cube(c) => sample_cube_level(&c.data, c.size, d),
             Environment::Projected(p) => p.sample(d),
         }

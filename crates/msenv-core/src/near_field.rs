@@ -356,7 +356,7 @@ mod tests {
         let mut fine = Image::filled(fw, fh, [0.0; 3]);
         for y in 0..fh {
             for x in 0..fw {
-                fine.data[y * fw + x] = crate::render::shade::sample_latlong_bilinear(&coarse, crate::dir::latlong_texel_dir(x, y, fw, fh));
+                fine.data[y * fw + x] = crate::sample::sample_latlong_bilinear(&coarse, crate::dir::latlong_texel_dir(x, y, fw, fh));
             }
         }
         let (ce, fe) = (Environment::LatLong(coarse.clone()), Environment::LatLong(fine));
@@ -389,7 +389,7 @@ mod tests {
         let k = Kernel::ggx(Alpha(1e-4)).unwrap();
         for _ in 0..10 {
             let d = rng.unit_vector();
-            let (a, m) = (cr.eval_kernel(d, &k), crate::render::shade::sample_latlong_bilinear(&coarse, d));
+            let (a, m) = (cr.eval_kernel(d, &k), crate::sample::sample_latlong_bilinear(&coarse, d));
             let e = crate::metrics::relative_error(a, m.map(|v| v as f64));
             assert!(e < 2e-3, "α 1e-4 at {d}: {a:?} against the bilinear {m:?}");
         }

@@ -17,6 +17,28 @@ pub fn floor(x: f64) -> f64 {
     if t > x { t - 1.0 } else { t }
 }
 
+/// Bilinear lat-long fetch: u wraps, v clamps to the edge rows. Texel
+/// centres at ((i+½)/W, (j+½)/H), as a GPU sampler with `Repeat` in u and
+/// `ClampToEdge` in v: how the renderer reads the background and the
+/// mirror (`render::shade` re-exports it), and the reconstruction the
+/// references integrate narrow lobes over (`Environment::radiance_bilinear`).
+pub fn sample_latlong_bilinear(im: &crate::image::Image, d: DVec3) -> [f32; 3] {
+    let (u, v) = crate::dir::latlong_uv(d);
+    let (w, h) = (im.width as i64, im.height as i64);
+    let x = u * w as f64 - 0.5;
+    let y = v * h as f64 - 0.5;
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
+    let (x0, y0) = (x0 as i64, y0 as i64);
+    let at = |xi: i64, yi: i64| im.data[(yi.clamp(0, h - 1) * w + xi.rem_euclid(w)) as usize];
+    let (a, b, c, e) = (at(x0, y0), at(x0 + 1, y0), at(x0, y0 + 1), at(x0 + 1, y0 + 1));
+    std::array::from_fn(|k| {
+        let top = a[k] + fx * (b[k] - a[k]);
+        let bot = c[k] + fx * (e[k] - c[k]);
+        top + fy * (bot - top)
+    })
+}
+
 /// Bicubic (Catmull-Rom) sample of a lat-long image in direction d: wraps in
 /// azimuth; across a pole the row beyond is the same row half a turn away.
 /// Used to resample the fast path's lat-long maps into the layouts; cubic

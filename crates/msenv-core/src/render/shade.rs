@@ -162,25 +162,7 @@ impl Background<'_> {
     }
 }
 
-/// Bilinear lat-long fetch: u wraps, v clamps to the edge rows. Texel
-/// centres at ((i+½)/W, (j+½)/H), as a GPU sampler with `Repeat` in u and
-/// `ClampToEdge` in v.
-pub fn sample_latlong_bilinear(im: &Image, d: DVec3) -> [f32; 3] {
-    let (u, v) = crate::dir::latlong_uv(d);
-    let (w, h) = (im.width as i64, im.height as i64);
-    let x = u * w as f64 - 0.5;
-    let y = v * h as f64 - 0.5;
-    let (x0, y0) = (x.floor(), y.floor());
-    let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
-    let (x0, y0) = (x0 as i64, y0 as i64);
-    let at = |xi: i64, yi: i64| im.data[(yi.clamp(0, h - 1) * w + xi.rem_euclid(w)) as usize];
-    let (a, b, c, e) = (at(x0, y0), at(x0 + 1, y0), at(x0, y0 + 1), at(x0 + 1, y0 + 1));
-    std::array::from_fn(|k| {
-        let top = a[k] + fx * (b[k] - a[k]);
-        let bot = c[k] + fx * (e[k] - c[k]);
-        top + fy * (bot - top)
-    })
-}
+pub use crate::sample::sample_latlong_bilinear;
 
 /// Renders the scene on the CPU: rasterise (1 or 4 samples per pixel), shade
 /// every covered sample's triangle at the pixel centre, resolve.
