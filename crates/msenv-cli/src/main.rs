@@ -65,6 +65,24 @@ enum Cmd {
     Demo(demo::Args),
 }
 
+/// glibc's malloc raises its mmap threshold each time a mapped block is
+/// freed (up to 32 MiB); the bake's buffers of a few MiB then come from the
+/// heap and stay resident after they are freed, so a 1024×512 GGX cube bake
+/// peaked at 68 MiB resident with 41 MiB of live heap (valgrind massif). A
+/// fixed threshold keeps blocks of 1 MiB and more mapped and gives them back
+/// when freed: 49 MiB (docs/PERFORMANCE.md, "Peak memory"). Only for the
+/// one-shot `bake`, whose pages are new either way: where a process bakes
+/// again and again (`bench`, `bake-seq`, the viewer) every block would be
+/// mapped and faulted anew, and `bench`'s cube chain took 20–30 % longer.
+fn fixed_mmap_threshold() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets an allocator parameter (glibc takes its
+    // arenas' locks to do so).
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
+    }
+}
+
 fn main() {
     // `msenv info … | head` must end quietly, as Unix tools do, not panic on EPIPE.
     #[cfg(unix)]
@@ -72,23 +90,15 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    // glibc's malloc raises its mmap threshold each time a mapped block is
-    // freed (up to 32 MiB); the bakes' buffers of a few MiB then come from
-    // the heap and stay resident after they are freed, so a 1024×512 GGX
-    // cube bake peaked at 68 MiB resident with 41 MiB of live heap (valgrind
-    // massif). A fixed threshold keeps blocks of 1 MiB and more mapped and
-    // gives them back when freed: 52 MiB (docs/PERFORMANCE.md, "Peak memory").
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: mallopt only sets an allocator parameter; called before any thread starts.
-    unsafe {
-        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
-    }
     let cli = Cli::parse();
     if let Some(n) = cli.threads {
         let _ = rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global();
     }
     let result = match cli.cmd {
-        Cmd::Bake(a) => bake::run(a),
+        Cmd::Bake(a) => {
+            fixed_mmap_threshold();
+            bake::run(a)
+        }
         Cmd::BakeSeq(a) => seq::run_bake_seq(a),
         Cmd::SynthSeq(a) => seq::run_synth_seq(a),
         Cmd::View(a) => view::run(a),
