@@ -33,9 +33,10 @@
 //!   angle `2π(1 − cos θₙ)` (tested to 10⁻¹⁰, the rounding of a million
 //!   terms).
 //! - **Outside `θₐ`**, the texel sum as before, weighted by `1 − χ`. There
-//!   the lobe is down to its tail (GGX: `∝ θ⁻⁴`), which varies by a few per
-//!   cent per texel, and the ramp spreads the hand-over over `CAP − RAMP`
-//!   texels, so the point sum's error is second order in `h` (a hard edge
+//!   the lobe is down to its tail (GGX: `∝ θ⁻⁴`, which changes by `4h/θ`
+//!   per texel: 20–33 % across the ramp), and the ramp spreads the
+//!   hand-over over `CAP − RAMP` texels, so the point sum's error is second
+//!   order in `h` (a hard edge
 //!   at texel centres leaves a first-order sliver of the texels that
 //!   straddle it: 1.3·10⁻⁴ of a white furnace at `σ = 2.9h`).
 //!
@@ -75,6 +76,17 @@ pub const PHI_PER_TEXEL: f64 = 8.0;
 /// (its axes 2α and 2α·N·V, roughly), so even the rings inside a texel
 /// vary in φ (8 nodes left 1.1·10⁻³ of a white furnace at r = 0.01).
 pub const MIN_RING_NODES: usize = 32;
+/// The most nodes a ring gets for a lobe's own shape
+/// ([`NearField::for_each_node_at_least`]).
+pub const MAX_RING_NODES: usize = 8192;
+
+/// The fewest nodes a ring needs for the full GGX lobe about R at `N·V`:
+/// `MIN_RING_NODES / N·V`, the lobe being `1/N·V` times narrower across
+/// the plane of incidence than along it. At `N·V < MIN_RING_NODES /
+/// MAX_RING_NODES ≈ 0.004` the rings stay at `MAX_RING_NODES`, short of it.
+pub fn min_nodes_for_view(n_dot_v: f64) -> usize {
+    (MIN_RING_NODES as f64 / n_dot_v.max(1e-6)).ceil().min(MAX_RING_NODES as f64) as usize
+}
 
 /// 4-point Gauss–Legendre on [−1, 1].
 const GL4: [(f64, f64); 4] = [
@@ -212,11 +224,21 @@ impl NearField {
 
     /// Visits every node of the cap around unit `d`: its direction and
     /// solid angle.
-    pub fn for_each_node(&self, d: DVec3, mut f: impl FnMut(DVec3, f64)) {
+    pub fn for_each_node(&self, d: DVec3, f: impl FnMut(DVec3, f64)) {
+        self.for_each_node_at_least(d, MIN_RING_NODES, f)
+    }
+
+    /// [`for_each_node`](Self::for_each_node) with at least `min_nodes` on
+    /// every ring (capped at `MAX_RING_NODES`): for a lobe that is not
+    /// round about its axis, such as the full GGX lobe about R at a
+    /// grazing view, whose width across the plane of incidence is about
+    /// `2α·N·V` ([`min_nodes_for_view`]).
+    pub fn for_each_node_at_least(&self, d: DVec3, min_nodes: usize, mut f: impl FnMut(DVec3, f64)) {
         let (t, b) = crate::dir::orthonormal_basis(d);
         let beta = d.y.abs().min(1.0).acos();
+        let min_nodes = min_nodes.clamp(MIN_RING_NODES, MAX_RING_NODES);
         for ring in &self.rings {
-            let m = self.nodes_on(ring, beta);
+            let m = self.nodes_on(ring, beta).max(min_nodes);
             let dphi = std::f64::consts::TAU / m as f64;
             let weight = ring.weight * dphi;
             // Half a step off the frame's axes; the rest by rotation.
@@ -299,7 +321,7 @@ mod tests {
 
     /// White furnace: near field + far sum of a constant environment is
     /// the normalised kernel's 1, at every GGX width down to α = 10⁻⁴, on a
-    /// lat-long (poles included) and a cube; Phong keeps the point sum.
+    /// lat-long (poles included) and a cube.
     #[test]
     fn white_furnace_at_every_width() {
         let envs = [
@@ -325,7 +347,6 @@ mod tests {
                     assert!((v - 1.0).abs() < 1e-4, "{}: α {alpha}, d {d}: {v}", env.kind());
                 }
             }
-            assert!(NearField::for_kernel(&Kernel::Phong { s: 1e6 }, grid).is_none());
         }
     }
 

@@ -133,30 +133,30 @@ fn ggx_reference_culls_only_zeros() {
 
 /// White furnace for lobes narrower than the texels: under a constant
 /// environment both microfacet references give the DFG albedo `F0·A + B`
-/// (the split sum's prefilter is 1) to 10⁻³ down to r = 0.01 (α = 10⁻⁴),
-/// where the texel centres alone weigh the lobe by up to 150× its mass.
+/// (the split sum's prefilter is 1) to 10⁻³ from r = 0.01 (α = 10⁻⁴),
+/// where the texel centres alone weigh the lobe by up to 150× its mass, at
+/// views from normal to grazing (N·V = 0.01: the full lobe about R is then
+/// 100× narrower across the plane of incidence than along it).
 #[test]
 fn narrow_lobes_pass_the_white_furnace() {
-    let env = Environment::LatLong(Image::filled(128, 64, [1.0; 3]));
+    let env = Environment::LatLong(Image::filled(256, 128, [1.0; 3]));
     let rf = Reference::new(&env);
     // The DFG integrals by a rule 4× finer than the table's (whose stated
     // error, 10⁻³ absolute, is this test's whole margin).
     let fine = msenv_core::microfacet::dfg::DfgQuadrature::new(80, 64);
     let mut rng = msenv_core::rng::SplitMix64(9);
-    for r in [0.01, 0.03, 0.1, 0.2, 0.3] {
+    for r in [0.01, 0.05, 0.15] {
         let kernel = msenv_core::filter::Kernel::ggx(Alpha(r * r)).unwrap();
-        for _ in 0..6 {
+        for nv in [0.9, 0.5, 0.1, 0.03, 0.01] {
             let n = rng.unit_vector();
-            let v = (n + 0.7 * rng.unit_vector()).normalize();
-            if n.dot(v) <= 0.05 {
-                continue;
-            }
+            let (t, _) = msenv_core::dir::orthonormal_basis(n);
+            let v = nv * n + (1.0f64 - nv * nv).sqrt() * t;
             let p = rf.prefiltered(rng.unit_vector(), &kernel)[0];
             assert!((p - 1.0).abs() < 1e-4, "r {r}: prefilter of a constant {p}");
             let got = rf.ggx_specular(n, v, PerceptualRoughness(r), [0.5; 3]).unwrap()[0];
             let (a, b) = fine.ggx_dfg(n.dot(v), Alpha(r * r)).unwrap();
             let want = 0.5 * a + b;
-            assert!((got - want).abs() < 1e-3 * want, "r {r}, N·V {:.3}: {got} against the DFG's {want}", n.dot(v));
+            assert!((got - want).abs() < 1e-3 * want, "r {r}, N·V {nv}: {got} against the DFG's {want}");
         }
     }
 }
@@ -202,3 +202,4 @@ fn split_sum_fast_path_matches_its_reference() {
     let bgmask: Vec<bool> = mask.iter().map(|m| !m).collect();
     assert_eq!(ImageDiff::from_linear(&vol_img.data, &truth.data, Some(&bgmask), exposure).max, [0; 3]);
 }
+

@@ -679,7 +679,7 @@ impl Reference {
     /// over the cap's nodes, `χ`-weighted, radiance bilinear.
     fn ggx_near(&self, g: &GgxView, n: DVec3, v: DVec3, axis: DVec3, near: &NearField) -> ([f64; 3], [f64; 3]) {
         let (mut a, mut b) = ([0.0f64; 3], [0.0f64; 3]);
-        near.for_each_node(axis, |w, da| {
+        near.for_each_node_at_least(axis, crate::near_field::min_nodes_for_view(n.dot(v)), |w, da| {
             let (dv, fc) = g.term(n.dot(w), v.dot(w));
             if dv == 0.0 {
                 return;
@@ -697,9 +697,10 @@ impl Reference {
     /// `P(d) = Σⱼ Lⱼ ΔΩⱼ K(d·ωⱼ)` for a kernel that is 0 at `d·ω ≤ 0` (GGX,
     /// Charlie, Lambert: `Kernel::kernel`); runs wholly behind d skipped.
     pub fn prefiltered(&self, d: DVec3, kernel: &Kernel) -> [f64; 3] {
-        let Some(near) = crate::near_field::NearField::for_kernel(kernel, self.grid) else {
+        let Some(near) = NearField::for_kernel(kernel, self.grid) else {
             return self.prefiltered_far(d, kernel, None);
         };
+        let d = d.normalize();
         let far = self.prefiltered_far(d, kernel, Some(&near));
         let inner = near.kernel_sum(d, kernel, |w| self.env.radiance_bilinear(w));
         [0, 1, 2].map(|c| far[c] + inner[c])
