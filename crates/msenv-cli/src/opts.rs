@@ -28,7 +28,7 @@ pub struct BakeOpts {
     pub roughness_mapping: MappingArg,
     /// The GGX volume's smallest roughness, held by its outer shell (rougher
     /// shells inward); sharper materials blend the mirror into it. Default
-    /// 0.149, the Phong volume's s_max = 1024 as roughness.
+    /// 0.1486, the Phong volume's s_max = 1024 as roughness.
     #[arg(long)]
     pub roughness_min: Option<f64>,
     /// Cube face size (default 256) or volume side (default 128); with

@@ -631,7 +631,7 @@ fn microfacet_bake_info_probe_and_errors() {
     let vol = tmp.path().join("both.ggx-volume.ktx2");
     let o = msenv(&["info", vol.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&o.stdout).to_string();
-    assert!(text.contains("3-D texture, 24×24×24") && text.contains("\"r_min\": 0.149"), "{text}");
+    assert!(text.contains("3-D texture, 24×24×24") && text.contains("\"r_min\": 0.1486"), "{text}");
     for r in ["0.3", "0.6", "0.95"] {
         let one = |args: &[&str]| -> Vec<f64> {
             let o = msenv(args);

@@ -270,7 +270,7 @@ fn lobe_of(s: &str) -> PyResult<Option<IblLobe>> {
 ///     Sample Viewer) or 'filament' (lod = (levels−1)·r·(2−r)); recorded in
 ///     the file.
 ///   roughness_min: the GGX volume's smallest roughness, in (0, 1), held by
-///     its outer shell (sharper queries blend the mirror into it); default 0.149. Only for
+///     its outer shell (sharper queries blend the mirror into it); default 0.1486. Only for
 ///     lobe='ggx' with layout='volume' or 'both'.
 ///   size: cube face size or volume side for a single layout (ambiguous
 ///     with layout='both': use cube_size / volume_size).

@@ -181,7 +181,7 @@ def test_open_round_trips_the_microfacet_files(msenv_bin, sky, tmp_path):
         np.testing.assert_array_equal(back.sample(d, r), m.sample(d, r))
     assert cube.level_roughness == pytest.approx([0, 1 / 3, 2 / 3, 1]) and cube.roughness_mapping == "gltf"
     assert [lv.shape for lv in cube.levels] == [(6, 32 >> k, 32 >> k, 3) for k in range(4)]
-    assert volume.voxels.shape == (24, 24, 24, 3) and volume.roughness_min == 0.149
+    assert volume.voxels.shape == (24, 24, 24, 3) and volume.roughness_min == 0.1486
     for a in (*cube.levels, volume.voxels):
         assert a.dtype == np.float32 and not a.flags.writeable and not a.flags.owndata
     assert cube.coordinate(0.5) == pytest.approx(1.5) and volume.coordinate(1.0) == pytest.approx(volume.rho_min)

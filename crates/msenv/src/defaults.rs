@@ -18,19 +18,21 @@ pub const CUBE_S_MAX: f64 = 2048.0;
 /// hold it (its error against the exact irradiance: `bench`, docs/PERFORMANCE.md).
 pub const IRRADIANCE_SIZE: usize = 32;
 pub const VOLUME_SIZE: usize = 128;
-/// The GGX volume's outer shell holds r = 0.149: the Phong volume's
+/// The GGX volume's outer shell holds r = 0.1486: the Phong volume's
 /// sharpest lobe, s_max = 1024, as roughness by the one conversion
-/// (`Shininess::perceptual`), so a material converted from Phong to glTF
-/// keeps its range (tested). Sharper materials blend the mirror into it
+/// (`Shininess::perceptual`: r = 0.148634), rounded down so that s = 1024
+/// itself is in the volume; a material converted from Phong to glTF keeps
+/// its range (tested). Sharper materials blend the mirror into it
 /// (`render::split_sum::specular`). α = 0.022 is 1.4 voxels of a 128³ outer
 /// shell; with the fetch's sharpening the volume still meets the issue's
-/// bar on all seven panoramas over r ∈ [0.149, 1] (median 0.013–0.068 %,
-/// p99 0.14–1.48 %, mean 8-bit 0.013–0.075; 0.18 until 2026-12-24: 0.012–
-/// 0.067 %, 0.15–1.33 %, 0.012–0.071), and r ∈ [0.149, 0.18), which the
-/// blend held at 0.8–5.2 % median (courtyard, sunset), is at 0.1–0.4 %
-/// (`cargo run --release -p msenv-io --example ggx_maps -- PANO.hdr 128 600
-/// linear R_MIN rows`, `… --example sharp_band`; docs/PERFORMANCE.md).
-pub const GGX_VOLUME_R_MIN: f64 = 0.149;
+/// bar on all seven panoramas (measured at r_min 0.149 over r ∈ [0.149, 1]:
+/// median 0.013–0.068 %, p99 0.14–1.48 %, mean 8-bit 0.013–0.075; 0.18,
+/// the default until 2026-12-24, over [0.18, 1]: 0.012–0.067 %, 0.15–1.33 %,
+/// 0.012–0.071). On courtyard, r = 0.15 and 0.17, which the blend held at
+/// 5.2 and 2.2 % median, are read from shells at 0.43 and 0.09 % (`cargo run
+/// --release -p msenv-io --example ggx_maps -- PANO.hdr 128 600 linear R_MIN
+/// rows`, `R_MIN=0.15 … --example sharp_band`; docs/PERFORMANCE.md).
+pub const GGX_VOLUME_R_MIN: f64 = 0.1486;
 /// The GGX volume's roughness ↔ radius function, chosen by measurement
 /// (courtyard, 128³, 300 queries, r uniform in [0.18, 1], against the exact
 /// integral; `cargo run --release -p msenv-io --example ggx_maps`): linear
@@ -86,10 +88,11 @@ pub const DRAFT_VOLUME_SIZE: usize = 64;
 #[cfg(test)]
 mod tests {
     /// The GGX volume's sharpest roughness is the Phong volume's sharpest
-    /// shininess through the one conversion.
+    /// shininess through the one conversion, rounded down (so that s_max
+    /// itself is in the volume, not blended).
     #[test]
     fn the_ggx_volume_holds_the_phong_volumes_range() {
         let r = msenv_core::shininess::Shininess(super::VOLUME_S_MAX).perceptual().0;
-        assert!((super::GGX_VOLUME_R_MIN - r).abs() < 5e-4, "s_max {} is r = {r}", super::VOLUME_S_MAX);
+        assert!(super::GGX_VOLUME_R_MIN <= r && r - super::GGX_VOLUME_R_MIN < 1e-4, "s_max {} is r = {r}", super::VOLUME_S_MAX);
     }
 }

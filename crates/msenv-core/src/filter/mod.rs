@@ -62,7 +62,7 @@ pub use texel::{eval_level, level_sums, normalise, Window};
 /// (`Harmonics::convolve_many`: the same sums in another order, within f32
 /// rounding), and the GGX volume is sharpened for its trilinear fetch
 /// (`ibl::GGX_VOLUME_SHARPEN`, 2026-12-24). 7: the GGX volume's default
-/// r_min is 0.149, the Phong volume's s_max as roughness (2026-12-24).
+/// r_min is 0.1486, the Phong volume's s_max as roughness (2026-12-24).
 pub const FILTER_REVISION: u32 = 7;
 
 /// How hard the filter works; the defaults come from measurement
