@@ -70,7 +70,9 @@ enum Cmd {
 /// heap and stay resident after they are freed, so a 1024×512 GGX cube bake
 /// peaked at 68 MiB resident with 41 MiB of live heap (valgrind massif). A
 /// fixed threshold keeps blocks of 1 MiB and more mapped and gives them back
-/// when freed: 49 MiB (docs/PERFORMANCE.md, "Peak memory"). Only for the
+/// when freed: 55–57 MiB, and 49 MiB with the GGX chain's source copy freed
+/// before its filtered levels (`IblChain::bake`; docs/PERFORMANCE.md, "Peak
+/// memory"). Only for the
 /// one-shot `bake`, whose pages are new either way: where a process bakes
 /// again and again (`bench`, `bake-seq`, the viewer) every block would be
 /// mapped and faulted anew, and `bench`'s cube chain took 20–30 % longer.

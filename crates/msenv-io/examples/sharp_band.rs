@@ -3,7 +3,8 @@
 //! roughness. Columns: the texel sum's own normalisation (Σ K ΔΩ over a constant
 //! panorama, what the near field mends); the fast path against the exact integral
 //! (`ExactReference::eval_kernel`) and against the texel sum of the panorama's bilinear
-//! reconstruction sampled UP× finer; the exact integral against that; the mirror alone.
+//! reconstruction sampled UP× finer (itself aliased where α < 3h/UP, so an independent
+//! check only above that); the exact integral against that; the mirror alone.
 //! `BLEND_P=p` blends with weight `(r/r_min)^(2p)` instead of `sharp_blend` (p = 1).
 //! `cargo run --release -p msenv-io --example sharp_band -- PANORAMA [queries per r] [UP]`
 use msenv_core::env::Environment;
@@ -35,8 +36,9 @@ fn main() {
     let ll = l.env.to_latlong();
     let exposure = msenv_core::metrics::auto_exposure(&l.env);
     let f = Filter::new(&ll, Quality::Default.params());
-    // `R_MIN=…` bakes the volume with another outer shell (the default's 0.18).
-    let r_min: f64 = std::env::var("R_MIN").ok().and_then(|v| v.parse().ok()).unwrap_or(0.18);
+    // `R_MIN=…` bakes the volume with another outer shell (default: msenv's
+    // default, 0.1486; 0.18 until 2026-12-24).
+    let r_min: f64 = std::env::var("R_MIN").ok().and_then(|v| v.parse().ok()).unwrap_or(0.1486);
     let radius = RoughnessRadius { kind: RoughnessRadiusKind::Linear, r_min, rho_min: 0.25 };
     let vol = IblVolume::bake(&f, 128, IblLobe::Ggx, radius, msenv_core::filter::Evaluation::RowKernels, &NoProgress).unwrap();
     let exact = ExactReference::new(&l.env);
@@ -67,7 +69,7 @@ fn main() {
             nmin = nmin.min(n);
             nmax = nmax.max(n);
             let p = exact.eval_kernel(d, &k);
-            let q = fine_ref.eval_kernel(d, &k);
+            let q = fine_ref.point_sum_kernel(d, &k);
             let fast = match std::env::var("BLEND_P").ok().and_then(|v| v.parse::<f64>().ok()) {
                 None => specular(&vol, Some(&ll), d, r).map(|v| v as f64),
                 Some(pw) => {

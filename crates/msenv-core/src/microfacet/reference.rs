@@ -48,7 +48,10 @@ impl MicrofacetReference {
 /// `Σⱼ Lⱼ ΔΩⱼ D V F (N·ωⱼ)⁺` over `texels` (direction, `L·ΔΩ`), the sum
 /// `MicrofacetReference` runs over every texel (`render::brute::Reference`
 /// runs the same terms, [`GgxView::term`], lane by lane over the runs above
-/// the surface). `n`, `v` unit, `N·V` in (0, 1].
+/// the surface, for lobes the texels resolve; a narrower lobe's near field
+/// it integrates over the bilinear reconstruction instead, `near_field`:
+/// this plain texel sum is the independent check of the wide case only).
+/// `n`, `v` unit, `N·V` in (0, 1].
 pub fn ggx_specular_sum(n: DVec3, v: DVec3, r: PerceptualRoughness, f0: [f64; 3], texels: impl IntoIterator<Item = (DVec3, [f64; 3])>) -> Result<[f64; 3], LobeError> {
     let g = GgxView::new(n, v, r)?;
     let (mut a, mut b) = ([0.0f64; 3], [0.0f64; 3]);
