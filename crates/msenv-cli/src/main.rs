@@ -72,10 +72,10 @@ enum Cmd {
 /// fixed threshold keeps blocks of 1 MiB and more mapped and gives them back
 /// when freed: 55–57 MiB, and 49 MiB with the GGX chain's source copy freed
 /// before its filtered levels (`IblChain::bake`; docs/PERFORMANCE.md, "Peak
-/// memory"). Only for the
-/// one-shot `bake`, whose pages are new either way: where a process bakes
-/// again and again (`bench`, `bake-seq`, the viewer) every block would be
-/// mapped and faulted anew, and `bench`'s cube chain took 20–30 % longer.
+/// memory"). Only for the one-shot `bake`, whose pages are new either way:
+/// where a process bakes again and again (`bench`, `bake-seq`, the viewer)
+/// every block would be mapped and faulted anew, and `bench`'s cube chain
+/// took 20–30 % longer.
 fn fixed_mmap_threshold() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: mallopt only sets an allocator parameter (glibc takes its
