@@ -28,7 +28,9 @@
 //!   it is below a texel), then panels `h/2` wide out to `θₙ`; in φ, `M`
 //!   equally spaced nodes, at most `h/PHI_PER_TEXEL` apart along the ring
 //!   (at least `MIN_RING_NODES`; near a lat-long's pole, `PHI_PER_TEXEL`
-//!   per column the ring crosses). Each node's weight is
+//!   per column the ring crosses; for the full GGX lobe about R, which a
+//!   grazing view makes `1/N·V` times narrower across the plane of
+//!   incidence, `MIN_RING_NODES/N·V`, [`min_nodes_for_view`]). Each node's weight is
 //!   `w_GL · sin θ · 2π/M`, so the nodes' weights sum to the cap's solid
 //!   angle `2π(1 − cos θₙ)` (tested to 10⁻¹⁰, the rounding of a million
 //!   terms).
@@ -36,9 +38,9 @@
 //!   the lobe is down to its tail (GGX: `∝ θ⁻⁴`, which changes by `4h/θ`
 //!   per texel: 20–33 % across the ramp), and the ramp spreads the
 //!   hand-over over `CAP − RAMP` texels, so the point sum's error is second
-//!   order in `h` (a hard edge
-//!   at texel centres leaves a first-order sliver of the texels that
-//!   straddle it: 1.3·10⁻⁴ of a white furnace at `σ = 2.9h`).
+//!   order in `h` (a hard edge at texel centres leaves a first-order sliver
+//!   of the texels that straddle it: 1.3·10⁻⁴ of a white furnace at
+//!   `σ = 2.9h`).
 //!
 //! Tested against analytic truths: the white furnace (a constant
 //! environment gives 1 to 10⁻⁴ at every α down to 10⁻⁴, where the point
