@@ -42,10 +42,8 @@ const CUBE_S_MAX: f64 = 2048.0;
 /// Mean per-channel difference in 8-bit sRGB levels after exposing to mid grey
 /// (as in the `ggx_maps` example).
 fn eight_bit(a: [f64; 3], b: [f64; 3], exposure: f64) -> f64 {
-    let srgb = |v: f64| {
-        let v = (v * exposure).clamp(0.0, 1.0);
-        255.0 * if v <= 0.0031308 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 }
-    };
+    // The display transform's sRGB encoding, unrounded (`metrics::to_8bit` rounds).
+    let srgb = |v: f64| 255.0 * msenv_core::metrics::srgb_oetf((v * exposure).clamp(0.0, 1.0));
     (0..3).map(|c| (srgb(a[c]) - srgb(b[c])).abs()).sum::<f64>() / 3.0
 }
 
