@@ -65,13 +65,23 @@ pub fn run(a: Args) -> Result<()> {
     for o in cube_out.iter().chain(vol_out.iter()) {
         common::check_not_input(o, &a.inputs)?;
     }
-    let (baked, report) = msenv::bake(&loaded.env, &plan, &loaded.source, loaded.file_size, a.dump.as_deref(), &TermBars).map_err(gpu_context)?;
+    // What is reported after the bake is read from the input now, so that
+    // without a dump the bake can free it once its pyramid is built
+    // (`msenv::bake_owned`: the decoded input off the filtering's peak).
+    let (env_kind, input_bytes) = (loaded.env.kind(), loaded.env.bytes() as u64);
+    let dump_exposure = a.dump.as_ref().map(|_| msenv_core::metrics::auto_exposure(&loaded.env));
+    let sh_json = a.sh.then(|| msenv::sh::json(&loaded.env, &loaded.source));
+    let (baked, report) = match a.dump.as_deref() {
+        Some(dir) => msenv::bake(&loaded.env, &plan, &loaded.source, loaded.file_size, Some(dir), &TermBars),
+        None => msenv::bake_owned(loaded.env, &plan, &loaded.source, loaded.file_size, &TermBars),
+    }
+    .map_err(gpu_context)?;
     eprintln!(
         "msenv: {} {}×{} ({}) loaded in {t_load:.3} s; pyramid of {} levels in {:.3} s; truncation drops ε = {:.1e} of each lobe",
         loaded.source,
         loaded.file_size.0,
         loaded.file_size.1,
-        loaded.env.kind(),
+        env_kind,
         report.pyramid_levels,
         report.pyramid_seconds,
         report.energy_dropped
@@ -156,18 +166,17 @@ pub fn run(a: Args) -> Result<()> {
         eprintln!(
             "msenv: dumped levels and {} (rows: source + pyramid; cube levels; volume at the cube's shininess values; exposure {:.3})",
             dir.join("contact_sheet.png").display(),
-            msenv_core::metrics::auto_exposure(&loaded.env)
+            dump_exposure.unwrap_or(1.0)
         );
     }
-    if a.sh {
+    if let Some(json) = sh_json {
         let path = msenv::sh::output_path(&a.out.clone().unwrap_or_else(|| PathBuf::from(&stem)));
         common::check_not_input(&path, &a.inputs)?;
-        let json = msenv::sh::json(&loaded.env, &loaded.source);
         msenv_io::save::atomic_write(&path, json.as_bytes())?;
         eprintln!("msenv: SH9 irradiance → {}", path.display());
     }
     if let Some(peak) = common::peak_rss() {
-        let input = loaded.env.bytes() as u64;
+        let input = input_bytes;
         let output = cube.as_ref().map_or(0, |c| c.bytes()) + volume.as_ref().map_or(0, |v| v.bytes()) + ibl_bytes;
         eprintln!(
             "msenv: peak memory {:.1} MiB = {:.2} × (decoded input {:.1} MiB + output {:.1} MiB)",

@@ -270,8 +270,33 @@ pub fn bake(env: &Environment, plan: &Plan, source: &str, file_size: (usize, usi
             None => crate::dump::dump(dir, env, &filter, baked.cube.as_ref().map(|c| &c.chain), baked.volume.as_ref().map(|v| &v.volume))?,
         }
     }
-    let report = BakeReport { pyramid_levels: filter.pyramid.levels.len(), pyramid_seconds, energy_dropped: filter.energy_dropped, gpu: gpu.as_ref().map(|g| g.describe()) };
-    Ok((baked, report))
+    Ok((baked, BakeReport::of(&filter, pyramid_seconds, gpu.as_ref().map(|g| g.describe()))))
+}
+
+/// [`bake`] given the environment to keep, without a dump: where nothing
+/// after the pyramid reads the decoded input (the CPU filter), it is freed
+/// as soon as the pyramid holds its texels, so the filtering's peak memory
+/// does not hold the input twice. A 1024×512 GGX cube bake's live heap at
+/// its peak held the decoded panorama (6 MiB of 37.6, massif) beside the
+/// pyramid's copy of it (docs/PERFORMANCE.md, "Peak memory"). On the GPU
+/// the lat-long source stays (the GPU bake uploads it), as in [`bake`].
+/// The maps are [`bake`]'s, byte for byte.
+pub fn bake_owned(env: Environment, plan: &Plan, source: &str, file_size: (usize, usize), bars: &dyn Bars) -> Result<(Baked, BakeReport)> {
+    if plan.device == Device::Gpu {
+        return bake(&env, plan, source, file_size, None, bars);
+    }
+    let t = Instant::now();
+    let filter = Filter::new(&env.to_latlong(), plan.quality.params());
+    drop(env);
+    let pyramid_seconds = t.elapsed().as_secs_f64();
+    let baked = bake_maps(&Engine::Cpu(&filter), filter.energy_dropped, plan, source, file_size, bars)?;
+    Ok((baked, BakeReport::of(&filter, pyramid_seconds, None)))
+}
+
+impl BakeReport {
+    fn of(filter: &Filter, pyramid_seconds: f64, gpu: Option<String>) -> Self {
+        BakeReport { pyramid_levels: filter.pyramid.levels.len(), pyramid_seconds, energy_dropped: filter.energy_dropped, gpu }
+    }
 }
 
 #[cfg(test)]
@@ -311,6 +336,10 @@ mod tests {
                 [b.cube.as_ref().map(|c| c.bytes.clone()), b.volume.as_ref().map(|c| c.bytes.clone()), b.ibl.as_ref().map(|c| c.bytes.clone()), b.ibl_volume.as_ref().map(|c| c.bytes.clone())]
             };
             assert_eq!(bytes(&baked), bytes(&want));
+            // The owned bake (the CLI's, freeing the input early) makes the same files.
+            let (owned, owned_report) = bake_owned(env.clone(), &plan, "sky", (64, 32), &NoBars).unwrap();
+            assert_eq!(bytes(&owned), bytes(&want));
+            assert_eq!((owned_report.pyramid_levels, owned_report.energy_dropped, owned_report.gpu.is_none()), (filter.pyramid.levels.len(), filter.energy_dropped, true));
             let made = bytes(&baked).iter().filter(|b| b.is_some()).count();
             assert_eq!(made, 2, "{lobe:?}: a cube and a volume");
             assert!(dir.join("contact_sheet.png").is_file(), "{lobe:?}: the dump");

@@ -15,7 +15,7 @@ pub mod plan;
 pub mod scene;
 pub mod sh;
 
-pub use bake::{BakeReport, Bars, Baked, NoBars, bake, bake_latlong, bake_maps};
+pub use bake::{BakeReport, Bars, Baked, NoBars, bake, bake_latlong, bake_maps, bake_owned};
 pub use error::{Error, Result};
 pub use msenv_core::layout::Map;
 pub use plan::{BakeOptions, Device, IblPlan, LayoutChoice, Layouts, Outputs, Plan, lobe_and_layouts};
