@@ -34,6 +34,7 @@ pub mod rng;
 pub mod sample;
 pub mod seq;
 pub mod shared;
+pub mod sharp;
 pub mod shininess;
 
 pub use glam::DVec3;

@@ -119,6 +119,8 @@ pub struct NearField {
     /// `cos θₐ`: the near field's share `χ` falls from 1 there.
     pub cos_ramp: f64,
     rings: Vec<Ring>,
+    /// Nodes per texel pitch along a ring (`PHI_PER_TEXEL`, or fewer: `with_cap`).
+    phi_per_texel: f64,
 }
 
 /// What the near field needs of the environment's texel grid.
@@ -176,9 +178,24 @@ impl NearField {
 
     /// The cap and rings for scale `sigma` on `grid` (module notes).
     pub fn new(sigma: f64, grid: Grid) -> Self {
+        Self::with_cap(sigma, grid, CAP, 1.0)
+    }
+
+    /// [`new`](Self::new) with a cap of `cap_texels` texel pitches (the
+    /// hand-over [`share`](Self::share) keeps `RAMP/CAP` of it) and the
+    /// nodes' density scaled by `density` (in (0, 1]: `PHI_PER_TEXEL·density`
+    /// per texel along a ring, the panels past a texel `h/(2·density)`
+    /// wide): the sharp ladder's bake (`sharp`) takes nodes out to a few
+    /// texels only, at half the density (its error is tested there;
+    /// fewer than `MIN_RING_NODES` on the rings inside a texel cost 4× in
+    /// its error at texel centres, measured).
+    pub fn with_cap(sigma: f64, grid: Grid, cap_texels: f64, density: f64) -> Self {
+        assert!(density > 0.0 && density <= 1.0, "near field density {density}");
+        let phi_per_texel = PHI_PER_TEXEL * density;
+
         let h = grid.pitch;
-        assert!(sigma > 0.0 && h > 0.0, "near field of σ {sigma}, pitch {h}");
-        let cap = (CAP * h).min(std::f64::consts::FRAC_PI_2);
+        assert!(sigma > 0.0 && h > 0.0 && cap_texels > 0.0, "near field of σ {sigma}, pitch {h}, cap {cap_texels}");
+        let cap = (cap_texels * h).min(std::f64::consts::FRAC_PI_2);
         let theta0 = sigma.min(h) / 8.0;
         let mut edges = vec![0.0, theta0];
         let mut t = theta0;
@@ -189,7 +206,7 @@ impl NearField {
         let mut t = h.min(cap);
         edges.push(t);
         while t < cap {
-            t = (t + 0.5 * h).min(cap);
+            t = (t + 0.5 * h / density).min(cap);
             edges.push(t);
         }
         edges.dedup();
@@ -199,11 +216,11 @@ impl NearField {
             for (x, w) in GL4 {
                 let theta = mid + half * x;
                 let (sin, cos) = theta.sin_cos();
-                let m = ((std::f64::consts::TAU * sin * PHI_PER_TEXEL / h).ceil() as usize).max(MIN_RING_NODES);
+                let m = ((std::f64::consts::TAU * sin * phi_per_texel / h).ceil() as usize).max(MIN_RING_NODES);
                 rings.push(Ring { theta, cos, sin, weight: w * half * sin, m });
             }
         }
-        Self { grid, cos_cap: cap.cos(), cos_ramp: (RAMP / CAP * cap).cos(), rings }
+        Self { grid, cos_cap: cap.cos(), cos_ramp: (RAMP / CAP * cap).cos(), rings, phi_per_texel }
     }
 
     /// Nodes on `ring` around an axis `beta` from the nearest lat-long pole:
@@ -212,7 +229,7 @@ impl NearField {
     fn nodes_on(&self, ring: &Ring, beta: f64) -> usize {
         let Some(w) = self.grid.latlong_columns else { return ring.m };
         let crossings = if ring.theta >= beta { w as f64 } else { 2.0 * w as f64 * (ring.sin / beta.sin()).min(1.0).asin() / std::f64::consts::PI };
-        ring.m.max((PHI_PER_TEXEL * crossings).ceil() as usize)
+        ring.m.max((self.phi_per_texel * crossings).ceil() as usize)
     }
 
     /// `χ`, the near field's share of a direction at `x = d·ω` from the

@@ -63,7 +63,7 @@ fn white_furnace_split_sum() {
     let vol = IblVolume::bake(&f, 16, IblLobe::Ggx, radius, msenv_core::filter::Evaluation::TexelCentres, &NoProgress).unwrap();
     let irr = IblChain::bake(&f, 8, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, msenv_core::filter::Evaluation::TexelCentres, &NoProgress).unwrap();
     let dfg = DfgTable::new(DFG_SIZE);
-    let ss = SplitSum { specular: &vol, irradiance: &irr, dfg: &dfg };
+    let ss = SplitSum { specular: &vol, sharp: None, irradiance: &irr, dfg: &dfg };
     let mut rng = msenv_core::rng::SplitMix64(11);
     for &r in &[0.25, 0.5, 0.8, 1.0] {
         for &mu in &[0.15, 0.5, 0.95] {
@@ -183,7 +183,7 @@ fn split_sum_fast_path_matches_its_reference() {
     let dfg = DfgTable::new(DFG_SIZE);
     let mask: Vec<bool> = g.mask.iter().map(|&m| m > 0.5).collect();
     let exposure = 0.5;
-    let run = |spec: &dyn RoughLookup| shade_gbuffer_with(&scene, &g, &Shading::SplitSum(SplitSum { specular: spec, irradiance: &irr, dfg: &dfg }), &Background::LatLong(&im));
+    let run = |spec: &dyn RoughLookup| shade_gbuffer_with(&scene, &g, &Shading::SplitSum(SplitSum { specular: spec, sharp: None, irradiance: &irr, dfg: &dfg }), &Background::LatLong(&im));
     let vol_img = run(&vol);
     let d = ImageDiff::from_linear(&vol_img.data, &exact_ss.data, Some(&mask), exposure);
     eprintln!("ggx volume 64³ vs split-sum reference: {d:?}");

@@ -148,6 +148,36 @@ fn msenv_sharp_blend(r: f32, r_min: f32) -> f32 {
     return clamp(r * r / (r_min * r_min), 0.0, 1.0);
 }
 
+// sharp::blend: the weight of the rougher of two lobes r_a < r_b at r,
+// linear in α² = r⁴, clamped to [0, 1] (1 where r_b ≤ r_a).
+fn msenv_sharp_blend4(r: f32, r_a: f32, r_b: f32) -> f32 {
+    let a = r_a * r_a * r_a * r_a;
+    let b = r_b * r_b * r_b * r_b;
+    if b <= a {
+        return 1.0;
+    }
+    return clamp((r * r * r * r - a) / (b - a), 0.0, 1.0);
+}
+
+// sharp::RungSchedule::layer: the fractional layer of the sharp ladder
+// (`count` rungs geometric from r_first to r_top) a read at r takes, r
+// clamped to [r_first, r_top]: the rung k below r, plus msenv_sharp_blend4
+// between rungs k and k + 1.
+fn msenv_sharp_rung(k: f32, r_first: f32, r_top: f32, count: f32) -> f32 {
+    if k >= count - 1.0 {
+        return r_top;
+    }
+    return r_first * pow(r_top / r_first, k / (count - 1.0));
+}
+
+fn msenv_sharp_layer(r: f32, r_first: f32, r_top: f32, count: f32) -> f32 {
+    let rc = clamp(r, r_first, r_top);
+    let last = count - 1.0;
+    let x = clamp(log(rc / r_first) / log(r_top / r_first) * last, 0.0, last);
+    let k = min(floor(x), count - 2.0);
+    return k + msenv_sharp_blend4(rc, msenv_sharp_rung(k, r_first, r_top, count), msenv_sharp_rung(k + 1.0, r_first, r_top, count));
+}
+
 // ibl::RoughnessMapping::lod: the level a GGX chain of `levels` levels is
 // read at for roughness r (clamped to [0, 1]), m = levels − 1:
 // r·m (MAPPING_GLTF) or m·r·(2 − r) (MAPPING_FILAMENT).

@@ -30,6 +30,9 @@ struct Globals {
     // Split sum: GGX volume (r_min, rho_min, -, -), mode.y its radius kind
     // (GGX_RADIUS_*); GGX cube (levels, -, -, -), mode.y its mapping (MAPPING_*).
     map: vec4<f32>,
+    // The GGX volume's sharp ladder (sharp::SharpLadder, binding 8):
+    // (r_first, r_top, layers, -); r_top = 0 where there is none.
+    sharp: vec4<f32>,
 };
 
 struct MaterialU {
@@ -49,6 +52,7 @@ struct MaterialU {
 @group(0) @binding(5) var irradiance_tex: texture_cube<f32>;
 @group(0) @binding(6) var model_tex: texture_2d<f32>;
 @group(0) @binding(7) var model_tex2: texture_2d<f32>;
+@group(0) @binding(8) var sharp_tex: texture_2d_array<f32>;
 
 @group(1) @binding(0) var<uniform> mat: MaterialU;
 @group(1) @binding(1) var kd_tex: texture_2d<f32>;
@@ -96,13 +100,66 @@ fn lookup(d: vec3<f32>, s: f32) -> vec3<f32> {
     return textureSampleLevel(cube_tex, map_sampler, de, msenv_cube_lod(s, g.map.x, g.map.y, g.map.z)).rgb;
 }
 
+// One lat-long layer of the sharp ladder read bilinearly by hand, as
+// `bilinear` reads the panorama (u wraps, v clamps): sample_latlong_bilinear.
+fn sharp_layer_bilinear(uv: vec2<f32>, layer: i32) -> vec3<f32> {
+    let size = vec2<i32>(textureDimensions(sharp_tex));
+    let x = uv.x * f32(size.x) - 0.5;
+    let y = uv.y * f32(size.y) - 0.5;
+    let x0 = floor(x);
+    let y0 = floor(y);
+    let fx = x - x0;
+    let fy = y - y0;
+    let xi0 = i32(x0);
+    let yi0 = i32(y0);
+    let xa = ((xi0 % size.x) + size.x) % size.x;
+    let xb = (((xi0 + 1) % size.x) + size.x) % size.x;
+    let ya = clamp(yi0, 0, size.y - 1);
+    let yb = clamp(yi0 + 1, 0, size.y - 1);
+    let a = textureLoad(sharp_tex, vec2<i32>(xa, ya), layer, 0).rgb;
+    let b = textureLoad(sharp_tex, vec2<i32>(xb, ya), layer, 0).rgb;
+    let c = textureLoad(sharp_tex, vec2<i32>(xa, yb), layer, 0).rgb;
+    let d = textureLoad(sharp_tex, vec2<i32>(xb, yb), layer, 0).rgb;
+    let top = a + fx * (b - a);
+    let bot = c + fx * (d - c);
+    return top + fy * (bot - top);
+}
+
+// sharp::SharpLadder::sample: the two layers around msenv_sharp_layer(r),
+// each bilinear, linear between them (environment-frame direction de).
+fn lookup_sharp(de: vec3<f32>, r: f32) -> vec3<f32> {
+    let n = i32(g.sharp.z);
+    let z = msenv_sharp_layer(r, g.sharp.x, g.sharp.y, g.sharp.z);
+    let k = min(i32(floor(z)), n - 1);
+    let t = z - f32(k);
+    let uv0 = msenv_latlong_uv(de);
+    let uv = vec2<f32>(uv0.x - floor(uv0.x), uv0.y);
+    let a = sharp_layer_bilinear(uv, k);
+    if t <= 0.0 || k + 1 >= n {
+        return a;
+    }
+    return a + t * (sharp_layer_bilinear(uv, k + 1) - a);
+}
+
 // The GGX map in world direction d at perceptual roughness r:
 // ibl::IblVolume::sample or ibl::IblChain::sample, one fetch; below the
+// sharp ladder's r_top (g.sharp.y) the ladder; without a ladder, below the
 // volume's r_min (g.map.x) the panorama (the mirror, read as the background
 // is) blended into the r_min shell, render::split_sum::specular.
 fn lookup_rough(d: vec3<f32>, r: f32) -> vec3<f32> {
     let de = normalize((g.env_rot * vec4<f32>(d, 0.0)).xyz);
     if g.mode.x == LAYOUT_VOLUME {
+        // Below the sharp ladder's r_top, the ladder; below its first rung,
+        // the mirror blended into that rung (render::split_sum::specular).
+        if r < g.sharp.y {
+            if r >= g.sharp.x {
+                return lookup_sharp(de, r);
+            }
+            let p = lookup_sharp(de, g.sharp.x);
+            let uv = msenv_latlong_uv(de);
+            let m = bilinear(latlong_tex, vec2<f32>(uv.x - floor(uv.x), uv.y), true);
+            return m + msenv_sharp_blend4(r, 0.0, g.sharp.x) * (p - m);
+        }
         let t = vec3<f32>(0.5) + 0.5 * msenv_ggx_rho(r, g.map.x, g.map.y, g.mode.y) * de;
         let p = textureSampleLevel(volume_tex, map_sampler, t, 0.0).rgb;
         if r < g.map.x {

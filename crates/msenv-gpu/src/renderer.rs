@@ -4,7 +4,8 @@
 //! and `render::split_sum` do on the CPU.
 
 use crate::readback::read_buffer;
-use crate::upload::{BackgroundRef, MapRef, SplitSumRef, background_view, float_texture, map_textures, one_texel, model_textures};
+use crate::upload::{BackgroundRef, MapRef, SplitSumRef, background_view, float_texture, map_textures, one_texel, model_textures, sharp_texture};
+use msenv_core::sharp::SharpLadder;
 use crate::{Gpu, GpuError};
 use bytemuck::{Pod, Zeroable};
 use msenv_core::image::Image;
@@ -31,6 +32,8 @@ struct Globals {
     viewport: [f32; 4],
     mode: [u32; 4],
     map: [f32; 4],
+    /// The sharp ladder: (r_first, r_top, layers, 0); r_top 0 for none.
+    sharp: [f32; 4],
 }
 
 #[repr(C)]
@@ -73,7 +76,8 @@ pub struct Renderer<'g> {
     /// The map's volume view, cube view, the lat-long background view, and
     /// the model's: the split sum's irradiance cube and DFG table, or a
     /// stand-in cube and the horizon table for the Phong models.
-    views: [wgpu::TextureView; 6],
+    /// Bindings 1, 2, 4, 5, 6, 7 and 8 (the sharp ladder).
+    views: [wgpu::TextureView; 7],
     /// Whether views 4 and 5 hold the horizon table (uploaded for the
     /// first render with a Phong or modified model).
     horizon: bool,
@@ -165,7 +169,7 @@ fn view_globals(scene: &Scene, g: &mut Globals) {
 }
 
 
-fn globals_bind_group(dev: &wgpu::Device, layout: &wgpu::BindGroupLayout, buf: &wgpu::Buffer, views: &[wgpu::TextureView; 6], sampler: &wgpu::Sampler) -> wgpu::BindGroup {
+fn globals_bind_group(dev: &wgpu::Device, layout: &wgpu::BindGroupLayout, buf: &wgpu::Buffer, views: &[wgpu::TextureView; 7], sampler: &wgpu::Sampler) -> wgpu::BindGroup {
     dev.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("bind: globals + map"),
         layout,
@@ -178,8 +182,22 @@ fn globals_bind_group(dev: &wgpu::Device, layout: &wgpu::BindGroupLayout, buf: &
             wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::TextureView(&views[3]) },
             wgpu::BindGroupEntry { binding: 6, resource: wgpu::BindingResource::TextureView(&views[4]) },
             wgpu::BindGroupEntry { binding: 7, resource: wgpu::BindingResource::TextureView(&views[5]) },
+            wgpu::BindGroupEntry { binding: 8, resource: wgpu::BindingResource::TextureView(&views[6]) },
         ],
     })
+}
+
+/// Checks the device can hold a sharp ladder's layered texture.
+fn need_sharp(l: &wgpu::Limits, ladder: &SharpLadder) -> Result<(), GpuError> {
+    let (w, h) = ladder.layers.first().map_or((1, 1), |im| (im.width, im.height));
+    let layers = ladder.layers.len() as u32;
+    if w.max(h) as u32 > l.max_texture_dimension_2d {
+        return Err(GpuError::Limit { what: "max_texture_dimension_2d", have: l.max_texture_dimension_2d as u64, want: w.max(h) as u64 });
+    }
+    if layers > l.max_texture_array_layers {
+        return Err(GpuError::Limit { what: "max_texture_array_layers", have: l.max_texture_array_layers as u64, want: layers as u64 });
+    }
+    Ok(())
 }
 
 impl<'g> Renderer<'g> {
@@ -189,7 +207,7 @@ impl<'g> Renderer<'g> {
         if map.is_ggx() {
             return Err(GpuError::Unsupported("a GGX map is indexed by roughness: render it with Renderer::new_split_sum".into()));
         }
-        Self::build(gpu, scene, map, None, background, samples, model.code())
+        Self::build(gpu, scene, map, None, None, background, samples, model.code())
     }
 
     /// A `brdf = "ggx"` scene shaded by the split sum
@@ -199,10 +217,11 @@ impl<'g> Renderer<'g> {
         if !maps.specular.is_ggx() {
             return Err(GpuError::Unsupported("the split sum reads a GGX map indexed by roughness, not a Phong map".into()));
         }
-        Self::build(gpu, scene, maps.specular, Some((maps.irradiance, maps.dfg)), background, samples, CODE_SPLIT_SUM)
+        Self::build(gpu, scene, maps.specular, Some((maps.irradiance, maps.dfg)), maps.sharp, background, samples, CODE_SPLIT_SUM)
     }
 
-    fn build(gpu: &'g Gpu, scene: &Scene, map: MapRef, split_sum: Option<(&IblChain, &DfgTable)>, background: BackgroundRef, samples: u32, model_code: u32) -> Result<Self, GpuError> {
+    #[allow(clippy::too_many_arguments)]
+    fn build(gpu: &'g Gpu, scene: &Scene, map: MapRef, split_sum: Option<(&IblChain, &DfgTable)>, sharp: Option<&SharpLadder>, background: BackgroundRef, samples: u32, model_code: u32) -> Result<Self, GpuError> {
         if split_sum.is_some() && matches!(background, BackgroundRef::Map(_)) {
             return Err(GpuError::Unsupported("the split sum shows the panorama behind the objects; a GGX map indexed by roughness cannot stand in for it".into()));
         }
@@ -224,6 +243,9 @@ impl<'g> Renderer<'g> {
         if let Some((_, dfg)) = split_sum {
             need("max_texture_dimension_2d", l.max_texture_dimension_2d, dfg.size as u32)?;
         }
+        if let Some(ladder) = sharp {
+            need_sharp(l, ladder)?;
+        }
         // The split sum's irradiance is a cube map too.
         if let (true, Some(why)) = (map.is_cube() || split_sum.is_some(), gpu.cannot_render_cube()) {
             return Err(GpuError::Unsupported(why));
@@ -236,6 +258,7 @@ impl<'g> Renderer<'g> {
         let (latlong_view, bg_mode, bg_s) = background_view(gpu, background);
         let horizon = model_code == FastModel::CODE_PHONG || model_code == FastModel::CODE_MODIFIED;
         let [irradiance_view, table_view, table2_view] = model_textures(gpu, split_sum, horizon);
+        let (sharp_view, sharp_params) = sharp_texture(gpu, sharp.filter(|_| map.is_ggx() && !map.is_cube()));
         // The background's shininess when it reads the map (g.map.w).
         let mut map_params = map_params;
         map_params[3] = bg_s as f32;
@@ -255,6 +278,7 @@ impl<'g> Renderer<'g> {
         view_globals(scene, &mut globals);
         globals.mode = [mode_x, rho_kind, model_code, bg_mode];
         globals.map = map_params;
+        globals.sharp = sharp_params;
         let globals_buf = gpu.buffer_init("globals", bytemuck::bytes_of(&globals), wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST);
 
         let shader = crate::shader::module(dev, "shader: render.wgsl", include_str!("render.wgsl"));
@@ -290,6 +314,7 @@ impl<'g> Renderer<'g> {
                 tex_entry(5, wgpu::TextureViewDimension::Cube, true),
                 tex_entry(6, wgpu::TextureViewDimension::D2, false),
                 tex_entry(7, wgpu::TextureViewDimension::D2, false),
+                tex_entry(8, wgpu::TextureViewDimension::D2Array, false),
             ],
         });
         let layout1 = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -301,7 +326,7 @@ impl<'g> Renderer<'g> {
                 tex_entry(3, wgpu::TextureViewDimension::D2, false),
             ],
         });
-        let views = [vol_view, cube_view, latlong_view, irradiance_view, table_view, table2_view];
+        let views = [vol_view, cube_view, latlong_view, irradiance_view, table_view, table2_view, sharp_view];
         let globals_bind = globals_bind_group(dev, &layout0, &globals_buf, &views, &sampler);
 
         let mut objects = vec![];
@@ -474,11 +499,23 @@ impl<'g> Renderer<'g> {
         }
         let [irr, table, table2] = model_textures(self.gpu, Some((maps.irradiance, maps.dfg)), false);
         let old = [std::mem::replace(&mut self.views[3], irr), std::mem::replace(&mut self.views[4], table), std::mem::replace(&mut self.views[5], table2)];
+        if let Some(ladder) = maps.sharp {
+            need_sharp(&self.gpu.limits, ladder)?;
+        }
         let r = self.set_map(maps.specular, background);
         if r.is_err() {
             // Nothing changed: the old views back.
             let [a, b, c] = old;
             (self.views[3], self.views[4], self.views[5]) = (a, b, c);
+            return r;
+        }
+        // set_map left no ladder; this map's, for a volume.
+        if let (Some(ladder), false) = (maps.sharp, maps.specular.is_cube()) {
+            let (view, params) = sharp_texture(self.gpu, Some(ladder));
+            self.views[6] = view;
+            self.globals.sharp = params;
+            self.gpu.queue.write_buffer(&self.globals_buf, 0, bytemuck::bytes_of(&self.globals));
+            self.globals_bind = globals_bind_group(&self.gpu.device, &self.globals_layout, &self.globals_buf, &self.views, &self.sampler);
         }
         r
     }
@@ -498,7 +535,10 @@ impl<'g> Renderer<'g> {
         }
         let (vol_view, cube_view, mode_x, mut map_params, rho_kind) = map_textures(self.gpu, map);
         map_params[3] = self.globals.map[3];
-        let [_, _, bg_old, irr, table, table2] = std::mem::replace(&mut self.views, [vol_view, cube_view.clone(), cube_view.clone(), cube_view.clone(), cube_view.clone(), cube_view]);
+        // A new map drops the old one's sharp ladder (set_split_sum gives its own).
+        let (no_sharp, no_sharp_params) = sharp_texture(self.gpu, None);
+        let [_, _, bg_old, irr, table, table2, _] = std::mem::replace(&mut self.views, [vol_view, cube_view.clone(), cube_view.clone(), cube_view.clone(), cube_view.clone(), cube_view, no_sharp]);
+        self.globals.sharp = no_sharp_params;
         self.views[3] = irr;
         self.views[4] = table;
         self.views[5] = table2;
@@ -660,6 +700,7 @@ mod tests {
                 ("viewport", offset_of!(Globals, viewport)),
                 ("mode", offset_of!(Globals, mode)),
                 ("map", offset_of!(Globals, map)),
+                ("sharp", offset_of!(Globals, sharp)),
             ],
         );
         crate::shader::tests::assert_same_layout(

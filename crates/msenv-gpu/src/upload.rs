@@ -8,6 +8,7 @@ use msenv_core::ibl::{IblChain, IblVolume};
 use msenv_core::layout::{CubeChain, Volume};
 use msenv_core::render::split_sum::DfgTable;
 use msenv_core::render::material::Texture;
+use msenv_core::sharp::SharpLadder;
 use wgpu::util::DeviceExt;
 
 /// What the renderer samples: the multi-scale map (indexed by shininess
@@ -46,6 +47,9 @@ impl MapRef<'_> {
 /// the GGX map, the Lambertian irradiance cube and the DFG table.
 pub struct SplitSumRef<'a> {
     pub specular: MapRef<'a>,
+    /// The GGX volume's sharp ladder (read below its `r_top`); `None` for a
+    /// chain, or to blend the mirror into the volume's sharpest shell.
+    pub sharp: Option<&'a SharpLadder>,
     pub irradiance: &'a IblChain,
     pub dfg: &'a DfgTable,
 }
@@ -119,6 +123,41 @@ pub(crate) fn map_textures(gpu: &Gpu, map: MapRef) -> (wgpu::TextureView, wgpu::
         MapRef::GgxVolume(v) => volume(v.size, &v.data, "map: ggx volume", [v.radius.r_min as f32, v.radius.rho_min as f32, 0.0, 0.0], v.radius.kind.code()),
         MapRef::GgxCube(c) => cube(c.size, &c.levels, "map: ggx cube chain", [c.levels.len() as f32, 0.0, 0.0, 0.0], c.mapping.code()),
     }
+}
+
+/// The sharp ladder's layers as an f16 RGBA 2-D array texture (read by
+/// hand, `textureLoad`), and the globals' `sharp` parameters (r_first,
+/// r_top, layers, 0); for none a 1-texel stand-in and r_top = 0.
+pub(crate) fn sharp_texture(gpu: &Gpu, ladder: Option<&SharpLadder>) -> (wgpu::TextureView, [f32; 4]) {
+    let (w, h, layers, params) = match ladder {
+        Some(l) if !l.layers.is_empty() => {
+            let s = l.schedule;
+            (l.layers[0].width, l.layers[0].height, l.layers.len(), [s.r_first as f32, s.r_top as f32, l.layers.len() as f32, 0.0])
+        }
+        _ => (1, 1, 1, [0.0; 4]),
+    };
+    let mut bytes = Vec::with_capacity(w * h * layers * 8);
+    match ladder {
+        Some(l) if !l.layers.is_empty() => l.layers.iter().for_each(|im| bytes.extend(f16_rgba(&im.data))),
+        _ => bytes.extend(f16_rgba(&[[0.0; 3]])),
+    }
+    let t = gpu.device.create_texture_with_data(
+        &gpu.queue,
+        &wgpu::TextureDescriptor {
+            label: Some("map: sharp ladder"),
+            size: wgpu::Extent3d { width: w as u32, height: h as u32, depth_or_array_layers: layers as u32 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba16Float,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        },
+        wgpu::util::TextureDataOrder::LayerMajor,
+        &bytes,
+    );
+    let view = t.create_view(&wgpu::TextureViewDescriptor { label: Some("map: sharp ladder view"), dimension: Some(wgpu::TextureViewDimension::D2Array), ..Default::default() });
+    (view, params)
 }
 
 /// The model's textures: for the split sum its irradiance cube (f16, one

@@ -338,6 +338,30 @@ fn every_shared_wgsl_mapping_matches_its_rust_definition() {
     let mut x: Vec<[f32; 4]> = (0..N).map(|_| [(r.next_f64() * 1.2 - 0.1) as f32, r.log_uniform(0.01, 0.6) as f32, 0.0, 0.0]).collect();
     x.extend([[0.0, 0.18, 0.0, 0.0], [0.18, 0.18, 0.0, 0.0], [0.1, 0.0, 0.0, 0.0], [0.5, 0.18, 0.0, 0.0]]);
     check("sharp_blend", &x, &run(&g, 28, &x), |x| vec![msenv_core::render::split_sum::sharp_blend(x[0], x[1])], 1e-6, 1e-6);
+    // The sharp ladder's blend (r in [−0.05, 0.3], r_a in [0, 0.15], r_b
+    // above it, and equal ends) and its layer (r over [0, 0.3], 2 to 16
+    // rungs, the default schedule among them, each rung and its neighbours).
+    let mut x: Vec<[f32; 4]> = (0..N).map(|_| {
+        let a = r.next_f64() * 0.15;
+        [(r.next_f64() * 0.35 - 0.05) as f32, a as f32, (a + 0.001 + r.next_f64() * 0.2) as f32, 0.0]
+    }).collect();
+    x.extend([[0.1, 0.0, 0.1, 0.0], [0.05, 0.1, 0.1, 0.0], [0.0, 0.0, 0.035, 0.0]]);
+    check("sharp_blend4", &x, &run(&g, 29, &x), |x| vec![msenv_core::sharp::blend(x[0], x[1], x[2])], 2e-6, 1e-6);
+    let d = msenv_core::sharp::RungSchedule::DEFAULT;
+    let mut x: Vec<[f32; 4]> = (0..N).map(|i| {
+        let first = 0.01 + r.next_f64() * 0.1;
+        [(r.next_f64() * 0.3) as f32, first as f32, (first + 0.02 + r.next_f64() * 0.3) as f32, (2 + i % 15) as f32]
+    }).collect();
+    for k in 0..d.count {
+        for dr in [-1e-3, 0.0, 1e-3] {
+            x.push([(d.roughness(k) + dr) as f32, d.r_first as f32, d.r_top as f32, d.count as f32]);
+        }
+    }
+    let layer = |x: [f64; 4]| {
+        let s = msenv_core::sharp::RungSchedule { count: x[3] as usize, r_first: x[1], r_top: x[2] };
+        vec![s.layer(x[0])]
+    };
+    check("sharp_layer", &x, &run(&g, 30, &x), layer, 2e-5, 2e-5);
 
     // The GGX chain's lod for both mappings, 1 to 12 levels.
     let x: Vec<[f32; 4]> = (0..N).map(|i| [(r.next_f64() * 1.2 - 0.1) as f32, (1 + i % 12) as f32, (i / 12 % 2) as f32, 0.0]).collect();

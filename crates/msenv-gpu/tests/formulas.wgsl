@@ -37,6 +37,8 @@ fn eval(m: u32, x: vec4<f32>) -> vec4<f32> {
         case 24u: { return vec4<f32>(msenv_s_of_q(x.x), 0.0, 0.0, 0.0); }
         case 23u: { return vec4<f32>(msenv_bend(normalize(vec3<f32>(x.x, x.y, 0.0)), normalize(vec3<f32>(x.z, 0.3, 1.0)), x.w), 0.0); }
         case 28u: { return vec4<f32>(msenv_sharp_blend(x.x, x.y), 0.0, 0.0, 0.0); }
+        case 29u: { return vec4<f32>(msenv_sharp_blend4(x.x, x.y, x.z), 0.0, 0.0, 0.0); }
+        case 30u: { return vec4<f32>(msenv_sharp_layer(x.x, x.y, x.z, x.w), 0.0, 0.0, 0.0); }
         case 25u: { return vec4<f32>(msenv_ggx_roughness(x.x, x.y, x.z, u32(x.w)), 0.0, 0.0, 0.0); }
         case 26u: { return vec4<f32>(f32(KERNEL_PHONG), f32(KERNEL_GGX), f32(KERNEL_CHARLIE), f32(KERNEL_LAMBERT)); }
         case 27u: { return vec4<f32>(BROAD_SIGMA, RING_TEXELS_PER_K, f32(MAX_KERNEL_PARTS), 0.0); }

@@ -16,6 +16,7 @@ use msenv_core::render::mesh::{Mesh, model_matrix};
 use msenv_core::render::scene::{Camera, Object, Projection, Scene};
 use msenv_core::render::shade::{Background, FastModel, Lookup, Shading, render_cpu, render_cpu_with};
 use msenv_core::render::split_sum::{DfgTable, RoughLookup, SplitSum};
+use msenv_core::sharp::{RungSchedule, SharpLadder};
 use msenv_core::DVec3;
 use msenv_gpu::{BackgroundRef, Gpu, GpuError, MapRef, Renderer, SplitSumRef};
 
@@ -132,9 +133,9 @@ fn gpu_matches_cpu_for_the_split_sum() {
     sc.objects[1].material = MetallicRoughness { base: Colour::Const([0.5; 3]), metallic: Colour::Const([0.0; 3]), roughness: ShininessSource::roughness(0.45) }.material();
     for samples in [1, 4] {
         for (name, map, lookup) in [("ggx volume", MapRef::GgxVolume(&vol), &vol as &dyn RoughLookup), ("ggx cube", MapRef::GgxCube(&chain), &chain as &dyn RoughLookup)] {
-            let r = Renderer::new_split_sum(&gpu, &sc, SplitSumRef { specular: map, irradiance: &irr, dfg: &dfg }, BackgroundRef::LatLong(&im), samples).unwrap();
+            let r = Renderer::new_split_sum(&gpu, &sc, SplitSumRef { specular: map, sharp: None, irradiance: &irr, dfg: &dfg }, BackgroundRef::LatLong(&im), samples).unwrap();
             let g = r.render().unwrap();
-            let ss = Shading::SplitSum(SplitSum { specular: lookup, irradiance: &irr, dfg: &dfg });
+            let ss = Shading::SplitSum(SplitSum { specular: lookup, sharp: None, irradiance: &irr, dfg: &dfg });
             let c = render_cpu_with(&sc, &ss, &Background::LatLong(&im), samples);
             let d = compare(&g, &c, &format!("split sum, {name} ×{samples}"), sc.exposure);
             for ch in 0..3 {
@@ -150,16 +151,42 @@ fn gpu_matches_cpu_for_the_split_sum() {
     for (o, r) in sharp.objects.iter_mut().zip([0.06, 0.12]) {
         o.material = MetallicRoughness { base: Colour::Const([0.95, 0.7, 0.4]), metallic: Colour::Const([1.0; 3]), roughness: ShininessSource::roughness(r) }.material();
     }
-    let r = Renderer::new_split_sum(&gpu, &sharp, SplitSumRef { specular: MapRef::GgxVolume(&vol), irradiance: &irr, dfg: &dfg }, BackgroundRef::LatLong(&im), 1).unwrap();
+    let r = Renderer::new_split_sum(&gpu, &sharp, SplitSumRef { specular: MapRef::GgxVolume(&vol), sharp: None, irradiance: &irr, dfg: &dfg }, BackgroundRef::LatLong(&im), 1).unwrap();
     let g = r.render().unwrap();
-    let ss = Shading::SplitSum(SplitSum { specular: &vol, irradiance: &irr, dfg: &dfg });
+    let ss = Shading::SplitSum(SplitSum { specular: &vol, sharp: None, irradiance: &irr, dfg: &dfg });
     let c = render_cpu_with(&sharp, &ss, &Background::LatLong(&im), 1);
     let d = compare(&g, &c, "split sum, ggx volume below r_min ×1", sharp.exposure);
     for ch in 0..3 {
         assert!(d.mean[ch] <= 0.1, "below r_min: {d:?}");
     }
+    // With the volume's sharp ladder (sharp::SharpLadder): below its first
+    // rung the mirror blended into it (the sphere at r = 0.02), between its
+    // rungs the two layers (the plane at r = 0.1); against the render
+    // without it, which must differ (the ladder is read at all).
+    let ladder = SharpLadder::bake(&f, RungSchedule { count: 4, r_first: 0.035, r_top: 0.17 }, 256, &NoProgress).unwrap();
+    for (o, r) in sharp.objects.iter_mut().zip([0.02, 0.1]) {
+        o.material = MetallicRoughness { base: Colour::Const([0.95, 0.7, 0.4]), metallic: Colour::Const([1.0; 3]), roughness: ShininessSource::roughness(r) }.material();
+    }
+    let mut r = Renderer::new_split_sum(&gpu, &sharp, SplitSumRef { specular: MapRef::GgxVolume(&vol), sharp: Some(&ladder), irradiance: &irr, dfg: &dfg }, BackgroundRef::LatLong(&im), 1).unwrap();
+    let g = r.render().unwrap();
+    let with = Shading::SplitSum(SplitSum { specular: &vol, sharp: Some(&ladder), irradiance: &irr, dfg: &dfg });
+    let c = render_cpu_with(&sharp, &with, &Background::LatLong(&im), 1);
+    let d = compare(&g, &c, "split sum, ggx volume and sharp ladder ×1", sharp.exposure);
+    for ch in 0..3 {
+        assert!(d.mean[ch] <= 0.1, "with the sharp ladder: {d:?}");
+    }
+    let without = render_cpu_with(&sharp, &Shading::SplitSum(SplitSum { specular: &vol, sharp: None, irradiance: &irr, dfg: &dfg }), &Background::LatLong(&im), 1);
+    let apart = compare(&without, &c, "split sum, with and without the ladder (CPU)", sharp.exposure);
+    assert!(apart.mean.iter().any(|&m| m > 0.5), "the ladder changes the sharp objects: {apart:?}");
+    // set_split_sum keeps a ladder given with the new maps, and drops it when none is.
+    r.set_split_sum(SplitSumRef { specular: MapRef::GgxVolume(&vol), sharp: None, irradiance: &irr, dfg: &dfg }, None).unwrap();
+    let d = compare(&r.render().unwrap(), &without, "set_split_sum without the ladder", sharp.exposure);
+    assert!(d.mean.iter().all(|&m| m <= 0.1), "{d:?}");
+    r.set_split_sum(SplitSumRef { specular: MapRef::GgxVolume(&vol), sharp: Some(&ladder), irradiance: &irr, dfg: &dfg }, None).unwrap();
+    let d = compare(&r.render().unwrap(), &c, "set_split_sum with the ladder", sharp.exposure);
+    assert!(d.mean.iter().all(|&m| m <= 0.1), "{d:?}");
     // A Phong map cannot stand in for the GGX map, nor a GGX map for a Phong one.
-    assert!(Renderer::new_split_sum(&gpu, &sc, SplitSumRef { specular: MapRef::Volume(&Volume::bake(&f, 8, RadiusMap { kind: RadiusKind::Log, s_max: 64.0, rho_min: 0.15 }, Evaluation::TexelCentres, &NoProgress)), irradiance: &irr, dfg: &dfg }, BackgroundRef::LatLong(&im), 1).is_err());
+    assert!(Renderer::new_split_sum(&gpu, &sc, SplitSumRef { sharp: None, specular: MapRef::Volume(&Volume::bake(&f, 8, RadiusMap { kind: RadiusKind::Log, s_max: 64.0, rho_min: 0.15 }, Evaluation::TexelCentres, &NoProgress)), irradiance: &irr, dfg: &dfg }, BackgroundRef::LatLong(&im), 1).is_err());
     assert!(Renderer::new(&gpu, &sc, MapRef::GgxVolume(&vol), BackgroundRef::LatLong(&im), 1, FastModel::Prefiltered).is_err());
 }
 

@@ -1,11 +1,13 @@
-//! The GGX volume's fast path below and near its r_min (the mirror blended into the
-//! r_min shell, `split_sum::specular`) against the exact prefilter integral, by
+//! The GGX volume's fast path below and near its r_min (`split_sum::specular`: the
+//! sharp ladder, or the mirror blended into the r_min shell) against the exact prefilter integral, by
 //! roughness. Columns: the texel sum's own normalisation (Σ K ΔΩ over a constant
 //! panorama, what the near field mends); the fast path against the exact integral
 //! (`ExactReference::eval_kernel`) and against the texel sum of the panorama's bilinear
 //! reconstruction sampled UP× finer (itself aliased where α < 3h/UP, so an independent
 //! check only above that); the exact integral against that; the mirror alone.
 //! `BLEND_P=p` blends with weight `(r/r_min)^(2p)` instead of `sharp_blend` (p = 1).
+//! The fast path reads the volume's sharp ladder (`msenv_core::sharp`, the default
+//! schedule) below its r_top; `NO_SHARP=1` measures the blend without it.
 //! `cargo run --release -p msenv-io --example sharp_band -- PANORAMA [queries per r] [UP]`
 use msenv_core::env::Environment;
 use msenv_core::filter::{Filter, Kernel, Quality};
@@ -39,6 +41,11 @@ fn main() {
     let r_min: f64 = std::env::var("R_MIN").ok().and_then(|v| v.parse().ok()).unwrap_or(0.1486);
     let radius = RoughnessRadius { kind: RoughnessRadiusKind::Linear, r_min, rho_min: 0.25 };
     let vol = IblVolume::bake(&f, 128, IblLobe::Ggx, radius, msenv_core::filter::Evaluation::RowKernels, &NoProgress).unwrap();
+    // The volume's sharp ladder (the default schedule), unless `NO_SHARP`
+    // asks for the mirror blended into the r_min shell (before the ladder).
+    let ladder = std::env::var("NO_SHARP").is_err().then(|| {
+        msenv_core::sharp::SharpLadder::bake(&f, msenv_core::sharp::RungSchedule::DEFAULT, msenv_core::sharp::MAX_WIDTH, &NoProgress).unwrap()
+    });
     let exact = ExactReference::new(&l.env);
     let ones_env = Environment::LatLong(Image::filled(ll.width, ll.height, [1.0; 3]));
     let ones = ExactReference::new(&ones_env);
@@ -69,7 +76,7 @@ fn main() {
             let p = exact.eval_kernel(d, &k);
             let q = fine_ref.point_sum_kernel(d, &k);
             let fast = match std::env::var("BLEND_P").ok().and_then(|v| v.parse::<f64>().ok()) {
-                None => specular(&vol, Some(&ll), d, r).map(|v| v as f64),
+                None => specular(&vol, ladder.as_ref(), Some(&ll), d, r).map(|v| v as f64),
                 Some(pw) => {
                     use msenv_core::render::split_sum::RoughLookup;
                     let t = (r / r_min).min(1.0).powf(2.0 * pw);

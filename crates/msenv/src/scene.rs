@@ -14,6 +14,7 @@ use msenv_core::layout::{CubeChain, Map, Volume};
 use msenv_core::render::scene::Scene;
 use msenv_core::render::shade::Background;
 use msenv_core::render::split_sum::{DfgTable, RoughLookup, SplitSum};
+use msenv_core::sharp::{RungSchedule, SharpLadder};
 use std::path::{Path, PathBuf};
 
 /// What a caller may override in a scene file.
@@ -126,6 +127,9 @@ pub enum GgxMap {
 /// map, the Lambertian irradiance cube (E/π) and the DFG table.
 pub struct SplitSumMaps {
     pub specular: GgxMap,
+    /// The volume's sharp band (`msenv_core::sharp`), for materials
+    /// sharper than the ladder's `r_top`; `None` with a chain.
+    pub sharp: Option<SharpLadder>,
     pub irradiance: IblChain,
     pub dfg: DfgTable,
 }
@@ -136,7 +140,7 @@ impl SplitSumMaps {
             GgxMap::Chain(c) => c,
             GgxMap::Volume(v) => v,
         };
-        SplitSum { specular, irradiance: &self.irradiance, dfg: &self.dfg }
+        SplitSum { specular, sharp: self.sharp.as_ref(), irradiance: &self.irradiance, dfg: &self.dfg }
     }
 
     /// The renderer's view of the three (`msenv_gpu::Renderer::new_split_sum`).
@@ -145,7 +149,7 @@ impl SplitSumMaps {
             GgxMap::Chain(c) => msenv_gpu::MapRef::GgxCube(c),
             GgxMap::Volume(v) => msenv_gpu::MapRef::GgxVolume(v),
         };
-        msenv_gpu::SplitSumRef { specular, irradiance: &self.irradiance, dfg: &self.dfg }
+        msenv_gpu::SplitSumRef { specular, sharp: self.sharp.as_ref(), irradiance: &self.irradiance, dfg: &self.dfg }
     }
 
     /// "ggx volume" or "ggx cube".
@@ -201,7 +205,12 @@ pub fn split_sum_maps(ll: &Image, layout: Layouts, quality: Quality, baker: Opti
         };
         let irr = b.bake_ibl(ll, params, eps, IblLobe::Lambertian, Some((IRRADIANCE_SIZE, ibl.mapping, 1)), None)?;
         let irradiance = irr.chain.expect("the irradiance chain was asked for");
-        return Ok(SplitSumMaps { specular, irradiance, dfg: DfgTable::standard().clone() });
+        // The ladder bakes on the CPU, from its own pyramid.
+        let sharp = match specular {
+            GgxMap::Volume(_) => Some(sharp_ladder(&Filter::new(ll, params), quality, bars)?),
+            GgxMap::Chain(_) => None,
+        };
+        return Ok(SplitSumMaps { specular, sharp, irradiance, dfg: DfgTable::standard().clone() });
     }
     let filter = Filter::new(ll, plan.quality.params());
     let err = |e: msenv_core::ibl::IblError| crate::Error::Invalid(e.to_string());
@@ -219,6 +228,20 @@ pub fn split_sum_maps(ll: &Image, layout: Layouts, quality: Quality, baker: Opti
     })
     .0
     .map_err(err)?;
+    let sharp = match specular {
+        GgxMap::Volume(_) => Some(sharp_ladder(&filter, quality, bars)?),
+        GgxMap::Chain(_) => None,
+    };
     // The DFG table depends on nothing but its size: integrated once per process.
-    Ok(SplitSumMaps { specular, irradiance, dfg: DfgTable::standard().clone() })
+    Ok(SplitSumMaps { specular, sharp, irradiance, dfg: DfgTable::standard().clone() })
+}
+
+/// The GGX volume's sharp ladder at a quality: the default schedule, its
+/// layers at most `sharp::MAX_WIDTH` wide (the viewer's draft: half that).
+pub fn sharp_ladder(filter: &Filter, quality: Quality, bars: &dyn Bars) -> Result<SharpLadder> {
+    let schedule = RungSchedule::DEFAULT;
+    let max_width = if quality == Quality::Draft { msenv_core::sharp::MAX_WIDTH / 2 } else { msenv_core::sharp::MAX_WIDTH };
+    let src = &filter.pyramid.levels[0];
+    let units = SharpLadder::work_units(src.width, src.height, schedule, max_width);
+    with_bar(bars, units, "sharp ladder", |p| SharpLadder::bake(filter, schedule, max_width, p)).0.map_err(crate::Error::Invalid)
 }

@@ -74,6 +74,39 @@ impl Filter {
         KernelMap { parts }
     }
 
+    /// [`kernel_map`](Self::kernel_map) with a hole around the axis: the
+    /// first share (the finest level's, which holds the lobe's peak) is
+    /// multiplied by a rise from 0 at `q = hole.0` to 1 at `hole.1` (`q = 1 −
+    /// d·ω`), the other shares are unchanged. Also returns the first
+    /// share's level and its own window: whoever fills the hole weighs it
+    /// by `(1 − rise(q))·window(q)`, so the two together are the kernel
+    /// (`sharp`'s exact near part). [`KernelMap::sums_uv`] gives the
+    /// unnormalised sums to add the hole's to.
+    pub fn kernel_map_holed(&self, kernel: &Kernel, hole: (f64, f64)) -> (KernelMap, usize, Window) {
+        let x_min = self.truncation_cos(kernel);
+        let mut parts = self.kernel_parts(kernel, x_min);
+        let (first_level, first) = parts[0];
+        let rise = match first.rise {
+            // The first share never rises (`kernel_parts`); a hole inside a
+            // share that did would need the product of the two.
+            Some(_) => unreachable!("the finest share has no rise"),
+            None => Some(hole),
+        };
+        parts[0].1 = Window { rise, ..first };
+        let parts = parts
+            .into_par_iter()
+            .map(|(l, window)| {
+                let level = &self.pyramid.levels[l];
+                let cap = window.x_min(x_min);
+                match kernel {
+                    Kernel::Ggx(g) => part(level, cap, &window, |x| g.weight(x)),
+                    _ => part(level, cap, &window, |x| kernel.kernel(x)),
+                }
+            })
+            .collect();
+        (KernelMap { parts }, first_level, first)
+    }
+
     /// Whether a kernel map costs less than evaluating `texels` directions
     /// one by one (`eval_kernel_cut` with this `x_min`): when the texels
     /// together would read more source texels than the map's grids hold,
@@ -128,6 +161,16 @@ impl KernelMap {
     /// (`dir::latlong_uv`), for callers that read several maps in one
     /// direction.
     pub fn sample_uv(&self, u: f64, v: f64) -> Option<[f32; 3]> {
+        let acc = self.sums_uv(u, v);
+        (acc[3] > 0.0).then(|| {
+            let inv = 1.0 / acc[3];
+            [acc[0], acc[1], acc[2]].map(|v| (v * inv).max(0.0) as f32)
+        })
+    }
+
+    /// The sums `sample_uv` divides: `[Σ w ΔΩ L (RGB), Σ w ΔΩ]` over the
+    /// shares, each share's grid read bicubically at `(u, v)`.
+    pub fn sums_uv(&self, u: f64, v: f64) -> [f64; 4] {
         let mut acc = [0.0f64; 4];
         for p in &self.parts {
             let v = sample_latlong_uv(&p.data, p.width, p.height, u, v);
@@ -135,10 +178,7 @@ impl KernelMap {
                 *a += v as f64;
             }
         }
-        (acc[3] > 0.0).then(|| {
-            let inv = 1.0 / acc[3];
-            [acc[0], acc[1], acc[2]].map(|v| (v * inv).max(0.0) as f32)
-        })
+        acc
     }
 
     /// Bytes held.

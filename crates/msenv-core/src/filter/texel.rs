@@ -124,7 +124,7 @@ impl Window {
     /// The share at `q = 1 − d·ω`, `rise(q)·fall(q)`, in f64 (the row maps'),
     /// from the ramps (`ramps_f64`, computed once per window).
     #[inline(always)]
-    pub(super) fn share_at([(rs, ro), (fs, fo)]: [(f64, f64); 2], q: f64) -> f64 {
+    pub(crate) fn share_at([(rs, ro), (fs, fo)]: [(f64, f64); 2], q: f64) -> f64 {
         (q * rs + ro).clamp(0.0, 1.0) * (q * fs + fo).clamp(0.0, 1.0)
     }
 

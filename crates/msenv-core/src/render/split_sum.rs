@@ -27,6 +27,7 @@ use crate::ibl::{IblChain, IblVolume};
 use crate::microfacet::dfg;
 use crate::shininess::MIN_ROUGHNESS;
 use crate::image::Image;
+use crate::sharp::SharpLadder;
 use glam::{DMat3, DVec3};
 
 /// A baked microfacet map the split sum can read: `P(d, r)`.
@@ -69,11 +70,32 @@ pub fn sharp_blend(r: f64, r_min: f64) -> f64 {
     (r * r / (r_min * r_min)).clamp(0.0, 1.0)
 }
 
-/// `P(d, r)` as the split sum's fast path reads it: the map, except below
-/// its sharpest roughness, where [`sharp_blend`] mixes in the `mirror`
-/// panorama read bilinearly (`shade::sample_latlong_bilinear`, the GPU's
-/// read of the same texture). Without a mirror the map is read clamped.
-pub fn specular(map: &dyn RoughLookup, mirror: Option<&Image>, d: DVec3, r: f64) -> [f32; 3] {
+/// `P(d, r)` as the split sum's fast path reads it:
+/// - with a sharp ladder (`crate::sharp`, beside a map that has a
+///   sharpest roughness: the volume), the ladder below its `r_top`, and
+///   below its first rung the `mirror` panorama (read bilinearly,
+///   `shade::sample_latlong_bilinear`, the GPU's read of the same texture)
+///   blended into that rung by `sharp::blend`, linear in α²;
+/// - without one, below the map's sharpest roughness, [`sharp_blend`]
+///   mixes the mirror into the map's `r_min` lobe (the fast path before
+///   the ladder, kept for a caller that has no ladder; up to 16 % off in
+///   median against the exact integral, docs/PERFORMANCE.md);
+/// - else the map. Without a mirror the map (or the ladder) is read clamped.
+pub fn specular(map: &dyn RoughLookup, sharp: Option<&SharpLadder>, mirror: Option<&Image>, d: DVec3, r: f64) -> [f32; 3] {
+    if let (Some(_), Some(ladder)) = (map.sharpest(), sharp) {
+        let s = ladder.schedule;
+        if r >= s.r_top {
+            return map.lookup(d, r);
+        }
+        if r >= s.r_first {
+            return ladder.sample(d, r);
+        }
+        let p = ladder.sample(d, s.r_first);
+        let Some(im) = mirror else { return p };
+        let m = super::shade::sample_latlong_bilinear(im, d);
+        let w = crate::sharp::blend(r, 0.0, s.r_first) as f32;
+        return std::array::from_fn(|c| m[c] + w * (p[c] - m[c]));
+    }
     match (map.sharpest(), mirror) {
         (Some(r_min), Some(im)) if r < r_min => {
             let w = sharp_blend(r, r_min) as f32;
@@ -177,6 +199,10 @@ pub const CODE_SPLIT_SUM: u32 = 2;
 pub struct SplitSum<'a> {
     /// The GGX map, `P(d, r)`.
     pub specular: &'a dyn RoughLookup,
+    /// The volume's sharp band (`crate::sharp`), read below its `r_top`
+    /// ([`specular`]); `None` for a chain, or to blend the mirror into the
+    /// volume's sharpest shell as before the ladder.
+    pub sharp: Option<&'a SharpLadder>,
     /// The Lambertian irradiance over π, `I(d)` (a lookup whose roughness
     /// is ignored).
     pub irradiance: &'a dyn RoughLookup,
@@ -196,7 +222,7 @@ impl SplitSum<'_> {
         let nv = n.dot(v).clamp(MIN_N_DOT_V, 1.0);
         let r = reflect(n, v);
         let diffuse = self.irradiance.lookup(*rot * n, 1.0);
-        let spec = specular(self.specular, mirror, *rot * r, p.r);
+        let spec = specular(self.specular, self.sharp, mirror, *rot * r, p.r);
         let [a, b, _] = self.dfg.sample(nv, p.r);
         std::array::from_fn(|c| p.kd[c] * diffuse[c] + spec[c] * (p.ks[c] * a + b))
     }
@@ -245,16 +271,53 @@ mod tests {
         }
         let im = Image::filled(8, 4, [5.0, 5.0, 5.0]);
         let d = DVec3::new(0.3, 0.4, -0.5).normalize();
-        assert_eq!(specular(&Shells, Some(&im), d, 0.0), [5.0; 3]);
-        assert_eq!(specular(&Shells, Some(&im), d, 0.2), [0.2, 1.0, 2.0]);
-        assert_eq!(specular(&Shells, Some(&im), d, 0.6), [0.6, 1.0, 2.0]);
-        let half = specular(&Shells, Some(&im), d, 0.2 / 2f64.sqrt());
+        assert_eq!(specular(&Shells, None, Some(&im), d, 0.0), [5.0; 3]);
+        assert_eq!(specular(&Shells, None, Some(&im), d, 0.2), [0.2, 1.0, 2.0]);
+        assert_eq!(specular(&Shells, None, Some(&im), d, 0.6), [0.6, 1.0, 2.0]);
+        let half = specular(&Shells, None, Some(&im), d, 0.2 / 2f64.sqrt());
         assert!((half[1] - 3.0).abs() < 1e-6 && (half[0] - 2.6).abs() < 1e-6, "{half:?}");
-        let below = specular(&Shells, Some(&im), d, 0.2 - 1e-9);
+        let below = specular(&Shells, None, Some(&im), d, 0.2 - 1e-9);
         assert!((below[0] - 0.2).abs() < 1e-6 && (below[1] - 1.0).abs() < 1e-6, "continuous at r_min: {below:?}");
-        assert_eq!(specular(&Shells, None, d, 0.05), [0.05, 1.0, 2.0]);
-        assert_eq!(specular(&Chain, Some(&im), d, 0.05), [0.05, 1.0, 2.0]);
+        assert_eq!(specular(&Shells, None, None, d, 0.05), [0.05, 1.0, 2.0]);
+        assert_eq!(specular(&Chain, None, Some(&im), d, 0.05), [0.05, 1.0, 2.0]);
         assert_eq!(sharp_blend(0.1, 0.0), 1.0);
+    }
+
+    /// With a sharp ladder: the volume from the ladder's r_top on, the
+    /// ladder below it, and below its first rung the mirror blended into
+    /// that rung, linear in α²; a chain ignores the ladder.
+    #[test]
+    fn specular_reads_the_sharp_ladder_below_its_top() {
+        struct Shells;
+        impl RoughLookup for Shells {
+            fn lookup(&self, _: DVec3, r: f64) -> [f32; 3] {
+                [r as f32, 1.0, 2.0]
+            }
+            fn sharpest(&self) -> Option<f64> {
+                Some(0.15)
+            }
+        }
+        struct Chain;
+        impl RoughLookup for Chain {
+            fn lookup(&self, _: DVec3, r: f64) -> [f32; 3] {
+                [r as f32, 1.0, 2.0]
+            }
+        }
+        let layer = |v: f32| Image::filled(8, 4, [v; 3]);
+        let schedule = crate::sharp::RungSchedule { count: 2, r_first: 0.05, r_top: 0.2 };
+        let ladder = SharpLadder { schedule, layers: vec![layer(10.0), layer(20.0)] };
+        let im = Image::filled(8, 4, [6.0; 3]);
+        let d = DVec3::new(0.3, 0.4, -0.5).normalize();
+        let at = |r: f64| specular(&Shells, Some(&ladder), Some(&im), d, r)[0];
+        assert_eq!(at(0.2), 0.2);
+        assert_eq!(at(0.5), 0.5);
+        assert_eq!(at(0.05), 10.0);
+        assert!((at(0.2 - 1e-12) - 20.0).abs() < 1e-4);
+        assert!((at((0.5f64 * (0.05f64.powi(4) + 0.2f64.powi(4))).powf(0.25)) - 15.0).abs() < 1e-4);
+        assert_eq!(at(0.0), 6.0);
+        assert!((at(0.05 / 2f64.powf(0.25)) - 8.0).abs() < 1e-5, "half way in α² to the first rung");
+        assert_eq!(specular(&Shells, Some(&ladder), None, d, 0.01)[0], 10.0);
+        assert_eq!(specular(&Chain, Some(&ladder), Some(&im), d, 0.1)[0], 0.1);
     }
 
     /// The shared table, asked for from inside parallel work, is the table.
