@@ -12,6 +12,8 @@ use msenv_core::microfacet::sh::Sh9Radiance;
 use msenv_core::progress::NoProgress;
 use msenv_core::reference::ExactReference;
 use msenv_core::rng::SplitMix64;
+use msenv_core::render::split_sum::specular;
+use msenv_core::sharp::{RungSchedule, SharpLadder};
 use crate::common::median;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -49,7 +51,8 @@ pub fn run(panos: &[Pano], plan: &msenv::IblPlan, evals: (msenv_core::filter::Ev
         let mut t_chain = vec![];
         let mut t_vol = vec![];
         let mut t_irr = vec![];
-        let (mut chain, mut vol, mut irr) = (None, None, None);
+        let mut t_sharp = vec![];
+        let (mut chain, mut vol, mut irr, mut sharp) = (None, None, None, None);
         for _ in 0..repeats {
             let t = Instant::now();
             let f = Filter::new(&ll, quality.params());
@@ -63,16 +66,23 @@ pub fn run(panos: &[Pano], plan: &msenv::IblPlan, evals: (msenv_core::filter::Ev
             let t = Instant::now();
             irr = Some(IblChain::bake(&f, 32, IblLobe::Lambertian, RoughnessMapping::Gltf, 1, eval, &NoProgress).expect("32² × 1"));
             t_irr.push(t_pyr + t.elapsed().as_secs_f64());
+            let t = Instant::now();
+            sharp = Some(SharpLadder::bake(&f, RungSchedule::DEFAULT, msenv_core::sharp::MAX_WIDTH, &NoProgress).expect("the default schedule"));
+            t_sharp.push(t.elapsed().as_secs_f64());
         }
-        let (chain, vol, irr) = (chain.unwrap(), vol.unwrap(), irr.unwrap());
+        let (chain, vol, irr, sharp) = (chain.unwrap(), vol.unwrap(), irr.unwrap(), sharp.unwrap());
         let (w, h) = p.env.width_height();
         println!("### {} ({w}×{h})", p.name);
         println!();
         println!(
-            "Bake (median of {repeats}, wall clock, pyramid included): chain {:.3} s, volume {:.3} s, irradiance cube {:.3} s",
+            "Bake (median of {repeats}, wall clock, pyramid included): chain {:.3} s, volume {:.3} s, irradiance cube {:.3} s; the volume's sharp ladder ({} layers of {}×{}, pyramid not included) {:.3} s",
             median(t_chain),
             median(t_vol),
-            median(t_irr)
+            median(t_irr),
+            sharp.layers.len(),
+            sharp.layers[0].width,
+            sharp.layers[0].height,
+            median(t_sharp)
         );
         println!();
         let reference = ExactReference::new(p.env);
@@ -81,7 +91,18 @@ pub fn run(panos: &[Pano], plan: &msenv::IblPlan, evals: (msenv_core::filter::Ev
         // Queries: per chain level at its own roughness; at any r in [r_min, 1].
         let level_q: Vec<(usize, msenv_core::DVec3)> = (0..queries).map(|i| (1 + i % (levels - 1).max(1), rng.unit_vector())).collect();
         let any_q: Vec<(f64, msenv_core::DVec3)> = (0..queries).map(|_| (r_min + (1.0 - r_min) * rng.next_f64(), rng.unit_vector())).collect();
-        let exact_at = |d: msenv_core::DVec3, r: f64| reference.eval_kernel(d, &IblLobe::Ggx.kernel(PerceptualRoughness(r)).expect("r in (0, 1]"));
+        // The fast path as the split sum reads it (`split_sum::specular`):
+        // below the ladder's r_top and at any r in [0, 1] (from a stream of
+        // their own, so the other rows keep their queries).
+        let r_top = sharp.schedule.r_top;
+        let mut rng2 = SplitMix64(seed ^ 0x5a4b);
+        let band_q: Vec<(f64, msenv_core::DVec3)> = (0..queries).map(|_| (r_top * rng2.next_f64(), rng2.unit_vector())).collect();
+        let all_q: Vec<(f64, msenv_core::DVec3)> = (0..queries).map(|_| (rng2.next_f64(), rng2.unit_vector())).collect();
+        // r = 0 is the mirror: the panorama's bilinear reconstruction.
+        let exact_at = |d: msenv_core::DVec3, r: f64| match IblLobe::Ggx.kernel(PerceptualRoughness(r)) {
+            Ok(k) => reference.eval_kernel(d, &k),
+            Err(_) => msenv_core::render::shade::sample_latlong_bilinear(&ll, d).map(|v| v as f64),
+        };
         let level_exact: Vec<[f64; 3]> = level_q.par_iter().map(|&(k, d)| exact_at(d, chain.roughness(k))).collect();
         let any_exact: Vec<[f64; 3]> = any_q.par_iter().map(|&(r, d)| exact_at(d, r)).collect();
         println!("| GGX map against the exact prefilter integral | median | p99 | max | mean 8-bit |");
@@ -101,6 +122,14 @@ pub fn run(panos: &[Pano], plan: &msenv::IblPlan, evals: (msenv_core::filter::Ev
         row(&format!("chain, any r in [{r_min}, 1] (between levels)"), &ErrorSummary::new(&approx, &any_exact, exposure));
         let approx: Vec<[f64; 3]> = any_q.iter().map(|&(r, d)| vol.sample(d, r).map(|v| v as f64)).collect();
         row(&format!("volume, any r in [{r_min}, 1]"), &ErrorSummary::new(&approx, &any_exact, exposure));
+        let band_exact: Vec<[f64; 3]> = band_q.par_iter().map(|&(r, d)| exact_at(d, r)).collect();
+        let all_exact: Vec<[f64; 3]> = all_q.par_iter().map(|&(r, d)| exact_at(d, r)).collect();
+        let fast = |q: &[(f64, msenv_core::DVec3)], ladder: Option<&SharpLadder>| -> Vec<[f64; 3]> {
+            q.iter().map(|&(r, d)| specular(&vol, ladder, Some(&ll), d, r).map(|v| v as f64)).collect()
+        };
+        row(&format!("fast path, r in [0, {r_top}]: the sharp ladder"), &ErrorSummary::new(&fast(&band_q, Some(&sharp)), &band_exact, exposure));
+        row(&format!("fast path, r in [0, {r_top}]: without it (the mirror blended into the r_min shell)"), &ErrorSummary::new(&fast(&band_q, None), &band_exact, exposure));
+        row("fast path, any r in [0, 1] (ladder and volume)", &ErrorSummary::new(&fast(&all_q, Some(&sharp)), &all_exact, exposure));
         // Lambertian: E/π from the 32² cube and from SH9.
         let sh = Sh9Radiance::project(p.env).irradiance();
         let dirs: Vec<msenv_core::DVec3> = (0..queries).map(|_| rng.unit_vector()).collect();

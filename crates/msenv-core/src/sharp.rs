@@ -264,10 +264,10 @@ fn bake_layer(filter: &Filter, kernel: &Kernel, w: usize, h: usize, progress: &d
         _ => kernel.kernel(x),
     };
     let m = sw / w;
-    out.data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        // The stencil of output texel (0, y): source texel weights by row
-        // and column, gathered on a dense strip of the rows the cap
-        // touches (a cap near a pole spans whole rows).
+    // The stencil of output row y, that of its texel (0, y): source texel
+    // weights by row and column, gathered on a dense strip of the rows the
+    // cap touches (a cap near a pole spans whole rows).
+    let stencil_of = |y: usize| -> (Vec<(usize, usize, f32)>, f64) {
         let d = dir::latlong_texel_dir(0, y, w, h);
         let (mut y_lo, mut y_hi) = (usize::MAX, 0usize);
         let mut nodes_uv: Vec<(f64, f64, f64)> = Vec::new();
@@ -309,16 +309,29 @@ fn bake_layer(filter: &Filter, kernel: &Kernel, w: usize, h: usize, progress: &d
                 }
             }
         }
+        (stencil, w_near)
+    };
+    // Rows mirrored about the equator have mirrored stencils (the lat-long
+    // grid is symmetric): the upper half's serve the lower half's.
+    let half = h.div_ceil(2);
+    let stencils: Vec<(Vec<(usize, usize, f32)>, f64)> = (0..half).into_par_iter().map(stencil_of).collect();
+    out.data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let (upper, mirrored) = if y < half { (y, false) } else { (h - 1 - y, true) };
+        let (stencil, w_near) = &stencils[upper];
+        let w_near = *w_near;
+        let flip = |yy: usize| if mirrored { sh - 1 - yy } else { yy };
         // The stencil along the row: texel x reads column xx + m·x (planar
         // sums, so the runs vectorise).
         let mut acc = [vec![0.0f32; w], vec![0.0f32; w], vec![0.0f32; w]];
-        for &(yy, xx, k) in &stencil {
-            let base = yy * sw;
+        for &(yy, xx, k) in stencil {
+            let base = flip(yy) * sw;
             let planes = [&src.r[base..base + sw], &src.g[base..base + sw], &src.b[base..base + sw]];
+            // Two runs, before and after the wrap (m·w = sw: one wrap at
+            // most), so no modulo in the loop.
+            let split = (sw - xx).div_ceil(m);
+            let wrapped = xx + m * split - sw;
             for (a, plane) in acc.iter_mut().zip(planes) {
                 if m == 1 {
-                    // Two runs, before and after the wrap: no modulo in the loop.
-                    let split = sw - xx;
                     for (a, l) in a[..split].iter_mut().zip(&plane[xx..]) {
                         *a += k * l;
                     }
@@ -326,8 +339,11 @@ fn bake_layer(filter: &Filter, kernel: &Kernel, w: usize, h: usize, progress: &d
                         *a += k * l;
                     }
                 } else {
-                    for (x, a) in a.iter_mut().enumerate() {
-                        *a += k * plane[(xx + m * x) % sw];
+                    for (a, l) in a[..split].iter_mut().zip(plane[xx..].iter().step_by(m)) {
+                        *a += k * l;
+                    }
+                    for (a, l) in a[split..].iter_mut().zip(plane[wrapped..].iter().step_by(m)) {
+                        *a += k * l;
                     }
                 }
             }
@@ -416,21 +432,29 @@ mod tests {
         }
         let f = Filter::new(&im, Quality::Default.params());
         let schedule = RungSchedule { count: 4, r_first: 0.04, r_top: 0.3 };
-        let ladder = SharpLadder::bake(&f, schedule, 1024, &NoProgress).unwrap();
         let env = Environment::LatLong(im);
         let exact = ExactReference::new(&env);
-        for k in 0..schedule.count {
-            let r = schedule.roughness(k);
-            let kernel = Kernel::ggx(Alpha(r * r)).unwrap();
-            let mut errs = vec![];
-            for (y, x) in [(20, 40), (21, 41), (19, 39), (5, 7), (32, 64), (0, 3), (63, 100), (44, 90)].into_iter().chain((0..24).map(|i| (2 + i * 2 % 60, (i * 37) % w))) {
-                let want = exact.eval_kernel(dir::latlong_texel_dir(x, y, w, h), &kernel);
-                let got = ladder.layers[k].data[y * w + x];
-                errs.push(crate::metrics::relative_error(got.map(|v| v as f64), want));
+        // Layers at the source's size, and at half of it (a wider source's).
+        for max_width in [1024, 64] {
+            let ladder = SharpLadder::bake(&f, schedule, max_width, &NoProgress).unwrap();
+            let (lw, lh) = (ladder.layers[0].width, ladder.layers[0].height);
+            assert_eq!((lw, lh), if max_width == 64 { (64, 32) } else { (128, 64) });
+            let s = lw as f64 / w as f64;
+            let at = |x: usize, y: usize| (((x as f64 * s) as usize).min(lw - 1), ((y as f64 * s) as usize).min(lh - 1));
+            for k in 0..schedule.count {
+                let r = schedule.roughness(k);
+                let kernel = Kernel::ggx(Alpha(r * r)).unwrap();
+                let mut errs = vec![];
+                for (y, x) in [(20, 40), (21, 41), (19, 39), (5, 7), (32, 64), (0, 3), (63, 100), (44, 90)].into_iter().chain((0..24).map(|i| (2 + i * 2 % 60, (i * 37) % w))) {
+                    let (x, y) = at(x, y);
+                    let want = exact.eval_kernel(dir::latlong_texel_dir(x, y, lw, lh), &kernel);
+                    let got = ladder.layers[k].data[y * lw + x];
+                    errs.push(crate::metrics::relative_error(got.map(|v| v as f64), want));
+                }
+                errs.sort_by(|a, b| a.partial_cmp(b).unwrap());
+                let (median, worst) = (errs[errs.len() / 2], errs[errs.len() - 1]);
+                assert!(median < 1e-3 && worst < 1e-2, "layers {lw}×{lh}, rung {k} (r = {r:.3}): median {median:.2e}, worst {worst:.2e}");
             }
-            errs.sort_by(|a, b| a.partial_cmp(b).unwrap());
-            let (median, worst) = (errs[errs.len() / 2], errs[errs.len() - 1]);
-            assert!(median < 1e-3 && worst < 1e-2, "rung {k} (r = {r:.3}): median {median:.2e}, worst {worst:.2e}");
         }
     }
 
