@@ -55,7 +55,7 @@ pub fn run(l: &LoadedScene, env: &Environment, ll: &Image, dir: &Path, exposure:
         o.material = as_gold(&o.material);
     }
     let t = Instant::now();
-    let maps = msenv::scene::split_sum_maps(ll, msenv::Layouts::Volume, msenv_core::filter::Quality::Default, None, &crate::common::TermBars)?;
+    let maps = msenv::scene::split_sum_maps(ll, msenv::Layouts::Volume, msenv_core::filter::Quality::Default, None, scene.min_roughness(), &crate::common::TermBars)?;
     times.push(("glTF: bake GGX volume 128³ + irradiance 32² + DFG 128²".to_string(), t.elapsed().as_secs_f64()));
     let g = GBuffer::new(&scene);
     let t = Instant::now();

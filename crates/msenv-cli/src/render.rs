@@ -301,7 +301,7 @@ fn run_sequence(a: &Args) -> Result<()> {
                     None => msenv_io::load::load_environment(std::slice::from_ref(&f.path), &Default::default())?.env.to_latlong().into_owned(),
                 };
                 let maps = if ggx {
-                    ShadingMaps::SplitSum(msenv::scene::split_sum_maps(&ll, layout.layouts(), msenv_core::filter::Quality::Default, None, &NoBars)?)
+                    ShadingMaps::SplitSum(msenv::scene::split_sum_maps(&ll, layout.layouts(), msenv_core::filter::Quality::Default, None, l.scene.min_roughness(), &NoBars)?)
                 } else {
                     let baked = bake_latlong(&ll, &plan, baker.as_ref(), "frame", (ll.width, ll.height), &NoBars)?;
                     ShadingMaps::Phong(baked.into_map().ok_or_else(|| anyhow::anyhow!("the bake made no map"))?)

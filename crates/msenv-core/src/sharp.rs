@@ -151,6 +151,19 @@ impl RungSchedule {
 pub const MAX_WIDTH: usize = 1024;
 
 impl RungSchedule {
+    /// The rungs a material no sharper than `r` reads: from the last rung at
+    /// or below `r` to the top (the same rungs, so the same layers), the
+    /// whole ladder for `r ≤ r_first`, and none (`None`) from `r_top` on.
+    /// A scene's maps bake only these (`Scene::min_roughness`): the demo's
+    /// bunny, r ≥ 0.149, needs 2 of the 12 layers.
+    pub fn from_roughness(&self, r: f64) -> Option<RungSchedule> {
+        if r >= self.r_top {
+            return None;
+        }
+        let k0 = (0..self.count - 1).rev().find(|&k| self.roughness(k) <= r).unwrap_or(0);
+        Some(RungSchedule { count: self.count - k0, r_first: self.roughness(k0), r_top: self.r_top })
+    }
+
     /// Roughness values the bench and tests probe between rungs: each rung
     /// and the α² midpoint after it.
     pub fn probes(&self) -> Vec<f64> {
@@ -392,6 +405,17 @@ mod tests {
             assert!(z >= last, "monotone");
             last = z;
         }
+        // A suffix holds the same rungs.
+        let tail = S.from_roughness(0.1).unwrap();
+        assert!(tail.r_first <= 0.1 && tail.count < S.count && tail.count >= 2);
+        let skip = S.count - tail.count;
+        for k in 0..tail.count {
+            assert!((tail.roughness(k) - S.roughness(k + skip)).abs() < 1e-12, "rung {k}");
+        }
+        assert_eq!(S.from_roughness(0.0), Some(S));
+        assert_eq!(S.from_roughness(S.r_first), Some(S));
+        assert_eq!(S.from_roughness(0.19), None);
+        assert_eq!(S.from_roughness(0.189).unwrap().count, 2);
         assert!(RungSchedule { count: 1, ..S }.check().is_err());
         assert!(RungSchedule { r_first: 0.2, ..S }.check().is_err());
         assert!(RungSchedule { r_top: 1.5, ..S }.check().is_err());

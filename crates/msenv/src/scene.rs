@@ -172,7 +172,7 @@ pub fn split_sum_maps_for(l: &LoadedScene, layout: Layouts, bars: &dyn Bars) -> 
             l.env_path.display()
         );
     };
-    split_sum_maps(&env.to_latlong(), layout, Quality::Default, None, bars)
+    split_sum_maps(&env.to_latlong(), layout, Quality::Default, None, l.scene.min_roughness(), bars)
 }
 
 /// The split sum's maps of a lat-long panorama at a quality: `Default` and
@@ -180,8 +180,10 @@ pub fn split_sum_maps_for(l: &LoadedScene, layout: Layouts, bars: &dyn Bars) -> 
 /// viewer's draft sizes (a 128² chain, a 64³ volume) with the draft filter.
 /// With a `baker` the GGX map and the irradiance bake on the GPU (at texel
 /// centres, `GpuBaker::bake_ibl`), else on the CPU by the microfacet
-/// defaults (rows).
-pub fn split_sum_maps(ll: &Image, layout: Layouts, quality: Quality, baker: Option<&msenv_gpu::bake::GpuBaker>, bars: &dyn Bars) -> Result<SplitSumMaps> {
+/// defaults (rows). With the volume, its sharp ladder too, from the rung
+/// at or below `sharpest` (the smallest roughness the maps will be read at,
+/// `Scene::min_roughness`; 0 for any), on the CPU ([`sharp_ladder`]).
+pub fn split_sum_maps(ll: &Image, layout: Layouts, quality: Quality, baker: Option<&msenv_gpu::bake::GpuBaker>, sharpest: f64, bars: &dyn Bars) -> Result<SplitSumMaps> {
     let layout = if layout == Layouts::Both { Layouts::Volume } else { layout };
     let draft = quality == Quality::Draft;
     let plan = Plan::from_options(&BakeOptions {
@@ -207,7 +209,7 @@ pub fn split_sum_maps(ll: &Image, layout: Layouts, quality: Quality, baker: Opti
         let irradiance = irr.chain.expect("the irradiance chain was asked for");
         // The ladder bakes on the CPU, from its own pyramid.
         let sharp = match specular {
-            GgxMap::Volume(_) => Some(sharp_ladder(&Filter::new(ll, params), quality, bars)?),
+            GgxMap::Volume(_) => sharp_ladder(&Filter::new(ll, params), quality, sharpest, bars)?,
             GgxMap::Chain(_) => None,
         };
         return Ok(SplitSumMaps { specular, sharp, irradiance, dfg: DfgTable::standard().clone() });
@@ -229,19 +231,21 @@ pub fn split_sum_maps(ll: &Image, layout: Layouts, quality: Quality, baker: Opti
     .0
     .map_err(err)?;
     let sharp = match specular {
-        GgxMap::Volume(_) => Some(sharp_ladder(&filter, quality, bars)?),
+        GgxMap::Volume(_) => sharp_ladder(&filter, quality, sharpest, bars)?,
         GgxMap::Chain(_) => None,
     };
     // The DFG table depends on nothing but its size: integrated once per process.
     Ok(SplitSumMaps { specular, sharp, irradiance, dfg: DfgTable::standard().clone() })
 }
 
-/// The GGX volume's sharp ladder at a quality: the default schedule, its
-/// layers at most `sharp::MAX_WIDTH` wide (the viewer's draft: half that).
-pub fn sharp_ladder(filter: &Filter, quality: Quality, bars: &dyn Bars) -> Result<SharpLadder> {
-    let schedule = RungSchedule::DEFAULT;
+/// The GGX volume's sharp ladder at a quality: the default schedule's
+/// rungs from the one at or below `sharpest` (`RungSchedule::from_roughness`;
+/// `None` where no material is sharper than its top), its layers at most
+/// `sharp::MAX_WIDTH` wide (the viewer's draft: half that).
+pub fn sharp_ladder(filter: &Filter, quality: Quality, sharpest: f64, bars: &dyn Bars) -> Result<Option<SharpLadder>> {
+    let Some(schedule) = RungSchedule::DEFAULT.from_roughness(sharpest) else { return Ok(None) };
     let max_width = if quality == Quality::Draft { msenv_core::sharp::MAX_WIDTH / 2 } else { msenv_core::sharp::MAX_WIDTH };
     let src = &filter.pyramid.levels[0];
     let units = SharpLadder::work_units(src.width, src.height, schedule, max_width);
-    with_bar(bars, units, "sharp ladder", |p| SharpLadder::bake(filter, schedule, max_width, p)).0.map_err(crate::Error::Invalid)
+    with_bar(bars, units, "sharp ladder", |p| SharpLadder::bake(filter, schedule, max_width, p)).0.map(Some).map_err(crate::Error::Invalid)
 }

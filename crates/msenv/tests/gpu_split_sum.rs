@@ -40,7 +40,7 @@ fn split_sum_maps_bake_on_the_gpu_as_the_cpu_texel_evaluation() {
         let s = if d.dot(sun) > 0.99 { 30.0 } else { 0.0 };
         [(0.4 + 0.6 * d.y.max(0.0) + s) as f32, (0.5 + 0.3 * d.x.abs() + s) as f32, (0.7 + 0.2 * d.z + s) as f32]
     });
-    let g = split_sum_maps(&ll, Layouts::Volume, Quality::Draft, Some(&baker), &msenv::NoBars).unwrap();
+    let g = split_sum_maps(&ll, Layouts::Volume, Quality::Draft, Some(&baker), 0.0, &msenv::NoBars).unwrap();
     let filter = Filter::new(&ll, Quality::Draft.params());
     let GgxMap::Volume(v) = &g.specular else { panic!("a volume was asked for") };
     let cpu = IblVolume::bake(&filter, v.size, IblLobe::Ggx, v.radius, Evaluation::TexelCentres, &NoProgress).unwrap();

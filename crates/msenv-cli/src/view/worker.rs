@@ -80,8 +80,9 @@ pub(super) fn bake_env(baker: Option<&msenv_gpu::bake::GpuBaker>, ll: &Image, re
     Ok(match recipe {
         Recipe::Phong(plan) => ShadingMaps::Phong(bake_latlong(ll, plan, baker, "viewer", (ll.width, ll.height), &NoBars)?.into_map().ok_or_else(|| anyhow!("the bake made no map"))?),
         // The split sum's maps bake by rows on the CPU (see render.rs: the
-        // GPU's texel-centre GGX bake is unmeasured on hardware).
-        Recipe::SplitSum(layout, quality) => ShadingMaps::SplitSum(msenv::scene::split_sum_maps(ll, *layout, *quality, None, &NoBars)?),
+        // GPU's texel-centre GGX bake is unmeasured on hardware); the whole
+        // sharp ladder, since the panel's slider takes any roughness.
+        Recipe::SplitSum(layout, quality) => ShadingMaps::SplitSum(msenv::scene::split_sum_maps(ll, *layout, *quality, None, 0.0, &NoBars)?),
     })
 }
 

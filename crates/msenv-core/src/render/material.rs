@@ -112,6 +112,23 @@ impl ShininessSource {
         }
     }
 
+    /// The smallest perceptual roughness [`both_at`](Self::both_at) can give
+    /// anywhere: a bilinear sample lies between its texels, so the texels'
+    /// extreme (the one conversion, `Shininess::perceptual`, for the
+    /// shininess sources, whose largest s is the smallest r). The split
+    /// sum's sharp ladder is baked down to it (`sharp::RungSchedule::from_roughness`).
+    pub fn min_roughness(&self) -> f64 {
+        let of_s = |s: f64| Shininess(s.max(0.0)).perceptual().0.clamp(0.0, 1.0);
+        let lowest = |t: &Texture, f: &dyn Fn(f64) -> f64| t.data.iter().map(|p| f(p[0] as f64)).fold(f64::INFINITY, f64::min);
+        let r = match self {
+            ShininessSource::Const(s) => of_s(*s),
+            ShininessSource::Exponential { texture, min, max } => lowest(texture, &|g| of_s(exponential_shininess(g, *min, *max))),
+            ShininessSource::Direct(t) => lowest(t, &of_s),
+            ShininessSource::Roughness(t) => lowest(t, &|r| r.clamp(0.0, 1.0)),
+        };
+        if r.is_finite() { r } else { 0.0 }
+    }
+
     /// Whether it varies over the surface (a 1×1 texture does not: a
     /// constant roughness is one, [`ShininessSource::roughness`]).
     pub fn is_textured(&self) -> bool {
@@ -280,6 +297,29 @@ impl MetallicRoughness {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The smallest roughness a source gives is its texels' extreme, through
+    /// the one conversion for the shininess sources; no sample goes below it.
+    #[test]
+    fn min_roughness_bounds_every_sample() {
+        let tex = |v: &[f32]| Texture { width: v.len(), height: 1, data: v.iter().map(|&x| [x; 3]).collect() };
+        let of_s = |s: f64| Shininess(s).perceptual().0;
+        let sources = [
+            (ShininessSource::Roughness(tex(&[0.3, 0.1, 0.5])), 0.1),
+            (ShininessSource::roughness(0.25), 0.25),
+            (ShininessSource::Const(1024.0), of_s(1024.0)),
+            (ShininessSource::Direct(tex(&[10.0, 100.0])), of_s(100.0)),
+            (ShininessSource::Exponential { texture: tex(&[0.0, 0.5]), min: 1.0, max: 2048.0 }, of_s(2048f64.sqrt())),
+        ];
+        for (src, want) in sources {
+            let got = src.min_roughness();
+            assert!((got - want).abs() < 1e-6, "{src:?}: {got} against {want}");
+            for i in 0..50 {
+                let r = src.both_at(Vec2::new(i as f32 / 50.0, 0.37)).1;
+                assert!(r >= got - 1e-6, "{src:?}: a sample at {r} below {got}");
+            }
+        }
+    }
 
     #[test]
     fn bilinear_hits_texel_centres_and_wraps() {

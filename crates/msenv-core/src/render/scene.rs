@@ -144,6 +144,12 @@ impl Scene {
         self.camera.view_proj(n, f)
     }
 
+    /// The smallest perceptual roughness any object's material takes
+    /// (`ShininessSource::min_roughness`); 1 for a scene without objects.
+    pub fn min_roughness(&self) -> f64 {
+        self.objects.iter().map(|o| o.material.shininess.min_roughness()).fold(1.0, f64::min)
+    }
+
     pub fn triangle_count(&self) -> usize {
         self.objects.iter().map(|o| o.mesh.triangle_count()).sum()
     }
