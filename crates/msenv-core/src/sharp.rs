@@ -242,6 +242,10 @@ impl SharpLadder {
     }
 }
 
+/// A row's near-part stencil: (source row, source column, weight) of each
+/// texel its first texel reads, and the weights' sum.
+type RowStencil = (Vec<(usize, usize, f32)>, f64);
+
 /// One layer: `kernel`'s prefilter at the texel centres of a `w × h`
 /// lat-long, the near part exact over the bilinear reconstruction where
 /// the kernel is narrow (module notes), else the kernel map alone.
@@ -280,7 +284,7 @@ fn bake_layer(filter: &Filter, kernel: &Kernel, w: usize, h: usize, progress: &d
     // The stencil of output row y, that of its texel (0, y): source texel
     // weights by row and column, gathered on a dense strip of the rows the
     // cap touches (a cap near a pole spans whole rows).
-    let stencil_of = |y: usize| -> (Vec<(usize, usize, f32)>, f64) {
+    let stencil_of = |y: usize| -> RowStencil {
         let d = dir::latlong_texel_dir(0, y, w, h);
         let (mut y_lo, mut y_hi) = (usize::MAX, 0usize);
         let mut nodes_uv: Vec<(f64, f64, f64)> = Vec::new();
@@ -327,7 +331,7 @@ fn bake_layer(filter: &Filter, kernel: &Kernel, w: usize, h: usize, progress: &d
     // Rows mirrored about the equator have mirrored stencils (the lat-long
     // grid is symmetric): the upper half's serve the lower half's.
     let half = h.div_ceil(2);
-    let stencils: Vec<(Vec<(usize, usize, f32)>, f64)> = (0..half).into_par_iter().map(stencil_of).collect();
+    let stencils: Vec<RowStencil> = (0..half).into_par_iter().map(stencil_of).collect();
     out.data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         let (upper, mirrored) = if y < half { (y, false) } else { (h - 1 - y, true) };
         let (stencil, w_near) = &stencils[upper];
