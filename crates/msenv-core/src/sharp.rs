@@ -146,8 +146,9 @@ impl RungSchedule {
 }
 
 /// The widest layers the default ladder bakes: a 2048×1024 panorama's
-/// ladder is 1024×512 (baked from the full panorama; 12 layers of RGB f32,
-/// 75 MiB, are 4 × that at 2048).
+/// ladder is 1024×512, baked from the full panorama (12 layers of
+/// 1024×512 are 72 MiB in RGB f32 and 48 MiB on a GPU in f16; at 2048
+/// they would be 4× that).
 pub const MAX_WIDTH: usize = 1024;
 
 impl RungSchedule {
@@ -162,20 +163,6 @@ impl RungSchedule {
         }
         let k0 = (0..self.count - 1).rev().find(|&k| self.roughness(k) <= r).unwrap_or(0);
         Some(RungSchedule { count: self.count - k0, r_first: self.roughness(k0), r_top: self.r_top })
-    }
-
-    /// Roughness values the bench and tests probe between rungs: each rung
-    /// and the α² midpoint after it.
-    pub fn probes(&self) -> Vec<f64> {
-        let mut v = vec![];
-        for k in 0..self.count {
-            let r = self.roughness(k);
-            v.push(r);
-            if k + 1 < self.count {
-                v.push(((r.powi(4) + self.roughness(k + 1).powi(4)) / 2.0).powf(0.25));
-            }
-        }
-        v
     }
 }
 
@@ -397,7 +384,6 @@ mod tests {
         let (a, b) = (S.roughness(1), S.roughness(2));
         let mid = ((a.powi(4) + b.powi(4)) / 2.0).powf(0.25);
         assert!((S.layer(mid) - 1.5).abs() < 1e-9);
-        assert_eq!(S.probes()[3], mid);
         assert_eq!(blend(0.0, 0.0, 0.1), 0.0);
         assert!((blend(0.1 / 2f64.powf(0.25), 0.0, 0.1) - 0.5).abs() < 1e-12);
         assert_eq!(blend(0.3, 0.1, 0.1), 1.0);
