@@ -489,6 +489,23 @@ mod tests {
         assert!((ladder.sample(d, r)[0] - 3.5).abs() < 1e-5);
     }
 
+    /// Tiny and odd-sized panoramas bake finite layers of their own size.
+    #[test]
+    fn small_panoramas_bake() {
+        for (w, h) in [(8, 4), (3, 2), (2, 1), (6, 5)] {
+            let im = Image::from_fn(w, h, |x, y| [1.0 + x as f32, 2.0 + y as f32, 0.5]);
+            let f = Filter::new(&im, Quality::Default.params());
+            let ladder = SharpLadder::bake(&f, RungSchedule::DEFAULT, MAX_WIDTH, &NoProgress).unwrap();
+            assert_eq!(ladder.layers.len(), RungSchedule::DEFAULT.count);
+            for layer in &ladder.layers {
+                assert_eq!((layer.width, layer.height), (w, h));
+                assert!(layer.data.iter().flatten().all(|v| v.is_finite() && *v >= 0.0), "{w}×{h}");
+            }
+            let d = DVec3::new(0.2, 0.9, 0.1).normalize();
+            assert!(ladder.sample(d, 0.05).iter().all(|v| v.is_finite()));
+        }
+    }
+
     #[test]
     fn layers_halve_down_to_the_widest_allowed() {
         assert_eq!(SharpLadder::layer_size(1024, 512, 1024), (1024, 512, 0));
