@@ -25,12 +25,13 @@
 //! [`blend`]); from `r_top` on it reads the volume.
 //!
 //! **What it cannot hold.** A layer is exact at its texel centres (to
-//! 0.004–0.02 % median on courtyard) and read bilinearly between them. For
-//! r ≲ 0.06 on 1024×512 the prefilter varies within a texel around bright
-//! sources (a sun's halo from the lobe's tails), so reads between centres
-//! miss by 0.3–0.6 % median there, with p99 of 10–45 % next to the sun
-//! (docs/PERFORMANCE.md, "The sharp ladder"). Finer layers would cut that
-//! about 4× per halving of the pitch, at 4× the memory.
+//! 0.003–0.03 % median on courtyard) and read bilinearly between them. For
+//! r ≲ 0.05 on 1024×512 the lobe is a fraction of a texel wide, and what it
+//! changes in the reconstruction sits on the reconstruction's kinks along
+//! texel edges and in a sun's halo from the lobe's tails. So reads between
+//! centres miss by 0.3–0.6 % median there, with p99 of 10–25 % next to the
+//! sun (docs/PERFORMANCE.md, "The sharp ladder"; layers twice as fine did
+//! little at the lowest rungs, measured there).
 //!
 //! **The bake of a layer.** The filter's kernel maps sum a lobe over texel
 //! centres, which is not its integral once the lobe is narrower than about

@@ -36,7 +36,15 @@ fn main() {
     let vol = IblVolume::bake(&f, 128, IblLobe::Ggx, radius, Evaluation::RowKernels, &NoProgress).unwrap();
     let t0 = std::time::Instant::now();
     let schedule = msenv_core::sharp::RungSchedule { count: k_n, r_first: r1, r_top };
-    let ladder = msenv_core::sharp::SharpLadder::bake(&f, schedule, env("MAXW", 1024), &NoProgress).unwrap();
+    // `UPSRC=2`: the layers baked from the panorama upsampled 2× bilinearly
+    // (layers twice as fine: what finer layers would gain; `MAXW` must allow them).
+    let up_src: usize = env("UPSRC", 1);
+    let f_up = (up_src > 1).then(|| {
+        let (uw, uh) = (w * up_src, h * up_src);
+        let fine = msenv_core::image::Image::from_fn(uw, uh, |x, y| sample_latlong_bilinear(&ll, msenv_core::dir::latlong_texel_dir(x, y, uw, uh)));
+        Filter::new(&fine, Quality::Default.params())
+    });
+    let ladder = msenv_core::sharp::SharpLadder::bake(f_up.as_ref().unwrap_or(&f), schedule, env("MAXW", 1024), &NoProgress).unwrap();
     eprintln!("{} layers in {:.2} s", rungs.len(), t0.elapsed().as_secs_f64());
     let layer_img = ladder.layers.clone();
     let mut al = vec![0.0];
