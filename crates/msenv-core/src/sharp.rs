@@ -12,15 +12,16 @@
 //! stands in for no lobe between them.
 //!
 //! **The ladder.** `count` layers at the panorama's lat-long resolution
-//! (at most `max_width` wide: a coarser pyramid level above that), layer k
+//! (at most `max_width` wide: a coarser grid above that, still baked from
+//! the full panorama), layer k
 //! the GGX prefilter `P(d) = ∫ L̃ D(h)(d·ω)⁺ dω / ∫ D(h)(d·ω)⁺ dω` at
 //! roughness `r_k` ([`RungSchedule::roughness`], geometric from `r_first`
 //! to `r_top`), `L̃` the panorama's bilinear reconstruction (what the
 //! mirror and the background show; the references' `near_field`). A read
 //! at `r` in `[r_first, r_top]` is bilinear in each of the two layers
-//! around it and linear in `α² = r⁴` between them ([`RungSchedule::layer`]),
-//! as a GPU's filtered fetch of a layered texture at a fractional layer
-//! (msenv-gpu's `render.wgsl` reads the same layers by hand). Below
+//! around it and linear in `α² = r⁴` between them ([`RungSchedule::layer`];
+//! msenv-gpu's `render.wgsl` reads the same layers by hand, since a GPU
+//! filters within an array layer, not between layers). Below
 //! `r_first` the split sum blends the mirror into layer 0 (linear in α²,
 //! [`blend`]); from `r_top` on it reads the volume.
 //!
@@ -177,14 +178,23 @@ pub struct SharpLadder {
 
 impl SharpLadder {
     /// The layers' size for a `w × h` lat-long source: halved (as the
-    /// pyramid halves) while wider than `max_width`. Returns the size and
-    /// the pyramid level of that size.
-    pub fn layer_size(w: usize, h: usize, max_width: usize) -> (usize, usize, usize) {
-        let (mut w, mut h, mut l) = (w, h, 0);
-        while w > max_width.max(2) && w % 2 == 0 && h % 2 == 0 && h >= 2 {
-            (w, h, l) = (w / 2, h / 2, l + 1);
+    /// pyramid halves) while wider than `max_width`; a side that cannot be
+    /// halved exactly on the way stops the halving, and a size still wider
+    /// than `max_width` is then scaled to `max_width` wide (its layers keep
+    /// the source's aspect and are baked by the kernel map alone, without
+    /// the exact near part, which needs whole source texels per layer
+    /// texel: at such a size the source's texels are far finer than the
+    /// layers' anyway).
+    pub fn layer_size(w: usize, h: usize, max_width: usize) -> (usize, usize) {
+        let max_width = max_width.max(2);
+        let (mut w2, mut h2) = (w, h);
+        while w2 > max_width && w2 % 2 == 0 && h2 % 2 == 0 && h2 >= 2 {
+            (w2, h2) = (w2 / 2, h2 / 2);
         }
-        (w, h, l)
+        if w2 > max_width {
+            return (max_width, ((h as f64 * max_width as f64 / w as f64).round() as usize).max(1));
+        }
+        (w2, h2)
     }
 
     /// Bakes every layer from `filter`'s pyramid (its level 0 is the
@@ -192,7 +202,7 @@ impl SharpLadder {
     pub fn bake(filter: &Filter, schedule: RungSchedule, max_width: usize, progress: &dyn Progress) -> Result<Self, String> {
         schedule.check()?;
         let src = &filter.pyramid.levels[0];
-        let (w, h, _) = Self::layer_size(src.width, src.height, max_width);
+        let (w, h) = Self::layer_size(src.width, src.height, max_width);
         let mut layers = Vec::with_capacity(schedule.count);
         for k in 0..schedule.count {
             let r = schedule.roughness(k);
@@ -205,7 +215,7 @@ impl SharpLadder {
     /// Units of work [`bake`](Self::bake) reports for a `w × h` source: its
     /// layers' texels.
     pub fn work_units(w: usize, h: usize, schedule: RungSchedule, max_width: usize) -> u64 {
-        let (lw, lh, _) = Self::layer_size(w, h, max_width);
+        let (lw, lh) = Self::layer_size(w, h, max_width);
         (lw * lh * schedule.count) as u64
     }
 
@@ -243,8 +253,12 @@ fn bake_layer(filter: &Filter, kernel: &Kernel, w: usize, h: usize, progress: &d
     let grid = Grid { pitch: (std::f64::consts::PI / sh as f64).max(std::f64::consts::TAU / sw as f64), latlong_columns: Some(sw) };
     let centre_uv = |x: usize, y: usize| ((x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64);
     let mut out = Image::filled(w, h, [0.0; 3]);
-    let near = NearField::for_kernel(kernel, grid).filter(|_| sw % w == 0 && sh % h == 0);
-    let Some(_) = near else {
+    // The near part where the lobe is narrow, the layers take whole source
+    // texels, and the hole fits in a hemisphere (a panorama a few texels
+    // high has a pitch of π/6 or more: its ramp would be empty).
+    let narrow = crate::near_field::peak_sigma(kernel).is_some_and(|sigma| sigma < crate::near_field::NARROW * grid.pitch);
+    let fits = HOLE_END * grid.pitch < std::f64::consts::FRAC_PI_2;
+    if !(narrow && fits && sw % w == 0 && sh % h == 0 && sw / w == sh / h) {
         let map = filter.kernel_map(kernel);
         out.data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
             for (x, p) in row.iter_mut().enumerate() {
@@ -254,11 +268,14 @@ fn bake_layer(filter: &Filter, kernel: &Kernel, w: usize, h: usize, progress: &d
             progress.inc(w as u64);
         });
         return out;
-    };
+    }
     let cos_at = |texels: f64| (texels * grid.pitch).min(std::f64::consts::FRAC_PI_2).cos();
     let hole = (1.0 - cos_at(HOLE_START), 1.0 - cos_at(HOLE_END));
-    let (map, first_level, first) = filter.kernel_map_holed(kernel, hole);
-    debug_assert_eq!(first_level, 0, "a narrow lobe's finest share reads the source");
+    // The finest share reads the source for a 2:1 panorama; for another
+    // aspect it may read level 1 (its pitch is taken from the rows there),
+    // and the partition still sums to the kernel (the near part reads the
+    // source's reconstruction either way).
+    let (map, _, first) = filter.kernel_map_holed(kernel, hole);
     let nodes = NearField::with_cap(kernel.sigma(), grid, HOLE_END, NODE_DENSITY);
     let first_ramps = first.ramps_f64();
     let ramp = Window { rise: Some(hole), fall: None }.ramps_f64();
@@ -474,7 +491,7 @@ mod tests {
     }
 
     /// The read: at a rung, that layer's bilinear read; between two rungs,
-    /// linear in α; clamped at both ends.
+    /// linear in α²; clamped at both ends.
     #[test]
     fn the_read_blends_two_layers() {
         let mk = |v: f32| Image::filled(8, 4, [v; 3]);
@@ -490,28 +507,37 @@ mod tests {
         assert!((ladder.sample(d, r)[0] - 3.5).abs() < 1e-5);
     }
 
-    /// Tiny and odd-sized panoramas bake finite layers of their own size.
+    /// Tiny, odd-sized and odd-shaped panoramas (a pitch so coarse that the
+    /// near part's ramp would not fit in a hemisphere, sides that cannot be
+    /// halved, a source scaled to the widest layer) keep a white furnace
+    /// white, at every rung (a texel sum alone is normalised too).
     #[test]
-    fn small_panoramas_bake() {
-        for (w, h) in [(8, 4), (3, 2), (2, 1), (6, 5)] {
-            let im = Image::from_fn(w, h, |x, y| [1.0 + x as f32, 2.0 + y as f32, 0.5]);
+    fn small_and_odd_panoramas_stay_white() {
+        for (w, h, max_width) in [(8, 4, 1024), (3, 2, 1024), (2, 1, 1024), (6, 5, 1024), (12, 6, 1024), (16, 8, 1024), (30, 15, 8), (64, 64, 1024)] {
+            let im = Image::filled(w, h, [1.0, 2.0, 0.5]);
             let f = Filter::new(&im, Quality::Default.params());
-            let ladder = SharpLadder::bake(&f, RungSchedule::DEFAULT, MAX_WIDTH, &NoProgress).unwrap();
+            let ladder = SharpLadder::bake(&f, RungSchedule::DEFAULT, max_width, &NoProgress).unwrap();
             assert_eq!(ladder.layers.len(), RungSchedule::DEFAULT.count);
-            for layer in &ladder.layers {
-                assert_eq!((layer.width, layer.height), (w, h));
-                assert!(layer.data.iter().flatten().all(|v| v.is_finite() && *v >= 0.0), "{w}×{h}");
+            let (lw, lh) = SharpLadder::layer_size(w, h, max_width);
+            for (k, layer) in ladder.layers.iter().enumerate() {
+                assert_eq!((layer.width, layer.height), (lw, lh));
+                for p in &layer.data {
+                    for (c, want) in [1.0f32, 2.0, 0.5].iter().enumerate() {
+                        assert!((p[c] / want - 1.0).abs() < 1e-4, "{w}×{h} (max {max_width}), rung {k}: {p:?}");
+                    }
+                }
             }
-            let d = DVec3::new(0.2, 0.9, 0.1).normalize();
-            assert!(ladder.sample(d, 0.05).iter().all(|v| v.is_finite()));
         }
     }
 
     #[test]
     fn layers_halve_down_to_the_widest_allowed() {
-        assert_eq!(SharpLadder::layer_size(1024, 512, 1024), (1024, 512, 0));
-        assert_eq!(SharpLadder::layer_size(4096, 2048, 1024), (1024, 512, 2));
-        assert_eq!(SharpLadder::layer_size(100, 50, 64), (50, 25, 1));
-        assert_eq!(SharpLadder::layer_size(50, 25, 16), (50, 25, 0));
+        assert_eq!(SharpLadder::layer_size(1024, 512, 1024), (1024, 512));
+        assert_eq!(SharpLadder::layer_size(4096, 2048, 1024), (1024, 512));
+        assert_eq!(SharpLadder::layer_size(100, 50, 64), (50, 25));
+        // A side that cannot be halved: scaled to the widest allowed.
+        assert_eq!(SharpLadder::layer_size(50, 25, 16), (16, 8));
+        assert_eq!(SharpLadder::layer_size(4095, 2048, 1024), (1024, 512));
+        assert_eq!(SharpLadder::layer_size(4096, 2049, 1024), (1024, 512));
     }
 }

@@ -150,7 +150,14 @@ fn lookup_rough(d: vec3<f32>, r: f32) -> vec3<f32> {
     let de = normalize((g.env_rot * vec4<f32>(d, 0.0)).xyz);
     if g.mode.x == LAYOUT_VOLUME {
         // Below the sharp ladder's r_top, the ladder; below its first rung,
-        // the mirror blended into that rung (render::split_sum::specular).
+        // the mirror blended into that rung; between r_top and a rougher
+        // r_min, the two blended (render::split_sum::specular).
+        if g.sharp.y > 0.0 && r >= g.sharp.y && r < g.map.x {
+            let t = vec3<f32>(0.5) + 0.5 * msenv_ggx_rho(g.map.x, g.map.x, g.map.y, g.mode.y) * de;
+            let p = textureSampleLevel(volume_tex, map_sampler, t, 0.0).rgb;
+            let a = lookup_sharp(de, g.sharp.y);
+            return a + msenv_sharp_blend4(r, g.sharp.y, g.map.x) * (p - a);
+        }
         if r < g.sharp.y {
             if r >= g.sharp.x {
                 return lookup_sharp(de, r);

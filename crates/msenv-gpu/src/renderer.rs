@@ -243,7 +243,7 @@ impl<'g> Renderer<'g> {
         if let Some((_, dfg)) = split_sum {
             need("max_texture_dimension_2d", l.max_texture_dimension_2d, dfg.size as u32)?;
         }
-        if let Some(ladder) = sharp {
+        if let (Some(ladder), false) = (sharp, map.is_cube()) {
             need_sharp(l, ladder)?;
         }
         // The split sum's irradiance is a cube map too.
@@ -497,11 +497,12 @@ impl<'g> Renderer<'g> {
         if !self.is_split_sum() || !maps.specular.is_ggx() {
             return Err(GpuError::Unsupported("set_split_sum replaces a split-sum render's GGX maps".into()));
         }
-        let [irr, table, table2] = model_textures(self.gpu, Some((maps.irradiance, maps.dfg)), false);
-        let old = [std::mem::replace(&mut self.views[3], irr), std::mem::replace(&mut self.views[4], table), std::mem::replace(&mut self.views[5], table2)];
-        if let Some(ladder) = maps.sharp {
+        // Checked before anything is replaced: a failure leaves the render as it was.
+        if let (Some(ladder), false) = (maps.sharp, maps.specular.is_cube()) {
             need_sharp(&self.gpu.limits, ladder)?;
         }
+        let [irr, table, table2] = model_textures(self.gpu, Some((maps.irradiance, maps.dfg)), false);
+        let old = [std::mem::replace(&mut self.views[3], irr), std::mem::replace(&mut self.views[4], table), std::mem::replace(&mut self.views[5], table2)];
         let r = self.set_map(maps.specular, background);
         if r.is_err() {
             // Nothing changed: the old views back.

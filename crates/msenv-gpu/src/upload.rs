@@ -138,7 +138,12 @@ pub(crate) fn sharp_texture(gpu: &Gpu, ladder: Option<&SharpLadder>) -> (wgpu::T
     };
     let mut bytes = Vec::with_capacity(w * h * layers * 8);
     match ladder {
-        Some(l) if !l.layers.is_empty() => l.layers.iter().for_each(|im| bytes.extend(f16_rgba(&im.data))),
+        // Clamped to f16's largest value: layer 0 is nearly the panorama, and
+        // a sun above 65504 would be +∞ there (∞·0 is NaN in the mirror's blend).
+        Some(l) if !l.layers.is_empty() => l.layers.iter().for_each(|im| {
+            let clamped: Vec<[f32; 3]> = im.data.iter().map(|p| p.map(|v| v.min(half::f16::MAX.to_f32()))).collect();
+            bytes.extend(f16_rgba(&clamped))
+        }),
         _ => bytes.extend(f16_rgba(&[[0.0; 3]])),
     }
     let t = gpu.device.create_texture_with_data(

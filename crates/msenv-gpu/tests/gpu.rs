@@ -178,6 +178,16 @@ fn gpu_matches_cpu_for_the_split_sum() {
     let without = render_cpu_with(&sharp, &Shading::SplitSum(SplitSum { specular: &vol, sharp: None, irradiance: &irr, dfg: &dfg }), &Background::LatLong(&im), 1);
     let apart = compare(&without, &c, "split sum, with and without the ladder (CPU)", sharp.exposure);
     assert!(apart.mean.iter().any(|&m| m > 0.5), "the ladder changes the sharp objects: {apart:?}");
+    // This volume's r_min (0.18) lies above the ladder's top (0.17): between
+    // them both paths blend the two.
+    let mut band = sharp.clone();
+    for (o, r) in band.objects.iter_mut().zip([0.175, 0.172]) {
+        o.material = MetallicRoughness { base: Colour::Const([0.95, 0.7, 0.4]), metallic: Colour::Const([1.0; 3]), roughness: ShininessSource::roughness(r) }.material();
+    }
+    let rb = Renderer::new_split_sum(&gpu, &band, SplitSumRef { specular: MapRef::GgxVolume(&vol), sharp: Some(&ladder), irradiance: &irr, dfg: &dfg }, BackgroundRef::LatLong(&im), 1).unwrap();
+    let cb = render_cpu_with(&band, &with, &Background::LatLong(&im), 1);
+    let d = compare(&rb.render().unwrap(), &cb, "split sum, between the ladder's top and r_min ×1", band.exposure);
+    assert!(d.mean.iter().all(|&m| m <= 0.1), "{d:?}");
     // set_split_sum keeps a ladder given with the new maps, and drops it when none is.
     r.set_split_sum(SplitSumRef { specular: MapRef::GgxVolume(&vol), sharp: None, irradiance: &irr, dfg: &dfg }, None).unwrap();
     let d = compare(&r.render().unwrap(), &without, "set_split_sum without the ladder", sharp.exposure);

@@ -128,7 +128,8 @@ pub enum GgxMap {
 pub struct SplitSumMaps {
     pub specular: GgxMap,
     /// The volume's sharp band (`msenv_core::sharp`), for materials
-    /// sharper than the ladder's `r_top`; `None` with a chain.
+    /// sharper than the ladder's `r_top`; `None` with a chain, and where no
+    /// material is sharper than that.
     pub sharp: Option<SharpLadder>,
     pub irradiance: IblChain,
     pub dfg: DfgTable,

@@ -75,17 +75,26 @@ pub fn sharp_blend(r: f64, r_min: f64) -> f64 {
 ///   sharpest roughness: the volume), the ladder below its `r_top`, and
 ///   below its first rung the `mirror` panorama (read bilinearly,
 ///   `shade::sample_latlong_bilinear`, the GPU's read of the same texture)
-///   blended into that rung by `sharp::blend`, linear in α²;
+///   blended into that rung by `sharp::blend`, linear in α²; a volume whose
+///   `r_min` lies above `r_top` is blended with the ladder's top the same
+///   way between the two;
 /// - without one, below the map's sharpest roughness, [`sharp_blend`]
 ///   mixes the mirror into the map's `r_min` lobe (the fast path before
 ///   the ladder, kept for a caller that has no ladder; up to 16 % off in
 ///   median against the exact integral, docs/PERFORMANCE.md);
 /// - else the map. Without a mirror the map (or the ladder) is read clamped.
 pub fn specular(map: &dyn RoughLookup, sharp: Option<&SharpLadder>, mirror: Option<&Image>, d: DVec3, r: f64) -> [f32; 3] {
-    if let (Some(_), Some(ladder)) = (map.sharpest(), sharp) {
+    if let (Some(r_min), Some(ladder)) = (map.sharpest(), sharp) {
         let s = ladder.schedule;
-        if r >= s.r_top {
+        if r >= s.r_top.max(r_min) {
             return map.lookup(d, r);
+        }
+        if r >= s.r_top {
+            // A volume whose sharpest shell is rougher than the ladder's
+            // top: the two blended between them, linearly in α².
+            let (a, b) = (ladder.sample(d, s.r_top), map.lookup(d, r_min));
+            let w = crate::sharp::blend(r, s.r_top, r_min) as f32;
+            return std::array::from_fn(|c| a[c] + w * (b[c] - a[c]));
         }
         if r >= s.r_first {
             return ladder.sample(d, r);
@@ -318,6 +327,20 @@ mod tests {
         assert!((at(0.05 / 2f64.powf(0.25)) - 8.0).abs() < 1e-5, "half way in α² to the first rung");
         assert_eq!(specular(&Shells, Some(&ladder), None, d, 0.01)[0], 10.0);
         assert_eq!(specular(&Chain, Some(&ladder), Some(&im), d, 0.1)[0], 0.1);
+        // A volume whose sharpest shell (0.3) is rougher than the ladder's top (0.2).
+        struct Coarse;
+        impl RoughLookup for Coarse {
+            fn lookup(&self, _: DVec3, r: f64) -> [f32; 3] {
+                [r.max(0.3) as f32 * 100.0; 3]
+            }
+            fn sharpest(&self) -> Option<f64> {
+                Some(0.3)
+            }
+        }
+        let at = |r: f64| specular(&Coarse, Some(&ladder), Some(&im), d, r)[0];
+        assert!((at(0.2) - 20.0).abs() < 1e-4 && (at(0.3) - 30.0).abs() < 1e-4 && (at(0.5) - 50.0).abs() < 1e-4);
+        let mid = (0.5f64 * (0.2f64.powi(4) + 0.3f64.powi(4))).powf(0.25);
+        assert!((at(mid) - 25.0).abs() < 1e-3, "{}", at(mid));
     }
 
     /// The shared table, asked for from inside parallel work, is the table.
