@@ -247,17 +247,7 @@ impl IblChain {
             return Err(IblError::Evaluation(eval));
         }
         let kernels: Vec<Option<Kernel>> = (0..levels).map(|k| Self::level_kernel(lobe, mapping, k, levels)).collect();
-        // The mirror levels first, from a copy of the source that is gone
-        // before the filtered levels' kernel maps are made: held through
-        // them, it kept a 1024×512 GGX cube bake's peak at 55–57 MiB
-        // resident instead of 49 (the CLI's fixed mmap threshold on both).
         let mut out: Vec<Vec<[f32; 3]>> = vec![vec![]; levels];
-        if kernels.iter().any(Option::is_none) {
-            let source = filter.pyramid.levels[0].to_image();
-            for k in (0..levels).filter(|&k| kernels[k].is_none()) {
-                out[k] = Self::bake_level(filter, Some(&source), None, (size >> k).max(1), eval, progress);
-            }
-        }
         // Levels in parallel as well as within (and a level's kernel-map
         // shares, `Filter::kernel_map`): each level's serial set-up (padding,
         // FFT plans, tap tables) left a core idle. The 256² × 8 GGX chain of
@@ -269,6 +259,19 @@ impl IblChain {
             .collect();
         for (k, level) in filtered {
             out[k] = level;
+        }
+        // The mirror levels last, from a copy of the source made only then:
+        // held through the filtered levels' kernel maps, the copy (or the
+        // mirror level made from it) raised a 1024×512 GGX cube bake's peak.
+        // First the copy (55–57 MiB resident against 49, when the CLI still
+        // held the decoded input too); then, with the input freed by
+        // `msenv::bake_owned`, the mirror level itself (45.6–47.3 MiB against
+        // 39.7–43.5 with it last; docs/PERFORMANCE.md, "Peak memory").
+        if kernels.iter().any(Option::is_none) {
+            let source = filter.pyramid.levels[0].to_image();
+            for k in (0..levels).filter(|&k| kernels[k].is_none()) {
+                out[k] = Self::bake_level(filter, Some(&source), None, (size >> k).max(1), eval, progress);
+            }
         }
         Ok(IblChain { size, lobe, mapping, levels: out })
     }
