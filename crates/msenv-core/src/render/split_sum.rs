@@ -11,7 +11,8 @@
 //!   Lambertian lobe): the diffuse term's exact value is `c_diff/π ∫ L (N·ω)⁺ dω`;
 //! - `P(R, r)`, the GGX-prefiltered radiance (`IblChain` read at
 //!   `lod(r)`, or `IblVolume` at radius `ρ(r)`: one fetch per pixel at any
-//!   roughness);
+//!   roughness the volume holds, and below its sharp ladder's top the
+//!   ladder's two layers, `crate::sharp`; [`specular`]);
 //! - `A`, `B` from the DFG table (`microfacet::dfg`), read bilinearly at
 //!   (N·V, r) as a GPU reads a texture ([`DfgTable::sample`]).
 //!
