@@ -21,7 +21,20 @@ pub fn srgb_eotf(v: f64) -> f64 {
 /// The 8-bit display value of linear radiance `l` at `exposure`.
 #[inline]
 pub fn to_8bit(l: f64, exposure: f64) -> u8 {
-    (255.0 * srgb_oetf((exposure * l).clamp(0.0, 1.0))).round() as u8
+    display_level(l, exposure).round() as u8
+}
+
+/// [`to_8bit`] before its rounding: `255·srgb(clamp(exposure·l))`.
+#[inline]
+pub fn display_level(l: f64, exposure: f64) -> f64 {
+    255.0 * srgb_oetf((exposure * l).clamp(0.0, 1.0))
+}
+
+/// The mean over channels of `|display_level(a) − display_level(b)|`:
+/// the 8-bit difference unrounded, for errors of a fraction of a level,
+/// which rounding would hide (the measurement examples' "mean 8-bit").
+pub fn level_difference(a: [f64; 3], b: [f64; 3], exposure: f64) -> f64 {
+    (0..3).map(|c| (display_level(a[c], exposure) - display_level(b[c], exposure)).abs()).sum::<f64>() / 3.0
 }
 
 /// Display pixels of linear RGB at `exposure` ([`to_8bit`] per channel).
@@ -165,6 +178,18 @@ pub fn heat_colour(t: f64) -> [u8; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The unrounded level rounds to `to_8bit`; the difference is 0 for
+    /// equal colours, and a channel's full range is 255 (85 over three).
+    #[test]
+    fn display_level_is_to_8bit_unrounded() {
+        for i in 0..=1000 {
+            let l = i as f64 / 700.0;
+            assert_eq!(display_level(l, 0.8).round() as u8, to_8bit(l, 0.8));
+        }
+        assert_eq!(level_difference([0.3, 0.2, 0.1], [0.3, 0.2, 0.1], 1.0), 0.0);
+        assert!((level_difference([1.0, 0.0, 0.0], [0.0, 0.0, 0.0], 1.0) - 85.0).abs() < 1e-12);
+    }
 
     #[test]
     fn srgb_round_trip_and_known_points() {

@@ -26,7 +26,7 @@
 //! [`blend`]); from `r_top` on it reads the volume.
 //!
 //! **What it cannot hold.** A layer is exact at its texel centres (to
-//! 0.003–0.03 % median on courtyard) and read bilinearly between them. For
+//! 0.002–0.025 % median on courtyard) and read bilinearly between them. For
 //! r ≲ 0.05 on 1024×512 the lobe is a fraction of a texel wide, and what it
 //! changes in the reconstruction sits on the reconstruction's kinks along
 //! texel edges and in a sun's halo from the lobe's tails. So reads between
@@ -234,10 +234,6 @@ impl SharpLadder {
         std::array::from_fn(|c| a[c] + t * (b[c] - a[c]))
     }
 
-    /// Bytes held (RGB f32).
-    pub fn bytes(&self) -> usize {
-        self.layers.iter().map(|l| l.data.len() * 12).sum()
-    }
 }
 
 /// A row's near-part stencil: (source row, source column, weight) of each
@@ -275,16 +271,12 @@ fn bake_layer(filter: &Filter, kernel: &Kernel, w: usize, h: usize, progress: &d
     // aspect it may read level 1 (its pitch is taken from the rows there),
     // and the partition still sums to the kernel (the near part reads the
     // source's reconstruction either way).
-    let (map, _, first) = filter.kernel_map_holed(kernel, hole);
+    let (map, first) = filter.kernel_map_holed(kernel, hole);
     let nodes = NearField::with_cap(kernel.sigma(), grid, HOLE_END, NODE_DENSITY);
     let first_ramps = first.ramps_f64();
     let ramp = Window { rise: Some(hole), fall: None }.ramps_f64();
-    // The kernel's weight as the map weighs it (GGX's without its
-    // constant normalisation, which the one division cancels).
-    let weight = |x: f64| match kernel {
-        Kernel::Ggx(g) => g.weight(x),
-        _ => kernel.kernel(x),
-    };
+    // The kernel's weight as the map weighs it.
+    let weight = |x: f64| crate::filter::map_weight(kernel, x);
     let m = sw / w;
     // The stencil of output row y, that of its texel (0, y): source texel
     // weights by row and column, gathered on a dense strip of the rows the

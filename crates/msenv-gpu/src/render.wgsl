@@ -59,34 +59,46 @@ struct MaterialU {
 @group(1) @binding(2) var ks_tex: texture_2d<f32>;
 @group(1) @binding(3) var s_tex: texture_2d<f32>;
 
-// Bilinear fetch with texel centres at (i+½)/W, wrapping in u; in v wrapping
-// (materials) or clamping (lat-long). Done by hand with textureLoad so that
-// f32 textures need no filtering feature and the CPU's Texture::sample and
+// The four texels and two weights of a bilinear fetch on a `size` grid,
+// texel centres at (i+½)/W, wrapping in u; in v wrapping (materials) or
+// clamping (lat-long).
+struct Taps {
+    xs: vec2<i32>,
+    ys: vec2<i32>,
+    f: vec2<f32>,
+};
+
+fn bilinear_taps(size: vec2<i32>, uv: vec2<f32>, clamp_v: bool) -> Taps {
+    let p = uv * vec2<f32>(size) - vec2<f32>(0.5);
+    let p0 = floor(p);
+    let i0 = vec2<i32>(p0);
+    let xs = vec2<i32>(((i0.x % size.x) + size.x) % size.x, (((i0.x + 1) % size.x) + size.x) % size.x);
+    var ys: vec2<i32>;
+    if clamp_v {
+        ys = vec2<i32>(clamp(i0.y, 0, size.y - 1), clamp(i0.y + 1, 0, size.y - 1));
+    } else {
+        ys = vec2<i32>(((i0.y % size.y) + size.y) % size.y, (((i0.y + 1) % size.y) + size.y) % size.y);
+    }
+    return Taps(xs, ys, p - p0);
+}
+
+// The blend of a fetch's four texels a (x0, y0), b (x1, y0), c (x0, y1), d (x1, y1).
+fn bilinear_blend(t: Taps, a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
+    let top = a + t.f.x * (b - a);
+    let bot = c + t.f.x * (d - c);
+    return top + t.f.y * (bot - top);
+}
+
+// Bilinear fetch (bilinear_taps), by hand with textureLoad so that f32
+// textures need no filtering feature and the CPU's Texture::sample and
 // sample_latlong_bilinear are reproduced exactly.
 fn bilinear(t: texture_2d<f32>, uv: vec2<f32>, clamp_v: bool) -> vec3<f32> {
-    let size = vec2<i32>(textureDimensions(t));
-    let x = uv.x * f32(size.x) - 0.5;
-    let y = uv.y * f32(size.y) - 0.5;
-    let x0 = floor(x);
-    let y0 = floor(y);
-    let fx = x - x0;
-    let fy = y - y0;
-    let xi0 = i32(x0);
-    let yi0 = i32(y0);
-    var xs = array<i32, 2>(((xi0 % size.x) + size.x) % size.x, (((xi0 + 1) % size.x) + size.x) % size.x);
-    var ys: array<i32, 2>;
-    if clamp_v {
-        ys = array<i32, 2>(clamp(yi0, 0, size.y - 1), clamp(yi0 + 1, 0, size.y - 1));
-    } else {
-        ys = array<i32, 2>(((yi0 % size.y) + size.y) % size.y, (((yi0 + 1) % size.y) + size.y) % size.y);
-    }
-    let a = textureLoad(t, vec2<i32>(xs[0], ys[0]), 0).rgb;
-    let b = textureLoad(t, vec2<i32>(xs[1], ys[0]), 0).rgb;
-    let c = textureLoad(t, vec2<i32>(xs[0], ys[1]), 0).rgb;
-    let d = textureLoad(t, vec2<i32>(xs[1], ys[1]), 0).rgb;
-    let top = a + fx * (b - a);
-    let bot = c + fx * (d - c);
-    return top + fy * (bot - top);
+    let k = bilinear_taps(vec2<i32>(textureDimensions(t)), uv, clamp_v);
+    let a = textureLoad(t, vec2<i32>(k.xs.x, k.ys.x), 0).rgb;
+    let b = textureLoad(t, vec2<i32>(k.xs.y, k.ys.x), 0).rgb;
+    let c = textureLoad(t, vec2<i32>(k.xs.x, k.ys.y), 0).rgb;
+    let d = textureLoad(t, vec2<i32>(k.xs.y, k.ys.y), 0).rgb;
+    return bilinear_blend(k, a, b, c, d);
 }
 
 // The map in world direction d at shininess s: layout::Volume::sample or
@@ -103,26 +115,12 @@ fn lookup(d: vec3<f32>, s: f32) -> vec3<f32> {
 // One lat-long layer of the sharp ladder read bilinearly by hand, as
 // `bilinear` reads the panorama (u wraps, v clamps): sample_latlong_bilinear.
 fn sharp_layer_bilinear(uv: vec2<f32>, layer: i32) -> vec3<f32> {
-    let size = vec2<i32>(textureDimensions(sharp_tex));
-    let x = uv.x * f32(size.x) - 0.5;
-    let y = uv.y * f32(size.y) - 0.5;
-    let x0 = floor(x);
-    let y0 = floor(y);
-    let fx = x - x0;
-    let fy = y - y0;
-    let xi0 = i32(x0);
-    let yi0 = i32(y0);
-    let xa = ((xi0 % size.x) + size.x) % size.x;
-    let xb = (((xi0 + 1) % size.x) + size.x) % size.x;
-    let ya = clamp(yi0, 0, size.y - 1);
-    let yb = clamp(yi0 + 1, 0, size.y - 1);
-    let a = textureLoad(sharp_tex, vec2<i32>(xa, ya), layer, 0).rgb;
-    let b = textureLoad(sharp_tex, vec2<i32>(xb, ya), layer, 0).rgb;
-    let c = textureLoad(sharp_tex, vec2<i32>(xa, yb), layer, 0).rgb;
-    let d = textureLoad(sharp_tex, vec2<i32>(xb, yb), layer, 0).rgb;
-    let top = a + fx * (b - a);
-    let bot = c + fx * (d - c);
-    return top + fy * (bot - top);
+    let k = bilinear_taps(vec2<i32>(textureDimensions(sharp_tex)), uv, true);
+    let a = textureLoad(sharp_tex, vec2<i32>(k.xs.x, k.ys.x), layer, 0).rgb;
+    let b = textureLoad(sharp_tex, vec2<i32>(k.xs.y, k.ys.x), layer, 0).rgb;
+    let c = textureLoad(sharp_tex, vec2<i32>(k.xs.x, k.ys.y), layer, 0).rgb;
+    let d = textureLoad(sharp_tex, vec2<i32>(k.xs.y, k.ys.y), layer, 0).rgb;
+    return bilinear_blend(k, a, b, c, d);
 }
 
 // sharp::SharpLadder::sample: the two layers around msenv_sharp_layer(r),

@@ -16,13 +16,6 @@ fn stats(name: &str, e: &[f64], eight: &[f64]) {
     println!("  {name:<34} median {:.3}%  p99 {:.2}%  mean 8-bit {:.3}", 100.0 * quantile(e, 0.5), 100.0 * quantile(e, 0.99), mean8);
 }
 
-/// Mean per-channel difference in 8-bit sRGB levels after exposing the exact value to mid grey.
-fn eight_bit(a: [f64; 3], b: [f64; 3], exposure: f64) -> f64 {
-    // The display transform's sRGB encoding, unrounded (`metrics::to_8bit` rounds).
-    let srgb = |v: f64| 255.0 * msenv_core::metrics::srgb_oetf((v * exposure).clamp(0.0, 1.0));
-    (0..3).map(|c| (srgb(a[c]) - srgb(b[c])).abs()).sum::<f64>() / 3.0
-}
-
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let l = msenv_io::load::load_environment(&[PathBuf::from(&args[1])], &Default::default()).unwrap();
@@ -62,17 +55,17 @@ fn main() {
         let x = r.eval_kernel(d, &kr);
         let c = chain.sample(d, rk).map(|v| v as f64);
         el.push(relative_error(c, x));
-        e8l.push(eight_bit(c, x, exposure));
+        e8l.push(msenv_core::metrics::level_difference(c, x, exposure));
         let rr = r_min + (1.0 - r_min) * rng.next_f64();
         let kr = IblLobe::Ggx.kernel(PerceptualRoughness(rr)).unwrap();
         let x = r.eval_kernel(d, &kr);
         let c = chain.sample(d, rr).map(|v| v as f64);
         eb.push(relative_error(c, x));
-        e8b.push(eight_bit(c, x, exposure));
+        e8b.push(msenv_core::metrics::level_difference(c, x, exposure));
         if let Some(v) = &vol {
             let s = v.sample(d, rr).map(|v| v as f64);
             ev.push(relative_error(s, x));
-            e8v.push(eight_bit(s, x, exposure));
+            e8v.push(msenv_core::metrics::level_difference(s, x, exposure));
             evr.push(rr);
             // The texel evaluator at the query itself: the volume's error
             // apart from its interpolation.
@@ -91,7 +84,7 @@ fn main() {
             let x = r.eval_kernel(d, &kr);
             let c = chain.sample(d, rk).map(|v| v as f64);
             e.push(relative_error(c, x));
-            e8.push(eight_bit(c, x, exposure));
+            e8.push(msenv_core::metrics::level_difference(c, x, exposure));
         }
         stats(&format!("chain level {k} (r = {rk:.3}, {}² faces)", chain.level_size(k)), &e, &e8);
     }

@@ -39,14 +39,6 @@ const CUBE_SIZE: usize = 256;
 const CUBE_LEVELS: usize = 8;
 const CUBE_S_MAX: f64 = 2048.0;
 
-/// Mean per-channel difference in 8-bit sRGB levels after exposing to mid grey
-/// (as in the `ggx_maps` example).
-fn eight_bit(a: [f64; 3], b: [f64; 3], exposure: f64) -> f64 {
-    // The display transform's sRGB encoding, unrounded (`metrics::to_8bit` rounds).
-    let srgb = |v: f64| 255.0 * msenv_core::metrics::srgb_oetf((v * exposure).clamp(0.0, 1.0));
-    (0..3).map(|c| (srgb(a[c]) - srgb(b[c])).abs()).sum::<f64>() / 3.0
-}
-
 /// A KTX1 cube map of RGBA32F texels, little-endian: per level, `6·n²`
 /// RGB texels, face-major (+X, −X, +Y, −Y, +Z, −Z), row-major.
 struct Ktx1Cube {
@@ -129,7 +121,7 @@ type Pooled = (Vec<(DVec3, f64)>, Vec<[f64; 3]>);
 struct Stats {
     median: f64,
     p99: f64,
-    /// `eight_bit`, unrounded.
+    /// `metrics::level_difference`, unrounded.
     mean8: f64,
     /// `ErrorSummary`'s mean 8-bit difference, rounded levels (`msenv bench`'s column).
     mean8_rounded: f64,
@@ -137,7 +129,7 @@ struct Stats {
 
 fn stats(approx: &[[f64; 3]], exact: &[[f64; 3]], exposure: f64) -> Stats {
     let rel: Vec<f64> = approx.iter().zip(exact).map(|(a, e)| relative_error(*a, *e)).collect();
-    let mean8 = approx.iter().zip(exact).map(|(a, e)| eight_bit(*a, *e, exposure)).sum::<f64>() / approx.len().max(1) as f64;
+    let mean8 = approx.iter().zip(exact).map(|(a, e)| msenv_core::metrics::level_difference(*a, *e, exposure)).sum::<f64>() / approx.len().max(1) as f64;
     let mean8_rounded = ErrorSummary::new(approx, exact, exposure).mean_8bit;
     Stats { median: quantile(&rel, 0.5), p99: quantile(&rel, 0.99), mean8, mean8_rounded }
 }

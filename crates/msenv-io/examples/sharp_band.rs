@@ -22,12 +22,6 @@ use msenv_core::render::split_sum::specular;
 use msenv_core::rng::SplitMix64;
 use std::path::PathBuf;
 
-fn eight_bit(a: [f64; 3], b: [f64; 3], exposure: f64) -> f64 {
-    // The display transform's sRGB encoding, unrounded (`metrics::to_8bit` rounds).
-    let srgb = |v: f64| 255.0 * msenv_core::metrics::srgb_oetf((v * exposure).clamp(0.0, 1.0));
-    (0..3).map(|c| (srgb(a[c]) - srgb(b[c])).abs()).sum::<f64>() / 3.0
-}
-
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let l = msenv_io::load::load_environment(&[PathBuf::from(&args[1])], &Default::default()).unwrap();
@@ -88,10 +82,10 @@ fn main() {
             e1.push(relative_error(fast, p));
             e2.push(relative_error(fast, q));
             e3.push(relative_error(p, q));
-            m1 += eight_bit(fast, p, exposure);
-            m2 += eight_bit(fast, q, exposure);
-            m3 += eight_bit(p, q, exposure);
-            m4 += eight_bit(mirror, q, exposure);
+            m1 += msenv_core::metrics::level_difference(fast, p, exposure);
+            m2 += msenv_core::metrics::level_difference(fast, q, exposure);
+            m3 += msenv_core::metrics::level_difference(p, q, exposure);
+            m4 += msenv_core::metrics::level_difference(mirror, q, exposure);
         }
         let nqf = nq as f64;
         println!(

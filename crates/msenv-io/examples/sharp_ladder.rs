@@ -3,7 +3,8 @@
 //! blend below the first rung, the volume above the last. `K`, `R1`, `R_TOP` set the
 //! schedule (default `RungSchedule::DEFAULT`), `MAXW` the layers' widest size,
 //! `BLEND=a` blends linearly in α instead of α² (what the schedule was chosen against),
-//! `CENTRES=1` queries the layers' texel centres only (the bake's own error).
+//! `CENTRES=1` queries the layers' texel centres only (the bake's own error),
+//! `UPSRC=2` bakes the layers from the panorama upsampled 2× (finer layers; with `MAXW=2048`).
 //! `cargo run --release -p msenv-io --example sharp_ladder -- PANORAMA [queries per r]`
 use msenv_core::filter::{Filter, Kernel, Quality, Evaluation};
 use msenv_core::ibl::{IblLobe, IblVolume, RoughnessRadius, RoughnessRadiusKind};

@@ -53,18 +53,39 @@ impl Filter {
     /// it from, each share by row kernels (see the module notes).
     pub fn kernel_map(&self, kernel: &Kernel) -> KernelMap {
         let x_min = self.truncation_cos(kernel);
+        self.map_of_parts(kernel, x_min, self.kernel_parts(kernel, x_min))
+    }
+
+    /// [`kernel_map`](Self::kernel_map) with a hole around the axis: the
+    /// first share (the finest level's, which holds the lobe's peak) is
+    /// multiplied by a rise from 0 at `q = hole.0` to 1 at `hole.1` (`q = 1 −
+    /// d·ω`), the other shares are unchanged. Also returns the first
+    /// share's own window: whoever fills the hole weighs it by `(1 −
+    /// rise(q))·window(q)` (and the kernel by [`map_weight`]), so the two
+    /// together are the kernel (`sharp`'s exact near part).
+    /// [`KernelMap::sums_uv`] gives the unnormalised sums to add the hole's to.
+    pub fn kernel_map_holed(&self, kernel: &Kernel, hole: (f64, f64)) -> (KernelMap, Window) {
+        let x_min = self.truncation_cos(kernel);
+        let mut parts = self.kernel_parts(kernel, x_min);
+        let first = parts[0].1;
+        // The first share never rises (`kernel_parts`); a hole inside a
+        // share that did would need the product of the two.
+        assert!(first.rise.is_none(), "the finest share has no rise");
+        parts[0].1 = Window { rise: Some(hole), ..first };
+        (self.map_of_parts(kernel, x_min, parts), first)
+    }
+
+    /// The map of `kernel` cut at `x_min` over the given shares.
+    fn map_of_parts(&self, kernel: &Kernel, x_min: f64, parts: Vec<(usize, Window)>) -> KernelMap {
         // The shares in parallel (each is parallel over its rows, too): a
         // share's serial set-up then overlaps another's rows.
-        let parts = self
-            .kernel_parts(kernel, x_min)
+        let parts = parts
             .into_par_iter()
             .map(|(l, window)| {
                 let level = &self.pyramid.levels[l];
                 let cap = window.x_min(x_min);
                 // The weight with its variant chosen here, not per tap, so
-                // the tap loop vectorises; GGX's without the constant
-                // normalisation (every share drops the same factor, and the
-                // sums are normalised by the kept weights).
+                // the tap loop vectorises (the same as `map_weight`).
                 match kernel {
                     Kernel::Ggx(g) => part(level, cap, &window, |x| g.weight(x)),
                     _ => part(level, cap, &window, |x| kernel.kernel(x)),
@@ -72,39 +93,6 @@ impl Filter {
             })
             .collect();
         KernelMap { parts }
-    }
-
-    /// [`kernel_map`](Self::kernel_map) with a hole around the axis: the
-    /// first share (the finest level's, which holds the lobe's peak) is
-    /// multiplied by a rise from 0 at `q = hole.0` to 1 at `hole.1` (`q = 1 −
-    /// d·ω`), the other shares are unchanged. Also returns the first
-    /// share's level and its own window: whoever fills the hole weighs it
-    /// by `(1 − rise(q))·window(q)`, so the two together are the kernel
-    /// (`sharp`'s exact near part). [`KernelMap::sums_uv`] gives the
-    /// unnormalised sums to add the hole's to.
-    pub fn kernel_map_holed(&self, kernel: &Kernel, hole: (f64, f64)) -> (KernelMap, usize, Window) {
-        let x_min = self.truncation_cos(kernel);
-        let mut parts = self.kernel_parts(kernel, x_min);
-        let (first_level, first) = parts[0];
-        let rise = match first.rise {
-            // The first share never rises (`kernel_parts`); a hole inside a
-            // share that did would need the product of the two.
-            Some(_) => unreachable!("the finest share has no rise"),
-            None => Some(hole),
-        };
-        parts[0].1 = Window { rise, ..first };
-        let parts = parts
-            .into_par_iter()
-            .map(|(l, window)| {
-                let level = &self.pyramid.levels[l];
-                let cap = window.x_min(x_min);
-                match kernel {
-                    Kernel::Ggx(g) => part(level, cap, &window, |x| g.weight(x)),
-                    _ => part(level, cap, &window, |x| kernel.kernel(x)),
-                }
-            })
-            .collect();
-        (KernelMap { parts }, first_level, first)
     }
 
     /// Whether a kernel map costs less than evaluating `texels` directions
@@ -124,6 +112,17 @@ impl Filter {
             grid += (level.width * level.height) as f64;
         }
         texels as f64 * per_texel > MAP_COST * grid
+    }
+}
+
+/// The weight a kernel map's shares sum at `x = d·ω`: the kernel, GGX's
+/// without its constant normalisation (every share drops the same factor,
+/// and the sums are normalised by the kept weights). Whoever adds sums to a
+/// map's ([`KernelMap::sums_uv`]) weighs by this.
+pub fn map_weight(kernel: &Kernel, x: f64) -> f64 {
+    match kernel {
+        Kernel::Ggx(g) => g.weight(x),
+        _ => kernel.kernel(x),
     }
 }
 

@@ -37,7 +37,7 @@ mod separable;
 mod texel;
 
 pub use kernel::{Kernel, BROAD_SIGMA, RING_TEXELS_PER_K};
-pub use kernel_map::KernelMap;
+pub use kernel_map::{map_weight, KernelMap};
 pub use rows::LatLongMap;
 pub use texel::{eval_level, level_sums, normalise, Window};
 

@@ -258,37 +258,42 @@ mod tests {
         assert_eq!(t.sample(-1.0, 2.0), [0.0, 3.0, 0.0]);
     }
 
+    /// A volume-like map whose sharpest shell is `.0`, holding `[r, 1, 2]`.
+    struct Shells(f64);
+    impl RoughLookup for Shells {
+        fn lookup(&self, _: DVec3, r: f64) -> [f32; 3] {
+            [r as f32, 1.0, 2.0]
+        }
+        fn sharpest(&self) -> Option<f64> {
+            Some(self.0)
+        }
+    }
+
+    /// A chain-like map (every roughness down to the mirror), holding `[r, 1, 2]`.
+    struct Chain;
+    impl RoughLookup for Chain {
+        fn lookup(&self, _: DVec3, r: f64) -> [f32; 3] {
+            [r as f32, 1.0, 2.0]
+        }
+    }
+
     /// Below a volume's r_min the panorama is blended in, linearly in α:
     /// the mirror at r = 0, the map's r_min lobe from r_min on (so the two
     /// meet), half and half at α = α_min/2; a map that holds every
     /// roughness (a chain), or no panorama, is read as it is.
     #[test]
     fn specular_blends_the_mirror_below_the_sharpest_lobe() {
-        struct Shells;
-        impl RoughLookup for Shells {
-            fn lookup(&self, _: DVec3, r: f64) -> [f32; 3] {
-                [r as f32, 1.0, 2.0]
-            }
-            fn sharpest(&self) -> Option<f64> {
-                Some(0.2)
-            }
-        }
-        struct Chain;
-        impl RoughLookup for Chain {
-            fn lookup(&self, _: DVec3, r: f64) -> [f32; 3] {
-                [r as f32, 1.0, 2.0]
-            }
-        }
+        let shells = Shells(0.2);
         let im = Image::filled(8, 4, [5.0, 5.0, 5.0]);
         let d = DVec3::new(0.3, 0.4, -0.5).normalize();
-        assert_eq!(specular(&Shells, None, Some(&im), d, 0.0), [5.0; 3]);
-        assert_eq!(specular(&Shells, None, Some(&im), d, 0.2), [0.2, 1.0, 2.0]);
-        assert_eq!(specular(&Shells, None, Some(&im), d, 0.6), [0.6, 1.0, 2.0]);
-        let half = specular(&Shells, None, Some(&im), d, 0.2 / 2f64.sqrt());
+        assert_eq!(specular(&shells, None, Some(&im), d, 0.0), [5.0; 3]);
+        assert_eq!(specular(&shells, None, Some(&im), d, 0.2), [0.2, 1.0, 2.0]);
+        assert_eq!(specular(&shells, None, Some(&im), d, 0.6), [0.6, 1.0, 2.0]);
+        let half = specular(&shells, None, Some(&im), d, 0.2 / 2f64.sqrt());
         assert!((half[1] - 3.0).abs() < 1e-6 && (half[0] - 2.6).abs() < 1e-6, "{half:?}");
-        let below = specular(&Shells, None, Some(&im), d, 0.2 - 1e-9);
+        let below = specular(&shells, None, Some(&im), d, 0.2 - 1e-9);
         assert!((below[0] - 0.2).abs() < 1e-6 && (below[1] - 1.0).abs() < 1e-6, "continuous at r_min: {below:?}");
-        assert_eq!(specular(&Shells, None, None, d, 0.05), [0.05, 1.0, 2.0]);
+        assert_eq!(specular(&shells, None, None, d, 0.05), [0.05, 1.0, 2.0]);
         assert_eq!(specular(&Chain, None, Some(&im), d, 0.05), [0.05, 1.0, 2.0]);
         assert_eq!(sharp_blend(0.1, 0.0), 1.0);
     }
@@ -298,27 +303,13 @@ mod tests {
     /// that rung, linear in α²; a chain ignores the ladder.
     #[test]
     fn specular_reads_the_sharp_ladder_below_its_top() {
-        struct Shells;
-        impl RoughLookup for Shells {
-            fn lookup(&self, _: DVec3, r: f64) -> [f32; 3] {
-                [r as f32, 1.0, 2.0]
-            }
-            fn sharpest(&self) -> Option<f64> {
-                Some(0.15)
-            }
-        }
-        struct Chain;
-        impl RoughLookup for Chain {
-            fn lookup(&self, _: DVec3, r: f64) -> [f32; 3] {
-                [r as f32, 1.0, 2.0]
-            }
-        }
+        let shells = Shells(0.15);
         let layer = |v: f32| Image::filled(8, 4, [v; 3]);
         let schedule = crate::sharp::RungSchedule { count: 2, r_first: 0.05, r_top: 0.2 };
         let ladder = SharpLadder { schedule, layers: vec![layer(10.0), layer(20.0)] };
         let im = Image::filled(8, 4, [6.0; 3]);
         let d = DVec3::new(0.3, 0.4, -0.5).normalize();
-        let at = |r: f64| specular(&Shells, Some(&ladder), Some(&im), d, r)[0];
+        let at = |r: f64| specular(&shells, Some(&ladder), Some(&im), d, r)[0];
         assert_eq!(at(0.2), 0.2);
         assert_eq!(at(0.5), 0.5);
         assert_eq!(at(0.05), 10.0);
@@ -326,7 +317,7 @@ mod tests {
         assert!((at((0.5f64 * (0.05f64.powi(4) + 0.2f64.powi(4))).powf(0.25)) - 15.0).abs() < 1e-4);
         assert_eq!(at(0.0), 6.0);
         assert!((at(0.05 / 2f64.powf(0.25)) - 8.0).abs() < 1e-5, "half way in α² to the first rung");
-        assert_eq!(specular(&Shells, Some(&ladder), None, d, 0.01)[0], 10.0);
+        assert_eq!(specular(&shells, Some(&ladder), None, d, 0.01)[0], 10.0);
         assert_eq!(specular(&Chain, Some(&ladder), Some(&im), d, 0.1)[0], 0.1);
         // A volume whose sharpest shell (0.3) is rougher than the ladder's top (0.2).
         struct Coarse;
